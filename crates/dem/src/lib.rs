@@ -1,0 +1,1 @@
+//! densify-dem (see its issue).

@@ -1,0 +1,1 @@
+//! densify-fem (see its issue).

@@ -1,0 +1,1 @@
+//! densify-fit (see its issue).

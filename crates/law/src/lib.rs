@@ -1,0 +1,1 @@
+//! densify-law (see its issue).

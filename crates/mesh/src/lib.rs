@@ -1,0 +1,13 @@
+//! Unit-cell meshes for densify: the in-memory quadratic tetrahedral mesh, gmsh
+//! driving, MSH readers and VTU/PVD/INP writers.
+//!
+//! # Node ordering (the project's TET10 convention)
+//! Corners `0..4`, then the edge nodes
+//! `4:(0,1) 5:(1,2) 6:(2,0) 7:(0,3) 8:(1,3) 9:(2,3)`, which is the VTK
+//! (`VTK_QUADRATIC_TETRA`, cell type 24) and ABAQUS C3D10 order. Gmsh's type-11
+//! element swaps the last two (`8:(2,3) 9:(1,3)`); readers convert once.
+//! TRI6: corners `0..3`, then `3:(0,1) 4:(1,2) 5:(2,0)` (gmsh, VTK and ABAQUS agree).
+
+mod mesh;
+
+pub use mesh::{GroupDim, Mesh, MeshError, PhysicalGroup};

@@ -1,0 +1,137 @@
+//! The in-memory mesh shared by every solver: quadratic tetrahedra, their
+//! boundary TRI6 faces and named physical groups.
+
+use std::collections::BTreeMap;
+
+/// Topological dimension of a physical group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroupDim {
+    /// A group of TRI6 boundary faces (indices into [`Mesh::tris`]).
+    Surface,
+    /// A group of TET10 elements (indices into [`Mesh::tets`]).
+    Volume,
+}
+
+/// A named physical group, e.g. `sym_x`, `surface`, `volume`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhysicalGroup {
+    pub dim: GroupDim,
+    /// The gmsh physical tag (0 when the mesh did not come from gmsh).
+    pub tag: i32,
+    /// Indices into `tris` (surface groups) or `tets` (volume groups).
+    pub elements: Vec<usize>,
+}
+
+/// A quadratic tetrahedral mesh in the project's node ordering (crate docs).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Node coordinates, mm.
+    pub nodes: Vec<[f64; 3]>,
+    /// TET10 connectivity.
+    pub tets: Vec<[usize; 10]>,
+    /// TRI6 boundary faces (those that belong to some surface group).
+    pub tris: Vec<[usize; 6]>,
+    /// Physical groups by name, in name order.
+    pub groups: BTreeMap<String, PhysicalGroup>,
+}
+
+/// Errors about the content of a mesh (not its file format).
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    #[error("mesh has no physical group named `{name}` (it has: {available})")]
+    MissingGroup { name: String, available: String },
+    #[error("physical group `{name}` is a {found:?} group, a {wanted:?} group was needed")]
+    WrongGroupDim {
+        name: String,
+        found: GroupDim,
+        wanted: GroupDim,
+    },
+}
+
+impl Mesh {
+    /// The group `name`, or an error listing the groups the mesh has.
+    pub fn group(&self, name: &str) -> Result<&PhysicalGroup, MeshError> {
+        self.groups.get(name).ok_or_else(|| MeshError::MissingGroup {
+            name: name.to_string(),
+            available: self.groups.keys().cloned().collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// The TRI6 faces of the surface group `name`.
+    pub fn surface_faces(&self, name: &str) -> Result<Vec<[usize; 6]>, MeshError> {
+        let g = self.group(name)?;
+        if g.dim != GroupDim::Surface {
+            return Err(MeshError::WrongGroupDim {
+                name: name.to_string(),
+                found: g.dim,
+                wanted: GroupDim::Surface,
+            });
+        }
+        Ok(g.elements.iter().map(|&i| self.tris[i]).collect())
+    }
+
+    /// Sorted, deduplicated node indices of the surface group `name`.
+    pub fn surface_nodes(&self, name: &str) -> Result<Vec<usize>, MeshError> {
+        let mut n: Vec<usize> = self
+            .surface_faces(name)?
+            .iter()
+            .flat_map(|f| f.iter().copied())
+            .collect();
+        n.sort_unstable();
+        n.dedup();
+        Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_tet_with_face() -> Mesh {
+        let mut m = Mesh {
+            nodes: vec![[0.0; 3]; 10],
+            tets: vec![[0, 1, 2, 3, 4, 5, 6, 7, 8, 9]],
+            tris: vec![[0, 1, 2, 4, 5, 6]],
+            groups: BTreeMap::new(),
+        };
+        m.groups.insert(
+            "bottom".into(),
+            PhysicalGroup {
+                dim: GroupDim::Surface,
+                tag: 1,
+                elements: vec![0],
+            },
+        );
+        m.groups.insert(
+            "volume".into(),
+            PhysicalGroup {
+                dim: GroupDim::Volume,
+                tag: 2,
+                elements: vec![0],
+            },
+        );
+        m
+    }
+
+    #[test]
+    fn surface_nodes_are_sorted_and_unique() {
+        assert_eq!(
+            one_tet_with_face().surface_nodes("bottom").unwrap(),
+            vec![0, 1, 2, 4, 5, 6]
+        );
+    }
+
+    #[test]
+    fn missing_group_lists_available_names() {
+        let e = one_tet_with_face().group("sym_x").unwrap_err().to_string();
+        assert!(e.contains("sym_x") && e.contains("bottom, volume"), "{e}");
+    }
+
+    #[test]
+    fn volume_group_is_not_a_surface() {
+        assert!(matches!(
+            one_tet_with_face().surface_faces("volume"),
+            Err(MeshError::WrongGroupDim { .. })
+        ));
+    }
+}
