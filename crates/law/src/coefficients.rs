@@ -1,0 +1,209 @@
+//! The five coefficients θ = (α1, β1, γ1, δ1, α2) of the Harthong stiffness
+//! (Eq. 10), the paper's values as functions of n2 (Eq. 11), and the `law.toml`
+//! file that carries a fitted set.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Coefficients of Eq. 10:
+/// `S/(K2 R) = α1 e^{β1 h/R} + γ1 e^{−δ1 h/R} + α2 max(0, ρ−ρ0)²/(1−ρ)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HarthongCoefficients {
+    pub alpha1: f64,
+    pub beta1: f64,
+    pub gamma1: f64,
+    pub delta1: f64,
+    pub alpha2: f64,
+}
+
+impl HarthongCoefficients {
+    /// The paper's coefficients, Eq. 11:
+    /// α1 = 0.97 − 0.58 n2, β1 = 1.75 (1 + n2/2), γ1 = 15/(1 + 3 n2) − 4,
+    /// δ1 = 8, α2 = 15 (1 − n2/2).
+    pub fn paper(n2: f64) -> Self {
+        Self {
+            alpha1: 0.97 - 0.58 * n2,
+            beta1: 1.75 * (1.0 + n2 / 2.0),
+            gamma1: 15.0 / (1.0 + 3.0 * n2) - 4.0,
+            delta1: 8.0,
+            alpha2: 15.0 * (1.0 - n2 / 2.0),
+        }
+    }
+
+    /// The coefficients as an array in the order (α1, β1, γ1, δ1, α2).
+    pub fn to_array(&self) -> [f64; 5] {
+        [
+            self.alpha1,
+            self.beta1,
+            self.gamma1,
+            self.delta1,
+            self.alpha2,
+        ]
+    }
+
+    /// Inverse of [`to_array`](Self::to_array).
+    pub fn from_array(a: [f64; 5]) -> Self {
+        Self {
+            alpha1: a[0],
+            beta1: a[1],
+            gamma1: a[2],
+            delta1: a[3],
+            alpha2: a[4],
+        }
+    }
+
+    /// Names in the order of [`to_array`](Self::to_array), as used in files.
+    pub const NAMES: [&'static str; 5] = ["alpha1", "beta1", "gamma1", "delta1", "alpha2"];
+
+    /// Check that every coefficient is finite (the form itself accepts any sign).
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in Self::NAMES.iter().zip(self.to_array()) {
+            if !v.is_finite() {
+                return Err(format!("field `coefficients.{name}` = {v}: must be finite"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A `law.toml` file: fitted (or paper) coefficients with their provenance.
+///
+/// ```toml
+/// material = "lead"
+/// n2 = 0.24
+/// source = "densify fit of SC simple/die/hydro FE curves"
+/// date = "2026-12-13"
+///
+/// [coefficients]
+/// alpha1 = 0.83
+/// beta1 = 1.96
+/// gamma1 = 4.5
+/// delta1 = 8.0
+/// alpha2 = 13.2
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LawFile {
+    /// Name of the material the coefficients belong to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub material: Option<String>,
+    /// Hardening exponent of the power-law fit (Eq. 2) of that material.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n2: Option<f64>,
+    /// Where the coefficients come from (fit, paper, ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// Date of the data the coefficients were fitted to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub date: Option<String>,
+    pub coefficients: HarthongCoefficients,
+}
+
+/// Errors reading a `law.toml`.
+#[derive(Debug, thiserror::Error)]
+pub enum LawFileError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+}
+
+impl LawFile {
+    /// Read and validate a `law.toml`.
+    pub fn read(path: &Path) -> Result<Self, LawFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LawFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let parse = |message: String| LawFileError::Parse {
+            path: path.to_path_buf(),
+            message,
+        };
+        let file: LawFile = toml::from_str(&text).map_err(|e| parse(one_line(&e)))?;
+        file.coefficients.validate().map_err(parse)?;
+        Ok(file)
+    }
+
+    /// The file as TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a LawFile always serialises")
+    }
+}
+
+/// A TOML error on one line: message, then where.
+pub(crate) fn one_line(e: &toml::de::Error) -> String {
+    let msg = e.message().trim();
+    match e.span() {
+        Some(span) => format!("{msg} (at byte {})", span.start),
+        None => msg.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-12
+    }
+
+    #[test]
+    fn paper_coefficients_at_n2_zero() {
+        let c = HarthongCoefficients::paper(0.0);
+        assert!(close(c.alpha1, 0.97) && close(c.beta1, 1.75) && close(c.gamma1, 11.0));
+        assert!(close(c.delta1, 8.0) && close(c.alpha2, 15.0));
+    }
+
+    #[test]
+    fn paper_coefficients_for_lead() {
+        // By hand: 0.97 − 0.1392; 1.75 × 1.12; 15/1.72 − 4; 15 × 0.88.
+        let c = HarthongCoefficients::paper(0.24);
+        assert!(close(c.alpha1, 0.8308));
+        assert!(close(c.beta1, 1.96));
+        assert!(close(c.gamma1, 15.0 / 1.72 - 4.0));
+        assert!((c.gamma1 - 4.720_930_232_558_14).abs() < 1e-12);
+        assert!(close(c.alpha2, 13.2));
+    }
+
+    #[test]
+    fn paper_coefficients_at_n2_one() {
+        let c = HarthongCoefficients::paper(1.0);
+        assert!(close(c.alpha1, 0.39) && close(c.beta1, 2.625) && close(c.gamma1, -0.25));
+        assert!(close(c.delta1, 8.0) && close(c.alpha2, 7.5));
+    }
+
+    #[test]
+    fn law_file_round_trips_through_toml_and_json() {
+        let f = LawFile {
+            material: Some("lead".into()),
+            n2: Some(0.24),
+            source: Some("paper Eq. 11".into()),
+            date: None,
+            coefficients: HarthongCoefficients::paper(0.24),
+        };
+        let back: LawFile = toml::from_str(&f.to_toml()).unwrap();
+        assert_eq!(back, f);
+        let json = serde_json::to_string(&f.coefficients).unwrap();
+        let c: HarthongCoefficients = serde_json::from_str(&json).unwrap();
+        assert_eq!(c, f.coefficients);
+    }
+
+    #[test]
+    fn law_file_names_a_missing_coefficient() {
+        let dir = std::env::temp_dir().join(format!("densify-law-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("bad_law.toml");
+        std::fs::write(
+            &p,
+            "[coefficients]\nalpha1 = 1\nbeta1 = 1\ngamma1 = 1\ndelta1 = 8\n",
+        )
+        .unwrap();
+        let e = LawFile::read(&p).unwrap_err().to_string();
+        assert!(e.contains("bad_law.toml") && e.contains("alpha2"), "{e}");
+        assert!(!e.contains('\n'), "one line: {e}");
+    }
+}
