@@ -8,6 +8,9 @@
 //! element swaps the last two (`8:(2,3) 9:(1,3)`); readers convert once.
 //! TRI6: corners `0..3`, then `3:(0,1) 4:(1,2) 5:(2,0)` (gmsh, VTK and ABAQUS agree).
 
+pub mod element;
 mod mesh;
+pub mod msh;
 
 pub use mesh::{GroupDim, Mesh, MeshError, PhysicalGroup};
+pub use msh::{read_msh, MshError};

@@ -51,10 +51,12 @@ pub enum MeshError {
 impl Mesh {
     /// The group `name`, or an error listing the groups the mesh has.
     pub fn group(&self, name: &str) -> Result<&PhysicalGroup, MeshError> {
-        self.groups.get(name).ok_or_else(|| MeshError::MissingGroup {
-            name: name.to_string(),
-            available: self.groups.keys().cloned().collect::<Vec<_>>().join(", "),
-        })
+        self.groups
+            .get(name)
+            .ok_or_else(|| MeshError::MissingGroup {
+                name: name.to_string(),
+                available: self.groups.keys().cloned().collect::<Vec<_>>().join(", "),
+            })
     }
 
     /// The TRI6 faces of the surface group `name`.
