@@ -1,1 +1,73 @@
-fn main() {}
+//! `densify`: the command-line front end of the workbench.
+//!
+//! Each subcommand lives in its own module under `commands/` and returns a
+//! [`CliError`]; `main` prints it on one line and exits with its code
+//! (2 for bad input, 1 for a failed or drifting computation).
+
+mod commands;
+mod error;
+
+use clap::{error::ErrorKind, Parser, Subcommand};
+use std::process::ExitCode;
+
+pub use error::CliError;
+
+/// densify: contact laws for the high-density compaction of metal powders
+/// (Harthong et al. 2009), from finite-element unit cells to DEM.
+///
+/// Units are mm, N, MPa and s everywhere.
+#[derive(Parser)]
+#[command(name = "densify", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate the contact laws (Harthong Eq. 10, Storåkers Eq. 14) along unit-cell paths.
+    #[command(subcommand)]
+    Law(commands::law::LawCmd),
+    /// Inspect material files and fit the power law sigma = K2 eps^n2 (Eq. 2).
+    #[command(subcommand)]
+    Material(commands::material::MaterialCmd),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_exit(e),
+    };
+    let result = match cli.command {
+        Command::Law(cmd) => commands::law::run(cmd),
+        Command::Material(cmd) => commands::material::run(cmd),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+/// Help and version go to stdout as usual; a usage error is printed on one
+/// line (clap's first line, which names the argument and value) with exit code 2.
+fn clap_exit(e: clap::Error) -> ExitCode {
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            ExitCode::SUCCESS
+        }
+        _ => {
+            let rendered = e.render().to_string();
+            eprintln!(
+                "{}",
+                rendered.lines().next().unwrap_or("error: bad arguments")
+            );
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! One module per `densify` subcommand.
+
+pub mod law;
+pub mod material;

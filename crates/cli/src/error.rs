@@ -1,0 +1,48 @@
+//! The one error type of the binary, with its exit code.
+
+use std::fmt;
+
+/// An error to print on one line before exiting.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input (file, field, value): exit code 2.
+    Input(String),
+    /// A computation that failed or a check that found drift: exit code 1.
+    Failed(String),
+}
+
+impl CliError {
+    /// The process exit code for this error.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Input(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+
+    /// Wrap any displayable error as bad input.
+    pub fn input(e: impl fmt::Display) -> Self {
+        CliError::Input(one_line(e))
+    }
+
+    /// Wrap any displayable error as a failed computation.
+    pub fn failed(e: impl fmt::Display) -> Self {
+        CliError::Failed(one_line(e))
+    }
+}
+
+fn one_line(e: impl fmt::Display) -> String {
+    e.to_string()
+        .lines()
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CliError::Input(m) | CliError::Failed(m) => f.write_str(m),
+        }
+    }
+}
