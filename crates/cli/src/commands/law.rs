@@ -1,5 +1,6 @@
 //! `densify law ...`: the contact laws evaluated along unit-cell paths.
 
+use crate::plot::{LineChart, Series, Style};
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_law::{
@@ -51,6 +52,9 @@ pub struct CurveArgs {
     /// Stop where the cell density reaches this value (< 1; the law is singular at 1).
     #[arg(long, default_value_t = 0.99)]
     rho_max: f64,
+    /// Also draw the curve, beside Storåkers' (Eq. 14), to this PNG file.
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 fn parse_path(s: &str) -> Result<CellPath, String> {
@@ -67,6 +71,9 @@ fn curve(args: CurveArgs) -> Result<(), CliError> {
     let curve = compute_curve(&args)?;
     let mut out = std::io::stdout().lock();
     write_csv(&mut out, &curve).map_err(CliError::failed)?;
+    if let Some(png) = &args.plot {
+        plot_curve(&args, &curve, png)?;
+    }
     if let PathStop::RhoMax { .. } = curve.stop {
         eprintln!("note: {}", curve.stop);
     }
@@ -134,4 +141,30 @@ fn write_csv(out: &mut impl Write, curve: &PathCurve) -> std::io::Result<()> {
         writeln!(out, "{},{},{}", p.x, p.rho, p.force)?;
     }
     Ok(())
+}
+
+/// The curve as a PNG, with Storåkers' law on the same grid for reference.
+fn plot_curve(args: &CurveArgs, curve: &PathCurve, png: &std::path::Path) -> Result<(), CliError> {
+    let xs: Vec<f64> = curve.points.iter().map(|p| p.x).collect();
+    let storakers = Storakers {
+        k2: 1.0,
+        n2: args.n2,
+    };
+    let reference =
+        storakers_path(&storakers, args.path, &xs, args.rho_max).map_err(CliError::failed)?;
+    let to_xy = |c: &PathCurve| c.points.iter().map(|p| (p.x, p.force)).collect();
+    let label = match args.law {
+        LawKind::Harthong => "Harthong (Eq. 10)",
+        LawKind::Storakers => "Storåkers (Eq. 14)",
+    };
+    let chart = LineChart {
+        title: format!("{} path, n2 = {}", args.path, args.n2),
+        x_label: "h/R".into(),
+        y_label: "F/(K2 R²)".into(),
+        series: vec![
+            Series::new(label, to_xy(curve), Style::Line),
+            Series::new("Storåkers (Eq. 14)", to_xy(&reference), Style::Dashed),
+        ],
+    };
+    chart.write_png(png, 800, 600).map_err(CliError::Failed)
 }
