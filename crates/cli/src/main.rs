@@ -6,6 +6,7 @@
 
 mod commands;
 mod error;
+mod plot;
 
 use clap::{error::ErrorKind, Parser, Subcommand};
 use std::process::ExitCode;
