@@ -1,0 +1,478 @@
+//! The constitutive update: multiplicative finite-strain J2 plasticity with
+//! Hencky (logarithmic) elasticity and the exponential-map return in principal
+//! logarithmic strains.
+//!
+//! # Model
+//! `F = Fe Fp`, `det Fp = 1`. The stored energy is Hencky's,
+//! `ψ(εe) = ½ K (tr εe)² + G |dev εe|²` with `εe = ½ ln be`, `be = Fe Feᵀ`,
+//! so the Kirchhoff stress is `τ = K (tr εe) 1 + 2G dev εe`. The yield function
+//! is von Mises in τ, `Φ = q(τ) − σy(εp)`, `q = √(3/2) |dev τ|`, with the
+//! isotropic hardening curve `σy(εp)` of any [`Material`] (Ludwik, total-strain
+//! power law, tabular). The flow rule is associative and the plastic
+//! deformation is integrated by the exponential map (Weber & Anand 1990,
+//! Simo 1992), which makes the return mapping in the logarithmic elastic
+//! strain identical to the small-strain radial return and preserves
+//! `det Fp = 1` exactly (de Souza Neto, Perić & Owen 2008, ch. 14, §14.3,
+//! Box 14.3; small-strain return Box 7.3, its tangent Box 7.4 / eq. 7.120).
+//!
+//! The internal variables are carried in the reference configuration (total
+//! Lagrangian): `Cp⁻¹ = Fp⁻¹ Fp⁻ᵀ` and `εp`. The stress output is the first
+//! Piola–Kirchhoff stress `P = τ F⁻ᵀ` and its tangent `A = ∂P/∂F`.
+//!
+//! # Algorithm (one Gauss point, given `F` and the converged `Cp⁻¹ₙ`, `εpₙ`)
+//! 1. Elastic predictor: `be_tr = F Cp⁻¹ₙ Fᵀ = Σ λᵢ nᵢ⊗nᵢ` (symmetric
+//!    eigen-decomposition), `εe_tr,i = ½ ln λᵢ`.
+//! 2. Trial stress (principal): `p = K tr εe_tr`, `sᵢ = 2G dev εe_tr,i`,
+//!    `q_tr = √(3/2 Σ sᵢ²)`.
+//! 3. If `q_tr ≤ σy(εpₙ)` the step is elastic. Otherwise solve
+//!    `f(Δγ) = q_tr − 3G Δγ − σy(εpₙ + Δγ) = 0` on `[0, q_tr/(3G)]` with the
+//!    bracketed safeguarded Newton of `densify_law::roots` (valid when
+//!    `dσy/dεp = ∞` at `εp = 0`); `εp = εpₙ + Δγ`.
+//! 4. Radial return: `sᵢ ← (1 − 3GΔγ/q_tr) sᵢ`,
+//!    `εe,i = εe_tr,i − Δγ (3/2) s_tr,i / q_tr`, `τ = Σ (p + sᵢ) nᵢ⊗nᵢ`.
+//! 5. Update `be = Σ exp(2 εe,i) nᵢ⊗nᵢ`, `Cp⁻¹ = F⁻¹ be F⁻ᵀ`, `P = τ F⁻ᵀ`.
+//!
+//! # Consistent tangent
+//! `τ` is a function of `εe_tr` alone, `dτ = D : dεe_tr` with the algorithmic
+//! small-strain modulus (Box 7.4)
+//! `D = K 1⊗1 + 2G (1 − 3GΔγ/q_tr) I_dev + 6G² (Δγ/q_tr − 1/(3G + H)) N⊗N`,
+//! `N = s_tr/|s_tr|`, `H = dσy/dεp` at `εp` (`1/(3G+H) = 0` when `H = ∞`).
+//! `dεe_tr = ½ dln(be_tr)` is the derivative of the isotropic tensor function
+//! `ln`: in the eigenbasis, `(dεe_tr)ᵢⱼ = ½ θᵢⱼ (dbe_tr)ᵢⱼ` with
+//! `θᵢᵢ = 1/λᵢ` and `θᵢⱼ = (ln λᵢ − ln λⱼ)/(λᵢ − λⱼ)`, which tends to `1/λᵢ`
+//! when the eigenvalues coincide; it is evaluated as `atanh(r)/(r m)`,
+//! `r = (λᵢ−λⱼ)/(λᵢ+λⱼ)`, `m = (λᵢ+λⱼ)/2`, with the series of `atanh(r)/r` for
+//! small `r`, so repeated eigenvalues (the undeformed state, equal stretches)
+//! need no special branch. Finally `dbe_tr = 2 sym(dF Cp⁻¹ₙ Fᵀ)` and
+//! `dP = dτ F⁻ᵀ − τ F⁻ᵀ dFᵀ F⁻ᵀ`. This is the chain-rule form of the spatial
+//! modulus `a = (1/2J) D:L:B − σ⊙1` of §14.5. `A` is evaluated by applying the
+//! map to the nine unit directions `dF = eₖ⊗e_L`.
+//!
+//! `P` derives from the incremental potential `ψ(εe(εe_tr(F)))` at fixed
+//! `Cp⁻¹ₙ` (the radial return minimises a convex function of `εe_tr`), so
+//! `A` has the major symmetry `A_iJkL = A_kLiJ` (tested), and the global
+//! tangent is symmetric.
+
+use densify_law::roots::solve_bracketed;
+use densify_law::Material;
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+/// `∂P/∂F` as a 9×9 matrix, row `3i + J` (component `P_iJ`), column `3k + L`.
+pub type Tangent = nalgebra::SMatrix<f64, 9, 9>;
+
+/// The internal variables of one Gauss point, in the reference configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlasticState {
+    /// Inverse plastic right Cauchy–Green tensor `Cp⁻¹ = Fp⁻¹ Fp⁻ᵀ`.
+    pub cp_inv: Matrix3<f64>,
+    /// Equivalent plastic strain εp.
+    pub eps_p: f64,
+}
+
+impl Default for PlasticState {
+    fn default() -> Self {
+        Self {
+            cp_inv: Matrix3::identity(),
+            eps_p: 0.0,
+        }
+    }
+}
+
+/// The result of one constitutive update.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Update {
+    /// Kirchhoff stress τ = J σ.
+    pub tau: Matrix3<f64>,
+    /// First Piola–Kirchhoff stress P = τ F⁻ᵀ.
+    pub p1: Matrix3<f64>,
+    /// Consistent tangent ∂P/∂F.
+    pub tangent: Tangent,
+    /// The updated internal variables.
+    pub state: PlasticState,
+    /// Plastic multiplier Δγ of the step (0 when elastic).
+    pub delta_gamma: f64,
+}
+
+/// Why a constitutive update failed (the Newton loop cuts the step back).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReturnError {
+    #[error("deformation gradient is not invertible or inverts the element (det F = {0})")]
+    Inverted(f64),
+    #[error("return mapping failed: {0}")]
+    Return(String),
+}
+
+/// Finite-strain J2 plasticity with Hencky elasticity (module docs).
+#[derive(Debug, Clone)]
+pub struct J2Hencky {
+    /// Shear modulus G, MPa.
+    pub shear: f64,
+    /// Bulk modulus K, MPa.
+    pub bulk: f64,
+    /// The hardening curve σy(εp) comes from here.
+    pub material: Material,
+}
+
+/// Trial state in the eigenbasis of `be_tr` (steps 1–2).
+struct Trial {
+    lambda: Vector3<f64>,
+    axes: Matrix3<f64>,
+    eps: Vector3<f64>,
+}
+
+/// The returned principal state (steps 3–4) and the coefficients of `D`.
+struct Principal {
+    tau: Vector3<f64>,
+    eps_e: Vector3<f64>,
+    delta_gamma: f64,
+    /// `D = K 1⊗1 + 2G a I_dev + c N⊗N`.
+    a: f64,
+    c: f64,
+    /// Unit deviatoric trial direction N (principal components).
+    dir: Vector3<f64>,
+}
+
+impl J2Hencky {
+    /// The model for `material` (its elastic constants and hardening curve).
+    pub fn new(material: &Material) -> Self {
+        Self {
+            shear: material.elastic.shear_modulus(),
+            bulk: material.elastic.bulk_modulus(),
+            material: material.clone(),
+        }
+    }
+
+    /// Steps 1–5 of the module docs and the consistent tangent.
+    pub fn update(&self, f: &Matrix3<f64>, old: &PlasticState) -> Result<Update, ReturnError> {
+        let det = f.determinant();
+        let f_inv_t = match f.try_inverse() {
+            Some(inv) if det > 0.0 && det.is_finite() => inv.transpose(),
+            _ => return Err(ReturnError::Inverted(det)),
+        };
+        let trial = trial_state(f, &old.cp_inv)?;
+        let pr = self.principal_return(&trial.eps, old.eps_p)?;
+        let q = trial.axes;
+        let tau = q * Matrix3::from_diagonal(&pr.tau) * q.transpose();
+        let be = q * Matrix3::from_diagonal(&pr.eps_e.map(|e| (2.0 * e).exp())) * q.transpose();
+        let f_inv = f_inv_t.transpose();
+        let cp_inv = symmetric(&(f_inv * be * f_inv_t));
+        let p1 = tau * f_inv_t;
+        let tangent = self.tangent(f, &f_inv_t, &old.cp_inv, &trial, &pr, &tau);
+        Ok(Update {
+            tau,
+            p1,
+            tangent,
+            state: PlasticState {
+                cp_inv,
+                eps_p: old.eps_p + pr.delta_gamma,
+            },
+            delta_gamma: pr.delta_gamma,
+        })
+    }
+
+    /// Steps 2–4: trial stress, yield check, scalar return, radial return.
+    fn principal_return(
+        &self,
+        eps_tr: &Vector3<f64>,
+        eps_p: f64,
+    ) -> Result<Principal, ReturnError> {
+        let (g, k) = (self.shear, self.bulk);
+        let vol = eps_tr.sum();
+        let dev = eps_tr.map(|e| e - vol / 3.0);
+        let s_tr = 2.0 * g * dev;
+        let s_norm = s_tr.norm();
+        let q_tr = (1.5f64).sqrt() * s_norm;
+        let sigma_y = self.material.flow_stress(eps_p);
+        let elastic = Principal {
+            tau: s_tr.add_scalar(k * vol),
+            eps_e: *eps_tr,
+            delta_gamma: 0.0,
+            a: 1.0,
+            c: 0.0,
+            dir: Vector3::zeros(),
+        };
+        if q_tr <= sigma_y * (1.0 + 1e-12) {
+            return Ok(elastic);
+        }
+        let dg = self.solve_delta_gamma(q_tr, eps_p)?;
+        let h = self.material.hardening_modulus(eps_p + dg);
+        let inv_3g_h = if h.is_finite() {
+            1.0 / (3.0 * g + h)
+        } else {
+            0.0
+        };
+        let shrink = 1.0 - 3.0 * g * dg / q_tr;
+        let dir = s_tr / s_norm;
+        Ok(Principal {
+            tau: (shrink * s_tr).add_scalar(k * vol),
+            eps_e: eps_tr - (1.5 * dg / q_tr) * s_tr,
+            delta_gamma: dg,
+            a: shrink,
+            c: 6.0 * g * g * (dg / q_tr - inv_3g_h),
+            dir,
+        })
+    }
+
+    /// Step 3: the root of `q_tr − 3GΔγ − σy(εpₙ + Δγ)` on `[0, q_tr/(3G)]`.
+    fn solve_delta_gamma(&self, q_tr: f64, eps_p: f64) -> Result<f64, ReturnError> {
+        let g3 = 3.0 * self.shear;
+        let residual = |dg: f64| {
+            let e = eps_p + dg;
+            (
+                q_tr - g3 * dg - self.material.flow_stress(e),
+                -g3 - self.material.hardening_modulus(e),
+            )
+        };
+        let hi = q_tr / g3;
+        solve_bracketed(residual, 0.0, hi, 1e-15 * hi, 1e-13 * q_tr)
+            .map_err(|e| ReturnError::Return(format!("{e} (q_trial = {q_tr}, eps_p = {eps_p})")))
+    }
+
+    /// `∂P/∂F` by the chain rule of the module docs, one unit `dF` per column.
+    fn tangent(
+        &self,
+        f: &Matrix3<f64>,
+        f_inv_t: &Matrix3<f64>,
+        cp_inv: &Matrix3<f64>,
+        trial: &Trial,
+        pr: &Principal,
+        tau: &Matrix3<f64>,
+    ) -> Tangent {
+        let q = trial.axes;
+        let m = cp_inv * f.transpose() * q;
+        let theta = log_divided_differences(&trial.lambda);
+        let tau_finv_t = tau * f_inv_t;
+        let mut out = Tangent::zeros();
+        for k in 0..3 {
+            for l in 0..3 {
+                // Qᵀ dF M with dF = e_k ⊗ e_l is the outer product of row k of Q and row l of M.
+                let x = q.row(k).transpose() * m.row(l);
+                let db = x + x.transpose();
+                let deps = db.component_mul(&theta) * 0.5;
+                let dtau_p = self.d_tau_principal_basis(&deps, pr);
+                let dtau = q * dtau_p * q.transpose();
+                let mut df_t = Matrix3::zeros();
+                df_t[(l, k)] = 1.0;
+                let dp = dtau * f_inv_t - tau_finv_t * df_t * f_inv_t;
+                for i in 0..3 {
+                    for j in 0..3 {
+                        out[(3 * i + j, 3 * k + l)] = dp[(i, j)];
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// `dτ = D : dε` with both tensors in the eigenbasis of `be_tr`, where `N`
+    /// is diagonal.
+    fn d_tau_principal_basis(&self, deps: &Matrix3<f64>, pr: &Principal) -> Matrix3<f64> {
+        let tr = deps.trace();
+        let dev = deps - Matrix3::identity() * (tr / 3.0);
+        let n_dot = pr.dir.dot(&deps.diagonal());
+        dev * (2.0 * self.shear * pr.a)
+            + Matrix3::identity() * (self.bulk * tr)
+            + Matrix3::from_diagonal(&pr.dir) * (pr.c * n_dot)
+    }
+}
+
+/// Step 1: eigen-decomposition of `be_tr = F Cp⁻¹ Fᵀ` and the trial log strains.
+fn trial_state(f: &Matrix3<f64>, cp_inv: &Matrix3<f64>) -> Result<Trial, ReturnError> {
+    let be_tr = symmetric(&(f * cp_inv * f.transpose()));
+    let eig = SymmetricEigen::new(be_tr);
+    let lambda = eig.eigenvalues;
+    if lambda.iter().any(|&l| !(l > 0.0 && l.is_finite())) {
+        return Err(ReturnError::Return(format!(
+            "trial elastic left Cauchy-Green tensor has eigenvalues {:?}",
+            lambda.as_slice()
+        )));
+    }
+    Ok(Trial {
+        eps: lambda.map(|l| 0.5 * l.ln()),
+        lambda,
+        axes: eig.eigenvectors,
+    })
+}
+
+/// θᵢⱼ = (ln λᵢ − ln λⱼ)/(λᵢ − λⱼ), θᵢᵢ = 1/λᵢ (module docs).
+fn log_divided_differences(lambda: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| {
+        let (a, b) = (lambda[i], lambda[j]);
+        let mean = 0.5 * (a + b);
+        let r = (a - b) / (a + b);
+        let atanh_over_r = if r.abs() < 1e-4 {
+            1.0 + r * r / 3.0 + r.powi(4) / 5.0
+        } else {
+            r.atanh() / r
+        };
+        atanh_over_r / mean
+    })
+}
+
+/// `(A + Aᵀ)/2`: removes round-off asymmetry of products that are symmetric
+/// in exact arithmetic.
+fn symmetric(a: &Matrix3<f64>) -> Matrix3<f64> {
+    (a + a.transpose()) * 0.5
+}
+
+/// The equivalent (von Mises) stress of a stress tensor.
+pub fn von_mises(s: &Matrix3<f64>) -> f64 {
+    let dev = s - Matrix3::identity() * (s.trace() / 3.0);
+    (1.5 * dev.norm_squared()).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> J2Hencky {
+        J2Hencky::new(&crate::testing::lead())
+    }
+
+    /// Central differences of P(F) against the analytic tangent; relative
+    /// error in the Frobenius norm.
+    fn fd_error(m: &J2Hencky, f: &Matrix3<f64>, old: &PlasticState) -> f64 {
+        let exact = m.update(f, old).unwrap().tangent;
+        let h = 1e-6;
+        let mut fd = Tangent::zeros();
+        for k in 0..3 {
+            for l in 0..3 {
+                let mut fp = *f;
+                let mut fm = *f;
+                fp[(k, l)] += h;
+                fm[(k, l)] -= h;
+                let dp =
+                    (m.update(&fp, old).unwrap().p1 - m.update(&fm, old).unwrap().p1) / (2.0 * h);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        fd[(3 * i + j, 3 * k + l)] = dp[(i, j)];
+                    }
+                }
+            }
+        }
+        (fd - exact).norm() / exact.norm()
+    }
+
+    /// `I + scale G` with a fixed, non-symmetric G (rotation and stretch).
+    fn general_f(scale: f64) -> Matrix3<f64> {
+        let g = Matrix3::new(0.3, 0.3, -0.1, 0.05, -0.4, 0.2, -0.15, 0.1, 0.25);
+        Matrix3::identity() + g * scale
+    }
+
+    /// A converged plastic history: a prior step with plastic flow.
+    fn prior_state(m: &J2Hencky) -> PlasticState {
+        m.update(&general_f(0.2), &PlasticState::default())
+            .unwrap()
+            .state
+    }
+
+    #[test]
+    fn elastic_tangent_matches_finite_differences() {
+        let m = model();
+        let f = general_f(0.0002);
+        let up = m.update(&f, &PlasticState::default()).unwrap();
+        assert_eq!(up.delta_gamma, 0.0, "state meant to be elastic");
+        let e = fd_error(&m, &f, &PlasticState::default());
+        println!("elastic FD relative error {e:.2e}");
+        assert!(e < 1e-6, "{e}");
+    }
+
+    #[test]
+    fn plastic_tangent_matches_finite_differences() {
+        let m = model();
+        let old = prior_state(&m);
+        assert!(old.eps_p > 0.01);
+        let f = general_f(0.25);
+        assert!(m.update(&f, &old).unwrap().delta_gamma > 0.0);
+        let e = fd_error(&m, &f, &old);
+        println!("plastic FD relative error {e:.2e}");
+        assert!(e < 1e-6, "{e}");
+    }
+
+    #[test]
+    fn first_yield_from_virgin_state_matches_finite_differences() {
+        // εp = 0 before the step: dσy/dεp = ∞ at the left end of the bracket.
+        let m = model();
+        let f = general_f(0.01);
+        assert!(m.update(&f, &PlasticState::default()).unwrap().delta_gamma > 0.0);
+        let e = fd_error(&m, &f, &PlasticState::default());
+        assert!(e < 1e-6, "{e}");
+    }
+
+    #[test]
+    fn repeated_eigenvalues_undeformed_and_equal_stretch() {
+        let m = model();
+        // Undeformed: P = 0 and A is the small-strain elasticity tensor.
+        let up = m
+            .update(&Matrix3::identity(), &PlasticState::default())
+            .unwrap();
+        assert!(up.p1.norm() < 1e-12);
+        let (g, k) = (m.shear, m.bulk);
+        let lame = k - 2.0 * g / 3.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                for kk in 0..3 {
+                    for l in 0..3 {
+                        let d = |a: usize, b: usize| f64::from(u8::from(a == b));
+                        let c = lame * d(i, j) * d(kk, l)
+                            + g * (d(i, kk) * d(j, l) + d(i, l) * d(j, kk));
+                        let a = up.tangent[(3 * i + j, 3 * kk + l)];
+                        assert!((a - c).abs() < 1e-9 * k, "A[{i}{j}{kk}{l}] = {a}, want {c}");
+                    }
+                }
+            }
+        }
+        // Equal lateral stretches (two equal eigenvalues), elastic and plastic.
+        for s in [0.9999_f64, 0.8] {
+            let f = Matrix3::from_diagonal(&Vector3::new(1.0 / s.sqrt(), 1.0 / s.sqrt(), s));
+            let e = fd_error(&m, &f, &PlasticState::default());
+            assert!(e < 1e-6, "stretch {s}: {e}");
+        }
+    }
+
+    #[test]
+    fn tangent_has_major_symmetry() {
+        let m = model();
+        let old = prior_state(&m);
+        let a = m.update(&general_f(0.25), &old).unwrap().tangent;
+        let asym = (a - a.transpose()).norm() / a.norm();
+        assert!(asym < 1e-12, "{asym}");
+    }
+
+    #[test]
+    fn stress_is_on_the_yield_surface_and_plastic_flow_is_isochoric() {
+        let m = model();
+        let old = prior_state(&m);
+        let f = general_f(0.25);
+        let up = m.update(&f, &old).unwrap();
+        let q = von_mises(&up.tau);
+        let sy = m.material.flow_stress(up.state.eps_p);
+        assert!((q - sy).abs() < 1e-9 * sy, "q = {q}, sigma_y = {sy}");
+        assert!((up.state.cp_inv.determinant() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn superposed_rotation_leaves_stress_and_plastic_strain_objective() {
+        let m = model();
+        let old = prior_state(&m);
+        let f = general_f(0.25);
+        // 90° about z, then 90° about x.
+        let rz = Matrix3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+        let q = rx * rz;
+        let a = m.update(&f, &old).unwrap();
+        let b = m.update(&(q * f), &old).unwrap();
+        assert!((b.tau - q * a.tau * q.transpose()).norm() < 1e-10 * a.tau.norm());
+        assert!((b.state.eps_p - a.state.eps_p).abs() < 1e-14);
+        assert!((b.state.cp_inv - a.state.cp_inv).norm() < 1e-12);
+    }
+
+    #[test]
+    fn inverted_deformation_is_an_error() {
+        let f = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -0.5));
+        assert!(matches!(
+            model().update(&f, &PlasticState::default()),
+            Err(ReturnError::Inverted(_))
+        ));
+    }
+}
