@@ -1,1 +1,22 @@
-//! densify-fit (see its issue).
+//! # densify-fit
+//!
+//! Calibration of the Harthong contact law (Eq. 10) to FE unit-cell curves:
+//! θ = (α1, β1, γ1, δ1, α2) fitted to the SC simple, die and hydrostatic curves
+//! of one material by Levenberg–Marquardt (an argmin `Solver`) after a
+//! Nelder–Mead multi-start, with standard errors and correlations; the n2
+//! family of the paper's Fig. 6 and its functional forms (Eq. 11); the
+//! scale-independence check of Eq. 9.
+//!
+//! One file per concern: [`curves`] reads FE curves, [`model`] is the law
+//! along the paths with its Jacobian, [`levenberg_marquardt`] the solver,
+//! [`calibrate`] the fit and its statistics.
+
+pub mod calibrate;
+pub mod curves;
+pub mod levenberg_marquardt;
+pub mod model;
+
+pub use calibrate::{calibrate, Calibration, CaseStats, FitError, FitSettings, StartReport};
+pub use curves::{Case, CurveError, FeCurve, FePoint, RunMeta};
+pub use levenberg_marquardt::{LevenbergMarquardt, LmState};
+pub use model::{CaseData, FitProblem, Parametrisation};

@@ -1,0 +1,797 @@
+//! The calibration of θ = (α1, β1, γ1, δ1, α2) to the FE curves of one
+//! material, with its statistics.
+//!
+//! # Algorithm
+//! 1. Check the inputs: at least one curve, one curve per case, one n2.
+//! 2. Prepare each case ([`CaseData`]): points with h/R > 0 and ρ ≤ `rho_max`
+//!    (the law is singular at ρ = 1; points beyond are left out with a
+//!    warning), the S2 integral G, the relative-error floor and case weight.
+//! 3. Identifiability: α2 multiplies G, which is 0 on the simple path, so
+//!    without a die or hydro curve α2 is held at its start value (warning);
+//!    fewer points than free parameters is an error.
+//! 4. Multi-start: from each seed (the given starts, else Eq. 11 at the
+//!    curves' n2, at n2 = 0 and 1, and with δ1 halved and doubled),
+//!    Nelder–Mead (derivative-free, `nelder_mead_iters`) then
+//!    Levenberg–Marquardt (`max_iters`); the lowest final cost wins, ties to
+//!    the earlier seed.
+//! 5. Statistics at the optimum (Jacobian J in q, m points, n free):
+//!    s² = Σ r² / (m − n), Cov_q = s² (JᵀJ)⁻¹, Cov_θ = D Cov_q D with
+//!    D = diag(dθ/dq) (β1, δ1 for the log parameters); standard errors
+//!    √diag Cov_θ and correlations Cov_ij / √(Cov_ii Cov_jj). The condition
+//!    number is that of the correlation-scaled JᵀJ.
+//! 6. Per case: RMS and max of the relative error (F − y)/max(|y|, floor).
+
+use crate::curves::{Case, FeCurve};
+use crate::levenberg_marquardt::LevenbergMarquardt;
+use crate::model::{CaseData, FitProblem, Parametrisation};
+use argmin::core::{Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use densify_law::{HarthongCoefficients, IntegrateError};
+use nalgebra::{DMatrix, DVector};
+use std::path::PathBuf;
+
+/// Settings of a calibration.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FitSettings {
+    /// FE points with ρ above this are left out (the law is singular at 1).
+    pub rho_max: f64,
+    /// Relative-error floor, as a fraction of each case's largest force.
+    pub floor_fraction: f64,
+    /// Levenberg–Marquardt iteration limit per start.
+    pub max_iters: u64,
+    /// Nelder–Mead iteration limit per start.
+    pub nelder_mead_iters: u64,
+    /// Seeds of the multi-start; empty = the default seeds of step 4.
+    pub starts: Vec<HarthongCoefficients>,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        Self {
+            rho_max: 0.995,
+            floor_fraction: 0.02,
+            max_iters: 500,
+            nelder_mead_iters: 400,
+            starts: Vec::new(),
+        }
+    }
+}
+
+/// Fit quality of one case.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CaseStats {
+    pub case: Case,
+    pub file: PathBuf,
+    /// Points used in the fit.
+    pub points: usize,
+    /// Points left out (h/R = 0 or ρ > rho_max).
+    pub left_out: usize,
+    /// Largest h/R used.
+    pub x_max: f64,
+    pub rms_rel: f64,
+    pub max_rel: f64,
+    /// Line of `file` where the largest relative error is.
+    pub max_rel_line: usize,
+}
+
+/// One start of the multi-start.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct StartReport {
+    pub seed: HarthongCoefficients,
+    pub nelder_mead_cost: f64,
+    pub nelder_mead_iterations: u64,
+    pub cost: f64,
+    pub iterations: u64,
+    pub termination: String,
+}
+
+/// The result of a calibration.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Calibration {
+    pub coefficients: HarthongCoefficients,
+    /// Standard errors in the order of `HarthongCoefficients::NAMES`; `None`
+    /// for a held parameter or a singular JᵀJ.
+    pub std_errors: [Option<f64>; 5],
+    /// Correlation matrix of θ, same order and `None` rules.
+    pub correlation: [[Option<f64>; 5]; 5],
+    /// Which coefficients were fitted.
+    pub free: [bool; 5],
+    /// Condition number of the correlation-scaled JᵀJ.
+    pub condition_number: Option<f64>,
+    pub cases: Vec<CaseStats>,
+    /// The n2 of the curves' material.
+    pub n2: f64,
+    /// `½ Σ r²` at the optimum.
+    pub cost: f64,
+    /// Residual variance s² = Σ r²/(m − n).
+    pub residual_variance: f64,
+    pub points: usize,
+    /// Levenberg–Marquardt iterations of the winning start.
+    pub iterations: u64,
+    /// Residual and Jacobian evaluations of the winning start.
+    pub residual_evaluations: u64,
+    pub jacobian_evaluations: u64,
+    pub termination: String,
+    pub starts: Vec<StartReport>,
+    pub warnings: Vec<String>,
+    pub settings: FitSettings,
+}
+
+impl Calibration {
+    /// The correlation of γ1 and δ1 (expected strong).
+    pub fn gamma1_delta1_correlation(&self) -> Option<f64> {
+        self.correlation[2][3]
+    }
+}
+
+/// Errors of a calibration.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error("no FE curve to fit")]
+    NoCurves,
+    #[error("two curves for case `{case}`: {first} and {second}")]
+    DuplicateCase {
+        case: Case,
+        first: PathBuf,
+        second: PathBuf,
+    },
+    #[error(
+        "curves of different materials: {first} has n2 = {n2_first}, {second} has n2 = {n2_second}"
+    )]
+    MixedN2 {
+        first: PathBuf,
+        n2_first: f64,
+        second: PathBuf,
+        n2_second: f64,
+    },
+    #[error(
+        "{points} usable points for {parameters} free coefficients: too few to fit ({detail})"
+    )]
+    TooFewPoints {
+        points: usize,
+        parameters: usize,
+        detail: String,
+    },
+    #[error("{file}: {source}")]
+    Integrate {
+        file: PathBuf,
+        source: IntegrateError,
+    },
+    #[error("start {seed:?}: {message}")]
+    Solver {
+        seed: HarthongCoefficients,
+        message: String,
+    },
+    #[error("bad fit setting `{field}` = {value}: {rule}")]
+    Setting {
+        field: &'static str,
+        value: f64,
+        rule: &'static str,
+    },
+}
+
+/// Calibrate θ to `curves` (module docs).
+pub fn calibrate(curves: &[FeCurve], settings: &FitSettings) -> Result<Calibration, FitError> {
+    check_settings(settings)?;
+    let n2 = check_curves(curves)?;
+    let mut warnings = Vec::new();
+    let (cases, left_out) = prepare_cases(curves, settings, &mut warnings)?;
+    let seeds = seeds(settings, n2);
+    let param = identify(&cases, &seeds[0], &mut warnings)?;
+    let problem = FitProblem { cases, param };
+    let (best, starts) = multi_start(&problem, &seeds, settings)?;
+    let theta = problem.param.theta(&best.q);
+    let stats = statistics(&problem, &theta, &mut warnings);
+    if best.termination != "Solver converged" {
+        warnings.push(format!(
+            "Levenberg-Marquardt did not converge: {}",
+            best.termination
+        ));
+    }
+    let case_stats = problem
+        .cases
+        .iter()
+        .zip(left_out)
+        .map(|(c, n)| case_stats(c, n, &theta))
+        .collect();
+    Ok(Calibration {
+        coefficients: HarthongCoefficients::from_array(theta),
+        std_errors: stats.std_errors,
+        correlation: stats.correlation,
+        free: std::array::from_fn(|i| problem.param.free.contains(&i)),
+        condition_number: stats.condition_number,
+        cases: case_stats,
+        n2,
+        cost: best.cost,
+        residual_variance: stats.residual_variance,
+        points: problem.len(),
+        iterations: best.iterations,
+        residual_evaluations: best.residual_evaluations,
+        jacobian_evaluations: best.jacobian_evaluations,
+        termination: best.termination,
+        starts,
+        warnings,
+        settings: settings.clone(),
+    })
+}
+
+fn check_settings(s: &FitSettings) -> Result<(), FitError> {
+    let bad = |field, value, rule| Err(FitError::Setting { field, value, rule });
+    if !(s.rho_max > 0.0 && s.rho_max < 1.0) {
+        return bad("rho_max", s.rho_max, "must lie in (0, 1)");
+    }
+    if !(s.floor_fraction >= 0.0 && s.floor_fraction < 1.0) {
+        return bad("floor_fraction", s.floor_fraction, "must lie in [0, 1)");
+    }
+    if s.max_iters == 0 {
+        return bad("max_iters", 0.0, "must be >= 1");
+    }
+    if let Some(c) = s.starts.iter().find(|c| !(c.beta1 > 0.0 && c.delta1 > 0.0)) {
+        return bad("starts.beta1/delta1", c.beta1.min(c.delta1), "must be > 0");
+    }
+    Ok(())
+}
+
+/// Step 1.
+fn check_curves(curves: &[FeCurve]) -> Result<f64, FitError> {
+    let first = curves.first().ok_or(FitError::NoCurves)?;
+    for (i, a) in curves.iter().enumerate() {
+        for b in &curves[i + 1..] {
+            if a.case == b.case {
+                return Err(FitError::DuplicateCase {
+                    case: a.case,
+                    first: a.file.clone(),
+                    second: b.file.clone(),
+                });
+            }
+        }
+        if (a.meta.n2 - first.meta.n2).abs() > 1e-12 {
+            return Err(FitError::MixedN2 {
+                first: first.file.clone(),
+                n2_first: first.meta.n2,
+                second: a.file.clone(),
+                n2_second: a.meta.n2,
+            });
+        }
+    }
+    Ok(first.meta.n2)
+}
+
+/// Step 2; also returns the number of points left out per case.
+fn prepare_cases(
+    curves: &[FeCurve],
+    settings: &FitSettings,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<CaseData>, Vec<usize>), FitError> {
+    let mut sorted: Vec<&FeCurve> = curves.iter().collect();
+    sorted.sort_by_key(|c| c.case);
+    let mut cases = Vec::new();
+    let mut left_out = Vec::new();
+    for curve in sorted {
+        let path = curve.case.path();
+        let usable: Vec<(usize, f64, f64)> = curve
+            .points
+            .iter()
+            .filter(|p| p.x > 0.0 && path.rho(p.x) <= settings.rho_max)
+            .map(|p| (p.line, p.x, p.force))
+            .collect();
+        let dense = curve
+            .points
+            .iter()
+            .filter(|p| path.rho(p.x) > settings.rho_max)
+            .count();
+        if dense > 0 {
+            warnings.push(format!(
+                "{}: {dense} points with rho > rho_max = {} left out",
+                curve.file.display(),
+                settings.rho_max
+            ));
+        }
+        if let Some(p) = curve
+            .points
+            .iter()
+            .find(|p| (p.rho - path.rho(p.x)).abs() > 1e-3)
+        {
+            warnings.push(format!(
+                "{}:{}: FE rho = {} differs from the {} path's {:.6} at h/R = {}: is `cell` right?",
+                curve.file.display(),
+                p.line,
+                p.rho,
+                path,
+                path.rho(p.x),
+                p.x
+            ));
+        }
+        left_out.push(curve.points.len() - usable.len());
+        let data = CaseData::new(
+            curve.case,
+            curve.file.clone(),
+            &usable,
+            settings.rho_max,
+            settings.floor_fraction,
+        )
+        .map_err(|source| FitError::Integrate {
+            file: curve.file.clone(),
+            source,
+        })?;
+        cases.push(data);
+    }
+    Ok((cases, left_out))
+}
+
+/// Step 3: which coefficients are free, and the point count check.
+fn identify(
+    cases: &[CaseData],
+    start: &HarthongCoefficients,
+    warnings: &mut Vec<String>,
+) -> Result<Parametrisation, FitError> {
+    let mut free = vec![0, 1, 2, 3];
+    if cases.iter().any(|c| c.g.iter().any(|g| *g > 0.0)) {
+        free.push(4);
+    } else {
+        warnings.push(format!(
+            "alpha2 cannot be identified from simple compression alone (rho = 0, so S2 = 0): \
+             held at {} (the start value); add a die or hydro curve",
+            start.alpha2
+        ));
+    }
+    if cases.len() == 1 && free.len() == 5 {
+        warnings.push(format!(
+            "only one case ({}): S1 and S2 are separated by the shape of a single curve; \
+             see the standard errors and correlations",
+            cases[0].case
+        ));
+    }
+    for case in Case::ALL {
+        if let Some(c) = cases.iter().find(|c| c.case == case && c.x.len() < 3) {
+            warnings.push(format!(
+                "{}: only {} usable points for case {case}",
+                c.file.display(),
+                c.x.len()
+            ));
+        }
+    }
+    let points: usize = cases.iter().map(|c| c.x.len()).sum();
+    if points <= free.len() {
+        let detail = cases
+            .iter()
+            .map(|c| format!("{} {}: {}", c.case, c.file.display(), c.x.len()))
+            .collect::<Vec<_>>()
+            .join("; ");
+        return Err(FitError::TooFewPoints {
+            points,
+            parameters: free.len(),
+            detail,
+        });
+    }
+    Ok(Parametrisation {
+        free,
+        base: start.to_array(),
+    })
+}
+
+/// Step 4's seeds.
+fn seeds(settings: &FitSettings, n2: f64) -> Vec<HarthongCoefficients> {
+    if !settings.starts.is_empty() {
+        return settings.starts.clone();
+    }
+    let paper = HarthongCoefficients::paper(n2);
+    let with_delta = |d: f64| HarthongCoefficients {
+        delta1: paper.delta1 * d,
+        ..paper
+    };
+    vec![
+        paper,
+        HarthongCoefficients::paper(0.0),
+        HarthongCoefficients::paper(1.0),
+        with_delta(0.5),
+        with_delta(2.0),
+    ]
+}
+
+/// The result of one start.
+struct Optimum {
+    q: DVector<f64>,
+    cost: f64,
+    iterations: u64,
+    residual_evaluations: u64,
+    jacobian_evaluations: u64,
+    termination: String,
+}
+
+/// Step 4.
+fn multi_start(
+    problem: &FitProblem,
+    seeds: &[HarthongCoefficients],
+    settings: &FitSettings,
+) -> Result<(Optimum, Vec<StartReport>), FitError> {
+    let mut best: Option<Optimum> = None;
+    let mut reports = Vec::new();
+    for seed in seeds {
+        let solver_err = |e: argmin::core::Error| FitError::Solver {
+            seed: *seed,
+            message: e.to_string(),
+        };
+        let q0 = problem.param.q(&seed.to_array());
+        let (q_nm, nm_cost, nm_iters) =
+            nelder_mead(problem, q0, settings.nelder_mead_iters).map_err(solver_err)?;
+        let opt = levenberg_marquardt(problem, q_nm, settings.max_iters).map_err(solver_err)?;
+        reports.push(StartReport {
+            seed: *seed,
+            nelder_mead_cost: nm_cost,
+            nelder_mead_iterations: nm_iters,
+            cost: opt.cost,
+            iterations: opt.iterations,
+            termination: opt.termination.clone(),
+        });
+        if best.as_ref().is_none_or(|b| opt.cost < b.cost) {
+            best = Some(opt);
+        }
+    }
+    let best = best.ok_or(FitError::NoCurves)?;
+    Ok((best, reports))
+}
+
+/// Nelder–Mead from `q0`, simplex steps of 10 % (at least 0.1) per coordinate.
+fn nelder_mead(
+    problem: &FitProblem,
+    q0: DVector<f64>,
+    max_iters: u64,
+) -> Result<(DVector<f64>, f64, u64), argmin::core::Error> {
+    if max_iters == 0 {
+        let cost = argmin::core::CostFunction::cost(problem, &q0)?;
+        return Ok((q0, cost, 0));
+    }
+    let mut simplex = vec![q0.clone()];
+    for k in 0..q0.len() {
+        let mut v = q0.clone();
+        v[k] += 0.1 * q0[k].abs().max(1.0);
+        simplex.push(v);
+    }
+    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-14)?;
+    let result = Executor::new(problem.clone(), solver)
+        .configure(|s| s.max_iters(max_iters))
+        .run()?;
+    let state = result.state();
+    let q = state.get_best_param().cloned().unwrap_or(q0);
+    Ok((q, state.get_best_cost(), state.get_iter()))
+}
+
+/// Levenberg–Marquardt from `q0`.
+fn levenberg_marquardt(
+    problem: &FitProblem,
+    q0: DVector<f64>,
+    max_iters: u64,
+) -> Result<Optimum, argmin::core::Error> {
+    let result = Executor::new(problem.clone(), LevenbergMarquardt::new())
+        .configure(|s| s.param(q0).max_iters(max_iters))
+        .run()?;
+    let state = result.state();
+    let counts = state.get_func_counts();
+    let count = |k: &str| counts.get(k).copied().unwrap_or(0);
+    Ok(Optimum {
+        q: state
+            .get_best_param()
+            .cloned()
+            .ok_or_else(|| argmin::core::Error::msg("no parameter after the solve"))?,
+        cost: state.get_best_cost(),
+        iterations: state.get_iter(),
+        residual_evaluations: count("operator_count"),
+        jacobian_evaluations: count("jacobian_count"),
+        termination: state
+            .get_termination_reason()
+            .map_or("not terminated".to_string(), |r| r.text().to_string()),
+    })
+}
+
+/// Step 5's numbers.
+struct Statistics {
+    std_errors: [Option<f64>; 5],
+    correlation: [[Option<f64>; 5]; 5],
+    condition_number: Option<f64>,
+    residual_variance: f64,
+}
+
+/// Step 5.
+fn statistics(problem: &FitProblem, theta: &[f64; 5], warnings: &mut Vec<String>) -> Statistics {
+    let jac = problem.jacobian_at(theta);
+    let r = problem.residuals(theta);
+    let (m, n) = jac.shape();
+    let residual_variance = r.norm_squared() / (m - n) as f64;
+    let mut out = Statistics {
+        std_errors: [None; 5],
+        correlation: [[None; 5]; 5],
+        condition_number: condition_number(&jac),
+        residual_variance,
+    };
+    let Some(inv) = (jac.transpose() * &jac).cholesky().map(|c| c.inverse()) else {
+        warnings.push(
+            "J^T J is singular at the optimum: the coefficients are not separately \
+             identifiable from these curves; no standard errors"
+                .into(),
+        );
+        return out;
+    };
+    let d = problem.param.dtheta_dq(theta);
+    let free = &problem.param.free;
+    let cov = |a: usize, b: usize| residual_variance * d[a] * d[b] * inv[(a, b)];
+    for (a, &i) in free.iter().enumerate() {
+        out.std_errors[i] = Some(cov(a, a).sqrt());
+        for (b, &j) in free.iter().enumerate() {
+            out.correlation[i][j] = Some(cov(a, b) / (cov(a, a) * cov(b, b)).sqrt());
+        }
+    }
+    warn_on_coupling(&out.correlation, warnings);
+    out
+}
+
+/// Condition number of the correlation-scaled JᵀJ (column-normalised J).
+fn condition_number(jac: &DMatrix<f64>) -> Option<f64> {
+    let mut scaled = jac.clone();
+    for mut col in scaled.column_iter_mut() {
+        let norm = col.norm();
+        if norm == 0.0 {
+            return None;
+        }
+        col /= norm;
+    }
+    let sv = scaled.singular_values();
+    let (max, min) = (sv.max(), sv.min());
+    (min > 0.0).then(|| (max / min).powi(2))
+}
+
+/// Warn about every pair with |correlation| > 0.95.
+fn warn_on_coupling(corr: &[[Option<f64>; 5]; 5], warnings: &mut Vec<String>) {
+    let names = HarthongCoefficients::NAMES;
+    for i in 0..5 {
+        for j in i + 1..5 {
+            if let Some(c) = corr[i][j].filter(|c| c.abs() > 0.95) {
+                warnings.push(format!(
+                    "{} and {} are strongly coupled (correlation {c:.4}): their individual \
+                     values are poorly determined, their combination well",
+                    names[i], names[j]
+                ));
+            }
+        }
+    }
+}
+
+/// Step 6.
+fn case_stats(c: &CaseData, left_out: usize, theta: &[f64; 5]) -> CaseStats {
+    let errors = c.relative_errors(theta);
+    let n = errors.len().max(1) as f64;
+    let (imax, max_rel) = errors
+        .iter()
+        .enumerate()
+        .fold((0, 0.0_f64), |(bi, bv), (i, e)| {
+            if e.abs() > bv {
+                (i, e.abs())
+            } else {
+                (bi, bv)
+            }
+        });
+    CaseStats {
+        case: c.case,
+        file: c.file.clone(),
+        points: errors.len(),
+        left_out,
+        x_max: c.x.last().copied().unwrap_or(0.0),
+        rms_rel: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+        max_rel,
+        max_rel_line: c.lines.get(imax).copied().unwrap_or(0),
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::curves::{FePoint, RunMeta};
+    use densify_law::{integrate_path, Harthong, StiffnessCap};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A θ away from Eq. 11 (and from every default seed).
+    pub(crate) fn truth() -> HarthongCoefficients {
+        HarthongCoefficients {
+            alpha1: 0.9,
+            beta1: 2.2,
+            gamma1: 5.5,
+            delta1: 6.5,
+            alpha2: 11.0,
+        }
+    }
+
+    /// FE-like curves of `case` from the law itself (direct integration of
+    /// Eq. 10 by the law crate), 40 points up to ρ = 0.98 (h/R = 0.6 for
+    /// simple), times (1 + u) with u uniform in ±`noise`.
+    pub(crate) fn synthetic(
+        theta: HarthongCoefficients,
+        case: Case,
+        n2: f64,
+        noise: f64,
+        seed: u64,
+    ) -> FeCurve {
+        let path = case.path();
+        let x_max = path.x_at_rho(0.98).unwrap_or(0.6);
+        let xs: Vec<f64> = (1..=40).map(|i| x_max * i as f64 / 40.0).collect();
+        let law = Harthong::new(theta, StiffnessCap::None);
+        let curve = integrate_path(&law, path, &xs, 0.999).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let points = curve
+            .points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| FePoint {
+                line: i + 2,
+                x: p.x,
+                rho: p.rho,
+                force: p.force * (1.0 + noise * rng.gen_range(-1.0..=1.0)),
+            })
+            .collect();
+        FeCurve {
+            file: format!("synthetic/{case}/curve.csv").into(),
+            case,
+            meta: RunMeta {
+                cell: path.name().into(),
+                material: Some("synthetic".into()),
+                k2: 20.5,
+                n2,
+                radius: 5.0,
+                mesh: None,
+                stop_reason: None,
+            },
+            points,
+        }
+    }
+
+    pub(crate) fn all_cases(theta: HarthongCoefficients, noise: f64) -> Vec<FeCurve> {
+        Case::ALL
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| synthetic(theta, c, 0.24, noise, 7 + i as u64))
+            .collect()
+    }
+
+    fn rel_err(a: &HarthongCoefficients, b: &HarthongCoefficients) -> [f64; 5] {
+        let (a, b) = (a.to_array(), b.to_array());
+        std::array::from_fn(|i| (a[i] - b[i]).abs() / b[i].abs())
+    }
+
+    fn sci(v: &[f64]) -> String {
+        v.iter()
+            .map(|e| format!("{e:.1e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// LM alone (no Nelder–Mead), from Eq. 11 at n2 = 0.24 (10–25 % away) and
+    /// from a start 2–3× away: exact recovery.
+    #[test]
+    fn recovers_exact_coefficients_from_a_distant_start() {
+        let far = HarthongCoefficients {
+            alpha1: 0.3,
+            beta1: 1.0,
+            gamma1: 15.0,
+            delta1: 16.0,
+            alpha2: 30.0,
+        };
+        for start in [HarthongCoefficients::paper(0.24), far] {
+            let settings = FitSettings {
+                nelder_mead_iters: 0,
+                starts: vec![start],
+                ..FitSettings::default()
+            };
+            let fit = calibrate(&all_cases(truth(), 0.0), &settings).unwrap();
+            let err = rel_err(&fit.coefficients, &truth());
+            eprintln!(
+                "exact from {start:?}: rel errors [{}], {} LM iterations",
+                sci(&err),
+                fit.iterations
+            );
+            assert!(
+                err.iter().all(|e| *e < 1e-6),
+                "{err:?} after {} its",
+                fit.iterations
+            );
+            assert!(fit.iterations < 100, "{} iterations", fit.iterations);
+            assert!(fit.cases.iter().all(|c| c.max_rel < 1e-6));
+            assert_eq!(fit.termination, "Solver converged");
+        }
+    }
+
+    /// 1 % noise: every coefficient within 3 standard errors and 10 %.
+    #[test]
+    fn recovers_noisy_coefficients_within_their_standard_errors() {
+        let fit = calibrate(&all_cases(truth(), 0.01), &FitSettings::default()).unwrap();
+        let (got, want) = (fit.coefficients.to_array(), truth().to_array());
+        eprintln!(
+            "1 % noise: rel errors [{}], se {:.3?}, gamma1-delta1 {:?}, {} LM its, cases {:?}",
+            sci(&rel_err(&fit.coefficients, &truth())),
+            fit.std_errors,
+            fit.gamma1_delta1_correlation(),
+            fit.iterations,
+            fit.cases
+                .iter()
+                .map(|c| (c.rms_rel, c.max_rel))
+                .collect::<Vec<_>>()
+        );
+        for i in 0..5 {
+            let se = fit.std_errors[i].unwrap();
+            let err = (got[i] - want[i]).abs();
+            assert!(
+                err < 3.0 * se + 1e-12,
+                "{}: {err} vs se {se}",
+                HarthongCoefficients::NAMES[i]
+            );
+            assert!(
+                err < 0.1 * want[i].abs(),
+                "{}: {err}",
+                HarthongCoefficients::NAMES[i]
+            );
+        }
+        for c in &fit.cases {
+            assert!(c.rms_rel < 0.01 && c.max_rel < 0.02, "{c:?}");
+        }
+        let rho = fit.gamma1_delta1_correlation().unwrap();
+        assert!(rho.abs() > 0.5, "gamma1-delta1 correlation {rho}");
+    }
+
+    #[test]
+    fn same_input_gives_the_same_bits() {
+        let curves = all_cases(truth(), 0.01);
+        let a = calibrate(&curves, &FitSettings::default()).unwrap();
+        let b = calibrate(&curves, &FitSettings::default()).unwrap();
+        let bits = |c: &Calibration| c.coefficients.to_array().map(f64::to_bits);
+        assert_eq!(bits(&a), bits(&b));
+        assert_eq!(a.cost.to_bits(), b.cost.to_bits());
+    }
+
+    #[test]
+    fn simple_alone_holds_alpha2_and_says_why() {
+        let curves = vec![synthetic(truth(), Case::Simple, 0.24, 0.0, 1)];
+        let fit = calibrate(&curves, &FitSettings::default()).unwrap();
+        assert_eq!(fit.free, [true, true, true, true, false]);
+        assert_eq!(fit.std_errors[4], None);
+        assert_eq!(
+            fit.coefficients.alpha2,
+            HarthongCoefficients::paper(0.24).alpha2
+        );
+        assert!(fit
+            .warnings
+            .iter()
+            .any(|w| w.contains("alpha2 cannot be identified")));
+        let err = rel_err(&fit.coefficients, &truth());
+        assert!(err[..4].iter().all(|e| *e < 1e-6), "{err:?}");
+    }
+
+    #[test]
+    fn too_few_points_and_duplicates_are_errors() {
+        let mut c = synthetic(truth(), Case::Die, 0.24, 0.0, 1);
+        c.points.truncate(5);
+        let e = calibrate(&[c], &FitSettings::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("5 usable points for 5 free coefficients"), "{e}");
+
+        let d = synthetic(truth(), Case::Die, 0.24, 0.0, 1);
+        let e = calibrate(&[d.clone(), d], &FitSettings::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("two curves for case `die`"), "{e}");
+        let e = calibrate(&[], &FitSettings::default()).unwrap_err();
+        assert!(matches!(e, FitError::NoCurves));
+    }
+
+    #[test]
+    fn one_case_only_is_flagged() {
+        let curves = vec![synthetic(truth(), Case::Hydro, 0.24, 0.0, 1)];
+        let fit = calibrate(&curves, &FitSettings::default()).unwrap();
+        assert!(
+            fit.warnings
+                .iter()
+                .any(|w| w.contains("only one case (hydro)")),
+            "{:?}",
+            fit.warnings
+        );
+    }
+}
