@@ -19,6 +19,7 @@
 //! [`output`] (files).
 
 pub mod return_map;
+pub mod tet10;
 
 #[cfg(test)]
 pub(crate) mod testing {
