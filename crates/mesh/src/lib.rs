@@ -9,8 +9,12 @@
 //! TRI6: corners `0..3`, then `3:(0,1) 4:(1,2) 5:(2,0)` (gmsh, VTK and ABAQUS agree).
 
 pub mod element;
+pub mod gmsh;
 mod mesh;
+pub mod models;
 pub mod msh;
+pub mod quality;
 
 pub use mesh::{GroupDim, Mesh, MeshError, PhysicalGroup};
+pub use models::{Level, Model};
 pub use msh::{read_msh, MshError};

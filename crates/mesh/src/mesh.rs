@@ -72,6 +72,22 @@ impl Mesh {
         Ok(g.elements.iter().map(|&i| self.tris[i]).collect())
     }
 
+    /// Multiply every coordinate by `factor` (a mesh for another radius).
+    pub fn scale(&mut self, factor: f64) {
+        self.nodes.iter_mut().flatten().for_each(|x| *x *= factor);
+    }
+
+    /// `(min, max)` corners of the axis-aligned box around the nodes.
+    pub fn bounding_box(&self) -> Option<([f64; 3], [f64; 3])> {
+        let first = *self.nodes.first()?;
+        Some(self.nodes.iter().fold((first, first), |(lo, hi), p| {
+            (
+                std::array::from_fn(|i| lo[i].min(p[i])),
+                std::array::from_fn(|i| hi[i].max(p[i])),
+            )
+        }))
+    }
+
     /// Sorted, deduplicated node indices of the surface group `name`.
     pub fn surface_nodes(&self, name: &str) -> Result<Vec<usize>, MeshError> {
         let mut n: Vec<usize> = self
@@ -121,6 +137,15 @@ mod tests {
             one_tet_with_face().surface_nodes("bottom").unwrap(),
             vec![0, 1, 2, 4, 5, 6]
         );
+    }
+
+    #[test]
+    fn scaling_scales_the_bounding_box() {
+        let mut m = one_tet_with_face();
+        m.nodes[3] = [1.0, -2.0, 0.5];
+        m.scale(2.0);
+        assert_eq!(m.bounding_box(), Some(([0.0, -4.0, 0.0], [2.0, 0.0, 1.0])));
+        assert_eq!(Mesh::default().bounding_box(), None);
     }
 
     #[test]
