@@ -144,9 +144,9 @@ impl Tet10 {
                 }
             };
             // ∂N/∂X_J = Σ_j ∂N/∂ξ_j (J⁻¹)_jJ
-            for a in 0..10 {
-                for jj in 0..3 {
-                    points[p].grad[a][jj] = (0..3).map(|j| dn[a][j] * inv[(j, jj)]).sum();
+            for (grad, dna) in points[p].grad.iter_mut().zip(&dn) {
+                for (jj, g) in grad.iter_mut().enumerate() {
+                    *g = (0..3).map(|j| dna[j] * inv[(j, jj)]).sum();
                 }
             }
             points[p].weight = GAUSS_WEIGHT * det_j;

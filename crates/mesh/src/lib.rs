@@ -13,6 +13,7 @@ pub mod gmsh;
 mod mesh;
 pub mod models;
 pub mod msh;
+pub mod structured;
 pub mod quality;
 
 pub use mesh::{GroupDim, Mesh, MeshError, PhysicalGroup};
