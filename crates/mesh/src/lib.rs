@@ -13,8 +13,8 @@ pub mod gmsh;
 mod mesh;
 pub mod models;
 pub mod msh;
-pub mod structured;
 pub mod quality;
+pub mod structured;
 
 pub use mesh::{GroupDim, Mesh, MeshError, PhysicalGroup};
 pub use models::{Level, Model};
