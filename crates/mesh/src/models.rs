@@ -1,10 +1,11 @@
 //! The unit-cell geometries of `fem_models/`: templates, refinement levels,
 //! the committed meshes and their manifest, and exact reference values.
 //!
-//! The templates size elements in proportion to `R`, so the mesh for radius
-//! `R` is the committed `R = 5 mm` mesh scaled by `R / 5`: [`load`] uses the
-//! committed files for any radius and needs gmsh only for the coarse level
-//! or explicit element sizes.
+//! The templates size elements in proportion to `R`, so the committed
+//! `R = 5 mm` mesh scaled by `R / 5` is a mesh of the same density for radius
+//! `R` (gmsh itself, run at another `R`, may differ by a few elements through
+//! its absolute tolerances): [`load`] uses the committed files for any radius
+//! and needs gmsh only for the coarse level or explicit element sizes.
 
 use crate::gmsh::{GenerateOptions, Gmsh, GmshError, GmshRun};
 use crate::{read_msh, Mesh, MshError};
