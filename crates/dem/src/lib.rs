@@ -1,1 +1,27 @@
-//! densify-dem (see its issue).
+//! # densify-dem
+//!
+//! Discrete elements for the high-density compaction of Harthong et al. (2009),
+//! §§ 3.2–5: frictionless spheres whose contact stiffness depends on the local
+//! relative density (Eq. 10), computed from radical Voronoi cells (Fig. 4a).
+//!
+//! | module | concern |
+//! |---|---|
+//! | [`vec3`] | the 3-vector |
+//! | [`boundary`] | walls or periodic cell; strain-controlled load steps |
+//! | [`packing`] | spheres, SC/BCC/FCC lattices, random sequential addition |
+//! | [`cell_list`] | neighbour search through periodic images |
+//! | [`voronoi`] | radical cells by half-space clipping; ρ_i |
+//!
+//! Conventions (design notes §2): units mm, N, MPa; approach `h = r_i + r_j − d`;
+//! sphere–wall indentation δ gives `h = 2δ` with `ρ_ij = ρ_i` (mirror image).
+
+pub mod boundary;
+pub mod cell_list;
+pub mod packing;
+pub mod vec3;
+pub mod voronoi;
+
+pub use boundary::{BoundaryKind, Domain, LoadMode};
+pub use packing::{lattice, random_sequential, Lattice, Packing, PackingError};
+pub use vec3::Vec3;
+pub use voronoi::{cell_volumes, Polyhedron, Spheres, Tessellation, VoronoiError};

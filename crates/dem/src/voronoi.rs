@@ -1,0 +1,490 @@
+//! Radical (power) Voronoi cells of spheres, clipped by the walls or built
+//! through periodic images, and the per-sphere relative density ρ_i = V_i / V_cell
+//! of the paper's §3.2 (Fig. 4a).
+//!
+//! The radical cell of sphere i (centre c_i, radius r_i) is the set of points
+//! whose power distance `|x − c_i|² − r_i²` is smallest for i. Against one
+//! neighbour j at branch vector `d = c_j − c_i` it is the half-space
+//!
+//! ```text
+//! y · n ≤ t,   y = x − c_i,   n = d/|d|,   t = (|d|² + r_i² − r_j²) / (2|d|),
+//! ```
+//!
+//! the radical plane, which for equal spheres is the bisector, and for two
+//! overlapping spheres passes through their circle of intersection: the
+//! "contact plane" of the paper. The cells of all spheres tile the domain
+//! exactly, whatever the radii and overlaps.
+//!
+//! # Algorithm (per sphere)
+//! 1. Start from a convex polyhedron known to contain the cell: the wall box,
+//!    or in a periodic cell the cuboid `c_i ± L/2`, which the sphere's own
+//!    images `c_i ± L_a e_a` cut exactly.
+//! 2. Collect the neighbours (and images) within the range `r_v` and sort them
+//!    by distance (ties by index and shift, so the result is deterministic).
+//! 3. Clip the polyhedron by each radical half-space in turn (below). Stop as
+//!    soon as the next neighbour cannot cut: with `R_v` the largest vertex
+//!    distance from c_i, a neighbour at distance D has
+//!    `t ≥ t_min(D) = (D² + r_i² − r_max²)/(2D)`, increasing in D, so once
+//!    `t_min(D) ≥ R_v` no farther sphere reaches the cell.
+//! 4. If the candidates run out first and `t_min(r_v) < R_v`, a sphere beyond
+//!    the range could still cut the cell: report [`VoronoiError::Unresolved`]
+//!    naming the sphere, rather than returning a truncated cell.
+//! 5. The volume is exact: `V = Σ_faces Σ_fan (1/6) v0 · (v_k × v_{k+1})`, faces
+//!    counter-clockwise seen from outside.
+//!
+//! # Clipping a polyhedron by a half-space
+//! The polyhedron is a list of faces, each a counter-clockwise polygon.
+//! Vertices with signed distance `s = y·n − t ≤ ε` are inside (ε = 1e-12 of the
+//! cell size, so a plane through an existing face or vertex changes nothing).
+//! Each face is clipped by Sutherland–Hodgman; the crossing points are
+//! collected, merged when closer than 1e-10 of the cell size (each is found by
+//! both faces sharing the edge), ordered by angle about their centroid in the
+//! plane and closed into the new face with outward normal `n`.
+
+use crate::cell_list::CellList;
+use crate::{Domain, Vec3};
+use rayon::prelude::*;
+
+/// A convex polyhedron as a list of counter-clockwise (seen from outside) faces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polyhedron {
+    pub faces: Vec<Vec<Vec3>>,
+}
+
+/// Errors of the radical tessellation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VoronoiError {
+    #[error(
+        "radical cell of sphere {sphere} is not closed by its neighbours within range \
+         {range:.4} mm (a vertex lies {vertex:.4} mm from the centre): increase the range"
+    )]
+    Unresolved {
+        sphere: usize,
+        range: f64,
+        vertex: f64,
+    },
+}
+
+impl Polyhedron {
+    /// The axis-aligned box `[lo, hi]`.
+    pub fn cuboid(lo: Vec3, hi: Vec3) -> Self {
+        let v = |x: usize, y: usize, z: usize| {
+            Vec3::new([lo[0], hi[0]][x], [lo[1], hi[1]][y], [lo[2], hi[2]][z])
+        };
+        Polyhedron {
+            faces: vec![
+                vec![v(0, 0, 0), v(0, 0, 1), v(0, 1, 1), v(0, 1, 0)], // −x
+                vec![v(1, 0, 0), v(1, 1, 0), v(1, 1, 1), v(1, 0, 1)], // +x
+                vec![v(0, 0, 0), v(1, 0, 0), v(1, 0, 1), v(0, 0, 1)], // −y
+                vec![v(0, 1, 0), v(0, 1, 1), v(1, 1, 1), v(1, 1, 0)], // +y
+                vec![v(0, 0, 0), v(0, 1, 0), v(1, 1, 0), v(1, 0, 0)], // −z
+                vec![v(0, 0, 1), v(1, 0, 1), v(1, 1, 1), v(0, 1, 1)], // +z
+            ],
+        }
+    }
+
+    /// Exact volume (step 5).
+    pub fn volume(&self) -> f64 {
+        self.faces
+            .iter()
+            .map(|f| {
+                (1..f.len() - 1)
+                    .map(|k| f[0].dot(f[k].cross(f[k + 1])))
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            / 6.0
+    }
+
+    /// Largest distance of a vertex from the origin.
+    pub fn max_vertex_distance(&self) -> f64 {
+        self.faces
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, v| m.max(v.norm2()))
+            .sqrt()
+    }
+
+    /// Number of distinct vertices (within `tol`), for shape checks.
+    pub fn vertex_count(&self, tol: f64) -> usize {
+        let mut unique: Vec<Vec3> = vec![];
+        for &v in self.faces.iter().flatten() {
+            if !unique.iter().any(|&u| (u - v).norm2() <= tol * tol) {
+                unique.push(v);
+            }
+        }
+        unique.len()
+    }
+
+    /// Keep the half-space `y · n ≤ t` (`n` a unit vector), with `scale` the
+    /// size of the polyhedron for the tolerances. Returns whether it changed.
+    pub fn clip(&mut self, n: Vec3, t: f64, scale: f64) -> bool {
+        let eps = 1e-12 * scale;
+        let outside = |v: &Vec3| v.dot(n) - t > eps;
+        if !self.faces.iter().flatten().any(outside) {
+            return false;
+        }
+        let merge2 = (1e-10 * scale).powi(2);
+        let mut cap: Vec<Vec3> = Vec::new();
+        let mut faces = Vec::with_capacity(self.faces.len() + 1);
+        for face in self.faces.drain(..) {
+            let clipped = clip_polygon(&face, n, t, eps, merge2, &mut cap);
+            if clipped.len() >= 3 {
+                faces.push(clipped);
+            }
+        }
+        let cap = order_cap(cap, n, merge2);
+        if cap.len() >= 3 {
+            faces.push(cap);
+        }
+        self.faces = faces;
+        true
+    }
+}
+
+/// Sutherland–Hodgman clip of one face; crossing points also go to `cap`.
+fn clip_polygon(
+    face: &[Vec3],
+    n: Vec3,
+    t: f64,
+    eps: f64,
+    merge2: f64,
+    cap: &mut Vec<Vec3>,
+) -> Vec<Vec3> {
+    let s: Vec<f64> = face.iter().map(|v| v.dot(n) - t).collect();
+    if s.iter().all(|&x| x <= eps) {
+        return face.to_vec();
+    }
+    let mut out: Vec<Vec3> = Vec::with_capacity(face.len() + 1);
+    let push = |out: &mut Vec<Vec3>, p: Vec3| {
+        if out.last().is_none_or(|&q| (q - p).norm2() > merge2) {
+            out.push(p);
+        }
+    };
+    for k in 0..face.len() {
+        let (a, b) = (face[k], face[(k + 1) % face.len()]);
+        let (sa, sb) = (s[k], s[(k + 1) % face.len()]);
+        if sa <= eps {
+            push(&mut out, a);
+        }
+        if (sa <= eps) != (sb <= eps) {
+            let p = a + (b - a) * (sa / (sa - sb));
+            push(&mut out, p);
+            cap.push(p);
+        }
+    }
+    if out.len() > 1 && (out[0] - out[out.len() - 1]).norm2() <= merge2 {
+        out.pop();
+    }
+    out
+}
+
+/// Merge the crossing points and order them counter-clockwise about `n`.
+fn order_cap(points: Vec<Vec3>, n: Vec3, merge2: f64) -> Vec<Vec3> {
+    let mut unique: Vec<Vec3> = Vec::with_capacity(points.len() / 2 + 1);
+    for p in points {
+        if !unique.iter().any(|&q| (q - p).norm2() <= merge2) {
+            unique.push(p);
+        }
+    }
+    if unique.len() < 3 {
+        return unique;
+    }
+    let centroid = unique.iter().fold(Vec3::ZERO, |s, &p| s + p) * (1.0 / unique.len() as f64);
+    let helper = if n[0].abs() < 0.9 {
+        Vec3::axis(0, 1.0)
+    } else {
+        Vec3::axis(1, 1.0)
+    };
+    let u = {
+        let u = helper - n * helper.dot(n);
+        u * (1.0 / u.norm())
+    };
+    let w = n.cross(u);
+    let mut keyed: Vec<(f64, Vec3)> = unique
+        .into_iter()
+        .map(|p| {
+            let d = p - centroid;
+            (d.dot(w).atan2(d.dot(u)), p)
+        })
+        .collect();
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
+    keyed.into_iter().map(|(_, p)| p).collect()
+}
+
+/// Spheres to tessellate: centres, radii and the domain.
+#[derive(Debug, Clone, Copy)]
+pub struct Spheres<'a> {
+    pub positions: &'a [Vec3],
+    pub radii: &'a [f64],
+    pub domain: &'a Domain,
+}
+
+/// The default neighbour range: 2.5 mean spacings plus the largest diameter.
+pub fn default_range(s: Spheres) -> f64 {
+    let spacing = (s.domain.volume() / s.positions.len().max(1) as f64).cbrt();
+    2.5 * spacing + 2.0 * s.radii.iter().fold(0.0f64, |m, &r| m.max(r))
+}
+
+/// A tessellation context: the cell list built once for all cells.
+pub struct Tessellation<'a> {
+    spheres: Spheres<'a>,
+    range: f64,
+    r_max: f64,
+    list: CellList,
+}
+
+impl<'a> Tessellation<'a> {
+    /// Prepare the cells of `spheres` with neighbour range `range`.
+    pub fn new(spheres: Spheres<'a>, range: f64) -> Self {
+        let r_max = spheres.radii.iter().fold(0.0f64, |m, &r| m.max(r));
+        let list = CellList::new(spheres.positions, spheres.domain, range);
+        Tessellation {
+            spheres,
+            range,
+            r_max,
+            list,
+        }
+    }
+
+    /// `t_min(D)` of step 3 for sphere radius `ri`.
+    fn t_min(&self, dist: f64, ri: f64) -> f64 {
+        (dist * dist + ri * ri - self.r_max * self.r_max) / (2.0 * dist)
+    }
+
+    /// The radical cell of sphere `i`, relative to its centre (steps 1–4).
+    pub fn cell(&self, i: usize) -> Result<Polyhedron, VoronoiError> {
+        let Spheres {
+            positions,
+            radii,
+            domain,
+        } = self.spheres;
+        let (p, ri) = (positions[i], radii[i]);
+        let mut poly = if domain.is_periodic() {
+            let half = domain.lengths() * 0.5;
+            Polyhedron::cuboid(-half, half)
+        } else {
+            Polyhedron::cuboid(domain.lo - p, domain.hi - p)
+        };
+        let scale = domain.lengths().max_abs();
+        let mut near: Vec<(f64, usize, [i32; 3], Vec3)> = Vec::new();
+        self.list
+            .for_each_within(positions, p, self.range, |j, d, s| {
+                if !(j == i && s == [0, 0, 0]) {
+                    near.push((d.norm2(), j, s, d));
+                }
+            });
+        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut reach = poly.max_vertex_distance();
+        for &(d2, j, _, d) in &near {
+            let dist = d2.sqrt();
+            if self.t_min(dist, ri) >= reach {
+                return Ok(poly);
+            }
+            let t = (d2 + ri * ri - radii[j] * radii[j]) / (2.0 * dist);
+            if poly.clip(d * (1.0 / dist), t, scale) {
+                reach = poly.max_vertex_distance();
+            }
+        }
+        if self.t_min(self.range, ri) < reach {
+            return Err(VoronoiError::Unresolved {
+                sphere: i,
+                range: self.range,
+                vertex: reach,
+            });
+        }
+        Ok(poly)
+    }
+
+    /// Volumes of all cells, computed in parallel into an index-ordered Vec.
+    pub fn volumes(&self) -> Result<Vec<f64>, VoronoiError> {
+        (0..self.spheres.positions.len())
+            .into_par_iter()
+            .map(|i| self.cell(i).map(|c| c.volume()))
+            .collect()
+    }
+}
+
+/// Volumes of the radical cells of all spheres, with the default range.
+pub fn cell_volumes(spheres: Spheres) -> Result<Vec<f64>, VoronoiError> {
+    Tessellation::new(spheres, default_range(spheres)).volumes()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::packing::{lattice, random_sequential, Lattice};
+    use crate::BoundaryKind;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn spheres(p: &crate::Packing) -> Spheres<'_> {
+        Spheres {
+            positions: &p.positions,
+            radii: &p.radii,
+            domain: &p.domain,
+        }
+    }
+
+    #[test]
+    fn cube_volume_and_clipping_by_a_diagonal_plane() {
+        let mut c = Polyhedron::cuboid(Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0));
+        assert!((c.volume() - 6.0).abs() < 1e-14);
+        // Cut off the corner x + y + z > 1 ... keep x + y + z ≤ 5: removes the
+        // tetrahedron at (1,2,3) with legs 1 → volume 1/6.
+        let n = Vec3::new(1.0, 1.0, 1.0) * (1.0 / 3f64.sqrt());
+        assert!(c.clip(n, 5.0 / 3f64.sqrt(), 3.0));
+        assert!(
+            (c.volume() - (6.0 - 1.0 / 6.0)).abs() < 1e-13,
+            "{}",
+            c.volume()
+        );
+        assert_eq!(c.faces.len(), 7);
+        // A plane through an existing face changes nothing.
+        assert!(!c.clip(Vec3::axis(0, 1.0), 1.0, 3.0));
+    }
+
+    #[test]
+    fn clipping_through_vertices_keeps_the_cell_valid() {
+        // Cut the unit cube along the diagonal plane x = y through two edges.
+        let mut c = Polyhedron::cuboid(Vec3::ZERO, Vec3::new(1.0, 1.0, 1.0));
+        let n = Vec3::new(1.0, -1.0, 0.0) * (1.0 / 2f64.sqrt());
+        assert!(c.clip(n, 0.0, 1.0));
+        assert!((c.volume() - 0.5).abs() < 1e-14);
+        assert_eq!(c.faces.len(), 5);
+        assert_eq!(c.vertex_count(1e-9), 6);
+    }
+
+    fn lattice_cell(kind: Lattice) -> (Polyhedron, f64, usize) {
+        let p = lattice(kind, 1.0, [1, 1, 1], BoundaryKind::Periodic).unwrap();
+        let t = Tessellation::new(spheres(&p), default_range(spheres(&p)));
+        let a = p.domain.lengths()[0];
+        let cells: Vec<Polyhedron> = (0..p.positions.len()).map(|i| t.cell(i).unwrap()).collect();
+        for c in &cells[1..] {
+            assert!((c.volume() - cells[0].volume()).abs() < 1e-12 * a.powi(3));
+        }
+        (cells[0].clone(), a, p.positions.len())
+    }
+
+    #[test]
+    fn sc_cell_is_the_cube() {
+        let (c, a, n) = lattice_cell(Lattice::Sc);
+        assert_eq!(n, 1);
+        assert!((c.volume() - a.powi(3)).abs() < 1e-12 * a.powi(3));
+        assert_eq!((c.faces.len(), c.vertex_count(1e-9)), (6, 8));
+    }
+
+    #[test]
+    fn bcc_cell_is_the_truncated_octahedron() {
+        let (c, a, n) = lattice_cell(Lattice::Bcc);
+        assert_eq!(n, 2);
+        assert!((c.volume() - a.powi(3) / 2.0).abs() < 1e-12 * a.powi(3));
+        // 8 hexagons + 6 squares, 24 vertices.
+        assert_eq!((c.faces.len(), c.vertex_count(1e-9)), (14, 24));
+        let hexagons = c.faces.iter().filter(|f| f.len() == 6).count();
+        assert_eq!(hexagons, 8);
+    }
+
+    #[test]
+    fn fcc_cell_is_the_rhombic_dodecahedron() {
+        let (c, a, n) = lattice_cell(Lattice::Fcc);
+        assert_eq!(n, 4);
+        assert!((c.volume() - a.powi(3) / 4.0).abs() < 1e-12 * a.powi(3));
+        assert_eq!((c.faces.len(), c.vertex_count(1e-9)), (12, 14));
+        assert!(c.faces.iter().all(|f| f.len() == 4));
+    }
+
+    fn tiling_error(boundary: BoundaryKind, spread: f64, seed: u64) -> f64 {
+        let p = random_sequential(200, 1.0, spread, 0.25, boundary, seed).unwrap();
+        let v: f64 = cell_volumes(spheres(&p)).unwrap().iter().sum();
+        (v - p.domain.volume()).abs() / p.domain.volume()
+    }
+
+    #[test]
+    fn cells_tile_a_box_with_walls() {
+        for seed in 0..3 {
+            let e = tiling_error(BoundaryKind::Walls, 0.0, seed);
+            assert!(e < 1e-9, "seed {seed}: {e:e}");
+        }
+    }
+
+    #[test]
+    fn polydisperse_cells_tile_a_periodic_cell() {
+        for seed in 0..3 {
+            let e = tiling_error(BoundaryKind::Periodic, 0.5, seed);
+            assert!(e < 1e-9, "seed {seed}: {e:e}");
+        }
+    }
+
+    #[test]
+    fn overlapping_spheres_still_tile() {
+        let mut p = random_sequential(100, 1.0, 0.4, 0.2, BoundaryKind::Walls, 9).unwrap();
+        for r in &mut p.radii {
+            *r *= 1.3;
+        }
+        let v: f64 = cell_volumes(spheres(&p)).unwrap().iter().sum();
+        assert!((v - p.domain.volume()).abs() < 1e-9 * p.domain.volume());
+    }
+
+    /// Independent check: Monte Carlo assignment of random points to the
+    /// sphere of least power distance (brute force over spheres and images).
+    /// With M samples the volume fraction f has standard error √(f(1−f)/M);
+    /// every cell must agree within 5 standard errors.
+    #[test]
+    fn polydisperse_cells_match_monte_carlo() {
+        for boundary in [BoundaryKind::Walls, BoundaryKind::Periodic] {
+            let p = random_sequential(12, 1.0, 0.6, 0.15, boundary, 3).unwrap();
+            let volumes = cell_volumes(spheres(&p)).unwrap();
+            let counts = monte_carlo_counts(&p, 200_000, 11);
+            let (v_box, m) = (p.domain.volume(), 200_000.0);
+            for (i, (&v, &c)) in volumes.iter().zip(&counts).enumerate() {
+                let f = v / v_box;
+                let sigma = (f * (1.0 - f) / m).sqrt();
+                let z = (c as f64 / m - f).abs() / sigma;
+                assert!(z < 5.0, "{boundary} sphere {i}: f = {f}, z = {z}");
+            }
+        }
+    }
+
+    fn monte_carlo_counts(p: &crate::Packing, samples: usize, seed: u64) -> Vec<usize> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (lo, l) = (p.domain.lo, p.domain.lengths());
+        let images: Vec<Vec3> = if p.domain.is_periodic() {
+            (0..27)
+                .map(|k| {
+                    let s = [k % 3, (k / 3) % 3, k / 9].map(|c| c as f64 - 1.0);
+                    Vec3([0, 1, 2].map(|a| s[a] * l[a]))
+                })
+                .collect()
+        } else {
+            vec![Vec3::ZERO]
+        };
+        let mut counts = vec![0usize; p.positions.len()];
+        for _ in 0..samples {
+            let x = lo + Vec3([0, 1, 2].map(|a| rng.gen::<f64>() * l[a]));
+            let best = (0..p.positions.len())
+                .map(|i| {
+                    let pow = images
+                        .iter()
+                        .map(|&s| (x - p.positions[i] - s).norm2())
+                        .fold(f64::INFINITY, f64::min)
+                        - p.radii[i] * p.radii[i];
+                    (pow, i)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap()
+                .1;
+            counts[best] += 1;
+        }
+        counts
+    }
+
+    #[test]
+    fn a_short_range_is_detected_and_names_the_sphere() {
+        let p = random_sequential(50, 1.0, 0.0, 0.2, BoundaryKind::Periodic, 5).unwrap();
+        let t = Tessellation::new(spheres(&p), 1.5);
+        let e = t.volumes().unwrap_err();
+        let VoronoiError::Unresolved { sphere, .. } = e.clone();
+        assert!(e.to_string().contains(&format!("sphere {sphere}")), "{e}");
+    }
+}
