@@ -86,7 +86,7 @@ pub struct StartReport {
 }
 
 /// The result of a calibration.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
     pub coefficients: HarthongCoefficients,
     /// Standard errors in the order of `HarthongCoefficients::NAMES`; `None`

@@ -9,14 +9,22 @@
 //!
 //! One file per concern: [`curves`] reads FE curves, [`model`] is the law
 //! along the paths with its Jacobian, [`levenberg_marquardt`] the solver,
-//! [`calibrate`] the fit and its statistics.
+//! [`calibrate`] the fit and its statistics, [`family`] the n2 family and
+//! the scale check, [`report`] the output files.
 
 pub mod calibrate;
 pub mod curves;
+pub mod family;
 pub mod levenberg_marquardt;
 pub mod model;
+pub mod report;
 
 pub use calibrate::{calibrate, Calibration, CaseStats, FitError, FitSettings, StartReport};
 pub use curves::{Case, CurveError, FeCurve, FePoint, RunMeta};
+pub use family::{
+    fit_family, fit_forms, Family, FamilyError, FormFit, FunctionalForms, Reference,
+    ScaleComparison,
+};
 pub use levenberg_marquardt::{LevenbergMarquardt, LmState};
 pub use model::{CaseData, FitProblem, Parametrisation};
+pub use report::{write_family_outputs, write_outputs, CurveRow, FamilyJson, FitJson, ReportError};
