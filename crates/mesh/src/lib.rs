@@ -10,11 +10,13 @@
 
 pub mod element;
 pub mod gmsh;
+pub mod inp;
 mod mesh;
 pub mod models;
 pub mod msh;
 pub mod quality;
 pub mod structured;
+pub mod vtu;
 
 pub use mesh::{GroupDim, Mesh, MeshError, PhysicalGroup};
 pub use models::{Level, Model};

@@ -40,6 +40,8 @@ pub struct Mesh {
 pub enum MeshError {
     #[error("mesh has no physical group named `{name}` (it has: {available})")]
     MissingGroup { name: String, available: String },
+    #[error("boundary face {tri} (nodes {nodes:?}) is not a face of any tetrahedron")]
+    OrphanFace { tri: usize, nodes: [usize; 6] },
     #[error("physical group `{name}` is a {found:?} group, a {wanted:?} group was needed")]
     WrongGroupDim {
         name: String,
@@ -86,6 +88,30 @@ impl Mesh {
                 std::array::from_fn(|i| hi[i].max(p[i])),
             )
         }))
+    }
+
+    /// For every TRI6 of [`Mesh::tris`], the tetrahedron it bounds and the
+    /// local face index `f` (ABAQUS face `S(f+1)`, corners
+    /// [`TET_FACES`](crate::element::TET_FACES)`[f]`), matched by corner nodes.
+    pub fn face_owners(&self) -> Result<Vec<(usize, usize)>, MeshError> {
+        let key = |a: usize, b: usize, c: usize| {
+            let mut k = [a, b, c];
+            k.sort_unstable();
+            k
+        };
+        let mut faces = std::collections::HashMap::with_capacity(4 * self.tets.len());
+        for (e, t) in self.tets.iter().enumerate() {
+            for (f, &[a, b, c]) in crate::element::TET_FACES.iter().enumerate() {
+                faces.insert(key(t[a], t[b], t[c]), (e, f));
+            }
+        }
+        let owner = |(i, t): (usize, &[usize; 6])| {
+            faces
+                .get(&key(t[0], t[1], t[2]))
+                .copied()
+                .ok_or(MeshError::OrphanFace { tri: i, nodes: *t })
+        };
+        self.tris.iter().enumerate().map(owner).collect()
     }
 
     /// Sorted, deduplicated node indices of the surface group `name`.
@@ -146,6 +172,19 @@ mod tests {
         m.scale(2.0);
         assert_eq!(m.bounding_box(), Some(([0.0, -4.0, 0.0], [2.0, 0.0, 1.0])));
         assert_eq!(Mesh::default().bounding_box(), None);
+    }
+
+    #[test]
+    fn face_owner_is_the_tet_face_with_those_corners() {
+        let mut m = one_tet_with_face();
+        assert_eq!(m.face_owners().unwrap(), vec![(0, 0)]);
+        m.tris[0] = [0, 1, 3, 4, 8, 7];
+        assert_eq!(m.face_owners().unwrap(), vec![(0, 1)]);
+        m.tris[0] = [0, 1, 9, 4, 8, 7];
+        assert!(matches!(
+            m.face_owners(),
+            Err(MeshError::OrphanFace { tri: 0, .. })
+        ));
     }
 
     #[test]
