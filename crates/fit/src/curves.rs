@@ -269,6 +269,28 @@ fn check_order(path: &Path, previous: &[FePoint], p: &FePoint) -> Result<(), Cur
     }
 }
 
+/// Every `curve.csv` under `root` (recursively), sorted by path.
+pub fn find_curves(root: &Path) -> Result<Vec<PathBuf>, CurveError> {
+    let mut found = Vec::new();
+    let mut dirs = vec![root.to_path_buf()];
+    while let Some(dir) = dirs.pop() {
+        let entries = std::fs::read_dir(&dir).map_err(|source| CurveError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else if path.file_name().is_some_and(|n| n == "curve.csv") {
+                found.push(path);
+            }
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -305,6 +327,18 @@ pub(crate) mod tests {
         assert_eq!(c.points.len(), 2);
         assert_eq!(c.points[1].line, 3);
         assert_eq!(c.points[1].force, 0.2);
+    }
+
+    #[test]
+    fn finds_curves_recursively_in_order() {
+        let tmp = tempfile::tempdir().unwrap();
+        let b = write_run(&tmp.path().join("n2_0.5/sc-die"), "sc-die", 0.5, &[]);
+        let a = write_run(&tmp.path().join("n2_0.24/simple"), "simple", 0.24, &[]);
+        assert_eq!(find_curves(tmp.path()).unwrap(), vec![a, b]);
+        let e = find_curves(&tmp.path().join("nope"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nope"), "{e}");
     }
 
     #[test]

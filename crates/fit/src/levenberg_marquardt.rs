@@ -23,8 +23,10 @@
 //!    Otherwise q is kept and μ ← μ ν, ν ← 2ν.
 //! 4. Termination (besides argmin's `max_iters`): gradient `|Jᵀr|∞ ≤ gtol`;
 //!    an accepted step with `|δ| ≤ xtol (|q| + xtol)`; an accepted step whose
-//!    relative cost reduction is below `ftol`; zero cost; μ above 1e20 (no
-//!    descent direction found: `SolverExit`).
+//!    relative cost reduction is below `ftol`; zero cost; a rejected step
+//!    whose predicted reduction is below round-off (`1e-14 · C`: the point is
+//!    stationary to working precision); μ above 1e20 (no descent direction
+//!    found: `SolverExit`).
 //!
 //! Every argmin iteration is one trial step (accepted or not); the observers
 //! receive `mu`, `gain_ratio` and `accepted` in their key-value log.
@@ -41,6 +43,9 @@ pub type LmState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f
 
 /// Largest damping before the solver gives up.
 const MU_MAX: f64 = 1e20;
+
+/// Relative size of a cost change that is round-off.
+const ROUND_OFF: f64 = 1e-14;
 
 /// Levenberg–Marquardt settings and its running damping (module docs).
 #[derive(Debug, Clone)]
@@ -64,7 +69,7 @@ impl Default for LevenbergMarquardt {
             tau: 1e-3,
             gtol: 1e-12,
             xtol: 1e-12,
-            ftol: 1e-15,
+            ftol: 1e-12,
             mu: 0.0,
             nu: 2.0,
             converged: None,
@@ -75,6 +80,8 @@ impl Default for LevenbergMarquardt {
 /// The outcome of one trial step (step 3).
 struct Trial {
     param: DVector<f64>,
+    /// Predicted reduction L(δ).
+    predicted: f64,
     residuals: DVector<f64>,
     cost: f64,
     step_norm: f64,
@@ -130,6 +137,7 @@ impl LevenbergMarquardt {
         };
         Ok(Trial {
             param: trial_param,
+            predicted,
             residuals,
             cost: trial_cost,
             step_norm: step.norm(),
@@ -157,8 +165,13 @@ impl LevenbergMarquardt {
         }
     }
 
-    /// Rejected step: keep the point, raise the damping.
-    fn reject(&mut self) {
+    /// Rejected step: keep the point, raise the damping; converged when even
+    /// the predicted reduction is lost in round-off.
+    fn reject(&mut self, trial: Option<&Trial>, cost: f64) {
+        if trial.is_some_and(|t| t.predicted.abs() <= ROUND_OFF * cost) {
+            self.converged = Some(TerminationReason::SolverConverged);
+            return;
+        }
         self.mu *= self.nu;
         self.nu *= 2.0;
         if self.mu > MU_MAX || !self.mu.is_finite() {
@@ -245,7 +258,7 @@ where
                 Ok((state.cost(t.cost), Some(kv)))
             }
             _ => {
-                self.reject();
+                self.reject(trial.as_ref(), cost);
                 Ok((state.param(param).residuals(res).jacobian(jac), Some(kv)))
             }
         }

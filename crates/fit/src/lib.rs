@@ -20,7 +20,7 @@ pub mod model;
 pub mod report;
 
 pub use calibrate::{calibrate, Calibration, CaseStats, FitError, FitSettings, StartReport};
-pub use curves::{Case, CurveError, FeCurve, FePoint, RunMeta};
+pub use curves::{find_curves, Case, CurveError, FeCurve, FePoint, RunMeta};
 pub use family::{
     fit_family, fit_forms, Family, FamilyError, FormFit, FunctionalForms, Reference,
     ScaleComparison,
