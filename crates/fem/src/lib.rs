@@ -18,6 +18,9 @@
 //! system), [`newton`] (load stepping), [`unit_cell`] (models from TOML),
 //! [`output`] (files).
 
+pub mod assembly;
+pub mod contact;
+pub mod newton;
 pub mod return_map;
 pub mod tet10;
 
