@@ -32,6 +32,9 @@ enum Command {
     /// Inspect material files and fit the power law sigma = K2 eps^n2 (Eq. 2).
     #[command(subcommand)]
     Material(commands::material::MaterialCmd),
+    /// Unit-cell meshes: generate with gmsh, inspect, convert to VTU/INP.
+    #[command(subcommand)]
+    Mesh(commands::mesh::MeshCmd),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Law(cmd) => commands::law::run(cmd),
         Command::Material(cmd) => commands::material::run(cmd),
+        Command::Mesh(cmd) => commands::mesh::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
