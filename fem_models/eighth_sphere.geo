@@ -5,8 +5,8 @@
 // Parameters (gmsh -setnumber NAME VALUE):
 //   R             radius, mm (default 5)
 //   level         0 coarse, 1 default, 2 fine (element size x1.6, x1, x0.55)
-//   size_surface  element size on the sphere, mm (<= 0: 0.119 R times the level factor)
-//   size_core     element size at the centre, mm (<= 0: 0.30 R times the level factor)
+//   size_surface  element size on the sphere, mm (<= 0: 0.110 R times the level factor)
+//   size_core     element size at the centre, mm (<= 0: 0.277 R times the level factor)
 // Size field: h(r) = size_surface + (size_core - size_surface) (1 - r/R), r = |x|.
 // Physical groups: sym_x, sym_y, sym_z (the planes x=0, y=0, z=0), surface, volume.
 // Only gmsh >= 4.8 features are used.
@@ -32,8 +32,8 @@ Physical Volume("volume") = {1};
 f = 1;
 If (level == 0) f = 1.6; EndIf
 If (level == 2) f = 0.55; EndIf
-ss = size_surface; If (ss <= 0) ss = 0.119 * R * f; EndIf
-sc = size_core; If (sc <= 0) sc = 0.30 * R * f; EndIf
+ss = size_surface; If (ss <= 0) ss = 0.110 * R * f; EndIf
+sc = size_core; If (sc <= 0) sc = 0.277 * R * f; EndIf
 Field[1] = MathEval;
 Field[1].F = Sprintf("%.17g + (%.17g) * (1 - Sqrt(x*x + y*y + z*z) / %.17g)", ss, sc - ss, R);
 Background Field = 1;
@@ -45,5 +45,6 @@ Mesh.MeshSizeExtendFromBoundary = 0;
 Mesh.ElementOrder = 2;
 Mesh.SecondOrderLinear = 0;
 Mesh.HighOrderOptimize = 2;
-Mesh.OptimizeNetgen = 1;
+// Gmsh's own optimiser on elements below quality 0.5 (Debian's gmsh has no Netgen).
+Mesh.OptimizeThreshold = 0.5;
 General.NumThreads = 1;

@@ -32,5 +32,6 @@ Mesh.MeshSizeExtendFromBoundary = 0;
 Mesh.ElementOrder = 2;
 Mesh.SecondOrderLinear = 0;
 Mesh.HighOrderOptimize = 2;
-Mesh.OptimizeNetgen = 1;
+// Gmsh's own optimiser on elements below quality 0.5 (Debian's gmsh has no Netgen).
+Mesh.OptimizeThreshold = 0.5;
 General.NumThreads = 1;

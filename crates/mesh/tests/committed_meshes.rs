@@ -35,7 +35,7 @@ fn committed_meshes_have_their_groups_and_pass_the_quality_check() {
                  plane area error {:?}, scaled Jacobian {lo:.3}..{hi:.3}",
                 model.name(), level.name(), r.nodes, r.tets, r.tris, e.volume, e.sphere_area, e.plane_area
             );
-            r.validate(0.15).unwrap();
+            r.validate(0.1).unwrap();
             assert!(
                 e.volume.abs() < volume_bound(level),
                 "{model:?} {level:?} {e:?}"
