@@ -11,17 +11,28 @@
 //! | [`packing`] | spheres, SC/BCC/FCC lattices, random sequential addition |
 //! | [`cell_list`] | neighbour search through periodic images |
 //! | [`voronoi`] | radical cells by half-space clipping; ρ_i |
+//! | [`contact`] | contact history; Harthong (Eqs. 6–10), Storåkers (Eq. 14), linear, Hertz |
+//! | [`output`] | `curve.csv`, contact appearances, VTK point files |
+//! | [`solver`] | quasi-static strain-controlled compaction; jammed random starts |
 //!
 //! Conventions (design notes §2): units mm, N, MPa; approach `h = r_i + r_j − d`;
 //! sphere–wall indentation δ gives `h = 2δ` with `ρ_ij = ρ_i` (mirror image).
 
 pub mod boundary;
 pub mod cell_list;
+pub mod contact;
+pub mod output;
 pub mod packing;
+pub mod solver;
 pub mod vec3;
 pub mod voronoi;
 
 pub use boundary::{BoundaryKind, Domain, LoadMode};
+pub use contact::{Contact, ContactLaw, Partner};
 pub use packing::{lattice, random_sequential, Lattice, Packing, PackingError};
+pub use solver::{
+    jam, Appearance, Compaction, DemError, JamOptions, Jammed, PairDensity, Record, Simulation,
+    SolverOptions, Stop,
+};
 pub use vec3::Vec3;
 pub use voronoi::{cell_volumes, Polyhedron, Spheres, Tessellation, VoronoiError};
