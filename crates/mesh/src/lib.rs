@@ -7,6 +7,17 @@
 //! (`VTK_QUADRATIC_TETRA`, cell type 24) and ABAQUS C3D10 order. Gmsh's type-11
 //! element swaps the last two (`8:(2,3) 9:(1,3)`); readers convert once.
 //! TRI6: corners `0..3`, then `3:(0,1) 4:(1,2) 5:(2,0)` (gmsh, VTK and ABAQUS agree).
+//!
+//! # Entry points
+//! - [`read_msh`]: gmsh MSH 4.1 (ASCII, binary) and 2.2 (ASCII) into a [`Mesh`];
+//! - [`models::load`]`(Model::EighthSphere, &MeshParams::new(r, Level::Default))`:
+//!   the committed mesh scaled to radius `r` (no gmsh needed), or a gmsh run;
+//!   [`models::committed_mesh`] gives the committed file's path;
+//! - [`gmsh::Gmsh::locate`] then [`gmsh::Gmsh::generate`] or [`models::generate`];
+//! - [`quality::check`]: scaled Jacobians, inverted elements, volume and areas,
+//!   [`quality::QualityReport::errors`] against the exact sphere;
+//! - [`vtu::write_vtu`], [`vtu::PvdSeries`] (ParaView) and [`inp::write_inp_mesh`]
+//!   (ABAQUS/CalculiX model data into any `Write`, for the caller to append steps).
 
 pub mod element;
 pub mod gmsh;

@@ -224,6 +224,54 @@ pub fn write_pvd(path: impl AsRef<Path>, steps: &[(f64, PathBuf)]) -> Result<(),
     })
 }
 
+/// A load-step series: `<dir>/<stem>_NNNN.vtu` files and `<dir>/<stem>.pvd`
+/// listing them, rewritten after every step (a crashed run stays readable).
+#[derive(Debug, Clone)]
+pub struct PvdSeries {
+    dir: PathBuf,
+    stem: String,
+    steps: Vec<(f64, PathBuf)>,
+}
+
+impl PvdSeries {
+    /// An empty series written under `dir` (created if missing).
+    pub fn new(dir: impl Into<PathBuf>, stem: &str) -> Result<Self, VtuError> {
+        let dir = dir.into();
+        std::fs::create_dir_all(&dir).map_err(|source| VtuError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        Ok(PvdSeries {
+            dir,
+            stem: stem.to_string(),
+            steps: Vec::new(),
+        })
+    }
+
+    /// Write the next step at `time` (e.g. h/R) and update the `.pvd`;
+    /// returns the step's VTU path.
+    pub fn push(
+        &mut self,
+        time: f64,
+        mesh: &Mesh,
+        point_data: &[DataArray],
+        cell_data: &[DataArray],
+    ) -> Result<PathBuf, VtuError> {
+        let file = self
+            .dir
+            .join(format!("{}_{:04}.vtu", self.stem, self.steps.len()));
+        write_vtu(&file, mesh, point_data, cell_data)?;
+        self.steps.push((time, file.clone()));
+        write_pvd(self.pvd_path(), &self.steps)?;
+        Ok(file)
+    }
+
+    /// The collection file.
+    pub fn pvd_path(&self) -> PathBuf {
+        self.dir.join(format!("{}.pvd", self.stem))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -275,6 +323,19 @@ mod tests {
             e.contains("cell data `mises`") && e.contains("2 values"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn series_numbers_steps_and_keeps_the_pvd_current() {
+        let d = tempfile::tempdir().unwrap();
+        let mut s = PvdSeries::new(d.path().join("out"), "cell").unwrap();
+        let m = one_tet();
+        s.push(0.0, &m, &[], &[]).unwrap();
+        let last = s.push(0.1, &m, &[], &[]).unwrap();
+        assert!(last.ends_with("out/cell_0001.vtu") && last.is_file());
+        let pvd = std::fs::read_to_string(s.pvd_path()).unwrap();
+        assert_eq!(pvd.matches("<DataSet").count(), 2);
+        assert!(pvd.contains("file=\"cell_0001.vtu\""), "{pvd}");
     }
 
     #[test]
