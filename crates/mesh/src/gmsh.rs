@@ -29,6 +29,8 @@ pub enum GmshError {
          or set {GMSH_ENV} to the executable"
     )]
     NotFound(String),
+    #[error("gmsh `{}` does not run (`gmsh --version` failed): {detail}", exe.display())]
+    NotRunnable { exe: PathBuf, detail: String },
     #[error("cannot run gmsh `{}`: {source}", exe.display())]
     Spawn {
         exe: PathBuf,
@@ -52,10 +54,13 @@ pub enum GmshError {
     },
 }
 
-/// A hint for the pip launcher run by a Python without the gmsh package.
+/// A hint for the pip launcher (`#!/usr/bin/env python`) run by a Python
+/// without the gmsh package, or with no `python` on PATH.
 fn launcher_hint(tail: &str) -> &'static str {
     if tail.contains("No module named 'gmsh'") {
         "\n(the pip `gmsh` launcher runs the first `python` on PATH, which lacks the gmsh package)"
+    } else if tail.contains("env: 'python'") || tail.contains("env: python") {
+        "\n(the pip `gmsh` launcher needs a `python` on PATH: put the venv's bin first, or install python-is-python3)"
     } else {
         ""
     }
@@ -102,33 +107,30 @@ impl Gmsh {
         match std::env::var_os(GMSH_ENV) {
             Some(p) if !p.is_empty() => Gmsh::at(PathBuf::from(p)),
             _ => {
-                let path = std::env::var_os("PATH").unwrap_or_default();
-                let exe = std::env::split_paths(&path)
-                    .map(|d| d.join("gmsh"))
-                    .find(|p| p.is_file())
-                    .ok_or_else(|| GmshError::NotFound("no `gmsh` on PATH".into()))?;
+                let exe = resolve("gmsh".into())
+                    .map_err(|_| GmshError::NotFound("no `gmsh` on PATH".into()))?;
                 Gmsh::at(exe)
             }
         }
     }
 
-    /// Use the executable `exe` after checking its version.
+    /// Use the executable `exe` (a path, or a bare name looked up on PATH)
+    /// after checking its version.
     pub fn at(exe: PathBuf) -> Result<Gmsh, GmshError> {
-        if !exe.is_file() {
-            let msg = format!("`{}` (from {GMSH_ENV}) is not a file", exe.display());
-            return Err(GmshError::NotFound(msg));
-        }
+        let exe = resolve(exe)?;
         let out = run_logged(
             &exe,
             &["--version".into()],
             Duration::from_secs(60),
             "--version",
-        )?;
-        let version = parse_version(&out.log).ok_or_else(|| GmshError::Failed {
+        )
+        .map_err(|e| GmshError::NotRunnable {
             exe: exe.clone(),
-            what: "--version".into(),
-            status: "no version number in its output".into(),
-            tail: tail(&out.log),
+            detail: e.to_string(),
+        })?;
+        let version = parse_version(&out.log).ok_or_else(|| GmshError::NotRunnable {
+            exe: exe.clone(),
+            detail: format!("no version number in its output: {}", tail(&out.log)),
         })?;
         if version_tuple(&version) < MIN_VERSION {
             return Err(GmshError::TooOld {
@@ -195,6 +197,23 @@ impl Gmsh {
         }
         Ok(run)
     }
+}
+
+/// `exe` itself when it is a file, else a bare name found on PATH.
+fn resolve(exe: PathBuf) -> Result<PathBuf, GmshError> {
+    if exe.is_file() {
+        return Ok(exe);
+    }
+    let bare = exe.components().count() == 1;
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    let found = bare.then(|| {
+        std::env::split_paths(&path)
+            .map(|d| d.join(&exe))
+            .find(|p| p.is_file())
+    });
+    found
+        .flatten()
+        .ok_or_else(|| GmshError::NotFound(format!("`{}` is not a file", exe.display())))
 }
 
 /// Run `exe args`, capturing stdout and stderr, killing it after `timeout`;
@@ -378,6 +397,18 @@ mod tests {
         };
         let e = g.generate(Path::new("x.geo"), &[], &d.path().join("m.msh"), &opts);
         assert!(matches!(e, Err(GmshError::Timeout { .. })), "{e:?}");
+    }
+
+    #[test]
+    fn a_gmsh_that_cannot_report_its_version_is_not_runnable() {
+        let d = tempfile::tempdir().unwrap();
+        let e = Gmsh::at(script(
+            d.path(),
+            "echo \"/usr/bin/env: 'python': No such file\" >&2; exit 127",
+        ));
+        let e = e.unwrap_err();
+        assert!(matches!(e, GmshError::NotRunnable { .. }), "{e}");
+        assert!(e.to_string().contains("needs a `python` on PATH"), "{e}");
     }
 
     #[test]

@@ -76,9 +76,10 @@ pub fn run(cmd: MeshCmd) -> Result<(), CliError> {
 /// or timed-out run is a failed computation (exit 1).
 fn gmsh_error(e: GmshError) -> CliError {
     match e {
-        GmshError::NotFound(_) | GmshError::TooOld { .. } | GmshError::Spawn { .. } => {
-            CliError::input(e)
-        }
+        GmshError::NotFound(_)
+        | GmshError::NotRunnable { .. }
+        | GmshError::TooOld { .. }
+        | GmshError::Spawn { .. } => CliError::input(e),
         GmshError::Failed { .. } | GmshError::Timeout { .. } => CliError::failed(e),
     }
 }
