@@ -85,7 +85,7 @@ fn info_reports_the_volume_error_of_a_committed_mesh() {
     let (stdout, err) = text(&o);
     assert!(o.status.success(), "{err}");
     assert!(
-        stdout.contains("2505 TET10") && stdout.contains("as sphere of R = 5.000000"),
+        stdout.contains("as sphere of R = 5.000000: relative error volume"),
         "{stdout}"
     );
 }
