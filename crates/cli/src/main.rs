@@ -26,6 +26,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// DEM compaction with the Voronoi-density contact law (paper §5).
+    #[command(subcommand)]
+    Dem(commands::dem::DemCmd),
     /// Evaluate the contact laws (Harthong Eq. 10, Storåkers Eq. 14) along unit-cell paths.
     #[command(subcommand)]
     Law(commands::law::LawCmd),
@@ -35,6 +38,11 @@ enum Command {
     /// Unit-cell meshes: generate with gmsh, inspect, convert to VTU/INP.
     #[command(subcommand)]
     Mesh(commands::mesh::MeshCmd),
+    /// MDEM unit cells: finite-strain J2 plasticity between rigid planes (Harthong et al. 2009, §3).
+    #[command(subcommand)]
+    Fem(commands::fem::FemCmd),
+    /// Calibrate the Harthong law (Eq. 10) to FE unit-cell curves, per material or as the n2 family.
+    Fit(commands::fit::FitCmd),
 }
 
 fn main() -> ExitCode {
@@ -43,9 +51,12 @@ fn main() -> ExitCode {
         Err(e) => return clap_exit(e),
     };
     let result = match cli.command {
+        Command::Dem(cmd) => commands::dem::run(cmd),
         Command::Law(cmd) => commands::law::run(cmd),
         Command::Material(cmd) => commands::material::run(cmd),
         Command::Mesh(cmd) => commands::mesh::run(cmd),
+        Command::Fem(cmd) => commands::fem::run(cmd),
+        Command::Fit(cmd) => commands::fit::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

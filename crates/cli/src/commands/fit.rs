@@ -1,0 +1,361 @@
+//! `densify fit ...`: calibrate the Harthong law (Eq. 10) to FE unit-cell
+//! curves, for one material or as the n2 family (paper Fig. 6).
+
+use crate::plot::{LineChart, Series, Style};
+use crate::CliError;
+use clap::{Args, Subcommand};
+use densify_fit::{
+    calibrate, find_curves, fit_family, write_family_outputs, write_outputs, Calibration, Case,
+    CurveRow, FeCurve, FitError, FitSettings, Reference,
+};
+use densify_law::{Hardening, HarthongCoefficients, Material};
+use std::path::{Path, PathBuf};
+
+/// Fit θ = (alpha1, beta1, gamma1, delta1, alpha2) of Eq. 10 to FE curves.
+///
+/// Example: densify fit runs/simple/curve.csv runs/die/curve.csv runs/hydro/curve.csv --out fit
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct FitCmd {
+    #[command(subcommand)]
+    family: Option<FitSub>,
+    #[command(flatten)]
+    curves: CurvesArgs,
+}
+
+#[derive(Subcommand)]
+enum FitSub {
+    /// Fit every n2 of the family (FE runs of the power law sigma = K2 eps^n2
+    /// found under --runs), then the paper's functional forms in n2 (Eq. 11);
+    /// runs with another K2 or radius are compared for scale independence (Eq. 9).
+    ///
+    /// Example: densify fit family --runs runs/family --out fit/family
+    Family(FamilyArgs),
+}
+
+#[derive(Args)]
+struct CurvesArgs {
+    /// FE `curve.csv` files (each with its run.json beside it; one per cell).
+    #[arg(required = true)]
+    curves: Vec<PathBuf>,
+    /// Material TOML whose name goes into law.toml (default: run.json's `material`).
+    #[arg(long)]
+    material: Option<PathBuf>,
+    /// Output directory (fit.json, law.toml, curves.csv, fit.png).
+    #[arg(long, default_value = "fit")]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct FamilyArgs {
+    /// Directory searched recursively for FE runs (curve.csv + run.json), as
+    /// written by `densify fem run`.
+    #[arg(long)]
+    runs: PathBuf,
+    /// The n2 values of the family, comma separated; each must have runs.
+    #[arg(long, value_delimiter = ',', default_value = "0,0.1,0.24,0.5,0.8,1")]
+    n2: Vec<f64>,
+    /// K2 (MPa) of the family's runs; runs with another K2 go to the scale check.
+    #[arg(long, default_value_t = Reference::default().k2)]
+    k2: f64,
+    /// Sphere radius (mm) of the family's runs; others go to the scale check.
+    #[arg(long, default_value_t = Reference::default().radius)]
+    radius: f64,
+    /// Output directory (fit.json, family.csv, curves.csv, n2_*/, PNG plots).
+    #[arg(long, default_value = "fit/family")]
+    out: PathBuf,
+}
+
+pub fn run(cmd: FitCmd) -> Result<(), CliError> {
+    match cmd.family {
+        Some(FitSub::Family(args)) => family(args),
+        None => single(cmd.curves),
+    }
+}
+
+fn fit_error(e: FitError) -> CliError {
+    match e {
+        FitError::Solver { .. } => CliError::failed(e),
+        _ => CliError::input(e),
+    }
+}
+
+fn single(args: CurvesArgs) -> Result<(), CliError> {
+    let curves = args
+        .curves
+        .iter()
+        .map(|p| FeCurve::read(p))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(CliError::input)?;
+    let cal = calibrate(&curves, &FitSettings::default()).map_err(fit_error)?;
+    let material = material_name(args.material.as_deref(), &curves, cal.n2)?;
+    let (rows, mut written) =
+        write_outputs(&args.out, &cal, &curves, material).map_err(CliError::failed)?;
+    let png = args.out.join("fit.png");
+    fit_chart(&rows, cal.n2)
+        .write_png(&png, 900, 650)
+        .map_err(CliError::Failed)?;
+    written.push(png);
+    print_summary(&cal);
+    print_written(&written);
+    Ok(())
+}
+
+/// The material name for law.toml: the --material file's, else run.json's.
+fn material_name(
+    file: Option<&Path>,
+    curves: &[FeCurve],
+    n2: f64,
+) -> Result<Option<String>, CliError> {
+    let Some(path) = file else {
+        return Ok(curves.iter().find_map(|c| c.meta.material.clone()));
+    };
+    let m = Material::read(path).map_err(CliError::input)?;
+    if let Hardening::Power { n, .. } = m.hardening {
+        if (n - n2).abs() > 1e-9 {
+            eprintln!(
+                "warning: {}: hardening n = {n} but the FE runs have n2 = {n2}",
+                path.display()
+            );
+        }
+    }
+    Ok(Some(m.name))
+}
+
+fn print_summary(cal: &Calibration) {
+    let paper = HarthongCoefficients::paper(cal.n2).to_array();
+    println!(
+        "fit of {} case(s), n2 = {}: {} LM iterations, cost {:.4e}, {}",
+        cal.cases.len(),
+        cal.n2,
+        cal.iterations,
+        cal.cost,
+        cal.termination
+    );
+    for (i, (name, v)) in HarthongCoefficients::NAMES
+        .iter()
+        .zip(cal.coefficients.to_array())
+        .enumerate()
+    {
+        let se = cal.std_errors[i].map_or("held".to_string(), |s| format!("± {s:.4}"));
+        println!("  {name:<7} = {v:>10.5} {se:<12} (Eq. 11: {:.5})", paper[i]);
+    }
+    for c in &cal.cases {
+        println!(
+            "  {:<7} {:>4} points  rms {:.3} %  max {:.3} %",
+            c.case.name(),
+            c.points,
+            100.0 * c.rms_rel,
+            100.0 * c.max_rel
+        );
+    }
+    if let Some(r) = cal.gamma1_delta1_correlation() {
+        println!("  gamma1-delta1 correlation {r:.4}");
+    }
+    for w in &cal.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+fn print_written(paths: &[PathBuf]) {
+    for p in paths {
+        println!("wrote {}", p.display());
+    }
+}
+
+/// Fig. 7: FE points, fitted law, paper law per case, and Storåkers.
+fn fit_chart(rows: &[CurveRow], n2: f64) -> LineChart {
+    let mut series = Vec::new();
+    for case in Case::ALL {
+        let of_case: Vec<&CurveRow> = rows.iter().filter(|r| r.case == case).collect();
+        if of_case.is_empty() {
+            continue;
+        }
+        let pick = |f: fn(&CurveRow) -> Option<f64>| -> Vec<(f64, f64)> {
+            of_case
+                .iter()
+                .filter_map(|r| f(r).map(|y| (r.x, y)))
+                .collect()
+        };
+        series.push(Series::new(
+            format!("FE {case}"),
+            pick(|r| Some(r.fe)),
+            Style::Markers,
+        ));
+        series.push(Series::new(
+            format!("fitted {case}"),
+            pick(|r| r.fitted),
+            Style::Line,
+        ));
+        series.push(Series::new(
+            format!("Eq. 11 {case}"),
+            pick(|r| r.paper),
+            Style::Dashed,
+        ));
+    }
+    let simple_or_first = rows
+        .iter()
+        .filter(|r| r.case == rows[0].case)
+        .map(|r| (r.x, r.storakers))
+        .collect();
+    if !rows.is_empty() {
+        series.push(Series::new(
+            "Storåkers (Eq. 14)",
+            simple_or_first,
+            Style::Dashed,
+        ));
+    }
+    LineChart {
+        title: format!("SC unit cell, n2 = {n2}"),
+        x_label: "h/R".into(),
+        y_label: "F/(K2 R²)".into(),
+        series,
+    }
+}
+
+fn family(args: FamilyArgs) -> Result<(), CliError> {
+    let start = std::time::Instant::now();
+    if let Some(bad) = args.n2.iter().find(|n| !(0.0..=1.0).contains(*n)) {
+        return Err(CliError::Input(format!("--n2 {bad}: must lie in [0, 1]")));
+    }
+    let files = find_curves(&args.runs).map_err(CliError::input)?;
+    let curves: Vec<FeCurve> = files
+        .iter()
+        .map(|p| FeCurve::read(p))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(CliError::input)?
+        .into_iter()
+        .filter(|c| args.n2.iter().any(|n| (n - c.meta.n2).abs() < 1e-9))
+        .collect();
+    let reference = Reference {
+        k2: args.k2,
+        radius: args.radius,
+    };
+    for n2 in &args.n2 {
+        let has = curves.iter().any(|c| {
+            (c.meta.n2 - n2).abs() < 1e-9 && c.meta.k2 == args.k2 && c.meta.radius == args.radius
+        });
+        if !has {
+            return Err(CliError::Input(format!(
+                "--n2 {n2}: no FE run with K2 = {} and radius = {} under {} (run `densify fem run` first)",
+                args.k2,
+                args.radius,
+                args.runs.display()
+            )));
+        }
+    }
+    let family = fit_family(curves, reference, &FitSettings::default()).map_err(CliError::input)?;
+    let wall = start.elapsed().as_secs_f64();
+    let rows =
+        write_family_outputs(&args.out, &family, reference, wall).map_err(CliError::failed)?;
+    let mut written = vec![
+        args.out.join("fit.json"),
+        args.out.join("family.csv"),
+        args.out.join("curves.csv"),
+    ];
+    for (case, name) in [
+        (Case::Simple, "fig6_simple.png"),
+        (Case::Hydro, "fig6_hydro.png"),
+    ] {
+        let png = args.out.join(name);
+        fig6_chart(&rows, case)
+            .write_png(&png, 900, 650)
+            .map_err(CliError::Failed)?;
+        written.push(png);
+    }
+    for (i, name) in HarthongCoefficients::NAMES.iter().enumerate() {
+        let png = args.out.join(format!("coef_{name}.png"));
+        coefficient_chart(&family, i)
+            .write_png(&png, 700, 500)
+            .map_err(CliError::Failed)?;
+        written.push(png);
+    }
+    print_family(&family, wall);
+    print_written(&written);
+    Ok(())
+}
+
+/// Fig. 6: FE and fitted curves of one case for every n2.
+fn fig6_chart(rows: &[(f64, Vec<CurveRow>)], case: Case) -> LineChart {
+    let mut series = Vec::new();
+    for (n2, rows) in rows {
+        let of_case = rows.iter().filter(|r| r.case == case);
+        let fe = of_case.clone().map(|r| (r.x, r.fe)).collect();
+        let fitted = of_case.filter_map(|r| r.fitted.map(|y| (r.x, y))).collect();
+        series.push(Series::new(format!("FE n2 = {n2}"), fe, Style::Markers));
+        series.push(Series::new(
+            format!("fitted n2 = {n2}"),
+            fitted,
+            Style::Line,
+        ));
+    }
+    LineChart {
+        title: format!("{case}: FE and fitted Eq. 10 for each n2"),
+        x_label: "h/R".into(),
+        y_label: "F/(K2 R²)".into(),
+        series,
+    }
+}
+
+/// One coefficient against n2: per-n2 fits, fitted form, Eq. 11.
+fn coefficient_chart(family: &densify_fit::Family, i: usize) -> LineChart {
+    let grid: Vec<f64> = (0..=50).map(|k| k as f64 / 50.0).collect();
+    let form = |f: &densify_fit::FunctionalForms| -> Vec<(f64, f64)> {
+        grid.iter().map(|&n| (n, f.at(n).to_array()[i])).collect()
+    };
+    let fitted = family
+        .members
+        .iter()
+        .map(|m| (m.n2, m.calibration.coefficients.to_array()[i]))
+        .collect();
+    let name = HarthongCoefficients::NAMES[i];
+    LineChart {
+        title: format!("{name} against n2"),
+        x_label: "n2".into(),
+        y_label: name.into(),
+        series: vec![
+            Series::new("per-n2 fit", fitted, Style::Markers),
+            Series::new("fitted form", form(&family.forms.constants), Style::Line),
+            Series::new("Eq. 11", form(&family.forms.paper), Style::Dashed),
+        ],
+    }
+}
+
+fn print_family(family: &densify_fit::Family, wall: f64) {
+    println!("n2 family: {} members, {wall:.1} s", family.members.len());
+    println!(
+        "  {:>5} {:>9} {:>9} {:>9} {:>9} {:>9}   (Eq. 11 in brackets)",
+        "n2", "alpha1", "beta1", "gamma1", "delta1", "alpha2"
+    );
+    for m in &family.members {
+        let fitted = m.calibration.coefficients.to_array();
+        let paper = HarthongCoefficients::paper(m.n2).to_array();
+        let cells: Vec<String> = fitted
+            .iter()
+            .zip(paper)
+            .map(|(f, p)| format!("{f:>9.4} [{p:.3}]"))
+            .collect();
+        println!("  {:>5} {}", m.n2, cells.join(" "));
+        for w in &m.calibration.warnings {
+            eprintln!("warning: n2 = {}: {w}", m.n2);
+        }
+    }
+    let f = family.forms.constants;
+    println!(
+        "  forms: alpha1 = {:.4} + {:.4} n2; beta1 = {:.4} (1 + {:.4} n2); gamma1 = {:.4}/(1 + {:.4} n2) - {:.4}; delta1 = {:.4}; alpha2 = {:.4} (1 - {:.4} n2)",
+        f.a, f.b, f.c, f.d, f.e, f.f, f.g, f.delta1, f.k, f.m
+    );
+    for s in &family.scale {
+        println!(
+            "  scale {} n2 = {}: K2 {} vs {}, R {} vs {}: rms {:.3} %, max {:.3} %",
+            s.case,
+            s.n2,
+            s.k2,
+            s.k2_reference,
+            s.radius,
+            s.radius_reference,
+            100.0 * s.rms_rel,
+            100.0 * s.max_rel
+        );
+    }
+}
