@@ -118,7 +118,7 @@ impl LineChart {
                     pts,
                     8,
                     5,
-                    colour.stroke_width(2).into(),
+                    colour.stroke_width(2),
                 )),
                 Style::Markers => chart.draw_series(
                     pts.into_iter()
