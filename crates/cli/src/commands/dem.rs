@@ -1,0 +1,395 @@
+//! `densify dem compaction`: DEM compaction of a lattice or a jammed random
+//! packing with the Harthong (Eq. 10) and/or Storåkers (Eq. 14) law.
+//!
+//! Output layout under `--out DIR`: `DIR/<law>/curve.csv`, `contacts.csv`
+//! and (with `--vtk`) `vtk/state_NNNN.vtk`; with `--seeds K > 1` one
+//! `DIR/seed_S/<law>/` per seed and `DIR/summary.csv` with the overlaps at
+//! `--report-rho`; `DIR/force.png` plots the wall force against density for
+//! the laws run (first seed).
+
+use crate::plot::{LineChart, Series, Style};
+use crate::CliError;
+use clap::{Args, Subcommand, ValueEnum};
+use densify_dem::output::{self, at_density};
+use densify_dem::{
+    jam, lattice, random_sequential, BoundaryKind, Compaction, ContactLaw, DemError, JamOptions,
+    Lattice, LoadMode, Packing, PairDensity, Record, Simulation, SolverOptions, Stop,
+};
+use densify_law::{Harthong, HarthongCoefficients, LawFile, StiffnessCap, Storakers};
+use std::path::{Path, PathBuf};
+
+#[derive(Subcommand)]
+pub enum DemCmd {
+    /// Strain-controlled quasi-static compaction; writes curve.csv per law.
+    ///
+    /// Example: densify dem compaction --packing random --n 15 --radius 0.19 --law both --seeds 10
+    Compaction(CompactionArgs),
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum PackingKind {
+    Random,
+    Sc,
+    Bcc,
+    Fcc,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum LawChoice {
+    Harthong,
+    Storakers,
+    Both,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum ModeArg {
+    Hydrostatic,
+    Die,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum BoundaryArg {
+    Walls,
+    Periodic,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum PairArg {
+    /// (ρ_i + ρ_j)/2, Eq. 5.
+    Mean,
+    /// (V_i + V_j)/(V_ci + V_cj).
+    PairVolume,
+}
+
+#[derive(Args)]
+pub struct CompactionArgs {
+    #[arg(long, value_enum, default_value = "random")]
+    packing: PackingKind,
+    /// Number of spheres of a random packing.
+    #[arg(long, default_value_t = 15)]
+    n: usize,
+    /// Seed of the random packing (the first one with --seeds).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Number of consecutive seeds to run (random packings).
+    #[arg(long, default_value_t = 1)]
+    seeds: u64,
+    /// Sphere radius (mm).
+    #[arg(long, default_value_t = 0.19)]
+    radius: f64,
+    /// Relative radius spread of a random packing, radii in R(1 ± spread).
+    #[arg(long, default_value_t = 0.0)]
+    spread: f64,
+    /// Lattice cube cells per axis.
+    #[arg(long, default_value_t = 1)]
+    cells: usize,
+    #[arg(long, value_enum, default_value = "harthong")]
+    law: LawChoice,
+    /// A law.toml with fitted Harthong coefficients (default: the paper's Eq. 11 at --n2).
+    #[arg(long)]
+    coeffs: Option<PathBuf>,
+    /// K2 of the power law (MPa).
+    #[arg(long, default_value_t = 20.5)]
+    k2: f64,
+    /// n2 of the power law.
+    #[arg(long, default_value_t = 0.24)]
+    n2: f64,
+    /// Cap on S2/(K2 R); default the bulk modulus of lead, E/(3(1−2ν))/K2 with E = 10000, ν = 0.435.
+    #[arg(long)]
+    cap: Option<f64>,
+    #[arg(long, value_enum, default_value = "hydrostatic")]
+    mode: ModeArg,
+    #[arg(long, value_enum, default_value = "walls")]
+    boundary: BoundaryArg,
+    #[arg(long, value_enum, default_value = "mean")]
+    pair_density: PairArg,
+    /// Stop density, in (0, 1).
+    #[arg(long, default_value_t = 0.95)]
+    rho_max: f64,
+    /// Unbalanced-force ratio below which a state is recorded.
+    #[arg(long, default_value_t = 1e-3)]
+    tol: f64,
+    /// Nominal strain increment per load step.
+    #[arg(long, default_value_t = 1e-3)]
+    strain_step: f64,
+    /// Density at which the overlaps are summarised.
+    #[arg(long, default_value_t = 0.85)]
+    report_rho: f64,
+    /// Write a VTK point file per recorded state.
+    #[arg(long)]
+    vtk: bool,
+    #[arg(long, default_value = "dem_out")]
+    out: PathBuf,
+}
+
+pub fn run(cmd: DemCmd) -> Result<(), CliError> {
+    match cmd {
+        DemCmd::Compaction(args) => compaction(args),
+    }
+}
+
+/// A DEM error met during a run: a bad option is input, anything else a failure.
+impl From<DemError> for CliError {
+    fn from(e: DemError) -> Self {
+        match e {
+            DemError::BadOption { .. } => CliError::input(e),
+            _ => CliError::failed(e),
+        }
+    }
+}
+
+fn input(flag: &str, value: impl std::fmt::Display, why: &str) -> CliError {
+    CliError::Input(format!("{flag} {value}: {why}"))
+}
+
+fn check(args: &CompactionArgs) -> Result<(), CliError> {
+    if !(args.rho_max > 0.0 && args.rho_max < 1.0) {
+        return Err(input("--rho-max", args.rho_max, "must lie in (0, 1)"));
+    }
+    if !(args.radius > 0.0 && args.radius.is_finite()) {
+        return Err(input("--radius", args.radius, "must be > 0"));
+    }
+    if !(args.k2 > 0.0 && args.k2.is_finite()) {
+        return Err(input("--k2", args.k2, "must be > 0"));
+    }
+    if !(0.0..=1.0).contains(&args.n2) {
+        return Err(input("--n2", args.n2, "must lie in [0, 1]"));
+    }
+    if args.packing == PackingKind::Random && args.n == 0 {
+        return Err(input("--n", args.n, "must be >= 1"));
+    }
+    if args.cells == 0 {
+        return Err(input("--cells", args.cells, "must be >= 1"));
+    }
+    if args.seeds == 0 {
+        return Err(input("--seeds", args.seeds, "must be >= 1"));
+    }
+    if let Some(c) = args.cap {
+        if c.is_nan() || c <= 0.0 {
+            return Err(input("--cap", c, "must be > 0"));
+        }
+    }
+    Ok(())
+}
+
+fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
+    let coefficients = match &args.coeffs {
+        Some(p) => LawFile::read(p).map_err(CliError::input)?.coefficients,
+        None => HarthongCoefficients::paper(args.n2),
+    };
+    let cap = match args.cap {
+        Some(c) => StiffnessCap::Scaled(c),
+        None => StiffnessCap::bulk_modulus(10_000.0, 0.435, args.k2),
+    };
+    let harthong = ContactLaw::Harthong {
+        law: Harthong::new(coefficients, cap),
+        k2: args.k2,
+    };
+    let storakers = ContactLaw::Storakers(Storakers {
+        k2: args.k2,
+        n2: args.n2,
+    });
+    Ok(match args.law {
+        LawChoice::Harthong => vec![harthong],
+        LawChoice::Storakers => vec![storakers],
+        LawChoice::Both => vec![harthong, storakers],
+    })
+}
+
+fn boundary(args: &CompactionArgs) -> BoundaryKind {
+    match args.boundary {
+        BoundaryArg::Walls => BoundaryKind::Walls,
+        BoundaryArg::Periodic => BoundaryKind::Periodic,
+    }
+}
+
+/// The start packing: a touching lattice, or RSA then jamming.
+fn start_packing(args: &CompactionArgs, seed: u64) -> Result<(Packing, String), CliError> {
+    let b = boundary(args);
+    let kind = match args.packing {
+        PackingKind::Sc => Lattice::Sc,
+        PackingKind::Bcc => Lattice::Bcc,
+        PackingKind::Fcc => Lattice::Fcc,
+        PackingKind::Random => {
+            let rsa = random_sequential(args.n, args.radius, args.spread, 0.15, b, seed)
+                .map_err(CliError::input)?;
+            let j = jam(rsa, JamOptions::default()).map_err(CliError::failed)?;
+            let note = format!(
+                "seed {seed}: jammed start at rho = {:.4} ({} steps)",
+                j.rho, j.steps
+            );
+            return Ok((j.packing, note));
+        }
+    };
+    let p = lattice(kind, args.radius, [args.cells; 3], b)
+        .map_err(|e| CliError::Input(format!("--packing {} --boundary {}: {e}", kind, b)))?;
+    let note = format!(
+        "{kind} lattice, {} spheres, rho = {:.4}",
+        p.len(),
+        p.density()
+    );
+    Ok((p, note))
+}
+
+/// One compaction run, writing its files into `dir`.
+fn run_one(
+    args: &CompactionArgs,
+    packing: Packing,
+    law: ContactLaw,
+    dir: &Path,
+) -> Result<(Vec<Record>, Stop, usize), CliError> {
+    let options = SolverOptions {
+        tolerance: args.tol,
+        strain_step: args.strain_step,
+        pair_density: match args.pair_density {
+            PairArg::Mean => PairDensity::Mean,
+            PairArg::PairVolume => PairDensity::PairVolume,
+        },
+        ..SolverOptions::default()
+    };
+    let r_mean = packing.mean_radius();
+    let mut sim = Simulation::new(packing, law, options)?;
+    let vtk_dir = dir.join("vtk");
+    std::fs::create_dir_all(if args.vtk { &vtk_dir } else { dir })
+        .map_err(|e| CliError::failed(format!("{}: {e}", dir.display())))?;
+    let mode = match args.mode {
+        ModeArg::Hydrostatic => LoadMode::Hydrostatic,
+        ModeArg::Die => LoadMode::Die,
+    };
+    let spec = Compaction {
+        mode,
+        rho_max: args.rho_max,
+    };
+    let mut records = Vec::new();
+    let stop = sim.compact::<CliError>(&spec, |sim, rec| {
+        if args.vtk {
+            let file = vtk_dir.join(format!("state_{:04}.vtk", records.len()));
+            let title = format!("{} rho {:.6}", sim.law.name(), rec.rho);
+            output::write(&file, &output::vtk_points(sim, &title)).map_err(CliError::failed)?;
+        }
+        records.push(rec.clone());
+        Ok(())
+    })?;
+    let curve = output::curve_csv(&records, law.stress_scale(), r_mean);
+    output::write(&dir.join("curve.csv"), &curve).map_err(CliError::failed)?;
+    let contacts = output::appearances_csv(&sim.appearances);
+    output::write(&dir.join("contacts.csv"), &contacts).map_err(CliError::failed)?;
+    let capped = records.iter().map(|r| r.capped).sum();
+    Ok((records, stop, capped))
+}
+
+fn compaction(args: CompactionArgs) -> Result<(), CliError> {
+    check(&args)?;
+    let laws = laws(&args)?;
+    let seeds = if args.packing == PackingKind::Random {
+        args.seeds
+    } else {
+        1
+    };
+    let mut summary = String::from(
+        "seed,law,start_rho,end_rho,h_max_over_R,h_av_over_R,h_max_pair_over_R,h_av_pair_over_R\n",
+    );
+    let mut table: Vec<(usize, [f64; 4])> = Vec::new();
+    let mut plotted: Vec<Series> = Vec::new();
+    for seed in args.seed..args.seed + seeds {
+        let (packing, note) = start_packing(&args, seed)?;
+        eprintln!("{note}");
+        let start_rho = packing.density();
+        for (k, &law) in laws.iter().enumerate() {
+            let dir = if seeds > 1 {
+                args.out.join(format!("seed_{seed}")).join(law.name())
+            } else {
+                args.out.join(law.name())
+            };
+            let (records, stop, capped) = run_one(&args, packing.clone(), law, &dir)?;
+            let last = records.last().map_or(start_rho, |r| r.rho);
+            let stop_note = match stop {
+                Stop::Reached => "reached --rho-max".to_string(),
+                Stop::NotQuasiStatic { rho } => {
+                    format!("stopped at rho = {rho:.4}: no quasi-static state (furthest recorded {last:.4})")
+                }
+            };
+            eprintln!(
+                "  {}: {} states, {stop_note}; S2 cap used {capped} times -> {}",
+                law.name(),
+                records.len(),
+                dir.join("curve.csv").display()
+            );
+            if let Some(r) = at_density(&records, args.report_rho) {
+                let v = [r.h_max, r.h_av, r.h_max_pair, r.h_av_pair];
+                summary.push_str(&format!(
+                    "{seed},{},{start_rho},{last},{},{},{},{}\n",
+                    law.name(),
+                    v[0],
+                    v[1],
+                    v[2],
+                    v[3]
+                ));
+                table.push((k, v));
+            }
+            if seed == args.seed {
+                let scale = law.stress_scale() * packing.mean_radius().powi(2);
+                let pts = records
+                    .iter()
+                    .map(|r| (r.rho, r.wall_force / scale))
+                    .collect();
+                plotted.push(Series::new(law.name(), pts, Style::Line));
+            }
+        }
+    }
+    if seeds > 1 {
+        output::write(&args.out.join("summary.csv"), &summary).map_err(CliError::failed)?;
+    }
+    print_table(&args, &laws, &table);
+    let chart = LineChart {
+        title: format!("DEM {} compaction", args.boundary_name()),
+        x_label: "relative density".into(),
+        y_label: "F_wall/(K2 R²)".into(),
+        series: plotted,
+    };
+    chart
+        .write_png(&args.out.join("force.png"), 800, 600)
+        .map_err(CliError::Failed)
+}
+
+impl CompactionArgs {
+    fn boundary_name(&self) -> String {
+        let mode = match self.mode {
+            ModeArg::Hydrostatic => "hydrostatic",
+            ModeArg::Die => "die",
+        };
+        format!("{mode}, {}", boundary(self))
+    }
+}
+
+/// Mean and sample standard deviation of the overlaps at --report-rho, per law.
+fn print_table(args: &CompactionArgs, laws: &[ContactLaw], table: &[(usize, [f64; 4])]) {
+    println!(
+        "law,runs,h_max_over_R_mean,h_max_over_R_sd,h_av_over_R_mean,h_av_over_R_sd,\
+         h_max_pair_mean,h_max_pair_sd,h_av_pair_mean,h_av_pair_sd  (at rho = {})",
+        args.report_rho
+    );
+    for (k, law) in laws.iter().enumerate() {
+        let rows: Vec<[f64; 4]> = table.iter().filter(|t| t.0 == k).map(|t| t.1).collect();
+        let mut line = format!("{},{}", law.name(), rows.len());
+        for c in 0..4 {
+            let (m, sd) = mean_sd(rows.iter().map(|r| r[c]));
+            line.push_str(&format!(",{m:.4},{sd:.4}"));
+        }
+        println!("{line}");
+    }
+}
+
+fn mean_sd(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let n = values.clone().count() as f64;
+    if n == 0.0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = values.clone().sum::<f64>() / n;
+    let var = if n > 1.0 {
+        values.map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (m, var.sqrt())
+}
