@@ -21,8 +21,11 @@
 pub mod assembly;
 pub mod contact;
 pub mod newton;
+pub mod output;
 pub mod return_map;
+pub mod run;
 pub mod tet10;
+pub mod unit_cell;
 
 #[cfg(test)]
 pub(crate) mod testing {

@@ -63,8 +63,8 @@ impl Default for SolverSettings {
             min_step: 1e-6,
             max_iterations: 15,
             easy_iterations: 5,
-            residual_tol: 1e-8,
-            energy_tol: 1e-12,
+            residual_tol: 1e-6,
+            energy_tol: 1e-10,
             line_search: 4,
         }
     }

@@ -1,0 +1,153 @@
+//! `densify fem ...`: the MDEM unit cells (finite-strain J2 plasticity,
+//! rigid-plane contact) and their benchmark.
+
+use crate::CliError;
+use clap::Subcommand;
+use densify_fem::output::CurvePoint;
+use densify_fem::run::{run as run_cell, RunOptions, RunResult};
+use densify_fem::unit_cell::UnitCell;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Subcommand)]
+pub enum FemCmd {
+    /// Run a unit-cell model: writes curve.csv, run.json, run.log and VTU/PVD
+    /// snapshots to the output directory.
+    ///
+    /// Example: densify fem run fem_models/sc_die.toml --out runs/sc_die
+    Run {
+        /// Unit-cell model TOML (fem_models/sc_*.toml).
+        model: PathBuf,
+        /// Material TOML replacing the model's.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// Mesh (.msh) replacing the model's.
+        #[arg(long)]
+        mesh: Option<PathBuf>,
+        /// Output directory (default: runs/<model file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Write a VTU snapshot every N increments (0: only the last).
+        #[arg(long, default_value_t = 5)]
+        snapshot_every: usize,
+        /// No progress line on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Wall time and Newton iterations of unit-cell runs (release build
+    /// recommended); outputs go to a temporary directory unless --out is given.
+    ///
+    /// Example: densify fem bench fem_models/sc_simple.toml fem_models/sc_die.toml fem_models/sc_hydro.toml
+    Bench {
+        /// Unit-cell model TOML files.
+        #[arg(required = true)]
+        models: Vec<PathBuf>,
+        /// Keep the outputs below this directory (one subdirectory per model).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+pub fn run(cmd: FemCmd) -> Result<(), CliError> {
+    // Sequential sparse factorization was faster than faer's default on 2 cores.
+    faer::set_global_parallelism(faer::Par::Seq);
+    match cmd {
+        FemCmd::Run {
+            model,
+            material,
+            mesh,
+            out,
+            snapshot_every,
+            quiet,
+        } => {
+            let cell = UnitCell::read(&model, material.as_deref(), mesh.as_deref())
+                .map_err(CliError::input)?;
+            let out_dir = out.unwrap_or_else(|| default_out(&model));
+            let opts = RunOptions {
+                out_dir: out_dir.clone(),
+                snapshot_every,
+            };
+            let mut progress = |p: &CurvePoint| {
+                if !quiet {
+                    eprint!(
+                        "\rh/R = {:.4}  rho = {:.4}  F/(K2 R^2) = {:.4}  iterations {:2}   ",
+                        p.x, p.rho, p.force_scaled, p.iterations
+                    );
+                    let _ = std::io::stderr().flush();
+                }
+            };
+            let result = run_cell(&cell, &opts, &mut progress).map_err(CliError::failed)?;
+            if !quiet {
+                eprintln!();
+            }
+            report(&result, &out_dir);
+            if result.summary.completed {
+                Ok(())
+            } else {
+                Err(CliError::failed(format!(
+                    "{}: stopped before {}: {} (results so far in {})",
+                    model.display(),
+                    cell.stop_rule,
+                    result.summary.stop_reason,
+                    out_dir.display()
+                )))
+            }
+        }
+        FemCmd::Bench { models, out } => bench(&models, out.as_deref()),
+    }
+}
+
+fn default_out(model: &Path) -> PathBuf {
+    let stem = model
+        .file_stem()
+        .map_or_else(|| "fem".into(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("runs").join(stem)
+}
+
+fn report(r: &RunResult, out_dir: &Path) {
+    let s = &r.summary;
+    println!(
+        "{} ({}, {} TET10, {} equations): {} steps, {} Newton iterations, {:.2} s (assembly {:.2} s, factorization {:.2} s)",
+        s.cell, s.material, s.elements, s.equations, s.steps, s.newton_iterations, s.wall_time_s, s.assembly_s, s.factorization_s
+    );
+    println!(
+        "reached h/R = {:.4} ({}), max penetration {:.2e} R; K2 = {:.3} MPa, n2 = {:.4}",
+        s.h_over_r_reached, s.stop_reason, s.max_penetration_over_r, s.k2, s.n2
+    );
+    println!("h/R     rho     F/(K2R^2)  paper");
+    for target in [0.1, 0.2, 0.3, 0.4, 0.5, 0.6] {
+        if let Some(p) = r.points.iter().find(|p| (p.x - target).abs() < 1e-9) {
+            println!(
+                "{:.3}  {:.4}  {:9.4}  {:9.4}",
+                p.x, p.rho, p.force_scaled, p.paper_scaled
+            );
+        }
+    }
+    println!("outputs: {}", out_dir.display());
+}
+
+fn bench(models: &[PathBuf], out: Option<&Path>) -> Result<(), CliError> {
+    let tmp = tempfile::tempdir().map_err(CliError::failed)?;
+    let base = out.unwrap_or(tmp.path());
+    println!("model                      steps  iterations  wall_s  assembly_s  factorization_s  completed");
+    for model in models {
+        let cell = UnitCell::read(model, None, None).map_err(CliError::input)?;
+        let opts = RunOptions {
+            out_dir: base.join(default_out(model).file_name().unwrap_or_default()),
+            snapshot_every: 0,
+        };
+        let r = run_cell(&cell, &opts, &mut |_| {}).map_err(CliError::failed)?;
+        let s = &r.summary;
+        println!(
+            "{:26} {:5}  {:10}  {:6.2}  {:10.2}  {:15.2}  {}",
+            model.display().to_string(),
+            s.steps,
+            s.newton_iterations,
+            s.wall_time_s,
+            s.assembly_s,
+            s.factorization_s,
+            s.completed
+        );
+    }
+    Ok(())
+}

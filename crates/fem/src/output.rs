@@ -1,0 +1,233 @@
+//! Files of a unit-cell run, all in one directory:
+//!
+//! * `curve.csv`: one line per converged increment. Columns, in order:
+//!   `h_over_R, rho, F_N, F_over_K2R2` (F of one whole contact, K2 from the
+//!   material's power-law fit), then `paper_F_over_K2R2` (Harthong Eq. 10
+//!   with the Eq. 11 coefficients at the material's n2, integrated along the
+//!   same path), `F_<plane>_N` for every plane (its whole-contact force),
+//!   `newton_iters`, `cutbacks`, `lu_fallbacks`, `residual_N` (final
+//!   residual norm), `max_penetration_over_R`, `max_eps_p`, `volume_change`
+//!   (`V/V0 − 1` of the meshed body).
+//! * `run.json`: the run summary (keys in [`RunSummary`]); the calibration
+//!   reads `curve.csv` and `run.json` from the same directory.
+//! * `run.log`: every increment's residual history.
+//! * `snapshots/step_NNNN.vtu` and `snapshots.pvd`: displacement (point data),
+//!   εp, von Mises stress and pressure (cell averages over the Gauss points).
+
+use crate::newton::{State, StepRecord};
+use crate::return_map::{von_mises, J2Hencky};
+use crate::tet10::Tet10;
+use densify_mesh::vtu::{write_pvd, write_vtu, DataArray};
+use densify_mesh::Mesh;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One line of `curve.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurvePoint {
+    pub x: f64,
+    pub rho: f64,
+    pub force: f64,
+    pub force_scaled: f64,
+    pub paper_scaled: f64,
+    pub plane_forces: Vec<f64>,
+    pub iterations: usize,
+    pub cutbacks: usize,
+    pub lu_fallbacks: usize,
+    pub residual: f64,
+    pub max_penetration_over_r: f64,
+    pub max_eps_p: f64,
+    pub volume_change: f64,
+}
+
+/// The content of `run.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// CellPath name: simple, sc-die, sc-hydro.
+    pub cell: String,
+    /// Material name.
+    pub material: String,
+    pub material_file: String,
+    #[serde(rename = "K2")]
+    pub k2: f64,
+    pub n2: f64,
+    pub radius: f64,
+    /// Mesh file.
+    pub mesh: String,
+    pub model: String,
+    pub nodes: usize,
+    pub elements: usize,
+    pub equations: usize,
+    /// Stopping rule of the model, e.g. `h/R = 0.6`.
+    pub stop_rule: String,
+    /// `completed`, or why the run stopped early.
+    pub stop_reason: String,
+    pub completed: bool,
+    /// Last converged h/R.
+    pub h_over_r_reached: f64,
+    /// Converged increments (lines of curve.csv).
+    pub steps: usize,
+    pub newton_iterations: usize,
+    pub max_penetration_over_r: f64,
+    pub penalty_n_per_mm3: f64,
+    pub wall_time_s: f64,
+    pub assembly_s: f64,
+    pub factorization_s: f64,
+}
+
+/// Errors writing outputs.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("{path}: cannot write: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Vtu(#[from] densify_mesh::vtu::VtuError),
+}
+
+fn write(path: &Path, text: &str) -> Result<(), OutputError> {
+    std::fs::write(path, text).map_err(|source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Create the output directory.
+pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir.join("snapshots")).map_err(|source| OutputError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// Write `curve.csv` (columns in the module docs).
+pub fn write_curve(
+    dir: &Path,
+    plane_names: &[String],
+    points: &[CurvePoint],
+) -> Result<(), OutputError> {
+    let mut s = String::from("h_over_R,rho,F_N,F_over_K2R2,paper_F_over_K2R2");
+    for name in plane_names {
+        let _ = write!(s, ",F_{name}_N");
+    }
+    s.push_str(",newton_iters,cutbacks,lu_fallbacks,residual_N,max_penetration_over_R,max_eps_p,volume_change\n");
+    for p in points {
+        let _ = write!(
+            s,
+            "{},{},{},{},{}",
+            p.x, p.rho, p.force, p.force_scaled, p.paper_scaled
+        );
+        for f in &p.plane_forces {
+            let _ = write!(s, ",{f}");
+        }
+        let _ = writeln!(
+            s,
+            ",{},{},{},{:e},{:e},{},{:e}",
+            p.iterations,
+            p.cutbacks,
+            p.lu_fallbacks,
+            p.residual,
+            p.max_penetration_over_r,
+            p.max_eps_p,
+            p.volume_change
+        );
+    }
+    write(&dir.join("curve.csv"), &s)
+}
+
+/// Write `run.json`.
+pub fn write_summary(dir: &Path, summary: &RunSummary) -> Result<(), OutputError> {
+    let json = serde_json::to_string_pretty(summary).expect("plain data serialises");
+    write(&dir.join("run.json"), &(json + "\n"))
+}
+
+/// Write `run.log`: one line per increment with its residual history.
+pub fn write_log(dir: &Path, steps: &[StepRecord], stop: &str) -> Result<(), OutputError> {
+    let mut s = String::new();
+    for (i, r) in steps.iter().enumerate() {
+        let hist: Vec<String> = r.residuals.iter().map(|x| format!("{x:.3e}")).collect();
+        let _ = writeln!(
+            s,
+            "step {:4} t = {:.6} iterations {} cutbacks {} residuals [{}]",
+            i + 1,
+            r.t,
+            r.iterations,
+            r.cutbacks,
+            hist.join(", ")
+        );
+    }
+    let _ = writeln!(s, "stop: {stop}");
+    write(&dir.join("run.log"), &s)
+}
+
+/// Writes VTU snapshots and the PVD collection that lists them.
+pub struct Snapshots {
+    dir: PathBuf,
+    written: Vec<(f64, PathBuf)>,
+}
+
+impl Snapshots {
+    pub fn new(dir: &Path) -> Self {
+        Self {
+            dir: dir.to_path_buf(),
+            written: Vec::new(),
+        }
+    }
+
+    /// Write the state at load `t` as the next snapshot and refresh the PVD.
+    pub fn write(
+        &mut self,
+        t: f64,
+        mesh: &Mesh,
+        elements: &[Tet10],
+        model: &J2Hencky,
+        state: &State,
+    ) -> Result<(), OutputError> {
+        let disp: Vec<[f64; 3]> = state.u.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let fields = cell_fields(mesh, elements, model, state);
+        let file = self
+            .dir
+            .join(format!("snapshots/step_{:04}.vtu", self.written.len()));
+        write_vtu(
+            &file,
+            mesh,
+            &[DataArray::vector("displacement", &disp)],
+            &[
+                DataArray::scalar("eps_p", &fields[0]),
+                DataArray::scalar("von_mises", &fields[1]),
+                DataArray::scalar("pressure", &fields[2]),
+            ],
+        )?;
+        self.written.push((t, file));
+        write_pvd(self.dir.join("snapshots.pvd"), &self.written)?;
+        Ok(())
+    }
+}
+
+/// Per element, averaged over its Gauss points: εp, von Mises and pressure
+/// of the Cauchy stress `σ = τ/J` (τ recomputed from the converged state,
+/// which lies on the yield surface, so the update is elastic).
+fn cell_fields(mesh: &Mesh, elements: &[Tet10], model: &J2Hencky, state: &State) -> [Vec<f64>; 3] {
+    let mut out = [Vec::new(), Vec::new(), Vec::new()];
+    for ((el, conn), st) in elements.iter().zip(&mesh.tets).zip(&state.states) {
+        let ue = conn.map(|n| [state.u[3 * n], state.u[3 * n + 1], state.u[3 * n + 2]]);
+        let (mut ep, mut vm, mut pr) = (0.0, 0.0, 0.0);
+        for (p, s) in st.iter().enumerate() {
+            let f = el.deformation_gradient(p, &ue);
+            let sigma = model
+                .update(&f, s)
+                .map(|u| u.tau / f.determinant())
+                .unwrap_or_default();
+            ep += s.eps_p / 4.0;
+            vm += von_mises(&sigma) / 4.0;
+            pr += -sigma.trace() / 12.0;
+        }
+        out[0].push(ep);
+        out[1].push(vm);
+        out[2].push(pr);
+    }
+    out
+}

@@ -1,0 +1,426 @@
+//! Unit-cell models: a sphere (or its eighth) between rigid planes, read from
+//! TOML (design notes §2, §6).
+//!
+//! # Model file
+//! ```toml
+//! cell = "sc-die"                   # CellPath: simple | sc-die | sc-hydro | bcc-hydro
+//! mesh = "meshes/eighth_sphere_default.msh"           # relative to this file
+//! material = "../calibration/materials/lead.toml"     # relative to this file
+//! radius = 5.0                      # R, mm
+//! contact_surface = "surface"       # TRI6 group the planes can touch
+//! force_plane = "z"                 # the plane whose contact is the curve's F
+//! penalty = 100.0                   # contact penalty ε = penalty × E / R (N/mm³)
+//!
+//! [[symmetry]]                      # normal displacement of the group's nodes = 0
+//! group = "sym_x"
+//! axis = "x"
+//!
+//! [[planes]]
+//! name = "z"
+//! normal = [0.0, 0.0, 1.0]          # out of the sphere, towards the plane
+//! distance = 5.0                    # initial offset from the centre, mm
+//! motion = "approach"               # "approach": offset = distance − h/2; "fixed"
+//! share = 0.25                      # fraction of one whole contact on this plane
+//!
+//! [stop]                            # one of:
+//! h_over_r = 0.6                    # stop at this h/R
+//! # rho = 0.95                      # stop at this relative density (CellPath::rho)
+//!
+//! [solver]                          # optional, see newton::SolverSettings
+//! max_step = 0.02
+//! ```
+//! The load parameter is `x = h/R`; a plane that approaches the centre by
+//! `u = h/2` is the mirror plane between two spheres whose centres approach
+//! by `h` (design notes §2). The force of one whole contact is the plane's
+//! reaction divided by its `share` (¼ for a plane normal to an axis in the
+//! eighth-sphere model).
+
+use crate::assembly::{Problem, ProblemError, ProblemSpec};
+use crate::contact::RigidPlane;
+use crate::newton::SolverSettings;
+use crate::return_map::J2Hencky;
+use densify_law::{CellPath, Material};
+use densify_mesh::Mesh;
+use nalgebra::Vector3;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// How a plane moves with `x = h/R`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Motion {
+    /// Offset `distance − x R / 2`.
+    Approach,
+    /// Offset `distance`.
+    Fixed,
+}
+
+/// One rigid plane of a model file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    pub name: String,
+    pub normal: Vec<f64>,
+    pub distance: f64,
+    pub motion: Motion,
+    pub share: f64,
+}
+
+/// A symmetry plane: the nodes of `group` keep their `axis` coordinate.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SymmetrySpec {
+    pub group: String,
+    pub axis: String,
+}
+
+/// Where a run stops.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopSpec {
+    pub h_over_r: Option<f64>,
+    pub rho: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    cell: String,
+    mesh: PathBuf,
+    material: PathBuf,
+    radius: f64,
+    contact_surface: String,
+    force_plane: String,
+    #[serde(default = "default_penalty")]
+    penalty: f64,
+    #[serde(default)]
+    symmetry: Vec<SymmetrySpec>,
+    planes: Vec<PlaneSpec>,
+    stop: StopSpec,
+    #[serde(default)]
+    solver: SolverSettings,
+}
+
+fn default_penalty() -> f64 {
+    100.0
+}
+
+/// Errors reading a model; every message names the file and, for content
+/// errors, the field and its value.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{path}: field {field} = {value}: {rule}")]
+    Invalid {
+        path: PathBuf,
+        field: String,
+        value: String,
+        rule: String,
+    },
+    #[error("{0}")]
+    Material(#[from] densify_law::MaterialError),
+    #[error("{path}: {message}")]
+    Mesh { path: PathBuf, message: String },
+}
+
+/// A validated unit-cell model with its mesh and material loaded.
+#[derive(Debug, Clone)]
+pub struct UnitCell {
+    /// The model file.
+    pub path: PathBuf,
+    pub cell: CellPath,
+    pub mesh_path: PathBuf,
+    pub mesh: Mesh,
+    pub material_path: PathBuf,
+    pub material: Material,
+    pub radius: f64,
+    pub contact_surface: String,
+    /// Index into `planes` of the plane giving F.
+    pub force_plane: usize,
+    pub penalty: f64,
+    pub symmetry: Vec<(String, usize)>,
+    pub planes: Vec<PlaneSpec>,
+    /// Unit outward normals of `planes`.
+    pub normals: Vec<Vector3<f64>>,
+    /// Final `h/R`.
+    pub x_end: f64,
+    /// The stopping rule as written, for reports (`h/R = 0.6`, `rho = 0.95`).
+    pub stop_rule: String,
+    pub solver: SolverSettings,
+}
+
+impl UnitCell {
+    /// Read a model; `material` and `mesh` override the file's paths.
+    pub fn read(
+        path: &Path,
+        material: Option<&Path>,
+        mesh: Option<&Path>,
+    ) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let file: ModelFile = toml::from_str(&text).map_err(|e| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e
+                .to_string()
+                .lines()
+                .map(str::trim)
+                .collect::<Vec<_>>()
+                .join(" "),
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mesh_path = mesh.map_or_else(|| dir.join(&file.mesh), Path::to_path_buf);
+        let material_path = material.map_or_else(|| dir.join(&file.material), Path::to_path_buf);
+        let v = Validator { path };
+        let cell: CellPath = file
+            .cell
+            .parse()
+            .map_err(|e| v.err("cell", &file.cell, e))?;
+        let radius = v.positive("radius", file.radius)?;
+        let penalty = v.positive("penalty", file.penalty)?;
+        let normals = file
+            .planes
+            .iter()
+            .enumerate()
+            .map(|(i, p)| v.plane(i, p))
+            .collect::<Result<Vec<_>, _>>()?;
+        if file.planes.is_empty() {
+            return Err(v.err("planes", "[]", "needs at least one plane"));
+        }
+        let force_plane = file
+            .planes
+            .iter()
+            .position(|p| p.name == file.force_plane)
+            .ok_or_else(|| {
+                v.err(
+                    "force_plane",
+                    &file.force_plane,
+                    "is not the name of a plane",
+                )
+            })?;
+        let symmetry = file
+            .symmetry
+            .iter()
+            .enumerate()
+            .map(|(i, s)| v.symmetry(i, s))
+            .collect::<Result<Vec<_>, _>>()?;
+        let (x_end, stop_rule) = v.stop(cell, &file.stop)?;
+        v.solver(&file.solver)?;
+        let material = Material::read(&material_path)?;
+        let mesh_data = densify_mesh::read_msh(&mesh_path).map_err(|e| ModelError::Mesh {
+            path: mesh_path.clone(),
+            message: e.to_string(),
+        })?;
+        let cell_model = Self {
+            path: path.to_path_buf(),
+            cell,
+            mesh_path,
+            mesh: mesh_data,
+            material_path,
+            material,
+            radius,
+            contact_surface: file.contact_surface,
+            force_plane,
+            penalty,
+            symmetry,
+            planes: file.planes,
+            normals,
+            x_end,
+            stop_rule,
+            solver: file.solver,
+        };
+        cell_model.check_groups()?;
+        Ok(cell_model)
+    }
+
+    /// Every group the model names exists in the mesh with the right kind.
+    fn check_groups(&self) -> Result<(), ModelError> {
+        let names =
+            std::iter::once(&self.contact_surface).chain(self.symmetry.iter().map(|s| &s.0));
+        for name in names {
+            self.mesh
+                .surface_faces(name)
+                .map_err(|e| ModelError::Mesh {
+                    path: self.mesh_path.clone(),
+                    message: format!("{e} (named by {})", self.path.display()),
+                })?;
+        }
+        Ok(())
+    }
+
+    /// The same cell at radius `r`: mesh and plane distances scaled by
+    /// `r / radius` (a similar geometry; by Eq. 9 the scaled curve
+    /// F/(K2 R²) against h/R is unchanged up to elasticity).
+    pub fn scale_to_radius(&mut self, r: f64) {
+        let f = r / self.radius;
+        self.mesh.scale(f);
+        for p in &mut self.planes {
+            p.distance *= f;
+        }
+        self.radius = r;
+    }
+
+    /// Plane offsets at `x = h/R`.
+    pub fn offsets(&self, x: f64) -> Vec<f64> {
+        self.planes
+            .iter()
+            .map(|p| match p.motion {
+                Motion::Approach => p.distance - 0.5 * x * self.radius,
+                Motion::Fixed => p.distance,
+            })
+            .collect()
+    }
+
+    /// The discrete problem: elements, symmetry elimination, contact faces
+    /// and planes at `x = 0`.
+    pub fn problem(&self) -> Result<Problem, ProblemError> {
+        let mut constrained = Vec::new();
+        for (group, axis) in &self.symmetry {
+            for n in self.mesh.surface_nodes(group).expect("checked on read") {
+                constrained.push(3 * n + axis);
+            }
+        }
+        let planes = self
+            .normals
+            .iter()
+            .zip(self.offsets(0.0))
+            .map(|(n, d)| RigidPlane {
+                normal: *n,
+                offset: d,
+            })
+            .collect();
+        let faces = self
+            .mesh
+            .surface_faces(&self.contact_surface)
+            .expect("checked on read");
+        Problem::new(ProblemSpec {
+            nodes: self.mesh.nodes.clone(),
+            connectivity: self.mesh.tets.clone(),
+            faces,
+            planes,
+            penalty: self.penalty * self.material.elastic.young / self.radius,
+            model: J2Hencky::new(&self.material),
+            constrained,
+        })
+    }
+}
+
+/// Field checks with file-field-value messages.
+struct Validator<'a> {
+    path: &'a Path,
+}
+
+impl Validator<'_> {
+    fn err(
+        &self,
+        field: &str,
+        value: impl std::fmt::Display,
+        rule: impl std::fmt::Display,
+    ) -> ModelError {
+        ModelError::Invalid {
+            path: self.path.to_path_buf(),
+            field: field.to_string(),
+            value: value.to_string(),
+            rule: rule.to_string(),
+        }
+    }
+
+    fn positive(&self, field: &str, v: f64) -> Result<f64, ModelError> {
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(field, v, "must be a finite number > 0"))
+        }
+    }
+
+    fn plane(&self, i: usize, p: &PlaneSpec) -> Result<Vector3<f64>, ModelError> {
+        let field = |f: &str| format!("planes[{i}].{f}");
+        if p.normal.len() != 3 || p.normal.iter().any(|c| !c.is_finite()) {
+            return Err(self.err(
+                &field("normal"),
+                format!("{:?}", p.normal),
+                "needs three finite components",
+            ));
+        }
+        let n = Vector3::new(p.normal[0], p.normal[1], p.normal[2]);
+        if n.norm() < 1e-12 {
+            return Err(self.err(
+                &field("normal"),
+                format!("{:?}", p.normal),
+                "must not be zero",
+            ));
+        }
+        self.positive(&field("distance"), p.distance)?;
+        if !(p.share > 0.0 && p.share <= 1.0) {
+            return Err(self.err(&field("share"), p.share, "must lie in (0, 1]"));
+        }
+        Ok(n.normalize())
+    }
+
+    fn symmetry(&self, i: usize, s: &SymmetrySpec) -> Result<(String, usize), ModelError> {
+        let axis = ["x", "y", "z"]
+            .iter()
+            .position(|a| *a == s.axis)
+            .ok_or_else(|| {
+                self.err(&format!("symmetry[{i}].axis"), &s.axis, "must be x, y or z")
+            })?;
+        Ok((s.group.clone(), axis))
+    }
+
+    fn stop(&self, cell: CellPath, s: &StopSpec) -> Result<(f64, String), ModelError> {
+        match (s.h_over_r, s.rho) {
+            (Some(x), None) => {
+                if x > 0.0 && x < 2.0 {
+                    Ok((x, format!("h/R = {x}")))
+                } else {
+                    Err(self.err("stop.h_over_r", x, "must lie in (0, 2)"))
+                }
+            }
+            (None, Some(rho)) => match cell.x_at_rho(rho).filter(|_| rho < 1.0) {
+                Some(x) if x > 0.0 => Ok((x, format!("rho = {rho}"))),
+                _ => Err(self.err(
+                    "stop.rho",
+                    rho,
+                    format!(
+                        "must lie between the initial density {:.4} of the {cell} path and 1",
+                        cell.rho0()
+                    ),
+                )),
+            },
+            _ => Err(self.err(
+                "stop",
+                format!("{s:?}"),
+                "give exactly one of h_over_r, rho",
+            )),
+        }
+    }
+
+    fn solver(&self, s: &SolverSettings) -> Result<(), ModelError> {
+        self.positive("solver.initial_step", s.initial_step)?;
+        self.positive("solver.max_step", s.max_step)?;
+        self.positive("solver.min_step", s.min_step)?;
+        self.positive("solver.residual_tol", s.residual_tol)?;
+        self.positive("solver.energy_tol", s.energy_tol)?;
+        if s.max_iterations == 0 {
+            return Err(self.err("solver.max_iterations", 0, "must be at least 1"));
+        }
+        if s.min_step > s.initial_step || s.initial_step > s.max_step {
+            return Err(self.err(
+                "solver.initial_step",
+                s.initial_step,
+                format!(
+                    "needs min_step ({}) <= initial_step <= max_step ({})",
+                    s.min_step, s.max_step
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
