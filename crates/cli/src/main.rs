@@ -41,9 +41,6 @@ enum Command {
     /// MDEM unit cells: finite-strain J2 plasticity between rigid planes (Harthong et al. 2009, §3).
     #[command(subcommand)]
     Fem(commands::fem::FemCmd),
-    /// MDEM unit cells: finite-strain J2 plasticity between rigid planes (Harthong et al. 2009, §3).
-    #[command(subcommand)]
-    Fem(commands::fem::FemCmd),
     /// Calibrate the Harthong law (Eq. 10) to FE unit-cell curves, per material or as the n2 family.
     Fit(commands::fit::FitCmd),
 }
@@ -58,7 +55,6 @@ fn main() -> ExitCode {
         Command::Law(cmd) => commands::law::run(cmd),
         Command::Material(cmd) => commands::material::run(cmd),
         Command::Mesh(cmd) => commands::mesh::run(cmd),
-        Command::Fem(cmd) => commands::fem::run(cmd),
         Command::Fem(cmd) => commands::fem::run(cmd),
         Command::Fit(cmd) => commands::fit::run(cmd),
     };
