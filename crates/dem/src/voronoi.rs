@@ -404,6 +404,7 @@ mod tests {
     fn cells_tile_a_box_with_walls() {
         for seed in 0..3 {
             let e = tiling_error(BoundaryKind::Walls, 0.0, seed);
+            eprintln!("walls, seed {seed}: tiling error {e:.2e}");
             assert!(e < 1e-9, "seed {seed}: {e:e}");
         }
     }
@@ -412,6 +413,7 @@ mod tests {
     fn polydisperse_cells_tile_a_periodic_cell() {
         for seed in 0..3 {
             let e = tiling_error(BoundaryKind::Periodic, 0.5, seed);
+            eprintln!("periodic polydisperse, seed {seed}: tiling error {e:.2e}");
             assert!(e < 1e-9, "seed {seed}: {e:e}");
         }
     }
