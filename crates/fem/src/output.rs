@@ -41,6 +41,21 @@ pub struct CurvePoint {
     pub volume_change: f64,
 }
 
+/// Linear interpolation of `value` of a curve at `h/R = x` (None outside it).
+pub fn interpolate(
+    points: &[CurvePoint],
+    x: f64,
+    value: impl Fn(&CurvePoint) -> f64,
+) -> Option<f64> {
+    let i = points.iter().position(|p| p.x >= x)?;
+    if i == 0 {
+        return (points[0].x == x).then(|| value(&points[0]));
+    }
+    let (a, b) = (&points[i - 1], &points[i]);
+    let w = (x - a.x) / (b.x - a.x);
+    Some(value(a) + w * (value(b) - value(a)))
+}
+
 /// The content of `run.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {

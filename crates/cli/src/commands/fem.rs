@@ -3,7 +3,7 @@
 
 use crate::CliError;
 use clap::Subcommand;
-use densify_fem::output::CurvePoint;
+use densify_fem::output::{interpolate, CurvePoint};
 use densify_fem::run::{run as run_cell, RunOptions, RunResult};
 use densify_fem::unit_cell::UnitCell;
 use std::io::Write;
@@ -114,13 +114,12 @@ fn report(r: &RunResult, out_dir: &Path) {
         "reached h/R = {:.4} ({}), max penetration {:.2e} R; K2 = {:.3} MPa, n2 = {:.4}",
         s.h_over_r_reached, s.stop_reason, s.max_penetration_over_r, s.k2, s.n2
     );
-    println!("h/R     rho     F/(K2R^2)  paper");
-    for target in [0.1, 0.2, 0.3, 0.4, 0.5, 0.6] {
-        if let Some(p) = r.points.iter().find(|p| (p.x - target).abs() < 1e-9) {
-            println!(
-                "{:.3}  {:.4}  {:9.4}  {:9.4}",
-                p.x, p.rho, p.force_scaled, p.paper_scaled
-            );
+    println!("h/R    F/(K2R^2)  paper (Eq. 10-11)");
+    for x in [0.1, 0.2, 0.3, 0.4, 0.5, 0.6] {
+        let fe = interpolate(&r.points, x, |p| p.force_scaled);
+        let paper = interpolate(&r.points, x, |p| p.paper_scaled);
+        if let (Some(fe), Some(paper)) = (fe, paper) {
+            println!("{x:.1}  {fe:9.4}  {paper:9.4}");
         }
     }
     println!("outputs: {}", out_dir.display());
