@@ -4,6 +4,7 @@
 //! [`CliError`]; `main` prints it on one line and exits with its code
 //! (2 for bad input, 1 for a failed or drifting computation).
 
+mod calibrate;
 mod commands;
 mod error;
 mod plot;
@@ -26,6 +27,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The main job: material → FE unit cells → fitted law → DEM check → report.
+    Calibrate(calibrate::CalibrateArgs),
     /// DEM compaction with the Voronoi-density contact law (paper §5).
     #[command(subcommand)]
     Dem(commands::dem::DemCmd),
@@ -51,6 +54,7 @@ fn main() -> ExitCode {
         Err(e) => return clap_exit(e),
     };
     let result = match cli.command {
+        Command::Calibrate(args) => calibrate::run(args),
         Command::Dem(cmd) => commands::dem::run(cmd),
         Command::Law(cmd) => commands::law::run(cmd),
         Command::Material(cmd) => commands::material::run(cmd),

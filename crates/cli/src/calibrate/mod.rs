@@ -1,0 +1,293 @@
+//! `densify calibrate`: the main job, from a material file to a validated DEM
+//! law with a report and a drift check.
+//!
+//! # Algorithm
+//! 1. Read and validate the config and every model file it needs (nothing
+//!    is computed before the inputs are known to be good).
+//! 2. `material`: read the material, fit σ = K2 ε^n2 (Eq. 2).
+//! 3. `mesh`: generate the eighth-sphere mesh with gmsh, or use the committed
+//!    one when gmsh is absent (one-line notice).
+//! 4. `fe`: run the FE cells in parallel (`--jobs`), reusing any cell whose
+//!    input hash matches unless `--force`.
+//! 5. `fit`: fit θ of Eq. 10 to the SC curves; write `law.toml`.
+//! 6. `dem`: hydrostatic compaction of random packings with the fitted law,
+//!    the paper's law and Storåkers'.
+//! 7. `report`: `summary.json`, plots, `report.md`, `report.html`.
+//! 8. With `--check EXPECTED.json`, compare the summary key by key and exit 1
+//!    on drift.
+
+mod check;
+mod config;
+mod document;
+mod progress;
+mod report;
+mod stages;
+
+use crate::CliError;
+use clap::Args;
+use config::CalibrationConfig;
+use document::Block;
+use progress::Progress;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Run every stage of a calibration and write the law, a summary and a report.
+///
+/// Example: densify calibrate calibration/lead.toml --out out/lead --check data/expected/lead.json
+#[derive(Args)]
+pub struct CalibrateArgs {
+    /// Calibration config (calibration/lead.toml is the worked example).
+    config: PathBuf,
+    /// Output directory.
+    #[arg(long, default_value = "out/calibration")]
+    out: PathBuf,
+    /// Threads for the FE cells (they run in parallel).
+    #[arg(long, default_value_t = 2)]
+    jobs: usize,
+    /// Compare summary.json with this expected file; exit 1 on drift.
+    #[arg(long)]
+    check: Option<PathBuf>,
+    /// Write an expected file (for --check) from this run's summary.
+    #[arg(long)]
+    write_expected: Option<PathBuf>,
+    /// Rerun FE cells even when their inputs are unchanged.
+    #[arg(long)]
+    force: bool,
+    /// Only notices, warnings and the final result on stderr.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Relative tolerances of `--write-expected`, by key prefix (first match).
+const EXPECTED_RULES: [(&str, f64); 4] = [
+    ("power_fit.", 1e-6),
+    ("fe.", 1e-3),
+    ("fit.", 2e-2),
+    ("dem.", 2e-2),
+];
+
+pub fn run(args: CalibrateArgs) -> Result<(), CliError> {
+    if args.jobs == 0 {
+        return Err(CliError::Input("--jobs 0: needs at least one thread".into()));
+    }
+    let config = CalibrationConfig::read(&args.config).map_err(CliError::input)?;
+    for cell in &config.cells {
+        let model = stages::model_path(*cell);
+        if !model.is_file() {
+            return Err(CliError::Input(format!(
+                "{}: field `cells` names \"{}\", but its model {} does not exist",
+                args.config.display(),
+                cell.name(),
+                model.display()
+            )));
+        }
+    }
+    let expected = match &args.check {
+        Some(p) => Some(read_expected(p)?),
+        None => None,
+    };
+    faer::set_global_parallelism(faer::Par::Seq);
+    let progress = Progress::new(args.quiet);
+    let summary = run_stages(&config, &args, &progress)?;
+    if let Some(path) = &args.write_expected {
+        let mut e = check::expected_from_summary(&summary, &EXPECTED_RULES, 1e-6, 1e-9);
+        e.keys.retain(|k, _| !k.starts_with("timings_s."));
+        e.description = Some(format!("expected summary of {}", args.config.display()));
+        write_json(path, &serde_json::to_value(&e).expect("serialisable"))?;
+    }
+    println!("{}", args.out.join("report.html").display());
+    match expected {
+        Some(e) => drift_check(&summary, &e, args.check.as_deref().unwrap_or(Path::new(""))),
+        None => Ok(()),
+    }
+}
+
+fn read_expected(path: &Path) -> Result<check::Expected, CliError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Input(format!("{}: cannot read: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
+}
+
+fn drift_check(summary: &Value, expected: &check::Expected, path: &Path) -> Result<(), CliError> {
+    let checks = check::check(summary, expected);
+    print!("{}", check::table(&checks));
+    let drifted: Vec<&str> = checks.iter().filter(|c| !c.passed()).map(|c| c.key.as_str()).collect();
+    if drifted.is_empty() {
+        println!("check: {} keys within tolerance of {}", checks.len(), path.display());
+        Ok(())
+    } else {
+        Err(CliError::Failed(format!(
+            "drift against {}: {} of {} keys out of tolerance: {}",
+            path.display(),
+            drifted.len(),
+            checks.len(),
+            drifted.join(", ")
+        )))
+    }
+}
+
+/// Steps 2–7, timing each stage.
+fn run_stages(config: &CalibrationConfig, args: &CalibrateArgs, progress: &Progress) -> Result<Value, CliError> {
+    let out = &args.out;
+    std::fs::create_dir_all(out).map_err(|e| CliError::Failed(format!("{}: {e}", out.display())))?;
+    let total = Instant::now();
+    let mut timings = serde_json::Map::new();
+    let mut timed = |name: &str, t: Instant| {
+        timings.insert(name.to_string(), json!(t.elapsed().as_secs_f64()));
+    };
+
+    progress.stage("material");
+    let t = Instant::now();
+    let material = stages::material(config).map_err(CliError::failed)?;
+    let pf = &material.power_fit;
+    progress.done(&format!("{}: K2 = {:.3} MPa, n2 = {:.4}", material.material.name, pf.k2, pf.n2));
+    timed("material", t);
+
+    progress.stage("mesh");
+    let t = Instant::now();
+    let mesh = stages::mesh(config, out, progress).map_err(CliError::failed)?;
+    progress.done(&format!("{} ({})", mesh.path.display(), mesh.origin));
+    timed("mesh", t);
+
+    progress.stage("fe");
+    let t = Instant::now();
+    let fe = stages::fe_cells(config, &mesh.path, out, args.jobs, args.force, progress).map_err(CliError::failed)?;
+    for r in &fe {
+        let how = if r.reused { "reused" } else { "ran" };
+        progress.done(&format!("{}: {how} in {:.1} s", r.cell.name(), r.wall_time_s));
+    }
+    timed("fe", t);
+
+    progress.stage("fit");
+    let t = Instant::now();
+    let fit = stages::fit(&fe, &material.material, out).map_err(CliError::failed)?;
+    for w in &fit.calibration.warnings {
+        progress.notice(&format!("warning (fit): {w}"));
+    }
+    timed("fit", t);
+
+    progress.stage("report");
+    let t = Instant::now();
+    let mut summary = json!({
+        "name": config.name,
+        "material": {"name": material.material.name, "file": config.material.display().to_string()},
+        "power_fit": {"K2": pf.k2, "n2": pf.n2, "eps_min": pf.range.eps_min, "eps_max": pf.range.eps_max,
+                      "rms_log_residual": pf.rms_log_residual},
+        "mesh": {"level": config.mesh_level.name(), "origin": mesh.origin, "file": mesh.path.display().to_string()},
+        "fe": fe_summary(&fe)?,
+        "fit": report::fit_summary(&fit.calibration),
+    });
+    let blocks = report_blocks(config, &material, &fit, &fe, out).map_err(CliError::Failed)?;
+    timed("report", t);
+    timings.insert("total".into(), json!(total.elapsed().as_secs_f64()));
+    summary["timings_s"] = Value::Object(timings);
+    write_report(out, &config.name, &blocks, &summary)?;
+    Ok(summary)
+}
+
+/// The `fe` section: per cell the run's outcome and its forces at h/R targets.
+fn fe_summary(fe: &[stages::FeRun]) -> Result<Value, CliError> {
+    let mut m = serde_json::Map::new();
+    for r in fe {
+        let curve = densify_fit::FeCurve::read(&r.dir.join("curve.csv")).map_err(CliError::failed)?;
+        let points: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.x, p.force)).collect();
+        let s = &r.summary;
+        m.insert(
+            r.cell.name().to_string(),
+            json!({
+                "completed": s["completed"],
+                "h_over_R_reached": s["h_over_r_reached"],
+                "steps": s["steps"],
+                "newton_iterations": s["newton_iterations"],
+                "max_penetration_over_R": s["max_penetration_over_r"],
+                "F_over_K2R2": report::forces_at_targets(&points),
+            }),
+        );
+    }
+    Ok(Value::Object(m))
+}
+
+fn report_blocks(
+    config: &CalibrationConfig,
+    material: &stages::MaterialStage,
+    fit: &stages::FitStage,
+    fe: &[stages::FeRun],
+    out: &Path,
+) -> Result<Vec<Block>, String> {
+    let m = &material.material;
+    let pf = &material.power_fit;
+    let cal = &fit.calibration;
+    let mut b = vec![
+        Block::Heading(1, format!("densify calibration: {}", config.name)),
+        Block::Paragraph(format!(
+            "Material {} ({}): E = {} MPa, ν = {}. Power-law fit (Eq. 2) over total strain {}–{}: \
+             K2 = {:.3} MPa, n2 = {:.4}.",
+            m.name,
+            config.material.display(),
+            m.elastic.young,
+            m.elastic.poisson,
+            pf.range.eps_min,
+            pf.range.eps_max,
+            pf.k2,
+            pf.n2
+        )),
+        report::image(out, "main.png", "FE unit cells and the fitted law", &report::main_chart(&fit.rows, &config.name))?,
+        Block::Heading(2, "Coefficients of Eq. 10".into()),
+        report::coefficient_table(cal),
+        Block::Paragraph(match cal.correlation[2][3] {
+            Some(c) => format!("Correlation of γ1 and δ1: {c:.3}."),
+            None => "γ1 and δ1: no correlation available (a coefficient was held).".into(),
+        }),
+        Block::Heading(2, "Fit errors".into()),
+        report::error_table(cal),
+        Block::Heading(2, "Unit cells".into()),
+        fe_table(fe),
+    ];
+    for case in densify_fit::Case::ALL {
+        if fit.rows.iter().any(|r| r.case == case) {
+            let file = format!("fe_{}.png", case.name());
+            b.push(report::image(out, &file, &format!("SC {}", case.name()), &report::case_chart(&fit.rows, case, cal.n2))?);
+        }
+    }
+    Ok(b)
+}
+
+fn fe_table(fe: &[stages::FeRun]) -> Block {
+    let rows = fe
+        .iter()
+        .map(|r| {
+            let s = &r.summary;
+            vec![
+                r.cell.name().to_string(),
+                s["stop_reason"].as_str().unwrap_or("?").to_string(),
+                s["h_over_r_reached"].as_f64().map_or("?".into(), report::num),
+                s["steps"].to_string(),
+                s["newton_iterations"].to_string(),
+                s["max_penetration_over_r"].as_f64().map_or("?".into(), report::num),
+                format!("{:.1}", s["wall_time_s"].as_f64().unwrap_or(f64::NAN)),
+            ]
+        })
+        .collect();
+    Block::Table(
+        ["cell", "stop", "h/R reached", "steps", "Newton iterations", "max penetration / R", "wall time (s)"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+    )
+}
+
+fn write_report(out: &Path, title: &str, blocks: &[Block], summary: &Value) -> Result<(), CliError> {
+    let io = |p: &Path, e: std::io::Error| CliError::Failed(format!("stage `report` failed: {}: {e}", p.display()));
+    write_json(&out.join("summary.json"), summary)?;
+    let md = out.join("report.md");
+    std::fs::write(&md, document::to_markdown(blocks)).map_err(|e| io(&md, e))?;
+    let html_path = out.join("report.html");
+    let html = document::to_html(title, blocks, out).map_err(|e| io(&html_path, e))?;
+    std::fs::write(&html_path, html).map_err(|e| io(&html_path, e))
+}
+
+fn write_json(path: &Path, v: &Value) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(v).expect("JSON values serialise") + "\n";
+    std::fs::write(path, text).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))
+}
