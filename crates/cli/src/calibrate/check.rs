@@ -110,7 +110,10 @@ pub fn table(checks: &[KeyCheck]) -> String {
     );
     for c in checks {
         let (actual, diff) = match c.actual {
-            Some(a) => (format!("{a:.6e}"), format!("{:.3e}", (a - c.expected).abs())),
+            Some(a) => (
+                format!("{a:.6e}"),
+                format!("{:.3e}", (a - c.expected).abs()),
+            ),
             None => ("missing".to_string(), "-".to_string()),
         };
         let result = if c.passed() { "ok" } else { "DRIFT" };
@@ -178,8 +181,15 @@ mod tests {
         let s = summary();
         let mut expected = expected_from_summary(&s, &[("fit.", 1e-3)], 1e-6, 1e-12);
         assert!(check(&s, &expected).iter().all(KeyCheck::passed));
-        expected.keys.get_mut("fit.coefficients.alpha1").unwrap().value = 0.85;
-        let failed: Vec<_> = check(&s, &expected).into_iter().filter(|c| !c.passed()).collect();
+        expected
+            .keys
+            .get_mut("fit.coefficients.alpha1")
+            .unwrap()
+            .value = 0.85;
+        let failed: Vec<_> = check(&s, &expected)
+            .into_iter()
+            .filter(|c| !c.passed())
+            .collect();
         assert_eq!(failed.len(), 1);
         assert_eq!(failed[0].key, "fit.coefficients.alpha1");
         assert!(table(&failed).contains("DRIFT"));
@@ -189,8 +199,15 @@ mod tests {
     fn tolerance_is_abs_plus_rel() {
         let e = Expected {
             description: None,
-            keys: [("power_fit.K2".to_string(), Expectation { value: 20.0, abs: 0.1, rel: 0.01 })]
-                .into(),
+            keys: [(
+                "power_fit.K2".to_string(),
+                Expectation {
+                    value: 20.0,
+                    abs: 0.1,
+                    rel: 0.01,
+                },
+            )]
+            .into(),
         };
         let at = |k2: f64| check(&json!({"power_fit": {"K2": k2}}), &e)[0].passed();
         assert!(at(20.29) && at(19.71));

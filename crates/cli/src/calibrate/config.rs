@@ -174,7 +174,10 @@ impl CalibrationConfig {
         };
         let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
         let raw: RawConfig = toml::from_str(&text).map_err(|e| {
-            let at = e.span().map(|s| format!(" (at byte {})", s.start)).unwrap_or_default();
+            let at = e
+                .span()
+                .map(|s| format!(" (at byte {})", s.start))
+                .unwrap_or_default();
             err(format!("{}{at}", e.message().trim()))
         })?;
         Self::validate(raw, path).map_err(err)
@@ -208,14 +211,20 @@ impl CalibrationConfig {
         }
         let dem = raw.dem;
         if dem.spheres < 2 {
-            return Err(format!("field `dem.spheres` = {}: needs at least 2", dem.spheres));
+            return Err(format!(
+                "field `dem.spheres` = {}: needs at least 2",
+                dem.spheres
+            ));
         }
         positive("dem.radius", dem.radius)?;
         if dem.seeds.is_empty() {
             return Err("field `dem.seeds` = []: needs at least one seed".into());
         }
         if !(dem.rho_max > 0.0 && dem.rho_max < 1.0) {
-            return Err(format!("field `dem.rho_max` = {}: must lie in (0, 1)", dem.rho_max));
+            return Err(format!(
+                "field `dem.rho_max` = {}: must lie in (0, 1)",
+                dem.rho_max
+            ));
         }
         Ok(Self {
             path: path.to_path_buf(),
@@ -265,7 +274,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = write_config(dir.path(), "name = 'x'\nmaterial = 'materials/none.toml'\n");
         let e = CalibrationConfig::read(&p).unwrap_err().to_string();
-        assert!(e.contains("cal.toml") && e.contains("`material` = \"materials/none.toml\""), "{e}");
+        assert!(
+            e.contains("cal.toml") && e.contains("`material` = \"materials/none.toml\""),
+            "{e}"
+        );
     }
 
     #[test]
@@ -276,13 +288,19 @@ mod tests {
             "name = 'x'\nmaterial = 'materials/m.toml'\ncells = ['sc-die', 'fcc-hydro']\n",
         );
         let e = CalibrationConfig::read(&p).unwrap_err().to_string();
-        assert!(e.contains("`cells[1]` = \"fcc-hydro\": unknown cell"), "{e}");
+        assert!(
+            e.contains("`cells[1]` = \"fcc-hydro\": unknown cell"),
+            "{e}"
+        );
     }
 
     #[test]
     fn negative_radius_is_named() {
         let dir = tempfile::tempdir().unwrap();
-        let p = write_config(dir.path(), "name = 'x'\nmaterial = 'materials/m.toml'\nradius = -5.0\n");
+        let p = write_config(
+            dir.path(),
+            "name = 'x'\nmaterial = 'materials/m.toml'\nradius = -5.0\n",
+        );
         let e = CalibrationConfig::read(&p).unwrap_err().to_string();
         assert!(e.contains("`radius` = -5: must be > 0"), "{e}");
         let p = write_config(
@@ -296,7 +314,10 @@ mod tests {
     #[test]
     fn unknown_field_is_named() {
         let dir = tempfile::tempdir().unwrap();
-        let p = write_config(dir.path(), "name = 'x'\nmaterial = 'materials/m.toml'\nradios = 5.0\n");
+        let p = write_config(
+            dir.path(),
+            "name = 'x'\nmaterial = 'materials/m.toml'\nradios = 5.0\n",
+        );
         let e = CalibrationConfig::read(&p).unwrap_err().to_string();
         assert!(e.contains("radios"), "{e}");
     }

@@ -13,7 +13,10 @@ pub enum Block {
     /// A table: header cells, then rows.
     Table(Vec<String>, Vec<Vec<String>>),
     /// A PNG, by path relative to the report's folder.
-    Image { caption: String, file: PathBuf },
+    Image {
+        caption: String,
+        file: PathBuf,
+    },
 }
 
 /// Render the blocks as Markdown.
@@ -92,7 +95,10 @@ pub fn to_html(title: &str, blocks: &[Block], dir: &Path) -> std::io::Result<Str
 }
 
 fn escape(t: &str) -> String {
-    t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// Standard base64 (RFC 4648 §4) with padding.
@@ -100,7 +106,11 @@ fn base64(bytes: &[u8]) -> String {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
         let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
         for k in 0..4 {
             if k <= chunk.len() {
@@ -138,7 +148,10 @@ mod tests {
         std::fs::write(dir.path().join("a.png"), [137u8, 80, 78, 71]).unwrap();
         let blocks = vec![
             Block::Heading(1, "Lead <calibration>".into()),
-            Block::Table(vec!["coef".into(), "fit".into()], vec![vec!["alpha1".into(), "0.83".into()]]),
+            Block::Table(
+                vec!["coef".into(), "fit".into()],
+                vec![vec!["alpha1".into(), "0.83".into()]],
+            ),
             Block::Image {
                 caption: "curves".into(),
                 file: "a.png".into(),

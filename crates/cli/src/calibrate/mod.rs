@@ -69,7 +69,9 @@ const EXPECTED_RULES: [(&str, f64); 4] = [
 
 pub fn run(args: CalibrateArgs) -> Result<(), CliError> {
     if args.jobs == 0 {
-        return Err(CliError::Input("--jobs 0: needs at least one thread".into()));
+        return Err(CliError::Input(
+            "--jobs 0: needs at least one thread".into(),
+        ));
     }
     let config = CalibrationConfig::read(&args.config).map_err(CliError::input)?;
     for cell in &config.cells {
@@ -112,9 +114,17 @@ fn read_expected(path: &Path) -> Result<check::Expected, CliError> {
 fn drift_check(summary: &Value, expected: &check::Expected, path: &Path) -> Result<(), CliError> {
     let checks = check::check(summary, expected);
     print!("{}", check::table(&checks));
-    let drifted: Vec<&str> = checks.iter().filter(|c| !c.passed()).map(|c| c.key.as_str()).collect();
+    let drifted: Vec<&str> = checks
+        .iter()
+        .filter(|c| !c.passed())
+        .map(|c| c.key.as_str())
+        .collect();
     if drifted.is_empty() {
-        println!("check: {} keys within tolerance of {}", checks.len(), path.display());
+        println!(
+            "check: {} keys within tolerance of {}",
+            checks.len(),
+            path.display()
+        );
         Ok(())
     } else {
         Err(CliError::Failed(format!(
@@ -128,9 +138,14 @@ fn drift_check(summary: &Value, expected: &check::Expected, path: &Path) -> Resu
 }
 
 /// Steps 2–7, timing each stage.
-fn run_stages(config: &CalibrationConfig, args: &CalibrateArgs, progress: &Progress) -> Result<Value, CliError> {
+fn run_stages(
+    config: &CalibrationConfig,
+    args: &CalibrateArgs,
+    progress: &Progress,
+) -> Result<Value, CliError> {
     let out = &args.out;
-    std::fs::create_dir_all(out).map_err(|e| CliError::Failed(format!("{}: {e}", out.display())))?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| CliError::Failed(format!("{}: {e}", out.display())))?;
     let total = Instant::now();
     let mut timings = serde_json::Map::new();
     let mut timed = |name: &str, t: Instant| {
@@ -141,7 +156,10 @@ fn run_stages(config: &CalibrationConfig, args: &CalibrateArgs, progress: &Progr
     let t = Instant::now();
     let material = stages::material(config).map_err(CliError::failed)?;
     let pf = &material.power_fit;
-    progress.done(&format!("{}: K2 = {:.3} MPa, n2 = {:.4}", material.material.name, pf.k2, pf.n2));
+    progress.done(&format!(
+        "{}: K2 = {:.3} MPa, n2 = {:.4}",
+        material.material.name, pf.k2, pf.n2
+    ));
     timed("material", t);
 
     progress.stage("mesh");
@@ -152,10 +170,15 @@ fn run_stages(config: &CalibrationConfig, args: &CalibrateArgs, progress: &Progr
 
     progress.stage("fe");
     let t = Instant::now();
-    let fe = stages::fe_cells(config, &mesh.path, out, args.jobs, args.force, progress).map_err(CliError::failed)?;
+    let fe = stages::fe_cells(config, &mesh.path, out, args.jobs, args.force, progress)
+        .map_err(CliError::failed)?;
     for r in &fe {
         let how = if r.reused { "reused" } else { "ran" };
-        progress.done(&format!("{}: {how} in {:.1} s", r.cell.name(), r.wall_time_s));
+        progress.done(&format!(
+            "{}: {how} in {:.1} s",
+            r.cell.name(),
+            r.wall_time_s
+        ));
     }
     timed("fe", t);
 
@@ -167,6 +190,27 @@ fn run_stages(config: &CalibrationConfig, args: &CalibrateArgs, progress: &Progr
     }
     timed("fit", t);
 
+    progress.stage("dem");
+    let t = Instant::now();
+    let dem = stages::dem(
+        config,
+        &material,
+        &fit.calibration.coefficients,
+        out,
+        args.jobs,
+        progress,
+    )
+    .map_err(CliError::failed)?;
+    for r in dem.iter().filter(|r| r.stop != "reached") {
+        progress.notice(&format!(
+            "warning (dem): seed {} {}: {}",
+            r.seed,
+            r.law.name(),
+            r.stop
+        ));
+    }
+    timed("dem", t);
+
     progress.stage("report");
     let t = Instant::now();
     let mut summary = json!({
@@ -177,8 +221,10 @@ fn run_stages(config: &CalibrationConfig, args: &CalibrateArgs, progress: &Progr
         "mesh": {"level": config.mesh_level.name(), "origin": mesh.origin, "file": mesh.path.display().to_string()},
         "fe": fe_summary(&fe)?,
         "fit": report::fit_summary(&fit.calibration),
+        "dem": report::dem_summary(&dem),
     });
-    let blocks = report_blocks(config, &material, &fit, &fe, out).map_err(CliError::Failed)?;
+    let mut blocks = report_blocks(config, &material, &fit, &fe, out).map_err(CliError::Failed)?;
+    blocks.extend(report::dem_blocks(&dem, &config.dem, out).map_err(CliError::Failed)?);
     timed("report", t);
     timings.insert("total".into(), json!(total.elapsed().as_secs_f64()));
     summary["timings_s"] = Value::Object(timings);
@@ -190,7 +236,8 @@ fn run_stages(config: &CalibrationConfig, args: &CalibrateArgs, progress: &Progr
 fn fe_summary(fe: &[stages::FeRun]) -> Result<Value, CliError> {
     let mut m = serde_json::Map::new();
     for r in fe {
-        let curve = densify_fit::FeCurve::read(&r.dir.join("curve.csv")).map_err(CliError::failed)?;
+        let curve =
+            densify_fit::FeCurve::read(&r.dir.join("curve.csv")).map_err(CliError::failed)?;
         let points: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.x, p.force)).collect();
         let s = &r.summary;
         m.insert(
@@ -232,7 +279,12 @@ fn report_blocks(
             pf.k2,
             pf.n2
         )),
-        report::image(out, "main.png", "FE unit cells and the fitted law", &report::main_chart(&fit.rows, &config.name))?,
+        report::image(
+            out,
+            "main.png",
+            "FE unit cells and the fitted law",
+            &report::main_chart(&fit.rows, &config.name),
+        )?,
         Block::Heading(2, "Coefficients of Eq. 10".into()),
         report::coefficient_table(cal),
         Block::Paragraph(match cal.correlation[2][3] {
@@ -247,7 +299,12 @@ fn report_blocks(
     for case in densify_fit::Case::ALL {
         if fit.rows.iter().any(|r| r.case == case) {
             let file = format!("fe_{}.png", case.name());
-            b.push(report::image(out, &file, &format!("SC {}", case.name()), &report::case_chart(&fit.rows, case, cal.n2))?);
+            b.push(report::image(
+                out,
+                &file,
+                &format!("SC {}", case.name()),
+                &report::case_chart(&fit.rows, case, cal.n2),
+            )?);
         }
     }
     Ok(b)
@@ -261,24 +318,43 @@ fn fe_table(fe: &[stages::FeRun]) -> Block {
             vec![
                 r.cell.name().to_string(),
                 s["stop_reason"].as_str().unwrap_or("?").to_string(),
-                s["h_over_r_reached"].as_f64().map_or("?".into(), report::num),
+                s["h_over_r_reached"]
+                    .as_f64()
+                    .map_or("?".into(), report::num),
                 s["steps"].to_string(),
                 s["newton_iterations"].to_string(),
-                s["max_penetration_over_r"].as_f64().map_or("?".into(), report::num),
+                s["max_penetration_over_r"]
+                    .as_f64()
+                    .map_or("?".into(), report::num),
                 format!("{:.1}", s["wall_time_s"].as_f64().unwrap_or(f64::NAN)),
             ]
         })
         .collect();
     Block::Table(
-        ["cell", "stop", "h/R reached", "steps", "Newton iterations", "max penetration / R", "wall time (s)"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "cell",
+            "stop",
+            "h/R reached",
+            "steps",
+            "Newton iterations",
+            "max penetration / R",
+            "wall time (s)",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
     )
 }
 
-fn write_report(out: &Path, title: &str, blocks: &[Block], summary: &Value) -> Result<(), CliError> {
-    let io = |p: &Path, e: std::io::Error| CliError::Failed(format!("stage `report` failed: {}: {e}", p.display()));
+fn write_report(
+    out: &Path,
+    title: &str,
+    blocks: &[Block],
+    summary: &Value,
+) -> Result<(), CliError> {
+    let io = |p: &Path, e: std::io::Error| {
+        CliError::Failed(format!("stage `report` failed: {}: {e}", p.display()))
+    };
     write_json(&out.join("summary.json"), summary)?;
     let md = out.join("report.md");
     std::fs::write(&md, document::to_markdown(blocks)).map_err(|e| io(&md, e))?;

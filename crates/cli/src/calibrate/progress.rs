@@ -56,7 +56,11 @@ impl Progress {
         }
         let mut s = self.lock();
         s.cases.insert(case.to_string(), text);
-        let every = if self.tty { Duration::from_millis(200) } else { Duration::from_secs(5) };
+        let every = if self.tty {
+            Duration::from_millis(200)
+        } else {
+            Duration::from_secs(5)
+        };
         if s.last_draw.is_some_and(|t| t.elapsed() < every) {
             return;
         }

@@ -62,28 +62,42 @@ fn level(l: MeshLevel) -> Level {
 /// With gmsh the mesh is generated from the template (at the committed
 /// radius; the cells scale it to the configured one); without it the
 /// committed mesh of the level is used, with a one-line notice.
-pub fn mesh(config: &CalibrationConfig, out: &Path, progress: &Progress) -> Result<MeshStage, StageError> {
+pub fn mesh(
+    config: &CalibrationConfig,
+    out: &Path,
+    progress: &Progress,
+) -> Result<MeshStage, StageError> {
     let err = fail("mesh");
     let lvl = level(config.mesh_level);
     match Gmsh::locate() {
         Ok(gmsh) => {
-            let path = out.join("meshes").join(format!("eighth_sphere_{}.msh", lvl.name()));
+            let path = out
+                .join("meshes")
+                .join(format!("eighth_sphere_{}.msh", lvl.name()));
             std::fs::create_dir_all(path.parent().expect("has a parent"))
                 .map_err(|e| err(format!("{}: {e}", out.display())))?;
-            generate(&gmsh, Model::EighthSphere, &MeshParams::new(COMMITTED_RADIUS, lvl), &path, true)
-                .map_err(|e| err(e.to_string()))?;
+            generate(
+                &gmsh,
+                Model::EighthSphere,
+                &MeshParams::new(COMMITTED_RADIUS, lvl),
+                &path,
+                true,
+            )
+            .map_err(|e| err(e.to_string()))?;
             Ok(MeshStage {
                 path,
                 origin: "gmsh",
             })
         }
         Err(why) => {
-            let path = committed_mesh(Model::EighthSphere, lvl).filter(|p| p.is_file()).ok_or_else(|| {
-                err(format!(
-                    "no committed {} mesh and gmsh is not available ({why})",
-                    lvl.name()
-                ))
-            })?;
+            let path = committed_mesh(Model::EighthSphere, lvl)
+                .filter(|p| p.is_file())
+                .ok_or_else(|| {
+                    err(format!(
+                        "no committed {} mesh and gmsh is not available ({why})",
+                        lvl.name()
+                    ))
+                })?;
             progress.notice(&format!(
                 "notice: gmsh not available ({}); using the committed mesh {}",
                 first_line(&why.to_string()),
@@ -108,7 +122,8 @@ fn first_line(s: &str) -> &str {
 /// mesh, scaled to the configured radius.
 pub fn unit_cell(config: &CalibrationConfig, cell: Cell, mesh: &Path) -> Result<UnitCell, String> {
     let model = model_path(cell);
-    let mut uc = UnitCell::read(&model, Some(&config.material), Some(mesh)).map_err(|e| e.to_string())?;
+    let mut uc =
+        UnitCell::read(&model, Some(&config.material), Some(mesh)).map_err(|e| e.to_string())?;
     uc.scale_to_radius(config.radius);
     Ok(uc)
 }
@@ -151,7 +166,10 @@ pub fn fe_cells(
             .map(|&cell| fe_cell(config, cell, mesh, out, force, progress))
             .collect()
     });
-    results.into_iter().collect::<Result<Vec<_>, _>>().map_err(err)
+    results
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(err)
 }
 
 fn fe_cell(
@@ -166,7 +184,8 @@ fn fe_cell(
     let hash = input_hash(config, cell, mesh)?;
     let hash_file = dir.join("inputs.hash");
     let finished = dir.join("curve.csv").is_file() && dir.join("run.json").is_file();
-    let reusable = !force && finished && std::fs::read_to_string(&hash_file).is_ok_and(|h| h.trim() == hash);
+    let reusable =
+        !force && finished && std::fs::read_to_string(&hash_file).is_ok_and(|h| h.trim() == hash);
     let start = Instant::now();
     if reusable {
         progress.update(cell.name(), "reused".into());
@@ -191,8 +210,10 @@ fn fe_cell(
         std::fs::write(&hash_file, &hash).map_err(|e| format!("{}: {e}", hash_file.display()))?;
     }
     let run_json = dir.join("run.json");
-    let text = std::fs::read_to_string(&run_json).map_err(|e| format!("{}: {e}", run_json.display()))?;
-    let summary = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", run_json.display()))?;
+    let text =
+        std::fs::read_to_string(&run_json).map_err(|e| format!("{}: {e}", run_json.display()))?;
+    let summary =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", run_json.display()))?;
     Ok(FeRun {
         cell,
         dir,
@@ -250,7 +271,8 @@ pub fn fit(fe: &[FeRun], material: &Material, out: &Path) -> Result<FitStage, St
         .filter(|r| r.cell != Cell::BccHydro)
         .map(|r| FeCurve::read(&r.dir.join("curve.csv")).map_err(|e| err(e.to_string())))
         .collect::<Result<Vec<_>, _>>()?;
-    let calibration = calibrate(&curves, &FitSettings::default()).map_err(|e| err(e.to_string()))?;
+    let calibration =
+        calibrate(&curves, &FitSettings::default()).map_err(|e| err(e.to_string()))?;
     let dir = out.join("fit");
     let (rows, _) = write_outputs(&dir, &calibration, &curves, Some(material.name.clone()))
         .map_err(|e| err(e.to_string()))?;
@@ -286,4 +308,153 @@ mod tests {
         assert_ne!(hash(&[b"ab", b"c"]), hash(&[b"a", b"bc"]));
         assert_eq!(hash(&[b"ab", b"c"]), hash(&[b"ab", b"c"]));
     }
+}
+
+/// A contact law of the DEM check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DemLaw {
+    /// Eq. 10 with the fitted coefficients.
+    Fitted,
+    /// Eq. 10 with the paper's coefficients (Eq. 11) at the material's n2.
+    Paper,
+    /// Eq. 14.
+    Storakers,
+}
+
+impl DemLaw {
+    pub const ALL: [DemLaw; 3] = [DemLaw::Fitted, DemLaw::Paper, DemLaw::Storakers];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DemLaw::Fitted => "fitted",
+            DemLaw::Paper => "paper",
+            DemLaw::Storakers => "storakers",
+        }
+    }
+}
+
+/// One DEM compaction of the check.
+pub struct DemRun {
+    pub seed: u64,
+    pub law: DemLaw,
+    pub start_rho: f64,
+    pub records: Vec<densify_dem::Record>,
+    /// Why the run ended (`reached` or the furthest quasi-static density).
+    pub stop: String,
+    pub capped: usize,
+    /// K2 R̄² of the run, N: forces over it are the scaled F/(K2 R²).
+    pub force_scale: f64,
+}
+
+/// Stage 5: hydrostatic compaction of the random packings (paper §5) with
+/// the three laws, every (seed, law) pair in parallel on `jobs` threads.
+pub fn dem(
+    config: &CalibrationConfig,
+    material: &MaterialStage,
+    fitted: &densify_law::HarthongCoefficients,
+    out: &Path,
+    jobs: usize,
+    progress: &Progress,
+) -> Result<Vec<DemRun>, StageError> {
+    let err = fail("dem");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| err(e.to_string()))?;
+    let tasks: Vec<(u64, DemLaw)> = config
+        .dem
+        .seeds
+        .iter()
+        .flat_map(|&s| DemLaw::ALL.map(|l| (s, l)))
+        .collect();
+    let runs: Vec<Result<DemRun, String>> = pool.install(|| {
+        tasks
+            .par_iter()
+            .map(|&(seed, law)| dem_run(config, material, fitted, seed, law, out, progress))
+            .collect()
+    });
+    runs.into_iter().collect::<Result<Vec<_>, _>>().map_err(err)
+}
+
+fn dem_law(
+    material: &MaterialStage,
+    fitted: &densify_law::HarthongCoefficients,
+    law: DemLaw,
+) -> densify_dem::ContactLaw {
+    use densify_law::{Harthong, HarthongCoefficients, StiffnessCap, Storakers};
+    let (k2, n2) = (material.power_fit.k2, material.power_fit.n2);
+    let el = &material.material.elastic;
+    let cap = StiffnessCap::bulk_modulus(el.young, el.poisson, k2);
+    let harthong = |c| densify_dem::ContactLaw::Harthong {
+        law: Harthong::new(c, cap),
+        k2,
+    };
+    match law {
+        DemLaw::Fitted => harthong(*fitted),
+        DemLaw::Paper => harthong(HarthongCoefficients::paper(n2)),
+        DemLaw::Storakers => densify_dem::ContactLaw::Storakers(Storakers { k2, n2 }),
+    }
+}
+
+fn dem_run(
+    config: &CalibrationConfig,
+    material: &MaterialStage,
+    fitted: &densify_law::HarthongCoefficients,
+    seed: u64,
+    law: DemLaw,
+    out: &Path,
+    progress: &Progress,
+) -> Result<DemRun, String> {
+    use densify_dem::{
+        jam, output, random_sequential, BoundaryKind, Compaction, JamOptions, LoadMode, Simulation,
+        SolverOptions, Stop,
+    };
+    let d = &config.dem;
+    let label = format!("seed {seed} {}", law.name());
+    let rsa = random_sequential(d.spheres, d.radius, 0.0, 0.15, BoundaryKind::Walls, seed)
+        .map_err(|e| format!("{label}: {e}"))?;
+    let start = jam(rsa, JamOptions::default()).map_err(|e| format!("{label}: {e}"))?;
+    let r_mean = start.packing.mean_radius();
+    let contact_law = dem_law(material, fitted, law);
+    let mut sim = Simulation::new(start.packing, contact_law, SolverOptions::default())
+        .map_err(|e| format!("{label}: {e}"))?;
+    let mut records = Vec::new();
+    let spec = Compaction {
+        mode: LoadMode::Hydrostatic,
+        rho_max: d.rho_max,
+    };
+    let stop = sim
+        .compact::<densify_dem::DemError>(&spec, |_, rec| {
+            progress.update(&label, format!("rho {:.3}", rec.rho));
+            records.push(rec.clone());
+            Ok(())
+        })
+        .map_err(|e| format!("{label}: {e}"))?;
+    let dir = out
+        .join("dem")
+        .join(format!("seed_{seed}"))
+        .join(law.name());
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let write = |file: &str, text: String| {
+        output::write(&dir.join(file), &text)
+            .map_err(|e| format!("{}: {e}", dir.join(file).display()))
+    };
+    write(
+        "curve.csv",
+        output::curve_csv(&records, contact_law.stress_scale(), r_mean),
+    )?;
+    write("contacts.csv", output::appearances_csv(&sim.appearances))?;
+    let stop = match stop {
+        Stop::Reached => "reached".to_string(),
+        Stop::NotQuasiStatic { rho } => format!("not quasi-static beyond rho = {rho:.4}"),
+    };
+    Ok(DemRun {
+        seed,
+        law,
+        start_rho: start.rho,
+        capped: records.iter().map(|r| r.capped).sum(),
+        force_scale: contact_law.stress_scale() * r_mean * r_mean,
+        records,
+        stop,
+    })
 }
