@@ -114,12 +114,9 @@ impl LineChart {
                 .collect();
             let legend = match s.style {
                 Style::Line => chart.draw_series(LineSeries::new(pts, colour.stroke_width(2))),
-                Style::Dashed => chart.draw_series(DashedLineSeries::new(
-                    pts,
-                    8,
-                    5,
-                    colour.stroke_width(2),
-                )),
+                Style::Dashed => {
+                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, colour.stroke_width(2)))
+                }
                 Style::Markers => chart.draw_series(
                     pts.into_iter()
                         .map(move |p| Circle::new(p, 3, colour.stroke_width(1))),

@@ -1,8 +1,8 @@
 //! One module per `densify` subcommand.
 
 pub mod dem;
-pub mod fit;
 pub mod fem;
+pub mod fit;
 pub mod law;
 pub mod material;
 pub mod mesh;
