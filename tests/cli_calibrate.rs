@@ -1,0 +1,172 @@
+//! End-to-end tests of `densify calibrate`: config errors before any
+//! computation, the whole pipeline at the coarsest mesh level, and the drift
+//! check against itself, a perturbed expectation and the committed one.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn densify(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_densify"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the densify binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn lead_material() -> String {
+    repo()
+        .join("calibration/materials/lead.toml")
+        .canonicalize()
+        .unwrap()
+        .display()
+        .to_string()
+}
+
+/// A config in `dir` with the given body after `name` and `material`.
+fn config(dir: &Path, extra: &str) -> String {
+    let p = dir.join("cal.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"lead-test\"\nmaterial = \"{}\"\n{extra}",
+            lead_material()
+        ),
+    )
+    .unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn bad_configs_fail_before_any_computation_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let cases = [
+        ("material = \"missing.toml\"\n", "`material`"),
+        (
+            "cells = [\"sc-die\", \"fcc-hydro\"]\n",
+            "`cells[1]` = \"fcc-hydro\"",
+        ),
+        ("radius = -5.0\n", "`radius` = -5"),
+    ];
+    for (extra, needle) in cases {
+        let cfg = if extra.starts_with("material") {
+            let p = dir.path().join("cal.toml");
+            std::fs::write(&p, format!("name = \"x\"\n{extra}")).unwrap();
+            p.display().to_string()
+        } else {
+            config(dir.path(), extra)
+        };
+        let o = densify(&["calibrate", &cfg, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{extra}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{extra}: {}", stderr(&o));
+        assert!(!out.exists(), "{extra}: nothing may be computed or written");
+    }
+}
+
+/// The coarsest calibration, with one DEM seed: every output file exists,
+/// `--check` passes against its own summary and fails (exit 1, key named)
+/// against an expectation with one perturbed coefficient. The FE cells of the
+/// second and third run are reused from the first (input hash).
+#[test]
+#[cfg_attr(debug_assertions, ignore = "runs the FE cells: release only")]
+fn coarse_lead_calibration_writes_everything_and_checks_drift() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let cfg = config(
+        dir.path(),
+        "mesh_level = \"coarse\"\ncells = [\"sc-simple\", \"sc-die\", \"sc-hydro\"]\n[dem]\nseeds = [1]\n",
+    );
+    let expected = dir.path().join("expected.json");
+    let o = densify(&[
+        "calibrate",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--write-expected",
+        expected.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for file in [
+        "law.toml",
+        "summary.json",
+        "report.md",
+        "report.html",
+        "main.png",
+        "dem.png",
+        "fe_simple.png",
+        "fit/fit.json",
+        "fit/curves.csv",
+        "fe/sc-simple/curve.csv",
+        "fe/sc-die/run.json",
+        "fe/sc-hydro/inputs.hash",
+        "dem/seed_1/fitted/curve.csv",
+        "dem/seed_1/paper/curve.csv",
+        "dem/seed_1/storakers/curve.csv",
+    ] {
+        assert!(out.join(file).is_file(), "missing {file}");
+    }
+    let law = densify_law_file(&out.join("law.toml"));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        summary["fit"]["coefficients"]["alpha1"].as_f64().unwrap(),
+        law
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("data:image/png;base64,"),
+        "images are embedded"
+    );
+
+    let o = densify(&[
+        "calibrate",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--check",
+        expected.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "self-check: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        stderr(&o)
+    );
+
+    let mut e: Value = serde_json::from_str(&std::fs::read_to_string(&expected).unwrap()).unwrap();
+    let key = "fit.coefficients.gamma1";
+    let v = e["keys"][key]["value"].as_f64().unwrap();
+    e["keys"][key]["value"] = (v * 1.5).into();
+    let perturbed = dir.path().join("perturbed.json");
+    std::fs::write(&perturbed, e.to_string()).unwrap();
+    let o = densify(&[
+        "calibrate",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--check",
+        perturbed.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains(key), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("DRIFT"));
+}
+
+fn densify_law_file(path: &Path) -> f64 {
+    let text = std::fs::read_to_string(path).unwrap();
+    let v: toml::Value = toml::from_str(&text).unwrap();
+    v["coefficients"]["alpha1"].as_float().unwrap()
+}
