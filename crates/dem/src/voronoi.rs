@@ -29,27 +29,16 @@
 //! 4. If the candidates run out first and `t_min(r_v) < R_v`, a sphere beyond
 //!    the range could still cut the cell: report [`VoronoiError::Unresolved`]
 //!    naming the sphere, rather than returning a truncated cell.
-//! 5. The volume is exact: `V = Σ_faces Σ_fan (1/6) v0 · (v_k × v_{k+1})`, faces
-//!    counter-clockwise seen from outside.
+//! 5. The volume is exact (see [`densify_law::polyhedron`]).
 //!
-//! # Clipping a polyhedron by a half-space
-//! The polyhedron is a list of faces, each a counter-clockwise polygon.
-//! Vertices with signed distance `s = y·n − t ≤ ε` are inside (ε = 1e-12 of the
-//! cell size, so a plane through an existing face or vertex changes nothing).
-//! Each face is clipped by Sutherland–Hodgman; the crossing points are
-//! collected, merged when closer than 1e-10 of the cell size (each is found by
-//! both faces sharing the edge), ordered by angle about their centroid in the
-//! plane and closed into the new face with outward normal `n`.
+//! # Clipping
+//! The convex polyhedron, its half-space clipping and exact volume live in
+//! [`densify_law::polyhedron`] (shared with the FE unit cells).
 
 use crate::cell_list::CellList;
 use crate::{Domain, Vec3};
+pub use densify_law::polyhedron::ConvexPolyhedron as Polyhedron;
 use rayon::prelude::*;
-
-/// A convex polyhedron as a list of counter-clockwise (seen from outside) faces.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Polyhedron {
-    pub faces: Vec<Vec<Vec3>>,
-}
 
 /// Errors of the radical tessellation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -63,153 +52,6 @@ pub enum VoronoiError {
         range: f64,
         vertex: f64,
     },
-}
-
-impl Polyhedron {
-    /// The axis-aligned box `[lo, hi]`.
-    pub fn cuboid(lo: Vec3, hi: Vec3) -> Self {
-        let v = |x: usize, y: usize, z: usize| {
-            Vec3::new([lo[0], hi[0]][x], [lo[1], hi[1]][y], [lo[2], hi[2]][z])
-        };
-        Polyhedron {
-            faces: vec![
-                vec![v(0, 0, 0), v(0, 0, 1), v(0, 1, 1), v(0, 1, 0)], // −x
-                vec![v(1, 0, 0), v(1, 1, 0), v(1, 1, 1), v(1, 0, 1)], // +x
-                vec![v(0, 0, 0), v(1, 0, 0), v(1, 0, 1), v(0, 0, 1)], // −y
-                vec![v(0, 1, 0), v(0, 1, 1), v(1, 1, 1), v(1, 1, 0)], // +y
-                vec![v(0, 0, 0), v(0, 1, 0), v(1, 1, 0), v(1, 0, 0)], // −z
-                vec![v(0, 0, 1), v(1, 0, 1), v(1, 1, 1), v(0, 1, 1)], // +z
-            ],
-        }
-    }
-
-    /// Exact volume (step 5).
-    pub fn volume(&self) -> f64 {
-        self.faces
-            .iter()
-            .map(|f| {
-                (1..f.len() - 1)
-                    .map(|k| f[0].dot(f[k].cross(f[k + 1])))
-                    .sum::<f64>()
-            })
-            .sum::<f64>()
-            / 6.0
-    }
-
-    /// Largest distance of a vertex from the origin.
-    pub fn max_vertex_distance(&self) -> f64 {
-        self.faces
-            .iter()
-            .flatten()
-            .fold(0.0f64, |m, v| m.max(v.norm2()))
-            .sqrt()
-    }
-
-    /// Number of distinct vertices (within `tol`), for shape checks.
-    pub fn vertex_count(&self, tol: f64) -> usize {
-        let mut unique: Vec<Vec3> = vec![];
-        for &v in self.faces.iter().flatten() {
-            if !unique.iter().any(|&u| (u - v).norm2() <= tol * tol) {
-                unique.push(v);
-            }
-        }
-        unique.len()
-    }
-
-    /// Keep the half-space `y · n ≤ t` (`n` a unit vector), with `scale` the
-    /// size of the polyhedron for the tolerances. Returns whether it changed.
-    pub fn clip(&mut self, n: Vec3, t: f64, scale: f64) -> bool {
-        let eps = 1e-12 * scale;
-        let outside = |v: &Vec3| v.dot(n) - t > eps;
-        if !self.faces.iter().flatten().any(outside) {
-            return false;
-        }
-        let merge2 = (1e-10 * scale).powi(2);
-        let mut cap: Vec<Vec3> = Vec::new();
-        let mut faces = Vec::with_capacity(self.faces.len() + 1);
-        for face in self.faces.drain(..) {
-            let clipped = clip_polygon(&face, n, t, eps, merge2, &mut cap);
-            if clipped.len() >= 3 {
-                faces.push(clipped);
-            }
-        }
-        let cap = order_cap(cap, n, merge2);
-        if cap.len() >= 3 {
-            faces.push(cap);
-        }
-        self.faces = faces;
-        true
-    }
-}
-
-/// Sutherland–Hodgman clip of one face; crossing points also go to `cap`.
-fn clip_polygon(
-    face: &[Vec3],
-    n: Vec3,
-    t: f64,
-    eps: f64,
-    merge2: f64,
-    cap: &mut Vec<Vec3>,
-) -> Vec<Vec3> {
-    let s: Vec<f64> = face.iter().map(|v| v.dot(n) - t).collect();
-    if s.iter().all(|&x| x <= eps) {
-        return face.to_vec();
-    }
-    let mut out: Vec<Vec3> = Vec::with_capacity(face.len() + 1);
-    let push = |out: &mut Vec<Vec3>, p: Vec3| {
-        if out.last().is_none_or(|&q| (q - p).norm2() > merge2) {
-            out.push(p);
-        }
-    };
-    for k in 0..face.len() {
-        let (a, b) = (face[k], face[(k + 1) % face.len()]);
-        let (sa, sb) = (s[k], s[(k + 1) % face.len()]);
-        if sa <= eps {
-            push(&mut out, a);
-        }
-        if (sa <= eps) != (sb <= eps) {
-            let p = a + (b - a) * (sa / (sa - sb));
-            push(&mut out, p);
-            cap.push(p);
-        }
-    }
-    if out.len() > 1 && (out[0] - out[out.len() - 1]).norm2() <= merge2 {
-        out.pop();
-    }
-    out
-}
-
-/// Merge the crossing points and order them counter-clockwise about `n`.
-fn order_cap(points: Vec<Vec3>, n: Vec3, merge2: f64) -> Vec<Vec3> {
-    let mut unique: Vec<Vec3> = Vec::with_capacity(points.len() / 2 + 1);
-    for p in points {
-        if !unique.iter().any(|&q| (q - p).norm2() <= merge2) {
-            unique.push(p);
-        }
-    }
-    if unique.len() < 3 {
-        return unique;
-    }
-    let centroid = unique.iter().fold(Vec3::ZERO, |s, &p| s + p) * (1.0 / unique.len() as f64);
-    let helper = if n[0].abs() < 0.9 {
-        Vec3::axis(0, 1.0)
-    } else {
-        Vec3::axis(1, 1.0)
-    };
-    let u = {
-        let u = helper - n * helper.dot(n);
-        u * (1.0 / u.norm())
-    };
-    let w = n.cross(u);
-    let mut keyed: Vec<(f64, Vec3)> = unique
-        .into_iter()
-        .map(|p| {
-            let d = p - centroid;
-            (d.dot(w).atan2(d.dot(u)), p)
-        })
-        .collect();
-    keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
-    keyed.into_iter().map(|(_, p)| p).collect()
 }
 
 /// Spheres to tessellate: centres, radii and the domain.
@@ -339,7 +181,7 @@ mod tests {
             "{}",
             c.volume()
         );
-        assert_eq!(c.faces.len(), 7);
+        assert_eq!(c.face_count(), 7);
         // A plane through an existing face changes nothing.
         assert!(!c.clip(Vec3::axis(0, 1.0), 1.0, 3.0));
     }
@@ -351,7 +193,7 @@ mod tests {
         let n = Vec3::new(1.0, -1.0, 0.0) * (1.0 / 2f64.sqrt());
         assert!(c.clip(n, 0.0, 1.0));
         assert!((c.volume() - 0.5).abs() < 1e-14);
-        assert_eq!(c.faces.len(), 5);
+        assert_eq!(c.face_count(), 5);
         assert_eq!(c.vertex_count(1e-9), 6);
     }
 
@@ -371,7 +213,7 @@ mod tests {
         let (c, a, n) = lattice_cell(Lattice::Sc);
         assert_eq!(n, 1);
         assert!((c.volume() - a.powi(3)).abs() < 1e-12 * a.powi(3));
-        assert_eq!((c.faces.len(), c.vertex_count(1e-9)), (6, 8));
+        assert_eq!((c.face_count(), c.vertex_count(1e-9)), (6, 8));
     }
 
     #[test]
@@ -380,8 +222,8 @@ mod tests {
         assert_eq!(n, 2);
         assert!((c.volume() - a.powi(3) / 2.0).abs() < 1e-12 * a.powi(3));
         // 8 hexagons + 6 squares, 24 vertices.
-        assert_eq!((c.faces.len(), c.vertex_count(1e-9)), (14, 24));
-        let hexagons = c.faces.iter().filter(|f| f.len() == 6).count();
+        assert_eq!((c.face_count(), c.vertex_count(1e-9)), (14, 24));
+        let hexagons = c.faces().iter().filter(|f| f.len() == 6).count();
         assert_eq!(hexagons, 8);
     }
 
@@ -390,8 +232,8 @@ mod tests {
         let (c, a, n) = lattice_cell(Lattice::Fcc);
         assert_eq!(n, 4);
         assert!((c.volume() - a.powi(3) / 4.0).abs() < 1e-12 * a.powi(3));
-        assert_eq!((c.faces.len(), c.vertex_count(1e-9)), (12, 14));
-        assert!(c.faces.iter().all(|f| f.len() == 4));
+        assert_eq!((c.face_count(), c.vertex_count(1e-9)), (12, 14));
+        assert!(c.faces().iter().all(|f| f.len() == 4));
     }
 
     fn tiling_error(boundary: BoundaryKind, spread: f64, seed: u64) -> f64 {

@@ -20,6 +20,7 @@ pub mod harthong;
 pub mod integrate;
 pub mod material;
 pub mod paths;
+pub mod polyhedron;
 pub mod power_fit;
 pub mod roots;
 pub mod storakers;
