@@ -7,7 +7,9 @@
 mod calibrate;
 mod commands;
 mod error;
+mod fe_batch;
 mod plot;
+mod progress;
 
 use clap::{error::ErrorKind, Parser, Subcommand};
 use std::process::ExitCode;

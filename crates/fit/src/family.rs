@@ -350,9 +350,11 @@ impl Default for Reference {
 }
 
 impl Reference {
-    fn matches(&self, c: &FeCurve) -> bool {
-        (c.meta.k2 - self.k2).abs() <= 1e-9 * self.k2
-            && (c.meta.radius - self.radius).abs() <= 1e-9 * self.radius
+    /// Whether a run belongs to the reference family (K2 and R equal to
+    /// 1e-6 relative: K2 comes from a power-law fit, exact only to round-off).
+    pub fn matches(&self, c: &FeCurve) -> bool {
+        (c.meta.k2 - self.k2).abs() <= 1e-6 * self.k2
+            && (c.meta.radius - self.radius).abs() <= 1e-6 * self.radius
     }
 }
 

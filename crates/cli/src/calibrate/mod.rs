@@ -19,15 +19,14 @@
 mod check;
 mod config;
 mod document;
-mod progress;
 mod report;
 mod stages;
 
+use crate::progress::Progress;
 use crate::CliError;
 use clap::Args;
 use config::CalibrationConfig;
 use document::Block;
-use progress::Progress;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -173,11 +172,11 @@ fn run_stages(
     let fe = stages::fe_cells(config, &mesh.path, out, args.jobs, args.force, progress)
         .map_err(CliError::failed)?;
     for r in &fe {
-        let how = if r.reused { "reused" } else { "ran" };
+        let how = if r.outcome.reused { "reused" } else { "ran" };
         progress.done(&format!(
             "{}: {how} in {:.1} s",
             r.cell.name(),
-            r.wall_time_s
+            r.outcome.wall_time_s
         ));
     }
     timed("fe", t);
@@ -236,10 +235,10 @@ fn run_stages(
 fn fe_summary(fe: &[stages::FeRun]) -> Result<Value, CliError> {
     let mut m = serde_json::Map::new();
     for r in fe {
-        let curve =
-            densify_fit::FeCurve::read(&r.dir.join("curve.csv")).map_err(CliError::failed)?;
+        let curve = densify_fit::FeCurve::read(&r.outcome.dir.join("curve.csv"))
+            .map_err(CliError::failed)?;
         let points: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.x, p.force)).collect();
-        let s = &r.summary;
+        let s = &r.outcome.summary;
         m.insert(
             r.cell.name().to_string(),
             json!({
@@ -314,7 +313,7 @@ fn fe_table(fe: &[stages::FeRun]) -> Block {
     let rows = fe
         .iter()
         .map(|r| {
-            let s = &r.summary;
+            let s = &r.outcome.summary;
             vec![
                 r.cell.name().to_string(),
                 s["stop_reason"].as_str().unwrap_or("?").to_string(),

@@ -4,16 +4,14 @@
 //! report need; a failing stage is named and leaves the earlier outputs.
 
 use super::config::{CalibrationConfig, Cell, MeshLevel};
-use super::progress::Progress;
-use densify_fem::run::{run as run_cell, RunOptions};
-use densify_fem::unit_cell::UnitCell;
+use crate::fe_batch::{run_batch, FeJob, FeOutcome};
+use crate::progress::Progress;
 use densify_fit::{calibrate, write_outputs, Calibration, CurveRow, FeCurve, FitSettings};
 use densify_law::{fit_power_law, Material, PowerFit, PowerFitRange};
 use densify_mesh::gmsh::Gmsh;
 use densify_mesh::models::{committed_mesh, fem_models_dir, generate, Level, MeshParams, Model};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// A stage that failed, by name.
 #[derive(Debug, thiserror::Error)]
@@ -118,34 +116,19 @@ fn first_line(s: &str) -> &str {
     s.lines().next().unwrap_or(s)
 }
 
-/// The unit-cell model of a cell, read with the calibration's material and
-/// mesh, scaled to the configured radius.
-pub fn unit_cell(config: &CalibrationConfig, cell: Cell, mesh: &Path) -> Result<UnitCell, String> {
-    let model = model_path(cell);
-    let mut uc =
-        UnitCell::read(&model, Some(&config.material), Some(mesh)).map_err(|e| e.to_string())?;
-    uc.scale_to_radius(config.radius);
-    Ok(uc)
-}
-
 /// `fem_models/<cell>.toml`.
 pub fn model_path(cell: Cell) -> PathBuf {
     fem_models_dir().join(cell.model_file())
 }
 
-/// One FE cell's run directory and whether it was reused.
+/// One FE cell's run.
 pub struct FeRun {
     pub cell: Cell,
-    pub dir: PathBuf,
-    pub reused: bool,
-    pub wall_time_s: f64,
-    /// `run.json` of the run.
-    pub summary: serde_json::Value,
+    pub outcome: FeOutcome,
 }
 
-/// Stage 3: the FE cells, in parallel on `jobs` threads. A cell whose inputs
-/// (model, material and mesh files, radius, densify version) hash to the
-/// value stored beside its outputs is reused unless `force`.
+/// Stage 3: the FE cells, in parallel on `jobs` threads, each reused when
+/// its inputs are unchanged unless `force` ([`crate::fe_batch`]).
 pub fn fe_cells(
     config: &CalibrationConfig,
     mesh: &Path,
@@ -154,108 +137,25 @@ pub fn fe_cells(
     force: bool,
     progress: &Progress,
 ) -> Result<Vec<FeRun>, StageError> {
-    let err = fail("fe");
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| err(e.to_string()))?;
-    let results: Vec<Result<FeRun, String>> = pool.install(|| {
-        config
-            .cells
-            .par_iter()
-            .map(|&cell| fe_cell(config, cell, mesh, out, force, progress))
-            .collect()
-    });
-    results
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(err)
-}
-
-fn fe_cell(
-    config: &CalibrationConfig,
-    cell: Cell,
-    mesh: &Path,
-    out: &Path,
-    force: bool,
-    progress: &Progress,
-) -> Result<FeRun, String> {
-    let dir = out.join("fe").join(cell.name());
-    let hash = input_hash(config, cell, mesh)?;
-    let hash_file = dir.join("inputs.hash");
-    let finished = dir.join("curve.csv").is_file() && dir.join("run.json").is_file();
-    let reusable =
-        !force && finished && std::fs::read_to_string(&hash_file).is_ok_and(|h| h.trim() == hash);
-    let start = Instant::now();
-    if reusable {
-        progress.update(cell.name(), "reused".into());
-    } else {
-        let _ = std::fs::remove_file(&hash_file);
-        let uc = unit_cell(config, cell, mesh)?;
-        let opts = RunOptions {
-            out_dir: dir.clone(),
-            snapshot_every: 10,
-        };
-        let name = cell.name();
-        let result = run_cell(&uc, &opts, &mut |p| {
-            progress.update(name, format!("h/R {:.3} rho {:.3}", p.x, p.rho));
+    let batch: Vec<FeJob> = config
+        .cells
+        .iter()
+        .map(|&cell| FeJob {
+            label: cell.name().to_string(),
+            model: model_path(cell),
+            material: config.material.clone(),
+            mesh: Some(mesh.to_path_buf()),
+            radius: Some(config.radius),
+            dir: out.join("fe").join(cell.name()),
         })
-        .map_err(|e| format!("{name}: {e}"))?;
-        if !result.summary.completed {
-            progress.notice(&format!(
-                "warning: {name} stopped early at h/R = {:.4}: {}",
-                result.summary.h_over_r_reached, result.summary.stop_reason
-            ));
-        }
-        std::fs::write(&hash_file, &hash).map_err(|e| format!("{}: {e}", hash_file.display()))?;
-    }
-    let run_json = dir.join("run.json");
-    let text =
-        std::fs::read_to_string(&run_json).map_err(|e| format!("{}: {e}", run_json.display()))?;
-    let summary =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", run_json.display()))?;
-    Ok(FeRun {
-        cell,
-        dir,
-        reused: reusable,
-        wall_time_s: start.elapsed().as_secs_f64(),
-        summary,
-    })
-}
-
-/// FNV-1a (64 bit) of everything a cell's result depends on, as hex.
-fn input_hash(config: &CalibrationConfig, cell: Cell, mesh: &Path) -> Result<String, String> {
-    let mut h = Fnv1a::default();
-    h.write(env!("CARGO_PKG_VERSION").as_bytes());
-    for file in [model_path(cell).as_path(), config.material.as_path(), mesh] {
-        h.write(&std::fs::read(file).map_err(|e| format!("{}: {e}", file.display()))?);
-    }
-    h.write(&config.radius.to_le_bytes());
-    Ok(format!("{:016x}", h.0))
-}
-
-/// The 64-bit FNV-1a hash (Fowler–Noll–Vo), stable across platforms and Rust versions.
-struct Fnv1a(u64);
-
-impl Default for Fnv1a {
-    fn default() -> Self {
-        Fnv1a(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv1a {
-    /// Plain FNV-1a over `bytes`.
-    fn update(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-
-    /// One input: its length, then its bytes, so that ("ab", "c") and ("a", "bc") differ.
-    fn write(&mut self, bytes: &[u8]) {
-        self.update(&(bytes.len() as u64).to_le_bytes());
-        self.update(bytes);
-    }
+        .collect();
+    let outcomes = run_batch(&batch, jobs, force, progress).map_err(fail("fe"))?;
+    Ok(config
+        .cells
+        .iter()
+        .zip(outcomes)
+        .map(|(&cell, outcome)| FeRun { cell, outcome })
+        .collect())
 }
 
 /// Stage 4: the fit of θ to the SC curves.
@@ -269,7 +169,7 @@ pub fn fit(fe: &[FeRun], material: &Material, out: &Path) -> Result<FitStage, St
     let curves = fe
         .iter()
         .filter(|r| r.cell != Cell::BccHydro)
-        .map(|r| FeCurve::read(&r.dir.join("curve.csv")).map_err(|e| err(e.to_string())))
+        .map(|r| FeCurve::read(&r.outcome.dir.join("curve.csv")).map_err(|e| err(e.to_string())))
         .collect::<Result<Vec<_>, _>>()?;
     let calibration =
         calibrate(&curves, &FitSettings::default()).map_err(|e| err(e.to_string()))?;
@@ -279,35 +179,6 @@ pub fn fit(fe: &[FeRun], material: &Material, out: &Path) -> Result<FitStage, St
     std::fs::copy(dir.join("law.toml"), out.join("law.toml"))
         .map_err(|e| err(format!("{}: {e}", out.join("law.toml").display())))?;
     Ok(FitStage { calibration, rows })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fnv1a_matches_the_reference_values() {
-        // FNV-1a 64 test vectors published with the algorithm.
-        let raw = |bytes: &[u8]| {
-            let mut h = Fnv1a::default();
-            h.update(bytes);
-            h.0
-        };
-        assert_eq!(raw(b""), 0xcbf2_9ce4_8422_2325);
-        assert_eq!(raw(b"a"), 0xaf63_dc4c_8601_ec8c);
-        assert_eq!(raw(b"foobar"), 0x8594_4171_f739_67e8);
-    }
-
-    #[test]
-    fn hash_separates_inputs() {
-        let hash = |parts: &[&[u8]]| {
-            let mut h = Fnv1a::default();
-            parts.iter().for_each(|p| h.write(p));
-            h.0
-        };
-        assert_ne!(hash(&[b"ab", b"c"]), hash(&[b"a", b"bc"]));
-        assert_eq!(hash(&[b"ab", b"c"]), hash(&[b"ab", b"c"]));
-    }
 }
 
 /// A contact law of the DEM check.

@@ -1,7 +1,9 @@
 //! `densify fit ...`: calibrate the Harthong law (Eq. 10) to FE unit-cell
 //! curves, for one material or as the n2 family (paper Fig. 6).
 
+use crate::fe_batch::{run_batch, FeJob};
 use crate::plot::{LineChart, Series, Style};
+use crate::progress::Progress;
 use crate::CliError;
 use clap::{Args, Subcommand};
 use densify_fit::{
@@ -49,9 +51,16 @@ struct CurvesArgs {
 #[derive(Args)]
 struct FamilyArgs {
     /// Directory searched recursively for FE runs (curve.csv + run.json), as
-    /// written by `densify fem run`.
+    /// written by `densify fem run`. Without it the family's FE runs are done
+    /// here, under `<out>/runs` (reused when their inputs are unchanged).
     #[arg(long)]
-    runs: PathBuf,
+    runs: Option<PathBuf>,
+    /// Threads for the FE runs.
+    #[arg(long, default_value_t = 2)]
+    jobs: usize,
+    /// Rerun FE cells even when their inputs are unchanged.
+    #[arg(long)]
+    force: bool,
     /// The n2 values of the family, comma separated; each must have runs.
     #[arg(long, value_delimiter = ',', default_value = "0,0.1,0.24,0.5,0.8,1")]
     n2: Vec<f64>,
@@ -218,7 +227,11 @@ fn family(args: FamilyArgs) -> Result<(), CliError> {
     if let Some(bad) = args.n2.iter().find(|n| !(0.0..=1.0).contains(*n)) {
         return Err(CliError::Input(format!("--n2 {bad}: must lie in [0, 1]")));
     }
-    let files = find_curves(&args.runs).map_err(CliError::input)?;
+    let runs = match &args.runs {
+        Some(dir) => dir.clone(),
+        None => family_runs(&args)?,
+    };
+    let files = find_curves(&runs).map_err(CliError::input)?;
     let curves: Vec<FeCurve> = files
         .iter()
         .map(|p| FeCurve::read(p))
@@ -232,15 +245,15 @@ fn family(args: FamilyArgs) -> Result<(), CliError> {
         radius: args.radius,
     };
     for n2 in &args.n2 {
-        let has = curves.iter().any(|c| {
-            (c.meta.n2 - n2).abs() < 1e-9 && c.meta.k2 == args.k2 && c.meta.radius == args.radius
-        });
+        let has = curves
+            .iter()
+            .any(|c| (c.meta.n2 - n2).abs() < 1e-9 && reference.matches(c));
         if !has {
             return Err(CliError::Input(format!(
                 "--n2 {n2}: no FE run with K2 = {} and radius = {} under {} (run `densify fem run` first)",
                 args.k2,
                 args.radius,
-                args.runs.display()
+                runs.display()
             )));
         }
     }
@@ -273,6 +286,78 @@ fn family(args: FamilyArgs) -> Result<(), CliError> {
     print_family(&family, wall);
     print_written(&written);
     Ok(())
+}
+
+/// The family's FE runs (paper Fig. 5, 6): for every n2 the three SC cells of
+/// the total-strain power law σ = K2 ε^n2 with lead's elasticity, plus the
+/// scale-independence runs at n2 = 0.24 (R = 0.19 mm; K2 = 100 MPa). The
+/// generated materials are written to `<out>/materials`, the runs to
+/// `<out>/runs`; returns the runs folder.
+fn family_runs(args: &FamilyArgs) -> Result<PathBuf, CliError> {
+    if args.jobs == 0 {
+        return Err(CliError::Input(
+            "--jobs 0: needs at least one thread".into(),
+        ));
+    }
+    let (materials, runs) = (args.out.join("materials"), args.out.join("runs"));
+    std::fs::create_dir_all(&materials)
+        .map_err(|e| CliError::Failed(format!("{}: {e}", materials.display())))?;
+    let mut variants: Vec<(String, f64, f64, f64)> = args
+        .n2
+        .iter()
+        .map(|&n2| (format!("n2_{n2}"), n2, args.k2, args.radius))
+        .collect();
+    variants.push(("scale_R0.19".into(), 0.24, args.k2, 0.19));
+    variants.push(("scale_K100".into(), 0.24, 100.0, args.radius));
+    let mut jobs = Vec::new();
+    for (name, n2, k2, radius) in variants {
+        let material = materials.join(format!("power_K{k2}_n{n2}.toml"));
+        let text = power_material(k2, n2).to_toml();
+        std::fs::write(&material, text)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", material.display())))?;
+        for cell in ["sc_simple", "sc_die", "sc_hydro"] {
+            jobs.push(FeJob {
+                label: format!("{name} {cell}"),
+                model: densify_mesh::models::fem_models_dir().join(format!("{cell}.toml")),
+                material: material.clone(),
+                mesh: None,
+                radius: Some(radius),
+                dir: runs.join(&name).join(cell),
+            });
+        }
+    }
+    let progress = Progress::new(false);
+    progress.stage("fe (family)");
+    faer::set_global_parallelism(faer::Par::Seq);
+    let done = run_batch(&jobs, args.jobs, args.force, &progress).map_err(CliError::Failed)?;
+    let ran: f64 = done
+        .iter()
+        .filter(|d| !d.reused)
+        .map(|d| d.wall_time_s)
+        .sum();
+    progress.done(&format!(
+        "{} FE runs ({} reused), {ran:.1} s of run time",
+        done.len(),
+        done.iter().filter(|d| d.reused).count()
+    ));
+    Ok(runs)
+}
+
+/// The total-strain power law σ = K2 ε^n2 (Eq. 2) with lead's elasticity.
+fn power_material(k2: f64, n2: f64) -> Material {
+    Material {
+        name: format!("power K2 = {k2} MPa, n2 = {n2}"),
+        source: Some(
+            "densify fit family: Eq. 2 with the elasticity of lead (Harthong et al. 2009, §2)"
+                .into(),
+        ),
+        density: None,
+        elastic: densify_law::Elastic {
+            young: 10_000.0,
+            poisson: 0.435,
+        },
+        hardening: Hardening::Power { k: k2, n: n2 },
+    }
 }
 
 /// Fig. 6: FE and fitted curves of one case for every n2.
