@@ -172,7 +172,7 @@ impl Contact {
             }
             ContactLaw::Hertz { modulus } => {
                 let r0 = r / 2.0;
-                self.force = 4.0 / 3.0 * modulus * r0.sqrt() * h.powf(1.5);
+                self.force = 4.0 / 3.0 * modulus * r0.sqrt() * (h * h.sqrt());
                 out.stiffness = 2.0 * modulus * (r0 * h).sqrt();
             }
         }

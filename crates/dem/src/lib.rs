@@ -14,10 +14,12 @@
 //! | [`contact`] | contact history; Harthong (Eqs. 6–10), Storåkers (Eq. 14), linear, Hertz |
 //! | [`output`] | `curve.csv`, contact appearances, VTK point files |
 //! | [`solver`] | quasi-static strain-controlled compaction; jammed random starts |
+//! | [`bench`] | throughput measurements (cells/s, steps/s) |
 //!
 //! Conventions (design notes §2): units mm, N, MPa; approach `h = r_i + r_j − d`;
 //! sphere–wall indentation δ gives `h = 2δ` with `ρ_ij = ρ_i` (mirror image).
 
+pub mod bench;
 pub mod boundary;
 pub mod cell_list;
 pub mod contact;
@@ -35,4 +37,4 @@ pub use solver::{
     SolverOptions, Stop,
 };
 pub use vec3::Vec3;
-pub use voronoi::{cell_volumes, Polyhedron, Spheres, Tessellation, VoronoiError};
+pub use voronoi::{cell_volumes, CellWorkspace, Polyhedron, Spheres, Tessellation, VoronoiError};

@@ -74,6 +74,11 @@ pub struct SolverOptions {
     pub pair_density: PairDensity,
     /// Consecutive unconverged load steps before the run stops.
     pub max_failures: usize,
+    /// Incremental cell update (module docs): recompute only the radical
+    /// cells of spheres that, or whose cutting neighbours, moved more than
+    /// this fraction of the smallest radius since their last recomputation;
+    /// 0 recomputes every cell at every evaluation (exact, the default).
+    pub cell_update_tolerance: f64,
 }
 
 impl Default for SolverOptions {
@@ -87,6 +92,7 @@ impl Default for SolverOptions {
             skin: 0.2,
             pair_density: PairDensity::Mean,
             max_failures: 10,
+            cell_update_tolerance: 0.0,
         }
     }
 }
@@ -174,9 +180,17 @@ pub struct Relaxation {
     pub unbalanced: f64,
 }
 
-/// Sums of one force evaluation.
+/// Sums of one force evaluation (the stiffness sums stay in the buffers).
 struct Evaluation {
     unbalanced: f64,
+}
+
+/// Per-evaluation buffers, reused so that a relaxation step does not allocate.
+#[derive(Debug, Clone, Default)]
+struct Buffers {
+    rhos: Vec<f64>,
+    /// Update, unit normal and branch length (0 for walls) of each contact.
+    results: Vec<(Update, Vec3, f64)>,
     stiffness: Vec<f64>,
 }
 
@@ -203,6 +217,19 @@ pub struct Simulation {
     capped: usize,
     newton: f64,
     last_record_step: Option<usize>,
+    cells: CellCache,
+    buffers: Buffers,
+}
+
+/// State of the incremental cell update: the domain and the positions the
+/// cells were last synchronised with, and each cell's cutting neighbours.
+#[derive(Debug, Clone, Default)]
+struct CellCache {
+    domain: Option<Domain>,
+    snapshot: Vec<Vec3>,
+    cutters: Vec<Vec<u32>>,
+    /// Cells computed since the simulation was created.
+    computed: usize,
 }
 
 impl Simulation {
@@ -233,13 +260,15 @@ impl Simulation {
             capped: 0,
             newton: 0.0,
             last_record_step: None,
+            cells: CellCache::default(),
+            buffers: Buffers::default(),
             packing,
         };
         sim.rebuild_candidates();
         sim.update_densities()?;
         let at = sim.moment();
         for k in 0..sim.contacts.len() {
-            let (h, _) = geometry(&sim.packing, &sim.contacts[k]);
+            let (h, _, _) = geometry(&sim.packing, &sim.contacts[k]);
             if h >= 0.0 {
                 let rho = sim.pair_rho(&sim.contacts[k]);
                 sim.contacts[k].preload(&law, h, rho, at);
@@ -283,7 +312,7 @@ impl Simulation {
                     unbalanced,
                 });
             }
-            self.integrate(&ev.stiffness);
+            self.integrate();
         }
         Ok(Relaxation {
             converged: false,
@@ -301,31 +330,43 @@ impl Simulation {
             self.update_densities()?;
         }
         let at = self.moment();
-        let rhos: Vec<f64> = self.contacts.iter().map(|c| self.pair_rho(c)).collect();
+        let mut buf = std::mem::take(&mut self.buffers);
+        buf.rhos.clear();
+        if self.law.needs_density() {
+            buf.rhos
+                .extend(self.contacts.iter().map(|c| self.pair_rho(c)));
+        } else {
+            buf.rhos.resize(self.contacts.len(), 0.0);
+        }
         let (packing, law) = (&self.packing, &self.law);
-        let results: Vec<(Update, Vec3)> = self
-            .contacts
+        self.contacts
             .par_iter_mut()
-            .with_min_len(256)
-            .zip(rhos.par_iter())
+            .with_min_len(1024)
+            .zip(buf.rhos.par_iter())
             .map(|(c, &rho)| {
-                let (h, n) = geometry(packing, c);
-                (c.update(law, h, rho, at), n)
+                let (h, n, dist) = geometry(packing, c);
+                (c.update(law, h, rho, at), n, dist)
             })
-            .collect();
-        Ok(self.accumulate(&results))
+            .collect_into_vec(&mut buf.results);
+        let ev = self.accumulate(&mut buf);
+        self.buffers = buf;
+        Ok(ev)
     }
 
     /// Serial sums of step 2c and the ratio of step 2d.
-    fn accumulate(&mut self, results: &[(Update, Vec3)]) -> Evaluation {
+    fn accumulate(&mut self, buf: &mut Buffers) -> Evaluation {
         let n = self.packing.len();
         let lengths = self.packing.domain.lengths();
-        let mut net = vec![Vec3::ZERO; n];
-        let mut stiffness = vec![0.0; n];
+        let net = &mut self.net_forces;
+        net.clear();
+        net.resize(n, Vec3::ZERO);
+        let stiffness = &mut buf.stiffness;
+        stiffness.clear();
+        stiffness.resize(n, 0.0);
         let mut walls = [0.0; 6];
         let mut virial = Vec3::ZERO;
         let (mut sum_f, mut active) = (0.0, 0usize);
-        for (c, (u, normal)) in self.contacts.iter().zip(results) {
+        for (c, (u, normal, dist)) in self.contacts.iter().zip(&buf.results) {
             self.capped += usize::from(u.capped);
             if !c.active {
                 continue;
@@ -335,13 +376,13 @@ impl Simulation {
             active += 1;
             net[c.i] -= f;
             match c.partner {
-                Partner::Sphere { j, shift } => {
+                Partner::Sphere { j, .. } => {
                     net[j] += f;
                     stiffness[c.i] += u.stiffness;
                     stiffness[j] += u.stiffness;
-                    let d = branch(&self.packing, c.i, j, shift);
+                    // The branch vector is dist · normal.
                     for a in 0..3 {
-                        virial[a] += c.force * d[a] * d[a] / (d.norm() * lengths[a]);
+                        virial[a] += c.force * dist * normal[a] * normal[a] / lengths[a];
                     }
                 }
                 Partner::Wall(w) => {
@@ -369,17 +410,17 @@ impl Simulation {
         } else {
             mean_net / (sum_f / active as f64)
         };
-        self.net_forces = net;
         Evaluation {
             unbalanced: if mean_net == 0.0 { 0.0 } else { unbalanced },
-            stiffness,
         }
     }
 
     /// Step 2e: one damped explicit step with per-sphere mass scaling.
-    fn integrate(&mut self, stiffness: &[f64]) {
+    fn integrate(&mut self) {
         let alpha = self.options.damping;
-        let moving = stiffness
+        let moving = self
+            .buffers
+            .stiffness
             .iter()
             .zip(&self.net_forces)
             .zip(self.velocities.iter_mut())
@@ -398,11 +439,48 @@ impl Simulation {
     }
 
     /// Step 2b, with the range doubled (at most three times) when a cell is
-    /// not closed, and an error if it still is not.
+    /// not closed, and an error if it still is not. With a positive
+    /// `cell_update_tolerance` only the stale cells are recomputed.
     fn update_densities(&mut self) -> Result<(), DemError> {
+        let tol = self.options.cell_update_tolerance;
+        let n = self.packing.len();
+        let incremental = tol > 0.0
+            && self.cells.domain == Some(self.packing.domain)
+            && self.cells.cutters.len() == n;
+        let which: Vec<usize> = if incremental {
+            let threshold = tol * self.r_min();
+            let moved: Vec<bool> = self
+                .packing
+                .positions
+                .iter()
+                .zip(&self.cells.snapshot)
+                .map(|(p, q)| (*p - *q).norm() > threshold)
+                .collect();
+            let stale: Vec<usize> = (0..n)
+                .filter(|&k| moved[k] || self.cells.cutters[k].iter().any(|&j| moved[j as usize]))
+                .collect();
+            for (k, m) in moved.iter().enumerate() {
+                if *m {
+                    self.cells.snapshot[k] = self.packing.positions[k];
+                }
+            }
+            stale
+        } else {
+            (0..n).collect()
+        };
+        if which.is_empty() {
+            return Ok(());
+        }
         let mut tries = 0;
-        let volumes = loop {
-            match Tessellation::new(spheres(&self.packing), self.voronoi_range).volumes() {
+        let results: Vec<(f64, Vec<u32>)> = loop {
+            let t = Tessellation::new(spheres(&self.packing), self.voronoi_range);
+            let r = if tol > 0.0 {
+                t.cells_with_cutters(&which)
+            } else {
+                t.volumes()
+                    .map(|v| v.into_iter().map(|v| (v, Vec::new())).collect())
+            };
+            match r {
                 Ok(v) => break v,
                 Err(e) if tries >= 3 => return Err(e.into()),
                 Err(_) => {
@@ -411,12 +489,39 @@ impl Simulation {
                 }
             }
         };
-        for (i, v) in volumes.iter().enumerate() {
+        self.cells.computed += which.len();
+        if tol > 0.0 {
+            if !incremental {
+                self.cells.snapshot = self.packing.positions.clone();
+                self.cells.cutters = vec![Vec::new(); n];
+                self.cells.domain = Some(self.packing.domain);
+            }
+            for (&k, (_, cut)) in which.iter().zip(&results) {
+                self.cells.cutters[k].clone_from(cut);
+            }
+        }
+        for (&i, (v, _)) in which.iter().zip(&results) {
             self.densities[i] =
                 4.0 / 3.0 * std::f64::consts::PI * self.packing.radii[i].powi(3) / v;
+            self.cell_volumes[i] = *v;
         }
-        self.cell_volumes = volumes;
         Ok(())
+    }
+
+    /// Radical cells computed so far (all cells of every evaluation unless
+    /// the incremental update is on).
+    pub fn cells_computed(&self) -> usize {
+        self.cells.computed
+    }
+
+    /// The exact densities ρ_i of the current positions (all cells
+    /// recomputed, the incremental state untouched), for error checks.
+    pub fn exact_densities(&self) -> Result<Vec<f64>, DemError> {
+        let v = Tessellation::new(spheres(&self.packing), self.voronoi_range).volumes()?;
+        Ok(v.iter()
+            .zip(&self.packing.radii)
+            .map(|(v, r)| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / v)
+            .collect())
     }
 
     /// ρ_ij of a contact (Eq. 5 or the pair-volume variant; ρ_i for a wall).
@@ -443,18 +548,21 @@ impl Simulation {
             .positions
             .iter()
             .zip(ref_pos)
-            .fold(0.0f64, |m, (p, q)| m.max((*p - *q).norm()));
+            .fold(0.0f64, |m, (p, q)| m.max((*p - *q).norm2()))
+            .sqrt();
         let box_moved = (self.packing.domain.lengths() - *ref_len).max_abs() * s_max;
         2.0 * moved + box_moved > self.skin()
     }
 
     fn skin(&self) -> f64 {
-        let r_min = self
-            .packing
+        self.options.skin * self.r_min()
+    }
+
+    fn r_min(&self) -> f64 {
+        self.packing
             .radii
             .iter()
-            .fold(f64::INFINITY, |m, &r| m.min(r));
-        self.options.skin * r_min
+            .fold(f64::INFINITY, |m, &r| m.min(r))
     }
 
     /// Rebuild the candidate list, carrying the history of surviving pairs.
@@ -645,17 +753,18 @@ fn branch(p: &Packing, i: usize, j: usize, shift: Shift) -> Vec3 {
     p.positions[j] + Vec3([0, 1, 2].map(|a| shift[a] as f64 * l[a])) - p.positions[i]
 }
 
-/// Approach h and unit normal from sphere i towards its partner.
-fn geometry(p: &Packing, c: &Contact) -> (f64, Vec3) {
+/// Approach h, unit normal from sphere i towards its partner, and the
+/// branch length (0 for a wall).
+fn geometry(p: &Packing, c: &Contact) -> (f64, Vec3, f64) {
     match c.partner {
         Partner::Sphere { j, shift } => {
             let d = branch(p, c.i, j, shift);
             let dist = d.norm();
-            (p.radii[c.i] + p.radii[j] - dist, d * (1.0 / dist))
+            (p.radii[c.i] + p.radii[j] - dist, d * (1.0 / dist), dist)
         }
         Partner::Wall(w) => {
             let gap = p.domain.wall_gap(w, p.positions[c.i]);
-            (2.0 * (p.radii[c.i] - gap), Domain::wall_normal(w))
+            (2.0 * (p.radii[c.i] - gap), Domain::wall_normal(w), 0.0)
         }
     }
 }
@@ -673,6 +782,13 @@ fn validate(o: &SolverOptions) -> Result<(), DemError> {
     }
     if !(o.skin > 0.0 && o.skin <= 1.0) {
         return bad("skin", o.skin, "must lie in (0, 1]");
+    }
+    if !(o.cell_update_tolerance >= 0.0 && o.cell_update_tolerance <= 0.1) {
+        return bad(
+            "cell update tolerance",
+            o.cell_update_tolerance,
+            "must lie in [0, 0.1] (a fraction of the smallest radius)",
+        );
     }
     Ok(())
 }
@@ -900,5 +1016,55 @@ mod tests {
         };
         let e = sim.compact::<DemError>(&spec, |_, _| Ok(())).unwrap_err();
         assert_eq!(e.to_string(), "rho_max = 1.2: must lie in (0, 1)");
+    }
+
+    /// The incremental cell update recomputes fewer cells, and every density
+    /// it keeps stays within a bound of the exact one (the cells it skips
+    /// moved by less than 2 tol r per neighbour; observed errors are printed).
+    #[test]
+    fn incremental_cells_skip_work_and_stay_close_to_exact() {
+        let p = random_sequential(15, R, 0.0, 0.15, BoundaryKind::Walls, 2).unwrap();
+        let start = jam(p, JamOptions::default()).unwrap().packing;
+        let spec = Compaction {
+            mode: LoadMode::Hydrostatic,
+            rho_max: start.density() + 0.05,
+        };
+        let o = SolverOptions {
+            cell_update_tolerance: 1e-3,
+            ..SolverOptions::default()
+        };
+        let mut sim = Simulation::new(start.clone(), harthong(), o).unwrap();
+        let mut worst = 0.0f64;
+        sim.compact::<DemError>(&spec, |s, _| {
+            let exact = s.exact_densities()?;
+            for (a, b) in exact.iter().zip(&s.densities) {
+                worst = worst.max((a - b).abs());
+            }
+            Ok(())
+        })
+        .unwrap();
+        let mut exact_sim = Simulation::new(start, harthong(), SolverOptions::default()).unwrap();
+        exact_sim.compact::<DemError>(&spec, |_, _| Ok(())).unwrap();
+        eprintln!(
+            "incremental 1e-3: {} of {} cells computed, max |drho_i| = {worst:.2e}",
+            sim.cells_computed(),
+            exact_sim.cells_computed()
+        );
+        assert!(sim.cells_computed() < exact_sim.cells_computed());
+        assert!(worst < 1e-2, "{worst}");
+    }
+
+    #[test]
+    fn a_bad_cell_update_tolerance_is_named() {
+        let p = lattice(Lattice::Sc, R, [1, 1, 1], BoundaryKind::Periodic).unwrap();
+        let o = SolverOptions {
+            cell_update_tolerance: -1.0,
+            ..SolverOptions::default()
+        };
+        let e = Simulation::new(p, harthong(), o).err().unwrap();
+        assert!(
+            e.to_string().starts_with("cell update tolerance = -1:"),
+            "{e}"
+        );
     }
 }

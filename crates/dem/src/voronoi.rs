@@ -20,7 +20,9 @@
 //!    or in a periodic cell the cuboid `c_i ± L/2`, which the sphere's own
 //!    images `c_i ± L_a e_a` cut exactly.
 //! 2. Collect the neighbours (and images) within the range `r_v` and sort them
-//!    by distance (ties by index and shift, so the result is deterministic).
+//!    by distance (ties by index and shift, so the result is deterministic);
+//!    in practice shell by shell ([`Tessellation::cell_into`]), which clips
+//!    in the same order but never sorts the far candidates.
 //! 3. Clip the polyhedron by each radical half-space in turn (below). Stop as
 //!    soon as the next neighbour cannot cut: with `R_v` the largest vertex
 //!    distance from c_i, a neighbour at distance D has
@@ -72,18 +74,45 @@ pub fn default_range(s: Spheres) -> f64 {
 pub struct Tessellation<'a> {
     spheres: Spheres<'a>,
     range: f64,
+    /// Radius of the first neighbour shell (step 2).
+    shell: f64,
     r_max: f64,
     list: CellList,
+}
+
+/// Per-thread buffers of [`Tessellation::cell_into`]: the polyhedron being
+/// clipped and the candidate list. Reusing one across cells avoids any
+/// allocation once the buffers have grown.
+#[derive(Debug, Clone, Default)]
+pub struct CellWorkspace {
+    pub poly: Polyhedron,
+    /// The spheres whose radical planes cut the last cell, in clipping order
+    /// (an index may repeat through periodic images).
+    pub cutters: Vec<u32>,
+    near: Vec<Candidate>,
+}
+
+/// A neighbour candidate: squared distance, index, periodic shift, branch vector.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    d2: f64,
+    j: u32,
+    shift: [i32; 3],
+    d: Vec3,
 }
 
 impl<'a> Tessellation<'a> {
     /// Prepare the cells of `spheres` with neighbour range `range`.
     pub fn new(spheres: Spheres<'a>, range: f64) -> Self {
         let r_max = spheres.radii.iter().fold(0.0f64, |m, &r| m.max(r));
-        let list = CellList::new(spheres.positions, spheres.domain, range);
+        let n = spheres.positions.len().max(1);
+        let spacing = (spheres.domain.volume() / n as f64).cbrt();
+        let shell = (1.6 * spacing + r_max).min(range);
+        let list = CellList::new(spheres.positions, spheres.domain, 0.5 * shell);
         Tessellation {
             spheres,
             range,
+            shell,
             r_max,
             list,
         }
@@ -96,37 +125,78 @@ impl<'a> Tessellation<'a> {
 
     /// The radical cell of sphere `i`, relative to its centre (steps 1–4).
     pub fn cell(&self, i: usize) -> Result<Polyhedron, VoronoiError> {
+        let mut ws = CellWorkspace::default();
+        self.cell_into(i, &mut ws)?;
+        Ok(ws.poly)
+    }
+
+    /// The radical cell of sphere `i` into `ws.poly` (steps 1–4).
+    ///
+    /// The candidates are gathered in shells `[r_k, r_{k+1})` (`r_1` about
+    /// 1.6 spacings plus the largest radius, then the distance beyond which
+    /// no sphere can cut the current cell, at most the range), each sorted
+    /// by distance (ties by index and shift). Since every shell lies beyond
+    /// the previous one, the planes are clipped in exactly the order of one
+    /// sort over the whole range, so the cell is the same; only the
+    /// candidates past the stopping distance are never sorted.
+    pub fn cell_into(&self, i: usize, ws: &mut CellWorkspace) -> Result<(), VoronoiError> {
         let Spheres {
             positions,
             radii,
             domain,
         } = self.spheres;
         let (p, ri) = (positions[i], radii[i]);
-        let mut poly = if domain.is_periodic() {
+        if domain.is_periodic() {
             let half = domain.lengths() * 0.5;
-            Polyhedron::cuboid(-half, half)
+            ws.poly.set_cuboid(-half, half);
         } else {
-            Polyhedron::cuboid(domain.lo - p, domain.hi - p)
-        };
+            ws.poly.set_cuboid(domain.lo - p, domain.hi - p);
+        }
         let scale = domain.lengths().max_abs();
-        let mut near: Vec<(f64, usize, [i32; 3], Vec3)> = Vec::new();
-        self.list
-            .for_each_within(positions, p, self.range, |j, d, s| {
-                if !(j == i && s == [0, 0, 0]) {
-                    near.push((d.norm2(), j, s, d));
+        ws.cutters.clear();
+        let mut reach = ws.poly.max_vertex_distance();
+        let (mut lo, mut hi) = (0.0f64, self.shell);
+        loop {
+            ws.near.clear();
+            let lo2 = lo * lo;
+            self.list.for_each_within(positions, p, hi, |j, d, shift| {
+                let d2 = d.norm2();
+                if d2 >= lo2 && !(j == i && shift == [0, 0, 0]) {
+                    ws.near.push(Candidate {
+                        d2,
+                        j: j as u32,
+                        shift,
+                        d,
+                    });
                 }
             });
-        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-        let mut reach = poly.max_vertex_distance();
-        for &(d2, j, _, d) in &near {
-            let dist = d2.sqrt();
-            if self.t_min(dist, ri) >= reach {
-                return Ok(poly);
+            ws.near.sort_unstable_by(|a, b| {
+                a.d2.total_cmp(&b.d2)
+                    .then(a.j.cmp(&b.j))
+                    .then(a.shift.cmp(&b.shift))
+            });
+            for c in &ws.near {
+                let dist = c.d2.sqrt();
+                if self.t_min(dist, ri) >= reach {
+                    return Ok(());
+                }
+                let rj = radii[c.j as usize];
+                let t = (c.d2 + ri * ri - rj * rj) / (2.0 * dist);
+                if ws.poly.clip(c.d * (1.0 / dist), t, scale) {
+                    reach = ws.poly.max_vertex_distance();
+                    ws.cutters.push(c.j);
+                }
             }
-            let t = (d2 + ri * ri - radii[j] * radii[j]) / (2.0 * dist);
-            if poly.clip(d * (1.0 / dist), t, scale) {
-                reach = poly.max_vertex_distance();
+            if hi >= self.range {
+                break;
             }
+            if self.t_min(hi, ri) >= reach {
+                return Ok(());
+            }
+            // t_min(D) = reach at D = reach + √(reach² − r_i² + r_max²).
+            let stop = reach + (reach * reach - ri * ri + self.r_max * self.r_max).sqrt();
+            lo = hi;
+            hi = (stop * 1.01).max(1.5 * hi).min(self.range);
         }
         if self.t_min(self.range, ri) < reach {
             return Err(VoronoiError::Unresolved {
@@ -135,14 +205,36 @@ impl<'a> Tessellation<'a> {
                 vertex: reach,
             });
         }
-        Ok(poly)
+        Ok(())
     }
 
-    /// Volumes of all cells, computed in parallel into an index-ordered Vec.
+    /// Volumes of all cells, computed in parallel into an index-ordered Vec
+    /// (one [`CellWorkspace`] per worker).
     pub fn volumes(&self) -> Result<Vec<f64>, VoronoiError> {
         (0..self.spheres.positions.len())
             .into_par_iter()
-            .map(|i| self.cell(i).map(|c| c.volume()))
+            .with_min_len(64)
+            .map_init(CellWorkspace::default, |ws, i| {
+                self.cell_into(i, ws).map(|()| ws.poly.volume())
+            })
+            .collect()
+    }
+}
+
+/// Volume and cutting neighbours of one cell.
+pub type CellResult = (f64, Vec<u32>);
+
+impl Tessellation<'_> {
+    /// Volumes and cutting neighbours of the cells `which`, in parallel, in
+    /// the order of `which` (for the incremental update of the solver).
+    pub fn cells_with_cutters(&self, which: &[usize]) -> Result<Vec<CellResult>, VoronoiError> {
+        which
+            .par_iter()
+            .with_min_len(16)
+            .map_init(CellWorkspace::default, |ws, &i| {
+                self.cell_into(i, ws)
+                    .map(|()| (ws.poly.volume(), ws.cutters.clone()))
+            })
             .collect()
     }
 }

@@ -6,14 +6,18 @@
 //! polyhedron bounded by the contact planes.
 //!
 //! # Clipping a polyhedron by a half-space
-//! The polyhedron is a list of faces, each a counter-clockwise polygon seen
-//! from outside. Vertices with signed distance `s = y·n − t ≤ ε` are inside
-//! (ε = 1e-12 of the polyhedron size, so a plane through an existing face or
-//! vertex changes nothing). Each face is clipped by Sutherland–Hodgman; the
-//! crossing points are collected, merged when closer than 1e-10 of the size
-//! (each is found by both faces sharing the edge), ordered by angle about
-//! their centroid in the plane and closed into the new face with outward
-//! normal `n`.
+//! The polyhedron is a vertex array and a list of faces, each a
+//! counter-clockwise loop of vertex indices seen from outside. The signed
+//! distance `s = y·n − t` is computed once per vertex; vertices with `s ≤ ε`
+//! are inside (ε = 1e-12 of the polyhedron size, so a plane through an
+//! existing face or vertex changes nothing). Each face is clipped by
+//! Sutherland–Hodgman on indices. The crossing point of an edge is computed
+//! once, from its inside end, and shared by the two faces of the edge; it is
+//! the inside end itself when closer than 1e-10 of the size, and an earlier
+//! crossing point when that close to one. The crossing points are ordered by
+//! angle (a monotone pseudo-angle) about their centroid in the plane and closed into the new face with
+//! outward normal `n`. All buffers belong to the polyhedron and are reused,
+//! so repeated clipping does not allocate once they have grown.
 //!
 //! # Volume
 //! `V = Σ_faces Σ_fan (1/6) v0 · (v_k × v_{k+1})`, exact for a closed polyhedron
@@ -137,56 +141,133 @@ impl IndexMut<usize> for Vec3 {
     }
 }
 
-/// A convex polyhedron as a list of counter-clockwise (seen from outside) faces.
-#[derive(Debug, Clone, PartialEq)]
+/// A convex polyhedron: a vertex array and its faces as counter-clockwise
+/// (seen from outside) loops of vertex indices, stored flat. Clipping reuses
+/// the buffers it owns, so a polyhedron clipped many times (a radical cell)
+/// allocates only while its buffers grow.
+#[derive(Debug, Clone, Default)]
 pub struct ConvexPolyhedron {
-    faces: Vec<Vec<Vec3>>,
+    verts: Vec<Vec3>,
+    /// Face `f` is `face_idx[face_start[f]..face_start[f + 1]]`.
+    face_start: Vec<u32>,
+    face_idx: Vec<u32>,
+    scratch: Scratch,
+}
+
+/// Buffers of one clip, kept between clips.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    s: Vec<f64>,
+    remap: Vec<u32>,
+    verts: Vec<Vec3>,
+    face_start: Vec<u32>,
+    face_idx: Vec<u32>,
+    /// Crossed edges `(a, b, new vertex)`, `a < b` in the old numbering.
+    edges: Vec<(u32, u32, u32)>,
+    /// Vertices (new numbering) on the cutting plane.
+    cap: Vec<u32>,
+    keyed: Vec<(f64, u32)>,
+}
+
+const NONE: u32 = u32::MAX;
+
+impl PartialEq for ConvexPolyhedron {
+    /// The same faces, vertex for vertex, in the same order.
+    fn eq(&self, o: &Self) -> bool {
+        self.face_count() == o.face_count()
+            && (0..self.face_count()).all(|f| {
+                let (a, b) = (self.face(f), o.face(f));
+                a.len() == b.len()
+                    && a.iter()
+                        .zip(b)
+                        .all(|(&u, &v)| self.verts[u as usize] == o.verts[v as usize])
+            })
+    }
 }
 
 impl ConvexPolyhedron {
     /// The axis-aligned box `[lo, hi]`.
     pub fn cuboid(lo: Vec3, hi: Vec3) -> Self {
-        let v = |x: usize, y: usize, z: usize| {
-            Vec3::new([lo[0], hi[0]][x], [lo[1], hi[1]][y], [lo[2], hi[2]][z])
-        };
-        ConvexPolyhedron {
-            faces: vec![
-                vec![v(0, 0, 0), v(0, 0, 1), v(0, 1, 1), v(0, 1, 0)], // −x
-                vec![v(1, 0, 0), v(1, 1, 0), v(1, 1, 1), v(1, 0, 1)], // +x
-                vec![v(0, 0, 0), v(1, 0, 0), v(1, 0, 1), v(0, 0, 1)], // −y
-                vec![v(0, 1, 0), v(0, 1, 1), v(1, 1, 1), v(1, 1, 0)], // +y
-                vec![v(0, 0, 0), v(0, 1, 0), v(1, 1, 0), v(1, 0, 0)], // −z
-                vec![v(0, 0, 1), v(1, 0, 1), v(1, 1, 1), v(0, 1, 1)], // +z
-            ],
+        let mut p = ConvexPolyhedron::default();
+        p.set_cuboid(lo, hi);
+        p
+    }
+
+    /// Reset to the box `[lo, hi]`, keeping the buffers.
+    pub fn set_cuboid(&mut self, lo: Vec3, hi: Vec3) {
+        self.verts.clear();
+        for k in 0..8 {
+            let pick = |a: usize| if (k >> a) & 1 == 0 { lo[a] } else { hi[a] };
+            self.verts.push(Vec3([pick(0), pick(1), pick(2)]));
+        }
+        // Vertex k has coordinates (k & 1, (k >> 1) & 1, (k >> 2) & 1).
+        const FACES: [[u32; 4]; 6] = [
+            [0, 4, 6, 2], // −x
+            [1, 3, 7, 5], // +x
+            [0, 1, 5, 4], // −y
+            [2, 6, 7, 3], // +y
+            [0, 2, 3, 1], // −z
+            [4, 5, 7, 6], // +z
+        ];
+        self.face_start.clear();
+        self.face_idx.clear();
+        self.face_start.push(0);
+        for f in FACES {
+            self.face_idx.extend_from_slice(&f);
+            self.face_start.push(self.face_idx.len() as u32);
         }
     }
 
-    /// Exact volume (step 5).
+    #[inline]
+    fn face(&self, f: usize) -> &[u32] {
+        &self.face_idx[self.face_start[f] as usize..self.face_start[f + 1] as usize]
+    }
+
+    /// Exact volume.
     pub fn volume(&self) -> f64 {
-        self.faces
-            .iter()
-            .map(|f| {
-                (1..f.len() - 1)
-                    .map(|k| f[0].dot(f[k].cross(f[k + 1])))
-                    .sum::<f64>()
-            })
-            .sum::<f64>()
-            / 6.0
+        let mut sum = 0.0;
+        for f in 0..self.face_count() {
+            let face = self.face(f);
+            let v0 = self.verts[face[0] as usize];
+            let mut fan = Vec3::ZERO;
+            for k in 1..face.len() - 1 {
+                fan += self.verts[face[k] as usize].cross(self.verts[face[k + 1] as usize]);
+            }
+            sum += v0.dot(fan);
+        }
+        sum / 6.0
     }
 
     /// Largest distance of a vertex from the origin.
     pub fn max_vertex_distance(&self) -> f64 {
-        self.faces
+        self.verts
             .iter()
-            .flatten()
             .fold(0.0f64, |m, v| m.max(v.norm2()))
             .sqrt()
+    }
+
+    /// Number of faces.
+    pub fn face_count(&self) -> usize {
+        self.face_start.len().saturating_sub(1)
+    }
+
+    /// The faces, each a counter-clockwise (seen from outside) polygon.
+    pub fn faces(&self) -> Vec<Vec<Vec3>> {
+        (0..self.face_count())
+            .map(|f| {
+                self.face(f)
+                    .iter()
+                    .map(|&v| self.verts[v as usize])
+                    .collect()
+            })
+            .collect()
     }
 
     /// Number of distinct vertices (within `tol`), for shape checks.
     pub fn vertex_count(&self, tol: f64) -> usize {
         let mut unique: Vec<Vec3> = vec![];
-        for &v in self.faces.iter().flatten() {
+        for &v in &self.face_idx {
+            let v = self.verts[v as usize];
             if !unique.iter().any(|&u| (u - v).norm2() <= tol * tol) {
                 unique.push(v);
             }
@@ -194,91 +275,138 @@ impl ConvexPolyhedron {
         unique.len()
     }
 
-    /// Number of faces.
-    pub fn face_count(&self) -> usize {
-        self.faces.len()
-    }
-
-    /// The faces, each a counter-clockwise (seen from outside) polygon.
-    pub fn faces(&self) -> Vec<Vec<Vec3>> {
-        self.faces.clone()
-    }
-
     /// Keep the half-space `y · n ≤ t` (`n` a unit vector), with `scale` the
     /// size of the polyhedron for the tolerances. Returns whether it changed.
     pub fn clip(&mut self, n: Vec3, t: f64, scale: f64) -> bool {
         let eps = 1e-12 * scale;
-        let outside = |v: &Vec3| v.dot(n) - t > eps;
-        if !self.faces.iter().flatten().any(outside) {
+        let sc = &mut self.scratch;
+        sc.s.clear();
+        sc.s.extend(self.verts.iter().map(|v| v.dot(n) - t));
+        if !sc.s.iter().any(|&s| s > eps) {
             return false;
         }
         let merge2 = (1e-10 * scale).powi(2);
-        let mut cap: Vec<Vec3> = Vec::new();
-        let mut faces = Vec::with_capacity(self.faces.len() + 1);
-        for face in self.faces.drain(..) {
-            let clipped = clip_polygon(&face, n, t, eps, merge2, &mut cap);
-            if clipped.len() >= 3 {
-                faces.push(clipped);
+        // Surviving vertices keep their order.
+        sc.verts.clear();
+        sc.remap.clear();
+        for (v, &s) in self.verts.iter().zip(&sc.s) {
+            if s <= eps {
+                sc.remap.push(sc.verts.len() as u32);
+                sc.verts.push(*v);
+            } else {
+                sc.remap.push(NONE);
             }
         }
-        let cap = order_cap(cap, n, merge2);
-        if cap.len() >= 3 {
-            faces.push(cap);
+        sc.edges.clear();
+        sc.cap.clear();
+        sc.face_start.clear();
+        sc.face_idx.clear();
+        sc.face_start.push(0);
+        for f in 0..self.face_start.len() - 1 {
+            let face = &self.face_idx[self.face_start[f] as usize..self.face_start[f + 1] as usize];
+            let begin = sc.face_idx.len();
+            // Edges prev → cur, starting with the closing edge.
+            let mut prev = face[face.len() - 1] as usize;
+            let mut in_prev = sc.s[prev] <= eps;
+            for &cur in face {
+                let cur = cur as usize;
+                let in_cur = sc.s[cur] <= eps;
+                if in_prev != in_cur {
+                    let p = crossing(sc, &self.verts, prev, cur, merge2);
+                    push_distinct(&mut sc.face_idx, begin, p);
+                    if !sc.cap.contains(&p) {
+                        sc.cap.push(p);
+                    }
+                }
+                if in_cur {
+                    push_distinct(&mut sc.face_idx, begin, sc.remap[cur]);
+                }
+                prev = cur;
+                in_prev = in_cur;
+            }
+            if sc.face_idx.len() - begin > 1
+                && sc.face_idx[begin] == sc.face_idx[sc.face_idx.len() - 1]
+            {
+                sc.face_idx.pop();
+            }
+            if sc.face_idx.len() - begin >= 3 {
+                sc.face_start.push(sc.face_idx.len() as u32);
+            } else {
+                sc.face_idx.truncate(begin);
+            }
         }
-        self.faces = faces;
+        if sc.cap.len() >= 3 {
+            order_cap(sc, n);
+            sc.face_idx.extend_from_slice(&sc.cap);
+            sc.face_start.push(sc.face_idx.len() as u32);
+        }
+        std::mem::swap(&mut self.verts, &mut sc.verts);
+        std::mem::swap(&mut self.face_start, &mut sc.face_start);
+        std::mem::swap(&mut self.face_idx, &mut sc.face_idx);
         true
     }
 }
 
-/// Sutherland–Hodgman clip of one face; crossing points also go to `cap`.
-fn clip_polygon(
-    face: &[Vec3],
-    n: Vec3,
-    t: f64,
-    eps: f64,
-    merge2: f64,
-    cap: &mut Vec<Vec3>,
-) -> Vec<Vec3> {
-    let s: Vec<f64> = face.iter().map(|v| v.dot(n) - t).collect();
-    if s.iter().all(|&x| x <= eps) {
-        return face.to_vec();
+/// Append `v` to the face begun at `begin` unless it repeats the last vertex.
+#[inline]
+fn push_distinct(idx: &mut Vec<u32>, begin: usize, v: u32) {
+    if idx.len() == begin || idx[idx.len() - 1] != v {
+        idx.push(v);
     }
-    let mut out: Vec<Vec3> = Vec::with_capacity(face.len() + 1);
-    let push = |out: &mut Vec<Vec3>, p: Vec3| {
-        if out.last().is_none_or(|&q| (q - p).norm2() > merge2) {
-            out.push(p);
-        }
-    };
-    for k in 0..face.len() {
-        let (a, b) = (face[k], face[(k + 1) % face.len()]);
-        let (sa, sb) = (s[k], s[(k + 1) % face.len()]);
-        if sa <= eps {
-            push(&mut out, a);
-        }
-        if (sa <= eps) != (sb <= eps) {
-            let p = a + (b - a) * (sa / (sa - sb));
-            push(&mut out, p);
-            cap.push(p);
-        }
-    }
-    if out.len() > 1 && (out[0] - out[out.len() - 1]).norm2() <= merge2 {
-        out.pop();
-    }
-    out
 }
 
-/// Merge the crossing points and order them counter-clockwise about `n`.
-fn order_cap(points: Vec<Vec3>, n: Vec3, merge2: f64) -> Vec<Vec3> {
-    let mut unique: Vec<Vec3> = Vec::with_capacity(points.len() / 2 + 1);
-    for p in points {
-        if !unique.iter().any(|&q| (q - p).norm2() <= merge2) {
-            unique.push(p);
-        }
+/// The vertex (new numbering) where the plane crosses edge `a–b`, shared by
+/// the two faces of the edge. It is computed from the inside end, so both
+/// faces get the same point; it is the inside end itself when that lies on the
+/// plane (within `merge2`), and an earlier crossing point when they coincide.
+fn crossing(sc: &mut Scratch, verts: &[Vec3], a: usize, b: usize, merge2: f64) -> u32 {
+    let key = (a.min(b) as u32, a.max(b) as u32);
+    if let Some(&(_, _, p)) = sc.edges.iter().find(|e| (e.0, e.1) == key) {
+        return p;
     }
-    if unique.len() < 3 {
-        return unique;
+    let (i, o) = if sc.s[a] <= sc.s[b] { (a, b) } else { (b, a) };
+    let (vi, vo) = (verts[i], verts[o]);
+    let x = vi + (vo - vi) * (sc.s[i] / (sc.s[i] - sc.s[o]));
+    let p = if (x - vi).norm2() <= merge2 {
+        sc.remap[i]
+    } else if let Some(&q) = sc
+        .cap
+        .iter()
+        .find(|&&q| (sc.verts[q as usize] - x).norm2() <= merge2)
+    {
+        q
+    } else {
+        sc.verts.push(x);
+        (sc.verts.len() - 1) as u32
+    };
+    sc.edges.push((key.0, key.1, p));
+    p
+}
+
+/// A strictly increasing function of the angle of `(x, y)` in (−π, π]
+/// (the "diamond angle", in (−2, 2]), cheaper than `atan2`.
+#[inline]
+fn pseudo_angle(x: f64, y: f64) -> f64 {
+    let l1 = x.abs() + y.abs();
+    if l1 == 0.0 {
+        return 0.0;
     }
-    let centroid = unique.iter().fold(Vec3::ZERO, |s, &p| s + p) * (1.0 / unique.len() as f64);
+    let c = x / l1;
+    if y >= 0.0 {
+        1.0 - c
+    } else {
+        c - 1.0
+    }
+}
+
+/// Order the cap vertices counter-clockwise about `n`, by angle about their
+/// centroid in the plane.
+fn order_cap(sc: &mut Scratch, n: Vec3) {
+    let centroid = sc
+        .cap
+        .iter()
+        .fold(Vec3::ZERO, |s, &p| s + sc.verts[p as usize])
+        * (1.0 / sc.cap.len() as f64);
     let helper = if n[0].abs() < 0.9 {
         Vec3::axis(0, 1.0)
     } else {
@@ -289,15 +417,15 @@ fn order_cap(points: Vec<Vec3>, n: Vec3, merge2: f64) -> Vec<Vec3> {
         u * (1.0 / u.norm())
     };
     let w = n.cross(u);
-    let mut keyed: Vec<(f64, Vec3)> = unique
-        .into_iter()
-        .map(|p| {
-            let d = p - centroid;
-            (d.dot(w).atan2(d.dot(u)), p)
-        })
-        .collect();
-    keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
-    keyed.into_iter().map(|(_, p)| p).collect()
+    sc.keyed.clear();
+    for &p in &sc.cap {
+        let d = sc.verts[p as usize] - centroid;
+        sc.keyed.push((pseudo_angle(d.dot(u), d.dot(w)), p));
+    }
+    sc.keyed
+        .sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    sc.cap.clear();
+    sc.cap.extend(sc.keyed.iter().map(|k| k.1));
 }
 
 #[cfg(test)]

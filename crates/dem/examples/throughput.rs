@@ -1,0 +1,64 @@
+//! Quick throughput probe: `cargo run --release -p densify-dem --example
+//! throughput -- WHAT N THREADS` with WHAT one of cells, hertz, harthong,
+//! incremental (tolerance 1e-3 R), N the sphere count (15, 864, 10976, …).
+
+use densify_dem::bench::{cells_per_second, harthong, hertz, packing_of_size, steps_per_second};
+use densify_dem::SolverOptions;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let what = args.get(1).map_or("cells", |s| s.as_str());
+    let n: usize = args.get(2).map_or(Ok(10_976), |s| s.parse())?;
+    let threads: usize = args.get(3).map_or(Ok(1), |s| s.parse())?;
+    let p = packing_of_size(n)?;
+    if what == "stats" {
+        stats(&p);
+        return Ok(());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let o = SolverOptions::default();
+    let inc = SolverOptions {
+        cell_update_tolerance: 1e-3,
+        ..o
+    };
+    let rate = pool.install(|| match what {
+        "cells" => cells_per_second(&p, 20_000, 3),
+        "hertz" => steps_per_second(&p, hertz(), o, 200_000, 3),
+        "harthong" => steps_per_second(&p, harthong(), o, 40_000, 3),
+        _ => steps_per_second(&p, harthong(), inc, 40_000, 3),
+    })?;
+    let per = if what == "cells" { 1.0 } else { p.len() as f64 };
+    println!(
+        "{what} n={} threads={threads}: {rate:.3e} /s ({:.3e} per particle)",
+        p.len(),
+        rate * per
+    );
+    Ok(())
+}
+
+#[allow(dead_code)]
+fn stats(p: &densify_dem::Packing) {
+    let s = densify_dem::Spheres {
+        positions: &p.positions,
+        radii: &p.radii,
+        domain: &p.domain,
+    };
+    let t = densify_dem::Tessellation::new(s, densify_dem::voronoi::default_range(s));
+    let mut ws = densify_dem::CellWorkspace::default();
+    let (mut cut, mut faces, mut verts) = (0, 0, 0);
+    for i in 0..p.len() {
+        t.cell_into(i, &mut ws).unwrap();
+        cut += ws.cutters.len();
+        faces += ws.poly.face_count();
+        verts += ws.poly.vertex_count(1e-12);
+    }
+    let n = p.len() as f64;
+    println!(
+        "cutters {:.1} faces {:.1} verts {:.1}",
+        cut as f64 / n,
+        faces as f64 / n,
+        verts as f64 / n
+    );
+}
