@@ -1,6 +1,9 @@
 //! Quick throughput probe: `cargo run --release -p densify-dem --example
 //! throughput -- WHAT N THREADS` with WHAT one of cells, hertz, harthong,
-//! incremental (tolerance 1e-3 R), N the sphere count (15, 864, 10976, …).
+//! incremental (tolerance 1e-3 R), N the sphere count (15, 864, 10976, …);
+//! or `error N TOL_E6`: the density error of the incremental update at
+//! tolerance TOL_E6·1e-6 R (15: compaction to ρ = 0.95 checked at every
+//! record; larger N: 200 relaxation steps of the dense packing).
 
 use densify_dem::bench::{cells_per_second, harthong, hertz, packing_of_size, steps_per_second};
 use densify_dem::SolverOptions;
@@ -14,6 +17,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if what == "stats" {
         stats(&p);
         return Ok(());
+    }
+    if what == "error" {
+        return error(p, threads);
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -61,4 +67,47 @@ fn stats(p: &densify_dem::Packing) {
         faces as f64 / n,
         verts as f64 / n
     );
+}
+
+fn error(p: densify_dem::Packing, tol_e6: usize) -> Result<(), Box<dyn std::error::Error>> {
+    use densify_dem::{Compaction, DemError, LoadMode, Simulation};
+    let tol = tol_e6 as f64 * 1e-6;
+    let o = SolverOptions {
+        cell_update_tolerance: tol,
+        ..SolverOptions::default()
+    };
+    let mut worst = 0.0f64;
+    let n = p.len();
+    let mut sim = if n <= 15 {
+        let mut sim = Simulation::new(p, harthong(), o)?;
+        let spec = Compaction {
+            mode: LoadMode::Hydrostatic,
+            rho_max: 0.95,
+        };
+        sim.compact::<DemError>(&spec, |s, _| {
+            let exact = s.exact_densities()?;
+            for (a, b) in exact.iter().zip(&s.densities) {
+                worst = worst.max((a - b).abs());
+            }
+            Ok(())
+        })?;
+        sim
+    } else {
+        let o = SolverOptions {
+            tolerance: 1e-12,
+            max_iterations: 200,
+            ..o
+        };
+        let mut sim = Simulation::new(p, harthong(), o)?;
+        sim.relax()?;
+        let exact = sim.exact_densities()?;
+        for (a, b) in exact.iter().zip(&sim.densities) {
+            worst = worst.max((a - b).abs());
+        }
+        sim
+    };
+    let computed = sim.cells_computed();
+    sim.options.cell_update_tolerance = 0.0;
+    println!("n={n} tol={tol:.1e}: cells computed {computed}, max |drho_i| = {worst:.3e}");
+    Ok(())
 }

@@ -42,15 +42,13 @@ pub fn small() -> Result<Packing, DemError> {
 }
 
 /// The packing with about `n` spheres: the 15-sphere box for `n ≤ 15`,
-/// otherwise the dense FCC packing with `4c³ ≥ n` (c ≥ 2).
+/// otherwise the dense FCC packing of `4c³` spheres with `c ≥ 2` nearest
+/// (1 000 → 864, 10 000 → 10 976).
 pub fn packing_of_size(n: usize) -> Result<Packing, DemError> {
     if n <= 15 {
         return small();
     }
-    let mut c = 2;
-    while 4 * c * c * c < n {
-        c += 1;
-    }
+    let c = ((n as f64 / 4.0).cbrt().round() as usize).max(2);
     dense(c)
 }
 

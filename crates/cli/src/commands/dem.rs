@@ -24,6 +24,31 @@ pub enum DemCmd {
     ///
     /// Example: densify dem compaction --packing random --n 15 --radius 0.19 --law both --seeds 10
     Compaction(CompactionArgs),
+    /// Throughput: radical cells/s, Hertz and Harthong steps/s and particle-steps/s.
+    ///
+    /// Example: densify dem bench --sizes 15,1000,10000 --threads 1,2
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Sphere counts: 15 is the jammed 15-sphere box (walls), larger counts the
+    /// dense periodic FCC-based packing of 4c³ spheres with c nearest.
+    #[arg(long, value_delimiter = ',', default_value = "15,1000,10000")]
+    sizes: Vec<usize>,
+    /// Thread counts to measure.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Timed repetitions per figure (the best is kept).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Tolerance of the incremental cell update measured beside the exact
+    /// Harthong rate (fraction of R; 0 to skip).
+    #[arg(long, default_value_t = 1e-3)]
+    cell_tol: f64,
+    /// Also write the table to this CSV file.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -115,6 +140,10 @@ pub struct CompactionArgs {
     /// Density at which the overlaps are summarised.
     #[arg(long, default_value_t = 0.85)]
     report_rho: f64,
+    /// Incremental cell update: recompute only cells whose sphere or cutting
+    /// neighbours moved more than this fraction of R (0: every cell, every step).
+    #[arg(long, default_value_t = 0.0)]
+    cell_tol: f64,
     /// Write a VTK point file per recorded state.
     #[arg(long)]
     vtk: bool,
@@ -125,7 +154,73 @@ pub struct CompactionArgs {
 pub fn run(cmd: DemCmd) -> Result<(), CliError> {
     match cmd {
         DemCmd::Compaction(args) => compaction(args),
+        DemCmd::Bench(args) => bench(args),
     }
+}
+
+/// `densify dem bench`: the benchmark table of [`densify_dem::bench`].
+fn bench(args: BenchArgs) -> Result<(), CliError> {
+    use densify_dem::bench::{measure, packing_of_size, Plan, Row};
+    if let Some(&n) = args.sizes.iter().find(|&&n| n == 0 || n > 200_000) {
+        return Err(input("--sizes", n, "each size must lie in [1, 200000]"));
+    }
+    if let Some(&t) = args.threads.iter().find(|&&t| t == 0 || t > 256) {
+        return Err(input(
+            "--threads",
+            t,
+            "each thread count must lie in [1, 256]",
+        ));
+    }
+    if args.repeats == 0 {
+        return Err(input("--repeats", 0, "must be at least 1"));
+    }
+    if !(args.cell_tol >= 0.0 && args.cell_tol <= 0.1) {
+        return Err(input("--cell-tol", args.cell_tol, "must lie in [0, 0.1]"));
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "# load average before: {}",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let packings = args
+        .sizes
+        .iter()
+        .map(|&n| packing_of_size(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let plan = Plan {
+        repeats: args.repeats,
+        incremental: (args.cell_tol > 0.0).then_some(args.cell_tol),
+        ..Plan::default()
+    };
+    let mut table = vec![Row::HEADER.to_string()];
+    println!("{}", Row::HEADER);
+    for &threads in &args.threads {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(CliError::failed)?;
+        for p in &packings {
+            let row = pool.install(|| measure(p, threads, plan))?;
+            println!("{}", row.csv());
+            table.push(row.csv());
+        }
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "# load average after: {}",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    if let Some(path) = &args.out {
+        std::fs::write(path, table.join("\n") + "\n")
+            .map_err(|e| CliError::failed(format!("--out {}: {e}", path.display())))?;
+    }
+    Ok(())
 }
 
 /// A DEM error met during a run: a bad option is input, anything else a failure.
@@ -163,6 +258,9 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
     }
     if args.seeds == 0 {
         return Err(input("--seeds", args.seeds, "must be >= 1"));
+    }
+    if !(args.cell_tol >= 0.0 && args.cell_tol <= 0.1) {
+        return Err(input("--cell-tol", args.cell_tol, "must lie in [0, 0.1]"));
     }
     if let Some(c) = args.cap {
         if c.is_nan() || c <= 0.0 {
@@ -245,6 +343,7 @@ fn run_one(
             PairArg::Mean => PairDensity::Mean,
             PairArg::PairVolume => PairDensity::PairVolume,
         },
+        cell_update_tolerance: args.cell_tol,
         ..SolverOptions::default()
     };
     let r_mean = packing.mean_radius();
