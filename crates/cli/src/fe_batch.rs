@@ -86,6 +86,7 @@ fn run_job(job: &FeJob, force: bool, progress: &Progress) -> Result<FeOutcome, S
         }
         std::fs::write(&hash_file, &hash).map_err(|e| format!("{}: {e}", hash_file.display()))?;
     }
+    progress.finish(&job.label);
     let run_json = job.dir.join("run.json");
     let text =
         std::fs::read_to_string(&run_json).map_err(|e| format!("{}: {e}", run_json.display()))?;

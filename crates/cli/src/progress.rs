@@ -79,6 +79,11 @@ impl Progress {
         }
     }
 
+    /// A case of the current stage is finished: drop it from the display.
+    pub fn finish(&self, case: &str) {
+        self.lock().cases.remove(case);
+    }
+
     /// A one-line message that is shown even with `--quiet`.
     pub fn notice(&self, message: &str) {
         let mut s = self.lock();

@@ -301,6 +301,7 @@ fn dem_run(
             Ok(())
         })
         .map_err(|e| format!("{label}: {e}"))?;
+    progress.finish(&label);
     let dir = out
         .join("dem")
         .join(format!("seed_{seed}"))
