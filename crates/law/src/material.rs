@@ -253,15 +253,18 @@ fn ludwik_power(eps_p: f64, n: f64) -> f64 {
 /// of f(ε) = ε − (K/E) ε^n − εp on ε ≥ ε0 = (K/E)^{1/(1−n)}.
 ///
 /// f is convex and increasing there with f(ε0) = −εp and f'(ε0) = 1 − n, so
-/// the root lies in [ε0, ε0 + εp/(1−n)]. n = 1 gives ε = εp/(1 − K/E).
+/// f(ε0 + t) ≥ (1 − n) t − εp: the root lies in [ε0, ε0 + 2εp/(1−n)], where
+/// f(hi) ≥ εp keeps the sign change clear of round-off. Below εp = 1e-14 ε0
+/// the linearisation ε0 + εp/(1−n) is exact to round-off. n = 1 gives
+/// ε = εp/(1 − K/E).
 fn power_total_strain(k: f64, n: f64, e: f64, eps_p: f64) -> f64 {
     let ratio = k / e;
     if n >= 1.0 {
         return eps_p / (1.0 - ratio);
     }
     let eps0 = ratio.powf(1.0 / (1.0 - n));
-    if eps_p <= 0.0 {
-        return eps0;
+    if eps_p <= 1e-14 * eps0 {
+        return eps0 + eps_p.max(0.0) / (1.0 - n);
     }
     let f = |eps: f64| {
         (
@@ -269,9 +272,9 @@ fn power_total_strain(k: f64, n: f64, e: f64, eps_p: f64) -> f64 {
             1.0 - n * ratio * eps.powf(n - 1.0),
         )
     };
-    let hi = eps0 + eps_p / (1.0 - n);
+    let hi = eps0 + 2.0 * eps_p / (1.0 - n);
     solve_bracketed(f, eps0, hi, 1e-15 * hi, 0.0)
-        .expect("f(ε0) = −εp < 0 ≤ f(ε0 + εp/(1−n)) by convexity")
+        .expect("f(ε0) = −εp < 0 < εp ≤ f(ε0 + 2εp/(1−n)) by convexity")
 }
 
 fn validate_table(points: &[[f64; 2]]) -> Result<(), Violation> {
@@ -389,7 +392,7 @@ n = 0.35
     fn power_law_lies_on_its_curve_and_meets_the_elastic_line() {
         let m = power(20.5, 0.24);
         let e = 10000.0;
-        for eps_p in [0.0, 1e-6, 0.01, 0.3, 2.0] {
+        for eps_p in [0.0, 1e-300, 1e-17, 1e-12, 1e-6, 0.01, 0.3, 2.0] {
             let s = m.flow_stress(eps_p);
             let eps = s / e + eps_p;
             assert!(
@@ -400,6 +403,23 @@ n = 0.35
         // σ0 = K^{1/(1−n)} E^{−n/(1−n)}
         let s0 = 20.5f64.powf(1.0 / 0.76) * e.powf(-0.24 / 0.76);
         assert!((m.initial_yield() - s0).abs() < 1e-10 * s0);
+    }
+
+    /// Every (K, n, εp) over the family's range lands on σ = K ε^n, down to
+    /// plastic strains at the round-off of ε0 (a bracket there once failed).
+    #[test]
+    fn power_law_solve_is_robust_over_the_family_range() {
+        for k in [20.5, 100.0] {
+            for n in [0.05, 0.1, 0.24, 0.5, 0.8, 0.95] {
+                let m = power(k, n);
+                for i in 0..=64 {
+                    let eps_p = 10f64.powf(-16.0 + 16.0 * f64::from(i) / 64.0);
+                    let s = m.flow_stress(eps_p);
+                    let eps = s / 10000.0 + eps_p;
+                    assert!((s - k * eps.powf(n)).abs() <= 1e-9 * s, "K {k} n {n} εp {eps_p}");
+                }
+            }
+        }
     }
 
     #[test]
