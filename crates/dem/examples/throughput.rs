@@ -29,6 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cell_update_tolerance: 1e-3,
         ..o
     };
+    let (wall0, cpu0) = (std::time::Instant::now(), densify_dem::bench::cpu_seconds());
     let rate = pool.install(|| match what {
         "cells" => cells_per_second(&p, 20_000, 3),
         "hertz" => steps_per_second(&p, hertz(), o, 200_000, 3),
@@ -36,6 +37,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         _ => steps_per_second(&p, harthong(), inc, 40_000, 3),
     })?;
     let per = if what == "cells" { 1.0 } else { p.len() as f64 };
+    if let (Some(a), Some(b)) = (cpu0, densify_dem::bench::cpu_seconds()) {
+        let wall = wall0.elapsed().as_secs_f64();
+        println!(
+            "cpu/wall over all repetitions: {:.2} ({:.2} s cpu)",
+            (b - a) / wall,
+            b - a
+        );
+        if what == "cells" {
+            let done = 3 * (20_000 / p.len()).max(1) * p.len();
+            println!("cells per cpu-second: {:.3e}", done as f64 / (b - a));
+        }
+    }
     println!(
         "{what} n={} threads={threads}: {rate:.3e} /s ({:.3e} per particle)",
         p.len(),

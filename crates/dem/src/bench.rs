@@ -68,6 +68,19 @@ pub fn harthong() -> ContactLaw {
     }
 }
 
+/// CPU time (user + system, all threads) of this process in seconds, from
+/// `/proc/self/stat` (clock ticks of 1/100 s); `None` where unavailable.
+pub fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the
+    // 14th and 15th fields of the line.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = fields.get(11)?.parse().ok()?;
+    let stime: f64 = fields.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
+
 fn best_of(repeats: usize, mut f: impl FnMut() -> Result<f64, DemError>) -> Result<f64, DemError> {
     let mut best = f64::INFINITY;
     for _ in 0..repeats.max(1) {

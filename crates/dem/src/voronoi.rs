@@ -107,7 +107,7 @@ impl<'a> Tessellation<'a> {
         let r_max = spheres.radii.iter().fold(0.0f64, |m, &r| m.max(r));
         let n = spheres.positions.len().max(1);
         let spacing = (spheres.domain.volume() / n as f64).cbrt();
-        let shell = (1.6 * spacing + r_max).min(range);
+        let shell = (1.2 * spacing + r_max).min(range);
         let list = CellList::new(spheres.positions, spheres.domain, 0.5 * shell);
         Tessellation {
             spheres,
@@ -132,8 +132,8 @@ impl<'a> Tessellation<'a> {
 
     /// The radical cell of sphere `i` into `ws.poly` (steps 1–4).
     ///
-    /// The candidates are gathered in shells `[r_k, r_{k+1})` (`r_1` about
-    /// 1.6 spacings plus the largest radius, then the distance beyond which
+    /// The candidates are gathered in shells `[r_k, r_{k+1})` (`r_1` =
+    /// 1.2 mean spacings plus the largest radius, then the distance beyond which
     /// no sphere can cut the current cell, at most the range), each sorted
     /// by distance (ties by index and shift). Since every shell lies beyond
     /// the previous one, the planes are clipped in exactly the order of one

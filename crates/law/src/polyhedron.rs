@@ -306,11 +306,13 @@ impl ConvexPolyhedron {
             let face = &self.face_idx[self.face_start[f] as usize..self.face_start[f + 1] as usize];
             let begin = sc.face_idx.len();
             // Edges prev → cur, starting with the closing edge.
+            // `remap` is NONE exactly for the outside vertices.
             let mut prev = face[face.len() - 1] as usize;
-            let mut in_prev = sc.s[prev] <= eps;
+            let mut in_prev = sc.remap[prev] != NONE;
             for &cur in face {
                 let cur = cur as usize;
-                let in_cur = sc.s[cur] <= eps;
+                let r = sc.remap[cur];
+                let in_cur = r != NONE;
                 if in_prev != in_cur {
                     let p = crossing(sc, &self.verts, prev, cur, merge2);
                     push_distinct(&mut sc.face_idx, begin, p);
@@ -319,7 +321,7 @@ impl ConvexPolyhedron {
                     }
                 }
                 if in_cur {
-                    push_distinct(&mut sc.face_idx, begin, sc.remap[cur]);
+                    push_distinct(&mut sc.face_idx, begin, r);
                 }
                 prev = cur;
                 in_prev = in_cur;
