@@ -43,6 +43,10 @@ pub struct FitSettings {
     pub nelder_mead_iters: u64,
     /// Seeds of the multi-start; empty = the default seeds of step 4.
     pub starts: Vec<HarthongCoefficients>,
+    /// Coefficients held at a given value instead of fitted, in the order of
+    /// `HarthongCoefficients::NAMES` (e.g. δ1 = 8, constant in the paper's
+    /// Eq. 11, which removes the weakest direction of the fit).
+    pub hold: [Option<f64>; 5],
 }
 
 impl Default for FitSettings {
@@ -53,6 +57,7 @@ impl Default for FitSettings {
             max_iters: 500,
             nelder_mead_iters: 400,
             starts: Vec::new(),
+            hold: [None; 5],
         }
     }
 }
@@ -177,7 +182,7 @@ pub fn calibrate(curves: &[FeCurve], settings: &FitSettings) -> Result<Calibrati
     let mut warnings = Vec::new();
     let (cases, left_out) = prepare_cases(curves, settings, &mut warnings)?;
     let seeds = seeds(settings, n2);
-    let param = identify(&cases, &seeds[0], &mut warnings)?;
+    let param = identify(&cases, &seeds[0], &settings.hold, &mut warnings)?;
     let problem = FitProblem { cases, param };
     let (best, starts) = multi_start(&problem, &seeds, settings)?;
     let theta = problem.param.theta(&best.q);
@@ -228,6 +233,18 @@ fn check_settings(s: &FitSettings) -> Result<(), FitError> {
     }
     if let Some(c) = s.starts.iter().find(|c| !(c.beta1 > 0.0 && c.delta1 > 0.0)) {
         return bad("starts.beta1/delta1", c.beta1.min(c.delta1), "must be > 0");
+    }
+    for (i, v) in s.hold.iter().enumerate() {
+        match v {
+            Some(v) if !v.is_finite() => return bad("hold", *v, "must be finite"),
+            Some(v) if (i == 1 || i == 3) && *v <= 0.0 => {
+                return bad("hold.beta1/delta1", *v, "must be > 0")
+            }
+            _ => {}
+        }
+    }
+    if s.hold.iter().all(Option::is_some) {
+        return bad("hold", 5.0, "at least one coefficient must be fitted");
     }
     Ok(())
 }
@@ -323,12 +340,14 @@ fn prepare_cases(
 fn identify(
     cases: &[CaseData],
     start: &HarthongCoefficients,
+    hold: &[Option<f64>; 5],
     warnings: &mut Vec<String>,
 ) -> Result<Parametrisation, FitError> {
-    let mut free = vec![0, 1, 2, 3];
-    if cases.iter().any(|c| c.g.iter().any(|g| *g > 0.0)) {
+    let mut free: Vec<usize> = (0..4).filter(|&i| hold[i].is_none()).collect();
+    let s2_seen = cases.iter().any(|c| c.g.iter().any(|g| *g > 0.0));
+    if hold[4].is_none() && s2_seen {
         free.push(4);
-    } else {
+    } else if hold[4].is_none() {
         warnings.push(format!(
             "alpha2 cannot be identified from simple compression alone (rho = 0, so S2 = 0): \
              held at {} (the start value); add a die or hydro curve",
@@ -372,9 +391,21 @@ fn identify(
 
 /// Step 4's seeds.
 fn seeds(settings: &FitSettings, n2: f64) -> Vec<HarthongCoefficients> {
+    let held = |c: HarthongCoefficients| {
+        let mut a = c.to_array();
+        for (v, h) in a.iter_mut().zip(settings.hold) {
+            *v = h.unwrap_or(*v);
+        }
+        HarthongCoefficients::from_array(a)
+    };
     if !settings.starts.is_empty() {
-        return settings.starts.clone();
+        return settings.starts.iter().copied().map(held).collect();
     }
+    default_seeds(n2).into_iter().map(held).collect()
+}
+
+/// Eq. 11 at n2, at n2 = 0 and 1, and with δ1 halved and doubled.
+fn default_seeds(n2: f64) -> Vec<HarthongCoefficients> {
     let paper = HarthongCoefficients::paper(n2);
     let with_delta = |d: f64| HarthongCoefficients {
         delta1: paper.delta1 * d,
@@ -697,6 +728,27 @@ pub(crate) mod tests {
             assert!(fit.cases.iter().all(|c| c.max_rel < 1e-6));
             assert_eq!(fit.termination, "Solver converged");
         }
+    }
+
+    /// δ1 held at its true value: the other four are recovered exactly from a
+    /// start away from the truth, δ1 stays put and is reported as not fitted.
+    #[test]
+    fn held_coefficient_stays_and_the_rest_are_recovered() {
+        let settings = FitSettings {
+            hold: [None, None, None, Some(truth().delta1), None],
+            ..FitSettings::default()
+        };
+        let fit = calibrate(&all_cases(truth(), 0.0), &settings).unwrap();
+        assert_eq!(fit.coefficients.delta1, truth().delta1);
+        assert_eq!(fit.free, [true, true, true, false, true]);
+        assert!(fit.std_errors[3].is_none());
+        let err = rel_err(&fit.coefficients, &truth());
+        assert!(err.iter().all(|e| *e < 1e-6), "{err:?}");
+        let bad = FitSettings {
+            hold: [None, Some(-1.0), None, None, None],
+            ..FitSettings::default()
+        };
+        assert!(calibrate(&all_cases(truth(), 0.0), &bad).is_err());
     }
 
     /// 1 % noise: every coefficient within 3 standard errors and 10 %.

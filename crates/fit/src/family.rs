@@ -358,6 +358,12 @@ impl Reference {
     }
 }
 
+/// Whether two runs' n2 are the same material exponent: n2 comes from a
+/// power-law fit of each run's material, exact only to round-off.
+fn same_n2(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9
+}
+
 /// Steps 1–4 (module docs).
 pub fn fit_family(
     curves: Vec<FeCurve>,
@@ -368,7 +374,7 @@ pub fn fit_family(
         curves.into_iter().partition(|c| reference.matches(c));
     let mut groups: Vec<(f64, Vec<FeCurve>)> = Vec::new();
     for c in family {
-        match groups.iter_mut().find(|g| g.0 == c.meta.n2) {
+        match groups.iter_mut().find(|g| same_n2(g.0, c.meta.n2)) {
             Some(g) => g.1.push(c),
             None => groups.push((c.meta.n2, vec![c])),
         }
@@ -398,7 +404,7 @@ pub fn fit_family(
     let scale = others
         .iter()
         .filter_map(|o| {
-            let m = members.iter().find(|m| m.n2 == o.meta.n2)?;
+            let m = members.iter().find(|m| same_n2(m.n2, o.meta.n2))?;
             compare_scale(m.curves.iter().find(|c| c.case == o.case)?, o)
         })
         .collect();

@@ -46,6 +46,10 @@ struct CurvesArgs {
     /// Output directory (fit.json, law.toml, curves.csv, fit.png).
     #[arg(long, default_value = "fit")]
     out: PathBuf,
+    /// Hold coefficients instead of fitting them, e.g. `--hold delta1=8`
+    /// (δ1 is a constant in the paper's Eq. 11); repeatable or comma separated.
+    #[arg(long, value_delimiter = ',', value_parser = parse_hold)]
+    hold: Vec<(usize, f64)>,
 }
 
 #[derive(Args)]
@@ -73,6 +77,36 @@ struct FamilyArgs {
     /// Output directory (fit.json, family.csv, curves.csv, n2_*/, PNG plots).
     #[arg(long, default_value = "fit/family")]
     out: PathBuf,
+    /// Hold coefficients at every n2 instead of fitting them, e.g. `--hold delta1=8`.
+    #[arg(long, value_delimiter = ',', value_parser = parse_hold)]
+    hold: Vec<(usize, f64)>,
+}
+
+/// `name=value` with a coefficient name of Eq. 10.
+fn parse_hold(s: &str) -> Result<(usize, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected name=value, e.g. delta1=8"))?;
+    let index = HarthongCoefficients::NAMES
+        .iter()
+        .position(|n| *n == name.trim())
+        .ok_or_else(|| {
+            format!("`{name}`: not a coefficient (alpha1, beta1, gamma1, delta1, alpha2)")
+        })?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{value}`: not a number"))?;
+    Ok((index, v))
+}
+
+/// Fit settings with the held coefficients of `--hold`.
+fn settings_holding(hold: &[(usize, f64)]) -> FitSettings {
+    let mut s = FitSettings::default();
+    for &(i, v) in hold {
+        s.hold[i] = Some(v);
+    }
+    s
 }
 
 pub fn run(cmd: FitCmd) -> Result<(), CliError> {
@@ -96,7 +130,7 @@ fn single(args: CurvesArgs) -> Result<(), CliError> {
         .map(|p| FeCurve::read(p))
         .collect::<Result<Vec<_>, _>>()
         .map_err(CliError::input)?;
-    let cal = calibrate(&curves, &FitSettings::default()).map_err(fit_error)?;
+    let cal = calibrate(&curves, &settings_holding(&args.hold)).map_err(fit_error)?;
     let material = material_name(args.material.as_deref(), &curves, cal.n2)?;
     let (rows, mut written) =
         write_outputs(&args.out, &cal, &curves, material).map_err(CliError::failed)?;
@@ -257,7 +291,8 @@ fn family(args: FamilyArgs) -> Result<(), CliError> {
             )));
         }
     }
-    let family = fit_family(curves, reference, &FitSettings::default()).map_err(CliError::input)?;
+    let family =
+        fit_family(curves, reference, &settings_holding(&args.hold)).map_err(CliError::input)?;
     let wall = start.elapsed().as_secs_f64();
     let rows =
         write_family_outputs(&args.out, &family, reference, wall).map_err(CliError::failed)?;
@@ -420,9 +455,9 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
             .zip(paper)
             .map(|(f, p)| format!("{f:>9.4} [{p:.3}]"))
             .collect();
-        println!("  {:>5} {}", m.n2, cells.join(" "));
+        println!("  {:>5.3} {}", m.n2, cells.join(" "));
         for w in &m.calibration.warnings {
-            eprintln!("warning: n2 = {}: {w}", m.n2);
+            eprintln!("warning: n2 = {:.3}: {w}", m.n2);
         }
     }
     let f = family.forms.constants;
@@ -432,7 +467,7 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
     );
     for s in &family.scale {
         println!(
-            "  scale {} n2 = {}: K2 {} vs {}, R {} vs {}: rms {:.3} %, max {:.3} %",
+            "  scale {} n2 = {:.3}: K2 {:.2} vs {:.2} MPa, R {} vs {} mm: rms {:.3} %, max {:.3} %",
             s.case,
             s.n2,
             s.k2,
