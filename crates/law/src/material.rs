@@ -416,7 +416,10 @@ n = 0.35
                     let eps_p = 10f64.powf(-16.0 + 16.0 * f64::from(i) / 64.0);
                     let s = m.flow_stress(eps_p);
                     let eps = s / 10000.0 + eps_p;
-                    assert!((s - k * eps.powf(n)).abs() <= 1e-9 * s, "K {k} n {n} εp {eps_p}");
+                    assert!(
+                        (s - k * eps.powf(n)).abs() <= 1e-9 * s,
+                        "K {k} n {n} εp {eps_p}"
+                    );
                 }
             }
         }
