@@ -3,7 +3,8 @@
 //! incremental (tolerance 1e-3 R), N the sphere count (15, 864, 10976, …);
 //! or `error N TOL_E6`: the density error of the incremental update at
 //! tolerance TOL_E6·1e-6 R (15: compaction to ρ = 0.95 checked at every
-//! record; larger N: 200 relaxation steps of the dense packing).
+//! record; larger N: 200 relaxation steps of the dense packing); or
+//! `jam TOL OVERSHOOT PRESSURE`: start densities of the 15-sphere seeds 0–9.
 
 use densify_dem::bench::{cells_per_second, harthong, hertz, packing_of_size, steps_per_second};
 use densify_dem::SolverOptions;
@@ -11,6 +12,9 @@ use densify_dem::SolverOptions;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let what = args.get(1).map_or("cells", |s| s.as_str());
+    if what == "jam" {
+        return jam_densities(&args[2..]);
+    }
     let n: usize = args.get(2).map_or(Ok(10_976), |s| s.parse())?;
     let threads: usize = args.get(3).map_or(Ok(1), |s| s.parse())?;
     let p = packing_of_size(n)?;
@@ -122,5 +126,30 @@ fn error(p: densify_dem::Packing, tol_e6: usize) -> Result<(), Box<dyn std::erro
     let computed = sim.cells_computed();
     sim.options.cell_update_tolerance = 0.0;
     println!("n={n} tol={tol:.1e}: cells computed {computed}, max |drho_i| = {worst:.3e}");
+    Ok(())
+}
+
+fn jam_densities(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
+    use densify_dem::{jam, random_sequential, BoundaryKind, JamOptions};
+    let get = |k: usize, d: f64| args.get(k).map_or(Ok(d), |s| s.parse::<f64>());
+    let o = JamOptions {
+        tolerance: get(0, 1e-3)?,
+        overshoot: get(1, 1.0)?,
+        pressure: get(2, 1e-3)?,
+        ..JamOptions::default()
+    };
+    let rhos = (0..10)
+        .map(|seed| {
+            let p = random_sequential(15, 0.19, 0.0, 0.15, BoundaryKind::Walls, seed)?;
+            Ok(jam(p, o)?.rho)
+        })
+        .collect::<Result<Vec<f64>, densify_dem::DemError>>()?;
+    let mean = rhos.iter().sum::<f64>() / 10.0;
+    let sd = (rhos.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / 9.0).sqrt();
+    println!(
+        "{o:?}: start rho mean {mean:.4} sd {sd:.4} min {:.4} max {:.4}",
+        rhos.iter().cloned().fold(f64::INFINITY, f64::min),
+        rhos.iter().cloned().fold(0.0, f64::max)
+    );
     Ok(())
 }

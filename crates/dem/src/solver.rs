@@ -803,6 +803,13 @@ pub struct JamOptions {
     /// the walls are loaded.
     pub strain_step: f64,
     pub max_steps: usize,
+    /// Unbalanced-force ratio of the relaxations while jamming.
+    pub tolerance: f64,
+    /// Overshoot factor ≥ 1: compress until the relaxed pressure reaches
+    /// `overshoot · pressure`, then expand in steps of a tenth of
+    /// `strain_step`, relaxing each, and return the last relaxed state whose
+    /// pressure is still ≥ `pressure` (1: stop at the first crossing).
+    pub overshoot: f64,
 }
 
 impl Default for JamOptions {
@@ -811,8 +818,34 @@ impl Default for JamOptions {
             pressure: 1e-3,
             strain_step: 2e-3,
             max_steps: 20_000,
+            tolerance: 1e-3,
+            overshoot: 1.0,
         }
     }
+}
+
+/// The release phase of [`jam`] with an overshoot: expand until the relaxed
+/// pressure falls below `target`; the last relaxed state at or above it.
+fn release(mut sim: Simulation, target: f64, options: JamOptions) -> Result<Jammed, DemError> {
+    let mut last = (sim.packing.clone(), sim.step);
+    for _ in 0..options.max_steps {
+        sim.apply_strain(LoadMode::Hydrostatic, -options.strain_step / 10.0);
+        let relax = sim.relax()?;
+        let force = sim.axis_force.0.iter().sum::<f64>() / 3.0;
+        if !relax.converged {
+            continue;
+        }
+        if force < target {
+            break;
+        }
+        last = (sim.packing.clone(), sim.step);
+    }
+    let (packing, steps) = last;
+    Ok(Jammed {
+        rho: packing.density(),
+        steps,
+        packing,
+    })
 }
 
 /// A jammed packing and how it was reached.
@@ -828,17 +861,29 @@ pub struct Jammed {
 /// the relaxed mean wall force reaches `pressure · k R` (module docs of
 /// [`crate::packing`]); returns the jammed packing, ready for another law.
 pub fn jam(packing: Packing, options: JamOptions) -> Result<Jammed, DemError> {
+    if !(options.overshoot >= 1.0 && options.overshoot.is_finite()) {
+        return Err(DemError::BadOption {
+            name: "jam overshoot",
+            value: options.overshoot,
+            why: "must be a finite number >= 1",
+        });
+    }
     let k = 1.0;
     let solver = SolverOptions {
         max_iterations: 5_000,
+        tolerance: options.tolerance,
         ..SolverOptions::default()
     };
     let r = packing.mean_radius();
     let mut sim = Simulation::new(packing, ContactLaw::Linear { stiffness: k }, solver)?;
+    let target = options.pressure * k * r;
     for _ in 0..options.max_steps {
         let relax = sim.relax()?;
         let force = sim.axis_force.0.iter().sum::<f64>() / 3.0;
-        if relax.converged && force >= options.pressure * k * r {
+        if relax.converged && force >= options.overshoot * target {
+            if options.overshoot > 1.0 {
+                return release(sim, target, options);
+            }
             return Ok(Jammed {
                 rho: sim.packing.density(),
                 steps: sim.step,
@@ -1065,6 +1110,44 @@ mod tests {
         assert!(
             e.to_string().starts_with("cell update tolerance = -1:"),
             "{e}"
+        );
+    }
+
+    /// The overshoot-and-release protocol is reproducible, ends at or above
+    /// the jamming pressure, and names a bad overshoot.
+    #[test]
+    fn overshoot_jamming_is_reproducible() {
+        let p = random_sequential(15, R, 0.0, 0.15, BoundaryKind::Walls, 1).unwrap();
+        let o = JamOptions {
+            overshoot: 10.0,
+            tolerance: 1e-4,
+            ..JamOptions::default()
+        };
+        let a = jam(p.clone(), o).unwrap();
+        let first = jam(p.clone(), JamOptions::default()).unwrap();
+        eprintln!(
+            "jammed start: first crossing {:.4}, overshoot 10 {:.4}",
+            first.rho, a.rho
+        );
+        assert!(a.rho > 0.38 && a.rho < 0.74, "{}", a.rho);
+        assert_eq!(a, jam(p.clone(), o).unwrap());
+        let mut sim = Simulation::new(
+            a.packing,
+            ContactLaw::Linear { stiffness: 1.0 },
+            SolverOptions::default(),
+        )
+        .unwrap();
+        sim.relax().unwrap();
+        let force = sim.axis_force.0.iter().sum::<f64>() / 3.0;
+        assert!(force >= 0.5e-3 * p.mean_radius(), "{force}");
+        let bad = JamOptions {
+            overshoot: 0.5,
+            ..JamOptions::default()
+        };
+        let e = jam(p, bad).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "jam overshoot = 0.5: must be a finite number >= 1"
         );
     }
 }

@@ -140,6 +140,16 @@ pub struct CompactionArgs {
     /// Density at which the overlaps are summarised.
     #[arg(long, default_value_t = 0.85)]
     report_rho: f64,
+    /// Unbalanced-force ratio of the relaxations of the jammed random start.
+    #[arg(long, default_value_t = 1e-3)]
+    jam_tol: f64,
+    /// Jamming pressure: mean wall force over k R of the soft linear springs.
+    #[arg(long, default_value_t = 1e-3)]
+    jam_pressure: f64,
+    /// Overshoot factor of the jamming (compress to this times the pressure,
+    /// then expand back to it); 1 stops at the first crossing.
+    #[arg(long, default_value_t = 1.0)]
+    jam_overshoot: f64,
     /// Incremental cell update: recompute only cells whose sphere or cutting
     /// neighbours moved more than this fraction of R (0: every cell, every step).
     #[arg(long, default_value_t = 0.0)]
@@ -262,6 +272,23 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
     if !(args.cell_tol >= 0.0 && args.cell_tol <= 0.1) {
         return Err(input("--cell-tol", args.cell_tol, "must lie in [0, 0.1]"));
     }
+    if !(args.jam_tol > 0.0 && args.jam_tol < 1.0) {
+        return Err(input("--jam-tol", args.jam_tol, "must lie in (0, 1)"));
+    }
+    if !(args.jam_pressure > 0.0 && args.jam_pressure < 1.0) {
+        return Err(input(
+            "--jam-pressure",
+            args.jam_pressure,
+            "must lie in (0, 1)",
+        ));
+    }
+    if !(args.jam_overshoot >= 1.0 && args.jam_overshoot <= 1e3) {
+        return Err(input(
+            "--jam-overshoot",
+            args.jam_overshoot,
+            "must lie in [1, 1000]",
+        ));
+    }
     if let Some(c) = args.cap {
         if c.is_nan() || c <= 0.0 {
             return Err(input("--cap", c, "must be > 0"));
@@ -311,7 +338,13 @@ fn start_packing(args: &CompactionArgs, seed: u64) -> Result<(Packing, String), 
         PackingKind::Random => {
             let rsa = random_sequential(args.n, args.radius, args.spread, 0.15, b, seed)
                 .map_err(CliError::input)?;
-            let j = jam(rsa, JamOptions::default()).map_err(CliError::failed)?;
+            let jam_options = JamOptions {
+                tolerance: args.jam_tol,
+                pressure: args.jam_pressure,
+                overshoot: args.jam_overshoot,
+                ..JamOptions::default()
+            };
+            let j = jam(rsa, jam_options)?;
             let note = format!(
                 "seed {seed}: jammed start at rho = {:.4} ({} steps)",
                 j.rho, j.steps
