@@ -19,9 +19,13 @@
 //! [`output`] (files).
 
 pub mod assembly;
+pub mod bcc;
 pub mod contact;
+pub mod free_sphere;
+pub mod lattice;
 pub mod newton;
 pub mod output;
+pub mod random_planes;
 pub mod return_map;
 pub mod run;
 pub mod tet10;

@@ -59,7 +59,7 @@ pub fn interpolate(
 /// The content of `run.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
-    /// CellPath name: simple, sc-die, sc-hydro.
+    /// Cell name: simple, sc-die, sc-hydro, bcc-hydro, random-planes.
     pub cell: String,
     /// Material name.
     pub material: String,
@@ -153,10 +153,107 @@ pub fn write_curve(
     write(&dir.join("curve.csv"), &s)
 }
 
+/// The columns of `curve.csv` from `F_N` on (module docs), as named
+/// columns for the cell-specific curves ([`crate::bcc`]).
+pub fn point_columns(plane_names: &[String], points: &[CurvePoint]) -> Vec<(String, Vec<f64>)> {
+    let col = |name: &str, f: &dyn Fn(&CurvePoint) -> f64| {
+        (name.to_string(), points.iter().map(f).collect::<Vec<_>>())
+    };
+    let mut out = vec![col("F_N", &|p| p.force)];
+    for (i, name) in plane_names.iter().enumerate() {
+        out.push(col(&format!("F_{name}_N"), &|p| p.plane_forces[i]));
+    }
+    out.extend(diagnostic_columns(points));
+    out
+}
+
+/// The diagnostics columns of `curve.csv`, `newton_iters` to `volume_change`.
+pub fn diagnostic_columns(points: &[CurvePoint]) -> Vec<(String, Vec<f64>)> {
+    let col = |name: &str, f: &dyn Fn(&CurvePoint) -> f64| {
+        (name.to_string(), points.iter().map(f).collect::<Vec<_>>())
+    };
+    vec![
+        col("newton_iters", &|p| p.iterations as f64),
+        col("cutbacks", &|p| p.cutbacks as f64),
+        col("lu_fallbacks", &|p| p.lu_fallbacks as f64),
+        col("residual_N", &|p| p.residual),
+        col("max_penetration_over_R", &|p| p.max_penetration_over_r),
+        col("max_eps_p", &|p| p.max_eps_p),
+        col("volume_change", &|p| p.volume_change),
+    ]
+}
+
+/// Write named columns of equal length as a CSV file with a header line.
+pub fn write_columns(path: &Path, columns: &[(String, Vec<f64>)]) -> Result<(), OutputError> {
+    let names: Vec<&str> = columns.iter().map(|c| c.0.as_str()).collect();
+    let mut s = names.join(",");
+    s.push('\n');
+    let rows = columns.iter().map(|c| c.1.len()).min().unwrap_or(0);
+    for r in 0..rows {
+        let line: Vec<String> = columns.iter().map(|c| c.1[r].to_string()).collect();
+        s.push_str(&line.join(","));
+        s.push('\n');
+    }
+    write(path, &s)
+}
+
+/// Errors of [`read_columns`] (the caller adds the path).
+#[derive(Debug)]
+pub enum ReadError {
+    Io(std::io::Error),
+    Format(String),
+}
+
+/// Read the columns `names` (in that order) of a CSV file with a header
+/// line; one `Vec` per data line. Errors name the line and column.
+pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, ReadError> {
+    let text = std::fs::read_to_string(path).map_err(ReadError::Io)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| ReadError::Format("empty file".into()))?
+        .split(',')
+        .collect();
+    let index = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .ok_or_else(|| ReadError::Format(format!("no column `{n}` in the header")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut rows = Vec::new();
+    for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let fields: Vec<&str> = line.split(',').collect();
+        let row = index
+            .iter()
+            .zip(names)
+            .map(|(&i, n)| {
+                let text = fields.get(i).copied().unwrap_or("");
+                text.trim().parse::<f64>().map_err(|_| {
+                    ReadError::Format(format!(
+                        "line {}: column `{n}` = `{text}` is not a number",
+                        k + 2
+                    ))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
 /// Write `run.json`.
 pub fn write_summary(dir: &Path, summary: &RunSummary) -> Result<(), OutputError> {
     let json = serde_json::to_string_pretty(summary).expect("plain data serialises");
     write(&dir.join("run.json"), &(json + "\n"))
+}
+
+/// Write any serialisable value as pretty JSON.
+pub fn write_json(path: &Path, value: &impl Serialize) -> Result<(), OutputError> {
+    let json = serde_json::to_string_pretty(value).expect("plain data serialises");
+    write(path, &(json + "\n"))
 }
 
 /// Write `run.log`: one line per increment with its residual history.

@@ -11,15 +11,22 @@
 //! 3. Integrate the paper law (Eq. 10, Eq. 11 coefficients at n2) along the
 //!    same path at the same `h/R` values.
 //! 4. Write `curve.csv`, `run.json`, `run.log` and the final snapshot, also
-//!    when the solver stopped early (the summary says why).
+//!    when the solver stopped early (the summary says why). A BCC cell writes
+//!    its own `curve.csv` and `bcc.json` ([`crate::bcc`]).
 
+use crate::assembly::Problem;
 use crate::assembly::ProblemError;
+use crate::bcc;
+use crate::free_sphere;
+use crate::lattice;
+use crate::newton::State;
 use crate::newton::{solve_path, StepRecord};
 use crate::output::{self, CurvePoint, OutputError, RunSummary, Snapshots};
-use crate::unit_cell::UnitCell;
+use crate::random_planes;
+use crate::unit_cell::{CellKind, UnitCell};
 use densify_law::{
-    fit_power_law, integrate_path, Harthong, HarthongCoefficients, PowerFit, PowerFitRange,
-    StiffnessCap,
+    fit_power_law, integrate_path, CellPath, Harthong, HarthongCoefficients, PowerFit,
+    PowerFitRange, StiffnessCap,
 };
 use std::path::PathBuf;
 
@@ -66,23 +73,38 @@ pub fn run(
     let mut points = Vec::new();
     let mut write_error = None;
     let offsets = |x: f64| cell.offsets(x);
-    let outcome = solve_path(
-        &mut problem,
-        &offsets,
-        cell.x_end,
-        &cell.solver,
-        &mut |rec, p, st| {
-            let point = curve_point(cell, rec, v0, scale);
-            progress(&point);
-            points.push(point);
-            let due = opts.snapshot_every > 0 && points.len() % opts.snapshot_every == 0;
-            if due && write_error.is_none() {
-                write_error = snapshots
-                    .write(rec.t, &cell.mesh, &p.elements, &p.model, st)
-                    .err();
-            }
-        },
-    );
+    let mut free_steps = Vec::new();
+    let mut observe = |rec: &StepRecord, p: &Problem, st: &State| {
+        let point = curve_point(cell, rec, v0, scale);
+        progress(&point);
+        points.push(point);
+        let due = opts.snapshot_every > 0 && points.len() % opts.snapshot_every == 0;
+        if due && write_error.is_none() {
+            write_error = snapshots
+                .write(rec.t, &cell.mesh, &p.elements, &p.model, st)
+                .err();
+        }
+    };
+    let outcome = match cell.pins() {
+        None => solve_path(
+            &mut problem,
+            &offsets,
+            cell.x_end,
+            &cell.solver,
+            &mut observe,
+        ),
+        Some(pins) => free_sphere::solve_path(
+            &mut problem,
+            pins,
+            &offsets,
+            cell.x_end,
+            &cell.solver,
+            &mut |rec, free, p, st| {
+                free_steps.push(*free);
+                observe(rec, p, st);
+            },
+        ),
+    };
     if let Some(e) = write_error {
         return Err(e.into());
     }
@@ -126,7 +148,26 @@ pub fn run(
         factorization_s: outcome.timings.factorization,
     };
     let names: Vec<String> = cell.planes.iter().map(|p| p.name.clone()).collect();
-    output::write_curve(&opts.out_dir, &names, &points)?;
+    match cell.cell {
+        CellKind::Path(CellPath::BccHydro) => {
+            let rows = bcc::rows(cell, &points, scale, &paper_law(cell, &fit));
+            bcc::write_curve(&opts.out_dir, &names, &rows, &points, scale)?;
+            output::write_json(
+                &opts.out_dir.join("bcc.json"),
+                &bcc::BccSummary::from_rows(&rows),
+            )?;
+        }
+        CellKind::Path(_) => output::write_curve(&opts.out_dir, &names, &points)?,
+        CellKind::RandomPlanes => {
+            let rows =
+                random_planes::rows(cell, &points, &free_steps, scale, &paper_law(cell, &fit));
+            random_planes::write_curve(&opts.out_dir, cell, &rows, &points)?;
+            output::write_json(
+                &opts.out_dir.join("random_planes.json"),
+                &random_planes::RandomPlanesSummary::from_rows(cell, &rows),
+            )?;
+        }
+    }
     output::write_summary(&opts.out_dir, &summary)?;
     output::write_log(&opts.out_dir, &outcome.steps, &summary.stop_reason)?;
     Ok(RunResult { summary, points })
@@ -143,7 +184,7 @@ fn curve_point(cell: &UnitCell, rec: &StepRecord, v0: f64, scale: f64) -> CurveP
     let force = plane_forces[cell.force_plane];
     CurvePoint {
         x: rec.t,
-        rho: cell.cell.rho(rec.t),
+        rho: cell.rho(rec.t),
         force,
         force_scaled: force / scale,
         paper_scaled: 0.0,
@@ -163,15 +204,29 @@ fn curve_point(cell: &UnitCell, rec: &StepRecord, v0: f64, scale: f64) -> CurveP
     }
 }
 
-/// Step 3: the paper law along the same path (capped S2, as in the DEM).
-fn add_paper_law(cell: &UnitCell, fit: &PowerFit, points: &mut [CurvePoint]) {
+/// Eq. 10 with the Eq. 11 coefficients at the material's n2, S2 capped as in
+/// the DEM.
+pub fn paper_law(cell: &UnitCell, fit: &PowerFit) -> Harthong {
     let e = &cell.material.elastic;
-    let law = Harthong::new(
+    Harthong::new(
         HarthongCoefficients::paper(fit.n2),
         StiffnessCap::bulk_modulus(e.young, e.poisson, fit.k2),
-    );
+    )
+}
+
+/// Step 3: the paper law along the same path.
+fn add_paper_law(cell: &UnitCell, fit: &PowerFit, points: &mut [CurvePoint]) {
+    let law = paper_law(cell, fit);
     let xs: Vec<f64> = points.iter().map(|p| p.x).collect();
-    if let Ok(curve) = integrate_path(&law, cell.cell, &xs, 0.999) {
+    let CellKind::Path(path) = cell.cell else {
+        // A free sphere: the law for a touching plane along ρ(x) of the cell.
+        let f = lattice::law_force(&law, 1.0, &xs, &|x| cell.rho(x));
+        for (p, q) in points.iter_mut().zip(f) {
+            p.paper_scaled = q;
+        }
+        return;
+    };
+    if let Ok(curve) = integrate_path(&law, path, &xs, 0.999) {
         for (p, q) in points.iter_mut().zip(&curve.points) {
             p.paper_scaled = q.force;
         }

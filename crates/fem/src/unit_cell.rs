@@ -3,7 +3,7 @@
 //!
 //! # Model file
 //! ```toml
-//! cell = "sc-die"                   # CellPath: simple | sc-die | sc-hydro | bcc-hydro
+//! cell = "sc-die"                   # simple | sc-die | sc-hydro | bcc-hydro | random-planes
 //! mesh = "meshes/eighth_sphere_default.msh"           # relative to this file
 //! material = "../calibration/materials/lead.toml"     # relative to this file
 //! radius = 5.0                      # R, mm
@@ -19,7 +19,8 @@
 //! name = "z"
 //! normal = [0.0, 0.0, 1.0]          # out of the sphere, towards the plane
 //! distance = 5.0                    # initial offset from the centre, mm
-//! motion = "approach"               # "approach": offset = distance − h/2; "fixed"
+//! motion = "approach"               # "approach": offset = distance − h/2; "fixed";
+//!                                   # "lattice": offset = distance × (1 − x/2)
 //! share = 0.25                      # fraction of one whole contact on this plane
 //!
 //! [stop]                            # one of:
@@ -34,9 +35,23 @@
 //! by `h` (design notes §2). The force of one whole contact is the plane's
 //! reaction divided by its `share` (¼ for a plane normal to an axis in the
 //! eighth-sphere model).
+//!
+//! With `motion = "lattice"` every distance of the cell shrinks by the
+//! lattice factor λ = 1 − x/2: a plane at distance R is a primary contact
+//! approached by `h = xR`, and a plane farther away keeps its position
+//! relative to the others (BCC axis planes at 2R/√3, the far planes of a
+//! random arrangement).
+//!
+//! # Cells
+//! A [`CellPath`] name is a lattice cell (ρ(x) in closed form, rigid modes
+//! removed by the symmetry planes). `random-planes` is a whole free sphere
+//! among planes (paper §5): no symmetry groups, ρ = V_sphere / V of the
+//! polyhedron the planes bound at their current offsets, rigid-body modes
+//! removed by [`crate::free_sphere`].
 
 use crate::assembly::{Problem, ProblemError, ProblemSpec};
 use crate::contact::RigidPlane;
+use crate::free_sphere::Pins;
 use crate::newton::SolverSettings;
 use crate::return_map::J2Hencky;
 use densify_law::{CellPath, Material};
@@ -53,6 +68,39 @@ pub enum Motion {
     Approach,
     /// Offset `distance`.
     Fixed,
+    /// Offset `distance × λ`, λ = 1 − x/2 (module docs).
+    Lattice,
+}
+
+/// What kind of cell a model is (module docs, "Cells").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellKind {
+    /// A lattice cell with the closed-form density path.
+    Path(CellPath),
+    /// A whole free sphere among planes; ρ from their polyhedron.
+    RandomPlanes,
+}
+
+impl CellKind {
+    /// The `cell` name of the model file and of `run.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CellKind::Path(p) => p.name(),
+            CellKind::RandomPlanes => "random-planes",
+        }
+    }
+}
+
+impl std::str::FromStr for CellKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "random-planes" {
+            return Ok(CellKind::RandomPlanes);
+        }
+        s.parse::<CellPath>()
+            .map(CellKind::Path)
+            .map_err(|e| format!("{e} or random-planes"))
+    }
 }
 
 /// One rigid plane of a model file.
@@ -95,7 +143,10 @@ struct ModelFile {
     penalty: f64,
     #[serde(default)]
     symmetry: Vec<SymmetrySpec>,
+    #[serde(default)]
     planes: Vec<PlaneSpec>,
+    /// A plane-set file (e.g. `data/random_planes.toml`) instead of `planes`.
+    planes_file: Option<PathBuf>,
     stop: StopSpec,
     #[serde(default)]
     solver: SolverSettings,
@@ -103,6 +154,56 @@ struct ModelFile {
 
 fn default_penalty() -> f64 {
     100.0
+}
+
+/// A plane-set file named by `planes_file`: distances in mm for `radius`
+/// (scaled to the model's radius), written by
+/// [`crate::random_planes::PlaneSet::to_toml`].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanesFile {
+    radius: f64,
+    #[serde(default)]
+    seed: Option<u64>,
+    planes: Vec<PlaneSpec>,
+}
+
+/// Offsets of `planes` at `x = h/R` for a sphere of radius `radius`.
+fn plane_offsets(planes: &[PlaneSpec], radius: f64, x: f64) -> Vec<f64> {
+    planes
+        .iter()
+        .map(|p| match p.motion {
+            Motion::Approach => p.distance - 0.5 * x * radius,
+            Motion::Fixed => p.distance,
+            Motion::Lattice => p.distance * CellPath::lattice_factor(x),
+        })
+        .collect()
+}
+
+/// ρ = V_sphere / V_polyhedron of the planes at `x` (0 when unbounded).
+fn polyhedron_rho(normals: &[Vector3<f64>], planes: &[PlaneSpec], radius: f64, x: f64) -> f64 {
+    let v = crate::random_planes::polyhedron_volume(normals, &plane_offsets(planes, radius, x));
+    v.map_or(0.0, |v| {
+        4.0 / 3.0 * std::f64::consts::PI * radius.powi(3) / v
+    })
+}
+
+/// The `x` in [0, 2) where an increasing `rho(x)` reaches `target`
+/// (bisection to 1e-12), None when `rho(0) ≥ target` or never reached.
+fn bisect_rho(rho: &dyn Fn(f64) -> f64, target: f64) -> Option<f64> {
+    let (mut lo, mut hi) = (0.0, 1.999);
+    if rho(lo) >= target || rho(hi) < target {
+        return None;
+    }
+    while hi - lo > 1e-12 {
+        let mid = 0.5 * (lo + hi);
+        if rho(mid) < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
 }
 
 /// Errors reading a model; every message names the file and, for content
@@ -134,7 +235,7 @@ pub enum ModelError {
 pub struct UnitCell {
     /// The model file.
     pub path: PathBuf,
-    pub cell: CellPath,
+    pub cell: CellKind,
     pub mesh_path: PathBuf,
     pub mesh: Mesh,
     pub material_path: PathBuf,
@@ -179,12 +280,23 @@ impl UnitCell {
         let mesh_path = mesh.map_or_else(|| dir.join(&file.mesh), Path::to_path_buf);
         let material_path = material.map_or_else(|| dir.join(&file.material), Path::to_path_buf);
         let v = Validator { path };
-        let cell: CellPath = file
+        let cell: CellKind = file
             .cell
             .parse()
             .map_err(|e| v.err("cell", &file.cell, e))?;
         let radius = v.positive("radius", file.radius)?;
         let penalty = v.positive("penalty", file.penalty)?;
+        let mut file = file;
+        if let Some(pf) = &file.planes_file {
+            if !file.planes.is_empty() {
+                return Err(v.err(
+                    "planes_file",
+                    pf.display(),
+                    "give either planes or planes_file, not both",
+                ));
+            }
+            file.planes = read_planes_file(&dir.join(pf), radius)?;
+        }
         let normals = file
             .planes
             .iter()
@@ -211,7 +323,34 @@ impl UnitCell {
             .enumerate()
             .map(|(i, s)| v.symmetry(i, s))
             .collect::<Result<Vec<_>, _>>()?;
-        let (x_end, stop_rule) = v.stop(cell, &file.stop)?;
+        let (x_end, stop_rule) = match cell {
+            CellKind::Path(p) => {
+                v.stop(&p.to_string(), p.rho0(), &|r| p.x_at_rho(r), &file.stop)?
+            }
+            CellKind::RandomPlanes => {
+                if let Some(s) = file.symmetry.first() {
+                    return Err(v.err(
+                        "symmetry",
+                        &s.group,
+                        "a random-planes cell is a whole free sphere without symmetry planes",
+                    ));
+                }
+                let rho = |x: f64| polyhedron_rho(&normals, &file.planes, radius, x);
+                if rho(0.0) <= 0.0 {
+                    return Err(v.err(
+                        "planes",
+                        format!("{} planes", file.planes.len()),
+                        "do not bound a polyhedron around the sphere",
+                    ));
+                }
+                v.stop(
+                    "random-planes",
+                    rho(0.0),
+                    &|r| bisect_rho(&rho, r),
+                    &file.stop,
+                )?
+            }
+        };
         v.solver(&file.solver)?;
         let material = Material::read(&material_path)?;
         let mesh_data = densify_mesh::read_msh(&mesh_path).map_err(|e| ModelError::Mesh {
@@ -267,15 +406,23 @@ impl UnitCell {
         self.radius = r;
     }
 
+    /// Relative density of the cell at `x = h/R`.
+    pub fn rho(&self, x: f64) -> f64 {
+        match self.cell {
+            CellKind::Path(p) => p.rho(x),
+            CellKind::RandomPlanes => polyhedron_rho(&self.normals, &self.planes, self.radius, x),
+        }
+    }
+
+    /// The 3-2-1 support of a free sphere ([`crate::free_sphere`]), None for
+    /// a lattice cell.
+    pub fn pins(&self) -> Option<Pins> {
+        (self.cell == CellKind::RandomPlanes).then(|| Pins::choose(&self.mesh.nodes))
+    }
+
     /// Plane offsets at `x = h/R`.
     pub fn offsets(&self, x: f64) -> Vec<f64> {
-        self.planes
-            .iter()
-            .map(|p| match p.motion {
-                Motion::Approach => p.distance - 0.5 * x * self.radius,
-                Motion::Fixed => p.distance,
-            })
-            .collect()
+        plane_offsets(&self.planes, self.radius, x)
     }
 
     /// The discrete problem: elements, symmetry elimination, contact faces
@@ -286,6 +433,9 @@ impl UnitCell {
             for n in self.mesh.surface_nodes(group).expect("checked on read") {
                 constrained.push(3 * n + axis);
             }
+        }
+        if let Some(pins) = self.pins() {
+            constrained.extend(pins.constrained());
         }
         let planes = self
             .normals
@@ -310,6 +460,34 @@ impl UnitCell {
             constrained,
         })
     }
+}
+
+/// The planes of a `planes_file`, distances scaled to `radius`.
+fn read_planes_file(path: &Path, radius: f64) -> Result<Vec<PlaneSpec>, ModelError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let file: PlanesFile = toml::from_str(&text).map_err(|e| ModelError::Parse {
+        path: path.to_path_buf(),
+        message: e
+            .to_string()
+            .lines()
+            .map(str::trim)
+            .collect::<Vec<_>>()
+            .join(" "),
+    })?;
+    let v = Validator { path };
+    let r = v.positive("radius", file.radius)?;
+    let _ = file.seed;
+    Ok(file
+        .planes
+        .into_iter()
+        .map(|mut p| {
+            p.distance *= radius / r;
+            p
+        })
+        .collect())
 }
 
 /// Field checks with file-field-value messages.
@@ -374,7 +552,13 @@ impl Validator<'_> {
         Ok((s.group.clone(), axis))
     }
 
-    fn stop(&self, cell: CellPath, s: &StopSpec) -> Result<(f64, String), ModelError> {
+    fn stop(
+        &self,
+        cell: &str,
+        rho0: f64,
+        x_at_rho: &dyn Fn(f64) -> Option<f64>,
+        s: &StopSpec,
+    ) -> Result<(f64, String), ModelError> {
         match (s.h_over_r, s.rho) {
             (Some(x), None) => {
                 if x > 0.0 && x < 2.0 {
@@ -383,14 +567,13 @@ impl Validator<'_> {
                     Err(self.err("stop.h_over_r", x, "must lie in (0, 2)"))
                 }
             }
-            (None, Some(rho)) => match cell.x_at_rho(rho).filter(|_| rho < 1.0) {
+            (None, Some(rho)) => match x_at_rho(rho).filter(|_| rho < 1.0) {
                 Some(x) if x > 0.0 => Ok((x, format!("rho = {rho}"))),
                 _ => Err(self.err(
                     "stop.rho",
                     rho,
                     format!(
-                        "must lie between the initial density {:.4} of the {cell} path and 1",
-                        cell.rho0()
+                        "must lie between the initial density {rho0:.4} of the {cell} path and 1"
                     ),
                 )),
             },

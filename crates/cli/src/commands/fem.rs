@@ -46,6 +46,10 @@ pub enum FemCmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Generate the random plane set of fem_models/random_planes.toml (paper §5).
+    ///
+    /// Example: densify fem random-planes --seed 1 -o data/random_planes.toml
+    RandomPlanes(super::fem_cells::RandomPlanesArgs),
 }
 
 pub fn run(cmd: FemCmd) -> Result<(), CliError> {
@@ -81,6 +85,7 @@ pub fn run(cmd: FemCmd) -> Result<(), CliError> {
                 eprintln!();
             }
             report(&result, &out_dir);
+            super::fem_cells::after_run(&out_dir);
             if result.summary.completed {
                 Ok(())
             } else {
@@ -94,6 +99,7 @@ pub fn run(cmd: FemCmd) -> Result<(), CliError> {
             }
         }
         FemCmd::Bench { models, out } => bench(&models, out.as_deref()),
+        FemCmd::RandomPlanes(a) => super::fem_cells::random_planes(a),
     }
 }
 

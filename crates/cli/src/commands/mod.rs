@@ -2,6 +2,7 @@
 
 pub mod dem;
 pub mod fem;
+pub mod fem_cells;
 pub mod fit;
 pub mod law;
 pub mod material;
