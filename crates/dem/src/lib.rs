@@ -14,7 +14,7 @@
 //! | [`contact`] | contact history; Harthong (Eqs. 6–10), Storåkers (Eq. 14), linear, Hertz |
 //! | [`output`] | `curve.csv`, contact appearances, VTK point files |
 //! | [`solver`] | quasi-static strain-controlled compaction; jammed random starts |
-//! | [`bench`] | throughput measurements (cells/s, steps/s) |
+//! | [`bench`](mod@bench) | throughput measurements (cells/s, steps/s) |
 //!
 //! Conventions (design notes §2): units mm, N, MPa; approach `h = r_i + r_j − d`;
 //! sphere–wall indentation δ gives `h = 2δ` with `ρ_ij = ρ_i` (mirror image).

@@ -34,6 +34,21 @@
 //! Harthong law the relaxation path enters the history, as in any explicit
 //! DEM; the lattice tests, where symmetry removes relaxation, are exact.
 //!
+//! # Incremental cell update (option, default off)
+//! With `cell_update_tolerance = τ > 0`, step 2b recomputes only the stale
+//! cells: every cell is recomputed when the domain changed (each load
+//! increment) and otherwise the cells of the spheres that moved more than
+//! `τ r_min` since their last snapshot, and of the spheres whose cells those
+//! spheres cut; a moved sphere's snapshot is then reset. Every kept cell was
+//! therefore computed with its own and its cutting neighbours' positions
+//! within `2 τ r_min` of the current ones (a sphere that starts to cut a kept
+//! cell by moving less than that is the one approximation). Measured with
+//! τ = 1e-3: max |Δρ_i| = 6.9e-4 over the 15-sphere compaction to ρ = 0.95
+//! (3.0× fewer cells) and 1.7e-4 after 200 relaxation steps of a dense
+//! 864-sphere packing (4.6× fewer cells); lattices relax without motion, so
+//! their curves are unchanged. Off by default since it is not exact and the
+//! relaxation path (hence h_max of a random packing) depends on it.
+//!
 //! # Adaptive increments
 //! Δε is the smallest of: the nominal step; `c_ρ (1 − ρ_max)/(k ρ_max)` with
 //! ρ_max the largest cell density, k the number of compressed axes and
