@@ -37,6 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rate = pool.install(|| match what {
         "cells" => cells_per_second(&p, 20_000, 3),
         "hertz" => steps_per_second(&p, hertz(), o, 200_000, 3),
+        "hertz-long" => steps_per_second(&p, hertz(), o, 2_000_000, 1),
         "harthong" => steps_per_second(&p, harthong(), o, 40_000, 3),
         _ => steps_per_second(&p, harthong(), inc, 40_000, 3),
     })?;

@@ -186,7 +186,9 @@ pub struct Plan {
 impl Default for Plan {
     fn default() -> Self {
         Plan {
-            work: 200_000,
+            // 182 Hertz steps at 10 976 spheres: fewer are dominated by the
+            // first steps (cold caches), which ran at 40 % of the steady rate.
+            work: 2_000_000,
             harthong_work: 40_000,
             repeats: 3,
             incremental: Some(1e-3),
@@ -213,7 +215,7 @@ pub fn measure(p: &Packing, threads: usize, plan: Plan) -> Result<Row, DemError>
     Ok(Row {
         spheres: p.len(),
         threads,
-        cells_per_s: cells_per_second(p, plan.work / 10, plan.repeats)?,
+        cells_per_s: cells_per_second(p, plan.work / 100, plan.repeats)?,
         hertz_steps_per_s: steps_per_second(p, hertz(), o, plan.work, plan.repeats)?,
         harthong_steps_per_s: steps_per_second(p, harthong(), o, plan.harthong_work, plan.repeats)?,
         harthong_incremental_steps_per_s: inc,
