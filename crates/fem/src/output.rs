@@ -198,9 +198,11 @@ pub fn write_columns(path: &Path, columns: &[(String, Vec<f64>)]) -> Result<(), 
 }
 
 /// Errors of [`read_columns`] (the caller adds the path).
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum ReadError {
+    #[error("cannot read: {0}")]
     Io(std::io::Error),
+    #[error("{0}")]
     Format(String),
 }
 

@@ -146,11 +146,20 @@ impl std::str::FromStr for Level {
     }
 }
 
-/// The `fem_models/` directory: `DENSIFY_FEM_MODELS`, else the source tree's.
+/// The `fem_models/` directory: `DENSIFY_FEM_MODELS`, else `fem_models/` in
+/// the current directory (a checkout's root, where the README's commands
+/// run), else the source tree the binary was built from.
 pub fn fem_models_dir() -> PathBuf {
     match std::env::var_os(FEM_MODELS_ENV) {
         Some(p) if !p.is_empty() => PathBuf::from(p),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fem_models"),
+        _ => {
+            let here = PathBuf::from("fem_models");
+            if here.is_dir() {
+                here
+            } else {
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fem_models")
+            }
+        }
     }
 }
 

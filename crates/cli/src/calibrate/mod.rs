@@ -223,6 +223,12 @@ fn run_stages(
         "dem": report::dem_summary(&dem),
     });
     let mut blocks = report_blocks(config, &material, &fit, &fe, out).map_err(CliError::Failed)?;
+    if let Some(bcc) = fe.iter().find(|r| r.cell == config::Cell::BccHydro) {
+        blocks.extend(
+            report::bcc_blocks(&bcc.outcome.dir, &summary["fe"]["bcc-hydro"]["bcc"], out)
+                .map_err(CliError::Failed)?,
+        );
+    }
     blocks.extend(report::dem_blocks(&dem, &config.dem, out).map_err(CliError::Failed)?);
     timed("report", t);
     timings.insert("total".into(), json!(total.elapsed().as_secs_f64()));
@@ -231,25 +237,31 @@ fn run_stages(
     Ok(summary)
 }
 
-/// The `fe` section: per cell the run's outcome and its forces at h/R targets.
+/// The `fe` section: per cell the run's outcome and, for the SC cells, the
+/// forces at the h/R targets; for BCC the comparison with the law
+/// (`densify_fem::bcc::BccSummary`).
 fn fe_summary(fe: &[stages::FeRun]) -> Result<Value, CliError> {
     let mut m = serde_json::Map::new();
     for r in fe {
-        let curve = densify_fit::FeCurve::read(&r.outcome.dir.join("curve.csv"))
-            .map_err(CliError::failed)?;
-        let points: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.x, p.force)).collect();
         let s = &r.outcome.summary;
-        m.insert(
-            r.cell.name().to_string(),
-            json!({
-                "completed": s["completed"],
-                "h_over_R_reached": s["h_over_r_reached"],
-                "steps": s["steps"],
-                "newton_iterations": s["newton_iterations"],
-                "max_penetration_over_R": s["max_penetration_over_r"],
-                "F_over_K2R2": report::forces_at_targets(&points),
-            }),
-        );
+        let mut entry = json!({
+            "completed": s["completed"],
+            "h_over_R_reached": s["h_over_r_reached"],
+            "steps": s["steps"],
+            "newton_iterations": s["newton_iterations"],
+            "max_penetration_over_R": s["max_penetration_over_r"],
+        });
+        if r.cell == config::Cell::BccHydro {
+            let bcc = densify_fem::bcc::BccSummary::from_run_dir(&r.outcome.dir)
+                .map_err(CliError::failed)?;
+            entry["bcc"] = serde_json::to_value(bcc).expect("plain data serialises");
+        } else {
+            let curve = densify_fit::FeCurve::read(&r.outcome.dir.join("curve.csv"))
+                .map_err(CliError::failed)?;
+            let points: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.x, p.force)).collect();
+            entry["F_over_K2R2"] = report::forces_at_targets(&points);
+        }
+        m.insert(r.cell.name().to_string(), entry);
     }
     Ok(Value::Object(m))
 }

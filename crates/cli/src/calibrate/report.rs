@@ -6,6 +6,9 @@
 //! * `mesh` {`level`, `origin` (`gmsh` | `committed`), `file`}
 //! * `fe.<cell>` {`completed`, `h_over_R_reached`, `steps`, `newton_iterations`,
 //!   `max_penetration_over_R`, `F_over_K2R2` {`0.1` … `0.6`: FE force at that h/R}}
+//! * `fe.bcc-hydro.bcc`: `densify_fem::bcc::BccSummary` (secondary-contact
+//!   onset by FE and by criterion (7), primary and face forces FE against the
+//!   law at ρ = 0.8 and 0.9)
 //! * `fit` {`coefficients`, `std_errors`, `paper` (Eq. 11 at n2): each keyed
 //!   `alpha1` … `alpha2`; `rms_rel`, `max_rel` keyed `simple`, `die`, `hydro`;
 //!   `gamma1_delta1_correlation`, `iterations`, `cost`}
@@ -143,6 +146,65 @@ pub fn main_chart(rows: &[CurveRow], name: &str) -> LineChart {
         y_label: "F/(K2 R²)".into(),
         series,
     }
+}
+
+/// The report's BCC section (paper §4, Figs. 8 and 10a): contact forces of
+/// the FE cell against the law, and the onset of the secondary contacts.
+pub fn bcc_blocks(run_dir: &Path, summary: &Value, out: &Path) -> Result<Vec<Block>, String> {
+    use densify_fem::bcc::COLUMNS;
+    let path = run_dir.join("curve.csv");
+    let rows = densify_fem::output::read_columns(&path, &COLUMNS[..9])
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let col = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
+    let contacts = LineChart {
+        title: "BCC hydrostatic: contact forces".into(),
+        x_label: "relative density ρ".into(),
+        y_label: "F/(K2 R²)".into(),
+        series: vec![
+            Series::new("FE primary", col(3), Style::Markers),
+            Series::new("FE secondary", col(4), Style::Markers),
+            Series::new("law primary (Eq. 10, 11)", col(5), Style::Line),
+            Series::new("law secondary (criterion 7)", col(6), Style::Dashed),
+        ],
+    };
+    let face = LineChart {
+        title: "BCC hydrostatic: force on a face of the cubic cell".into(),
+        x_label: "relative density ρ".into(),
+        y_label: "F_face/(K2 R²)".into(),
+        series: vec![
+            Series::new("FE", col(7), Style::Markers),
+            Series::new("law (Eq. 10, 11)", col(8), Style::Line),
+        ],
+    };
+    let onset = match summary["secondary_onset_fe"]["rho"].as_f64() {
+        Some(r) => format!("the FE secondary contact carries load from ρ = {r:.3}"),
+        None => "the FE secondary contact never carries load".into(),
+    };
+    let mut table = Vec::new();
+    for (name, key) in [("primary", "primary"), ("cell face", "face")] {
+        for c in summary[key].as_array().into_iter().flatten() {
+            table.push(vec![
+                name.to_string(),
+                format!("{}", c["rho"].as_f64().unwrap_or(f64::NAN)),
+                num(c["fe"].as_f64().unwrap_or(f64::NAN)),
+                num(c["law"].as_f64().unwrap_or(f64::NAN)),
+                format!(
+                    "{:+.1} %",
+                    100.0 * c["relative_difference"].as_f64().unwrap_or(f64::NAN)
+                ),
+            ]);
+        }
+    }
+    Ok(vec![
+        Block::Heading(2, "BCC hydrostatic cell (paper §4)".into()),
+        Block::Paragraph(format!(
+            "Eighth sphere between the (1,1,1) plane of the 8 nearest neighbours and the axis planes of the 6 second neighbours, all moving with the lattice. By criterion (7) the secondary contact appears at ρ = {:.3} (> 1); {onset}.",
+            summary["secondary_onset_criterion_rho"].as_f64().unwrap_or(f64::NAN)
+        )),
+        Block::Table(["force", "ρ", "FE", "law", "FE − law"].map(String::from).to_vec(), table),
+        image(out, "bcc_contacts.png", "BCC contact forces against density", &contacts)?,
+        image(out, "bcc_face.png", "BCC cubic-cell face force against density", &face)?,
+    ])
 }
 
 /// Densities at which the DEM check is summarised.
@@ -286,7 +348,7 @@ pub fn dem_blocks(runs: &[DemRun], check: &DemCheck, out: &Path) -> Result<Vec<B
     Ok(vec![
         Block::Heading(2, "DEM check (paper §5, Fig. 12)".into()),
         Block::Paragraph(format!(
-            "{} random packings of {} spheres of radius {} mm (seeds {:?}) in a box of walls, jammed start at ρ = {:.3} on average,              compacted hydrostatically to ρ = {} with the fitted law, the paper's law and Storåkers'. Mean ± standard deviation over the seeds;              the paper's 15-sphere packing gave at ρ = 0.85 h_max/R = 0.40 (Eq. 10) and 0.44 (Eq. 14), h_av/R = 0.22 and 0.24.",
+            "{} random packings of {} spheres of radius {} mm (seeds {:?}) in a box of walls, jammed start at ρ = {:.3} on average, compacted hydrostatically to ρ = {} with the fitted law, the paper's law and Storåkers'. Mean ± standard deviation over the seeds; the paper's 15-sphere packing gave at ρ = 0.85 h_max/R = 0.40 (Eq. 10) and 0.44 (Eq. 14), h_av/R = 0.22 and 0.24.",
             check.seeds.len(),
             check.spheres,
             check.radius,
