@@ -1,68 +1,119 @@
-//! Benchmark of the SC unit cells (not a test): wall time, Newton iterations
-//! and where the time goes, per model.
+//! Benchmark of the SC unit cells (not a test): wall time, Newton
+//! iterations, factorisations and where the time goes, per model, with the
+//! curve F/(K2 R²) at h/R = 0.1 … 0.5.
 //!
-//! `cargo run --release -p densify-fem --example bench_sc [MODEL.toml ...]`
-//! (default: the three fem_models/sc_*.toml). Outputs go to a temporary
-//! directory, or below `--out DIR`.
+//! `cargo run --release -p densify-fem --example bench_sc [MODEL.toml ...]
+//! [--set solver_key=value ...] [--material FILE] [--x-end X] [-v]`
+//! (default: the three fem_models/sc_*.toml; `--set` overrides a `[solver]`
+//! setting of every model, `--x-end` the final h/R, `-v` prints every
+//! increment's residuals). Factorisation is sequential (faer `Par::Seq`, as
+//! in the CLI). No files are written.
 
-use densify_fem::run::{run, RunOptions};
+use densify_fem::newton::{solve_path, SolverSettings};
 use densify_fem::unit_cell::UnitCell;
+use densify_law::{fit_power_law, PowerFitRange};
 use std::path::PathBuf;
+use std::time::Instant;
 
 fn main() {
-    faer::set_global_parallelism(faer::Par::Seq);
+    if let Err(e) = bench() {
+        eprintln!("bench_sc: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn bench() -> Result<(), String> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fem_models");
-    let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let keep = args.iter().position(|a| a == "--out").map(|i| {
-        args.remove(i);
-        PathBuf::from(args.remove(i))
-    });
-    let mut models: Vec<PathBuf> = args.into_iter().map(PathBuf::from).collect();
+    let mut models = Vec::new();
+    let mut sets = Vec::new();
+    let mut verbose = false;
+    let mut x_end: Option<f64> = None;
+    let mut material: Option<PathBuf> = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "-v" => verbose = true,
+            "--material" => material = args.next().map(PathBuf::from),
+            "--x-end" => x_end = args.next().and_then(|v| v.parse().ok()),
+            "--set" => sets.push(args.next().ok_or("--set needs key=value")?),
+            _ => models.push(PathBuf::from(a)),
+        }
+    }
+    faer::set_global_parallelism(faer::Par::Seq);
     if models.is_empty() {
         models = ["sc_simple.toml", "sc_die.toml", "sc_hydro.toml"]
             .map(|m| root.join(m))
             .to_vec();
     }
-    let tmp = tempfile::tempdir().expect("temporary directory");
-    println!("model           steps  iterations  wall_s  assembly_s  factor_s  stop");
+    println!("model        steps  iters  factors  wall_s  assembly_s  factor_s  solve_s  F/(K2R2) at h/R = 0.1 0.2 0.3 0.4 0.5");
     for m in &models {
-        let cell = match UnitCell::read(m, None, None) {
-            Ok(c) => c,
-            Err(e) => {
-                eprintln!("{e}");
-                std::process::exit(2);
-            }
-        };
-        let name = m
-            .file_stem()
-            .unwrap_or_default()
-            .to_string_lossy()
-            .into_owned();
-        let opts = RunOptions {
-            out_dir: keep.as_deref().unwrap_or(tmp.path()).join(&name),
-            snapshot_every: 0,
-        };
-        match run(&cell, &opts, &mut |_| {}) {
-            Ok(r) => {
-                let s = &r.summary;
-                println!(
-                    "{name:15} {:5}  {:10}  {:6.2}  {:10.2}  {:8.2}  {}",
-                    s.steps,
-                    s.newton_iterations,
-                    s.wall_time_s,
-                    s.assembly_s,
-                    s.factorization_s,
-                    s.stop_reason
-                );
-                for p in r
-                    .points
-                    .iter()
-                    .filter(|p| ((p.x * 10.0).round() - p.x * 10.0).abs() < 1e-9)
-                {
-                    println!("    h/R {:.2} rho {:.4} F/(K2R2) {:.4} paper {:.4} pen/R {:.1e} dV/V {:.1e}", p.x, p.rho, p.force_scaled, p.paper_scaled, p.max_penetration_over_r, p.volume_change);
-                }
-            }
-            Err(e) => eprintln!("{name}: {e}"),
+        let mut cell = UnitCell::read(m, material.as_deref(), None).map_err(|e| e.to_string())?;
+        if let Some(x) = x_end {
+            cell.x_end = x;
         }
+        cell.solver = override_settings(&cell.solver, &sets)?;
+        let fit =
+            fit_power_law(&cell.material, PowerFitRange::default()).map_err(|e| e.to_string())?;
+        let scale = fit.k2 * cell.radius * cell.radius;
+        let mut problem = cell.problem().map_err(|e| e.to_string())?;
+        let share = cell.planes[cell.force_plane].share;
+        let mut curve = vec![(0.0, 0.0)];
+        let started = Instant::now();
+        let out = solve_path(
+            &mut problem,
+            &|x| cell.offsets(x),
+            cell.x_end,
+            &cell.solver,
+            &mut |rec, _, _| {
+                if verbose {
+                    let r: Vec<String> = rec.residuals.iter().map(|r| format!("{r:.1e}")).collect();
+                    println!("  t {:.4} it {} [{}]", rec.t, rec.iterations, r.join(" "));
+                }
+                curve.push((rec.t, rec.planes[cell.force_plane].reaction / share / scale));
+            },
+        );
+        let wall = started.elapsed().as_secs_f64();
+        let name = m.file_stem().unwrap_or_default().to_string_lossy();
+        let at = |x: f64| {
+            curve
+                .windows(2)
+                .find(|w| w[0].0 <= x && x <= w[1].0)
+                .map_or(f64::NAN, |w| {
+                    w[0].1 + (w[1].1 - w[0].1) * (x - w[0].0) / (w[1].0 - w[0].0)
+                })
+        };
+        let t = &out.timings;
+        println!(
+            "{name:12} {:5}  {:5}  {:7}  {wall:6.2}  {:10.2}  {:8.2}  {:7.2}  {:.4} {:.4} {:.4} {:.4} {:.4}  {}",
+            out.steps.len(),
+            out.total_iterations,
+            t.factorizations,
+            t.assembly,
+            t.factorization,
+            t.solve,
+            at(0.1),
+            at(0.2),
+            at(0.3),
+            at(0.4),
+            at(0.5),
+            out.stop
+        );
     }
+    Ok(())
+}
+
+/// `[solver]` with `key=value` overrides (TOML values).
+fn override_settings(s: &SolverSettings, sets: &[String]) -> Result<SolverSettings, String> {
+    let mut table = toml::Table::try_from(s).map_err(|e| e.to_string())?;
+    for kv in sets {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or(format!("--set {kv}: expected key=value"))?;
+        let v: toml::Value = toml::from_str::<toml::Table>(&format!("v = {v}"))
+            .map_err(|e| format!("--set {kv}: {e}"))?
+            .remove("v")
+            .ok_or("value")?;
+        table.insert(k.to_string(), v);
+    }
+    table.try_into().map_err(|e: toml::de::Error| e.to_string())
 }

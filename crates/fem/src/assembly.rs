@@ -1,28 +1,38 @@
-//! The discrete problem: DOF numbering with eliminated symmetry constraints,
-//! the sparse pattern built once, and the parallel, deterministic assembly of
-//! the residual and tangent.
+//! The discrete problem: DOF numbering with eliminated symmetry constraints
+//! in a fill-reducing order, the sparse pattern built once, and the
+//! parallel, deterministic assembly of the residual and tangent.
+//!
+//! # Equation order and pattern
+//! The equations are numbered once, in [`Problem::new`], in the approximate
+//! minimum degree order (faer's AMD) of the element-coupling graph, so the
+//! Cholesky factorisation of [`crate::newton`] runs with the identity
+//! ordering and never permutes the matrix. Only the lower triangle
+//! (row ≥ column) of the symmetric tangent is stored.
 //!
 //! # Algorithm ([`Problem::evaluate`])
 //! 1. In parallel (rayon), compute every element's force, tangent and
-//!    updated Gauss-point states from the element's nodal displacements; the
-//!    results are collected in element order.
-//! 2. Serially, scatter them into the residual and into the value array of
-//!    the fixed CSC pattern through precomputed slot tables, in element
-//!    order, so the sums are bitwise reproducible for any thread count.
+//!    updated Gauss-point states from the element's nodal displacements into
+//!    a workspace allocated once (no allocation per element).
+//! 2. Residual: scatter the element forces serially in element order.
+//!    Tangent: every stored value is the sum of its element contributions,
+//!    gathered in parallel over the values through a precomputed table in
+//!    element order, so the sums are bitwise reproducible for any thread
+//!    count.
 //! 3. Serially add the contact terms of every boundary face and plane
-//!    ([`crate::contact`]).
+//!    ([`crate::contact`]); only faces with active points touch the tangent.
 //!
-//! The pattern stores both triangles (so LU can take the same matrix when
-//! Cholesky fails); Cholesky reads the lower one. Constrained DOFs (the
-//! normal displacement of symmetry-plane nodes) have no equation: their
-//! entries are dropped at scatter time.
+//! Constrained DOFs (the normal displacement of symmetry-plane nodes) have
+//! no equation: their entries are dropped.
 
 use crate::contact::{ContactFace, FaceMatrix, FaceVector, PlaneContact, RigidPlane};
 use crate::return_map::{J2Hencky, PlasticState, ReturnError};
-use crate::tet10::{ElementResponse, Tet10};
-use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
+use crate::tet10::{ElementMatrix, ElementVector, Tet10};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::amd;
+use faer::sparse::{SparseColMat, SymbolicSparseColMat, SymbolicSparseColMatRef, Triplet};
 use nalgebra::Vector3;
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Marks a dropped entry in a slot table.
 const NONE: usize = usize::MAX;
@@ -36,7 +46,7 @@ pub struct Dofs {
 
 impl Dofs {
     /// Number the DOFs of `nodes` nodes, leaving out `constrained` (global
-    /// DOF indices).
+    /// DOF indices), in DOF order.
     pub fn new(nodes: usize, constrained: &[usize]) -> Self {
         let mut fixed = vec![false; 3 * nodes];
         for &c in constrained {
@@ -64,6 +74,13 @@ impl Dofs {
     pub fn equation(&self, g: usize) -> Option<usize> {
         self.map[g]
     }
+
+    /// Renumber: equation `e` becomes `new_of_old[e]` (a permutation).
+    fn renumber(&mut self, new_of_old: &[usize]) {
+        for eq in self.map.iter_mut().flatten() {
+            *eq = new_of_old[*eq];
+        }
+    }
 }
 
 /// The residual and (optionally) the tangent at one configuration.
@@ -71,7 +88,7 @@ impl Dofs {
 pub struct Evaluation {
     /// Residual on the equations, `f_int + f_contact`, N.
     pub residual: Vec<f64>,
-    /// Tangent values in the pattern's order.
+    /// Tangent values (lower triangle) in the pattern's order.
     pub matrix: Option<Vec<f64>>,
     /// Internal force alone on the equations (for the convergence scale).
     pub internal_norm: f64,
@@ -81,6 +98,15 @@ pub struct Evaluation {
     pub planes: Vec<PlaneContact>,
     /// Current volume of the body, mm³.
     pub volume: f64,
+}
+
+/// Per-element results of step 1, allocated once.
+struct Workspace {
+    force: Vec<ElementVector>,
+    stiffness: Vec<ElementMatrix>,
+    states: Vec<[PlasticState; 4]>,
+    volume: Vec<f64>,
+    error: Vec<Option<ReturnError>>,
 }
 
 /// Mesh, material, planes and the fixed sparse pattern.
@@ -96,8 +122,15 @@ pub struct Problem {
     pub model: J2Hencky,
     pub dofs: Dofs,
     pattern: SymbolicSparseColMat<usize>,
-    element_slots: Vec<Vec<usize>>,
+    /// Equations of each element, `3a + i` order.
+    element_eqs: Vec<[Option<usize>; 30]>,
+    /// Value `s` of the tangent is the sum of the element-matrix entries
+    /// `gather_src[gather_ptr[s]..gather_ptr[s + 1]]` (flat index
+    /// `900 e + local`, ascending).
+    gather_ptr: Vec<usize>,
+    gather_src: Vec<usize>,
     face_slots: Vec<Vec<usize>>,
+    workspace: Mutex<Workspace>,
 }
 
 /// Errors building a problem.
@@ -109,6 +142,8 @@ pub enum ProblemError {
     OrphanFace { face: usize, nodes: [usize; 6] },
     #[error("the problem has no free degree of freedom")]
     NoEquations,
+    #[error("fill-reducing ordering failed: {0}")]
+    Ordering(String),
 }
 
 /// The parts a problem is made of.
@@ -141,15 +176,26 @@ impl Problem {
             .enumerate()
             .map(|(e, t)| Tet10::new(e, &t.map(|n| nodes[n])))
             .collect::<Result<Vec<_>, _>>()?;
-        let dofs = Dofs::new(nodes.len(), &constrained);
+        let mut dofs = Dofs::new(nodes.len(), &constrained);
         if dofs.free() == 0 {
             return Err(ProblemError::NoEquations);
         }
-        let pattern = build_pattern(&dofs, &connectivity);
-        let element_slots = connectivity
+        let full = build_pattern(&dofs, &connectivity, false);
+        dofs.renumber(&amd_order(&full)?);
+        let pattern = build_pattern(&dofs, &connectivity, true);
+        let element_eqs: Vec<[Option<usize>; 30]> = connectivity
             .iter()
-            .map(|t| slots(&pattern, &dofs, t))
-            .collect::<Vec<_>>();
+            .map(|t| {
+                let mut eqs = [None; 30];
+                for (a, &n) in t.iter().enumerate() {
+                    for i in 0..3 {
+                        eqs[3 * a + i] = dofs.equation(3 * n + i);
+                    }
+                }
+                eqs
+            })
+            .collect();
+        let (gather_ptr, gather_src) = gather_table(&pattern, &element_eqs);
         let mut face_slots = Vec::with_capacity(faces.len());
         for (i, f) in faces.iter().enumerate() {
             let s = slots(&pattern, &dofs, f);
@@ -162,6 +208,14 @@ impl Problem {
             .iter()
             .map(|f| ContactFace::new(*f, &f.map(|n| nodes[n])))
             .collect();
+        let ne = elements.len();
+        let workspace = Mutex::new(Workspace {
+            force: vec![ElementVector::zeros(); ne],
+            stiffness: vec![ElementMatrix::zeros(); ne],
+            states: vec![[PlasticState::default(); 4]; ne],
+            volume: vec![0.0; ne],
+            error: vec![None; ne],
+        });
         Ok(Self {
             nodes,
             connectivity,
@@ -172,14 +226,36 @@ impl Problem {
             model,
             dofs,
             pattern,
-            element_slots,
+            element_eqs,
+            gather_ptr,
+            gather_src,
             face_slots,
+            workspace,
         })
     }
 
-    /// The pattern of the tangent (both triangles).
+    /// The pattern of the tangent: lower triangle (row ≥ column), rows
+    /// sorted, equations in the fill-reducing order of the module docs.
     pub fn pattern(&self) -> SymbolicSparseColMatRef<'_, usize> {
         self.pattern.as_ref()
+    }
+
+    /// Both triangles of a tangent from its stored lower-triangle `values`
+    /// (for solvers that need the whole matrix, e.g. LU).
+    pub fn full_matrix(&self, values: &[f64]) -> Result<SparseColMat<usize, f64>, String> {
+        let pat = self.pattern();
+        let mut triplets = Vec::with_capacity(2 * values.len());
+        for c in 0..pat.ncols() {
+            let range = pat.col_ptr()[c]..pat.col_ptr()[c + 1];
+            for (&r, &v) in pat.row_idx()[range.clone()].iter().zip(&values[range]) {
+                triplets.push(Triplet::new(r, c, v));
+                if r != c {
+                    triplets.push(Triplet::new(c, r, v));
+                }
+            }
+        }
+        SparseColMat::try_new_from_triplets(pat.nrows(), pat.ncols(), &triplets)
+            .map_err(|e| format!("full tangent: {e:?}"))
     }
 
     /// Reference volume of the body, mm³.
@@ -200,43 +276,80 @@ impl Problem {
         old: &[[PlasticState; 4]],
         with_tangent: bool,
     ) -> Result<Evaluation, ReturnError> {
-        let responses: Vec<ElementResponse> = self
-            .elements
-            .par_iter()
+        let mut guard = self
+            .workspace
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let ws = &mut *guard;
+        // Step 1.
+        ws.force
+            .par_iter_mut()
+            .zip(ws.stiffness.par_iter_mut())
+            .zip(ws.states.par_iter_mut())
+            .zip(ws.volume.par_iter_mut())
+            .zip(ws.error.par_iter_mut())
+            .zip(self.elements.par_iter())
             .zip(self.connectivity.par_iter())
             .zip(old.par_iter())
-            .map(|((el, conn), st)| {
+            .for_each(|(((((((f, k), st), vol), err), el), conn), old)| {
                 let ue = conn.map(|n| [u[3 * n], u[3 * n + 1], u[3 * n + 2]]);
-                el.response(&self.model, &ue, st, with_tangent)
-            })
-            .collect::<Result<_, _>>()?;
+                match el.evaluate_into(&self.model, &ue, old, f, with_tangent.then_some(k)) {
+                    Ok((states, volume)) => {
+                        *st = states;
+                        *vol = volume;
+                        *err = None;
+                    }
+                    Err(e) => *err = Some(e),
+                }
+            });
+        if let Some(e) = ws.error.iter().flatten().next() {
+            return Err(e.clone());
+        }
+        // Step 2.
         let n = self.dofs.free();
         let mut residual = vec![0.0; n];
-        let mut matrix = with_tangent.then(|| vec![0.0; self.pattern.row_idx().len()]);
-        let mut states = Vec::with_capacity(responses.len());
-        let mut volume = 0.0;
-        for ((r, conn), slot) in responses
-            .iter()
-            .zip(&self.connectivity)
-            .zip(&self.element_slots)
-        {
-            self.scatter_vector(conn, r.force.as_slice(), &mut residual);
-            if let (Some(m), Some(k)) = (matrix.as_mut(), r.stiffness.as_ref()) {
-                scatter_matrix(slot, k.as_slice(), m);
+        for (eqs, f) in self.element_eqs.iter().zip(&ws.force) {
+            for (eq, v) in eqs.iter().zip(f.iter()) {
+                if let Some(eq) = eq {
+                    residual[*eq] += v;
+                }
             }
-            states.push(r.states);
-            volume += r.volume;
         }
+        let volume = ws.volume.iter().sum();
+        let mut matrix = with_tangent.then(|| self.gather(&ws.stiffness));
         let internal_norm = norm(&residual);
+        // Step 3.
         let planes = self.add_contact(u, &mut residual, matrix.as_mut());
         Ok(Evaluation {
             residual,
             matrix,
             internal_norm,
-            states,
+            states: ws.states.clone(),
             planes,
             volume,
         })
+    }
+
+    /// Step 2 for the tangent: every value from its contributions, in
+    /// parallel over chunks of values.
+    fn gather(&self, stiffness: &[ElementMatrix]) -> Vec<f64> {
+        let mut values = vec![0.0; self.pattern.row_idx().len()];
+        const CHUNK: usize = 4096;
+        values
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let base = c * CHUNK;
+                for (k, v) in chunk.iter_mut().enumerate() {
+                    let s = base + k;
+                    let mut sum = 0.0;
+                    for &src in &self.gather_src[self.gather_ptr[s]..self.gather_ptr[s + 1]] {
+                        sum += stiffness[src / 900].as_slice()[src % 900];
+                    }
+                    *v = sum;
+                }
+            });
+        values
     }
 
     /// Step 3: contact of every face with every plane.
@@ -247,18 +360,27 @@ impl Problem {
         mut matrix: Option<&mut Vec<f64>>,
     ) -> Vec<PlaneContact> {
         let mut totals = vec![PlaneContact::default(); self.planes.len()];
+        let mut k = FaceMatrix::zeros();
         for (face, slot) in self.faces.iter().zip(&self.face_slots) {
             let x = face.nodes.map(|n| self.position(u, n));
             let mut f = FaceVector::zeros();
-            let mut k = matrix.is_some().then(FaceMatrix::zeros);
+            let mut active = 0;
+            let want_k = matrix.is_some();
+            if want_k {
+                k.fill(0.0);
+            }
             for (plane, total) in self.planes.iter().zip(&mut totals) {
-                let c = face.add_plane(plane, self.penalty, &x, &mut f, k.as_mut());
+                let c = face.add_plane(plane, self.penalty, &x, &mut f, want_k.then_some(&mut k));
                 total.reaction += c.reaction;
                 total.max_penetration = total.max_penetration.max(c.max_penetration);
                 total.active_points += c.active_points;
+                active += c.active_points;
+            }
+            if active == 0 {
+                continue;
             }
             self.scatter_vector(&face.nodes, f.as_slice(), residual);
-            if let (Some(m), Some(k)) = (matrix.as_deref_mut(), k.as_ref()) {
+            if let Some(m) = matrix.as_deref_mut() {
                 scatter_matrix(slot, k.as_slice(), m);
             }
         }
@@ -298,13 +420,18 @@ fn local_equations(dofs: &Dofs, nodes: &[usize]) -> Vec<Option<usize>> {
         .collect()
 }
 
-/// The CSC pattern of the element couplings (both triangles, sorted rows).
-fn build_pattern(dofs: &Dofs, connectivity: &[[usize; 10]]) -> SymbolicSparseColMat<usize> {
+/// The CSC pattern of the element couplings (sorted rows): the lower
+/// triangle when `lower`, else both.
+fn build_pattern(
+    dofs: &Dofs,
+    connectivity: &[[usize; 10]],
+    lower: bool,
+) -> SymbolicSparseColMat<usize> {
     let mut columns: Vec<Vec<usize>> = vec![Vec::new(); dofs.free()];
     for t in connectivity {
         let eqs: Vec<usize> = local_equations(dofs, t).into_iter().flatten().collect();
         for &c in &eqs {
-            columns[c].extend_from_slice(&eqs);
+            columns[c].extend(eqs.iter().filter(|&&r| !lower || r >= c));
         }
     }
     let mut col_ptr = Vec::with_capacity(dofs.free() + 1);
@@ -319,23 +446,79 @@ fn build_pattern(dofs: &Dofs, connectivity: &[[usize; 10]]) -> SymbolicSparseCol
     SymbolicSparseColMat::new_checked(dofs.free(), dofs.free(), col_ptr, None, row_idx)
 }
 
+/// `new_of_old` of the approximate minimum degree order of a full pattern.
+fn amd_order(full: &SymbolicSparseColMat<usize>) -> Result<Vec<usize>, ProblemError> {
+    let n = full.nrows();
+    let (mut fwd, mut inv) = (vec![0usize; n], vec![0usize; n]);
+    let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(n, full.row_idx().len()))
+        .map_err(|e| ProblemError::Ordering(format!("{e:?}")))?;
+    amd::order(
+        &mut fwd,
+        &mut inv,
+        full.as_ref(),
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .map_err(|e| ProblemError::Ordering(format!("{e:?}")))?;
+    Ok(inv)
+}
+
+/// Position in the value array of the (row, column) pair of `pattern`, if
+/// stored.
+fn slot_of(pattern: &SymbolicSparseColMat<usize>, r: usize, c: usize) -> Option<usize> {
+    let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+    let rows = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+    rows.binary_search(&r).ok().map(|k| col_ptr[c] + k)
+}
+
+/// The gather table of the module docs (step 2).
+fn gather_table(
+    pattern: &SymbolicSparseColMat<usize>,
+    element_eqs: &[[Option<usize>; 30]],
+) -> (Vec<usize>, Vec<usize>) {
+    let nnz = pattern.row_idx().len();
+    let mut count = vec![0usize; nnz + 1];
+    let mut pairs = Vec::new();
+    for (e, eqs) in element_eqs.iter().enumerate() {
+        for (lc, c) in eqs.iter().enumerate() {
+            for (lr, r) in eqs.iter().enumerate() {
+                if let (Some(r), Some(c)) = (r, c) {
+                    if r >= c {
+                        let s = slot_of(pattern, *r, *c).expect("element pairs are in the pattern");
+                        pairs.push((s, 900 * e + 30 * lc + lr));
+                        count[s + 1] += 1;
+                    }
+                }
+            }
+        }
+    }
+    for s in 0..nnz {
+        count[s + 1] += count[s];
+    }
+    let mut src = vec![0usize; pairs.len()];
+    let mut next = count.clone();
+    // `pairs` is in ascending element order, so each value's list is too.
+    for (s, k) in pairs {
+        src[next[s]] = k;
+        next[s] += 1;
+    }
+    (count, src)
+}
+
 /// Position in the value array of every (row, column) pair of a local
-/// matrix in column-major order; `NONE` where a DOF is eliminated. Empty
-/// when some pair is missing from the pattern.
+/// matrix in column-major order; `NONE` where a DOF is eliminated or the
+/// pair lies above the diagonal. Empty when some pair is missing from the
+/// pattern.
 fn slots(pattern: &SymbolicSparseColMat<usize>, dofs: &Dofs, nodes: &[usize]) -> Vec<usize> {
     let eqs = local_equations(dofs, nodes);
-    let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
     let mut out = Vec::with_capacity(eqs.len() * eqs.len());
     for c in &eqs {
         for r in &eqs {
             let s = match (r, c) {
-                (Some(r), Some(c)) => {
-                    let rows = &row_idx[col_ptr[*c]..col_ptr[c + 1]];
-                    match rows.binary_search(r) {
-                        Ok(k) => col_ptr[*c] + k,
-                        Err(_) => return Vec::new(),
-                    }
-                }
+                (Some(r), Some(c)) if r >= c => match slot_of(pattern, *r, *c) {
+                    Some(s) => s,
+                    None => return Vec::new(),
+                },
                 _ => NONE,
             };
             out.push(s);

@@ -173,13 +173,15 @@ impl Factor {
             llt.solve_in_place(MatMut::from_column_major_slice_mut(b, n, cols));
             return Ok(false);
         }
+        // The pattern stores the lower triangle only: LU takes both.
+        let full = p.full_matrix(values)?;
         if self.lu.is_none() {
             self.lu = Some(
-                SymbolicLu::try_new(p.pattern())
+                SymbolicLu::try_new(full.symbolic())
                     .map_err(|e| format!("symbolic LU failed: {e:?}"))?,
             );
         }
-        let lu = Lu::try_new_with_symbolic(self.lu.clone().expect("set above"), k)
+        let lu = Lu::try_new_with_symbolic(self.lu.clone().expect("set above"), full.as_ref())
             .map_err(|e| format!("tangent is singular (Cholesky and LU failed: {e:?})"))?;
         lu.solve_in_place(MatMut::from_column_major_slice_mut(b, n, cols));
         Ok(true)

@@ -5,31 +5,54 @@
 //! offsets through a user closure; the solver follows `t` from 0 to `t_end`.
 //!
 //! # Convergence (both must hold)
-//! * force: `‖R‖ ≤ tol_r · max(‖f_int‖, f_floor)`, `f_floor = 1e-10 E L²`
-//!   with `L` the size of the body;
+//! * force: `‖R‖ ≤ tol_r · F`, `F = max(‖f_int‖, max plane reaction,
+//!   f_floor)`, `f_floor = 1e-10 E L²` with `L` the size of the body: the
+//!   out-of-balance force is at most `tol_r` of the reaction the curve
+//!   reports (whose error it bounds);
 //! * energy: `|α Δu·R|` of the last correction `≤ tol_e ·` that of the first
 //!   correction of the increment.
 //!
 //! # Algorithm ([`solve_path`])
-//! 1. Propose `t_{n+1} = min(t_n + Δt, t_end)`, move the planes, predict
+//! 1. Propose `t_{n+1} = min(t_n + Δt, t_end)` (and not beyond the next
+//!    multiple of `landmark_spacing`), move the planes, predict
 //!    `u = u_n + (Δt/Δt_prev)(u_n − u_{n−1})` (linear extrapolation).
 //! 2. Newton: assemble `R`, `K` at `u`; stop if converged; solve `K Δu = −R`
-//!    by sparse Cholesky with the symbolic analysis reused (LU if Cholesky
-//!    fails); line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|`,
-//!    else halve `α` (at most `line_search` times).
+//!    by sparse Cholesky (symbolic analysis once, identity ordering since
+//!    [`Problem`] numbers the equations in a fill-reducing order; LU if
+//!    Cholesky fails). The factorisation is reused (modified Newton) for the
+//!    next correction when the last correction reduced `‖R‖` by at least the
+//!    factor `reuse_ratio` (the tangent is then accurate: its change is of
+//!    the order of the correction), and for the first correction of an
+//!    increment when `reuse_first`; otherwise `K` is refactorised at `u`.
+//!    With `quasi_newton = m > 0` the corrections are L-BFGS instead
+//!    (Matthies & Strang 1979; Nocedal & Wright 2006, Alg. 7.4): the
+//!    two-loop recursion over the last `m` secant pairs `(Δu, ΔR)` with
+//!    `H₀ = K⁻¹` of the held factorisation, residual-only evaluations (no
+//!    element tangents), and a refactorisation at the start of an increment
+//!    (`refactor_each_increment`), when an iteration reduced `‖R‖` by less
+//!    than `refactor_ratio`, or after `refactor_every` iterations.
+//!    Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|`, else
+//!    halve `α` (at most `line_search` times).
 //! 3. On convergence commit `u`, the Gauss-point states and the step record;
 //!    `Δt ← min(1.5 Δt, Δt_max)` if it took at most `easy_iterations`.
 //! 4. On failure (too many iterations, a non-finite residual, an inverted
-//!    element, a singular tangent) halve `Δt` and retry from step 1; below
-//!    `Δt_min` stop, keeping every converged step, and report why.
+//!    element, a singular tangent) halve `Δt`, drop the factorisation and
+//!    retry from step 1; below `Δt_min` stop, keeping every converged step,
+//!    and report why.
 
 use crate::assembly::{norm, Evaluation, Problem};
 use crate::contact::PlaneContact;
 use crate::return_map::PlasticState;
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
-use faer::sparse::SparseColMatRef;
-use faer::{ColMut, Side};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
+use faer::{ColMut, Conj, Par, Side};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -47,12 +70,36 @@ pub struct SolverSettings {
     pub max_iterations: usize,
     /// At most this many iterations grows the next increment.
     pub easy_iterations: usize,
+    /// At most this many factorisations also grows it (with reuse, cheap
+    /// iterations are many and factorisations are the cost).
+    pub easy_factorizations: usize,
     /// Relative force tolerance `tol_r`.
     pub residual_tol: f64,
     /// Relative energy tolerance `tol_e`.
     pub energy_tol: f64,
     /// Maximum halvings in the line search.
     pub line_search: usize,
+    /// Reuse the factorisation for the next correction when the last one
+    /// reduced `‖R‖` by at least this factor (0: full Newton).
+    pub reuse_ratio: f64,
+    /// Start each increment with the last factorisation of the previous one.
+    pub reuse_first: bool,
+    /// L-BFGS memory (secant pairs) on top of the last factorisation;
+    /// 0: Newton.
+    pub quasi_newton: usize,
+    /// L-BFGS: factorise the tangent at the start of every increment.
+    pub refactor_each_increment: bool,
+    /// L-BFGS: refactorise when an iteration reduced `‖R‖` by less than
+    /// this factor…
+    pub refactor_ratio: f64,
+    /// …or after this many iterations on one factorisation.
+    pub refactor_every: usize,
+    /// Increments end exactly on the multiples of this `t` spacing (0: no
+    /// landmarks), so a curve read there needs no interpolation.
+    pub landmark_spacing: f64,
+    /// Degree of the predictor's extrapolation from the last converged
+    /// states (0: the last state, 1: linear, 2: quadratic).
+    pub predictor_order: usize,
 }
 
 impl Default for SolverSettings {
@@ -63,9 +110,18 @@ impl Default for SolverSettings {
             min_step: 1e-6,
             max_iterations: 15,
             easy_iterations: 5,
+            easy_factorizations: 0,
             residual_tol: 1e-6,
             energy_tol: 1e-10,
             line_search: 4,
+            reuse_ratio: 0.0,
+            reuse_first: false,
+            predictor_order: 1,
+            landmark_spacing: 0.0,
+            quasi_newton: 0,
+            refactor_each_increment: false,
+            refactor_ratio: 0.9,
+            refactor_every: 20,
         }
     }
 }
@@ -119,11 +175,19 @@ impl std::fmt::Display for Stop {
     }
 }
 
-/// Time spent per phase, s.
+/// Time spent per phase, s, and the work counters.
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct Timings {
+    /// Tangent factorisations over all attempts.
+    pub factorizations: usize,
+    /// Residual (and tangent) evaluations over all attempts.
+    pub evaluations: usize,
+    /// Residual and tangent evaluations (elements and contact).
     pub assembly: f64,
+    /// Numeric Cholesky (or LU) factorisations.
     pub factorization: f64,
+    /// Triangular solves.
+    pub solve: f64,
     pub total: f64,
 }
 
@@ -138,44 +202,148 @@ pub struct PathOutcome {
     pub timings: Timings,
 }
 
-/// Sparse Cholesky with the symbolic analysis done once, LU as fallback.
+/// The factorisation a [`LinearSolver`] holds.
+enum Factor {
+    None,
+    /// The Cholesky factor is in `LinearSolver::l_values`.
+    Llt,
+    Lu(Box<Lu<usize, f64>>),
+}
+
+/// Sparse Cholesky with the symbolic analysis done once and the numeric
+/// buffers reused; LU of the full matrix as fallback.
 pub struct LinearSolver {
-    llt: SymbolicLlt<usize>,
-    lu: Option<SymbolicLu<usize>>,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+    mem_par: Par,
+    factor: Factor,
 }
 
 impl LinearSolver {
-    /// Symbolic analysis of the problem's pattern.
+    /// Symbolic analysis of the problem's pattern (lower triangle, already
+    /// in a fill-reducing order).
     pub fn new(problem: &Problem) -> Result<Self, String> {
-        let llt = SymbolicLlt::try_new(problem.pattern(), Side::Lower)
-            .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
-        Ok(Self { llt, lu: None })
+        // With the identity ordering faer's symbolic analysis reads the
+        // upper triangle: give it the transposed pattern. The numeric
+        // supernodal factorisation then reads the stored lower triangle
+        // as it is, without a copy.
+        let upper = transpose_pattern(problem.pattern());
+        let symbolic = factorize_symbolic_cholesky(
+            upper.as_ref(),
+            Side::Upper,
+            SymmetricOrdering::Identity,
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            },
+        )
+        .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        Ok(Self {
+            symbolic,
+            l_values,
+            mem: MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
+            mem_par: Par::Seq,
+            factor: Factor::None,
+        })
     }
 
-    /// Solve `K x = b` in place; returns whether LU was needed.
-    pub fn solve(
-        &mut self,
-        problem: &Problem,
-        values: &[f64],
-        b: &mut [f64],
-    ) -> Result<bool, String> {
+    /// Stored entries of the Cholesky factor.
+    pub fn factor_len(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// Whether a factorisation is held.
+    pub fn has_factor(&self) -> bool {
+        !matches!(self.factor, Factor::None)
+    }
+
+    /// Forget the factorisation.
+    pub fn invalidate(&mut self) {
+        self.factor = Factor::None;
+    }
+
+    /// Scratch for `par`, reallocated when the parallelism changes.
+    fn scratch(&mut self, par: Par) -> Result<(), String> {
+        if self.mem_par != par || self.mem.is_empty() {
+            let req = self
+                .symbolic
+                .factorize_numeric_llt_scratch::<f64>(par, Default::default())
+                .or(self.symbolic.solve_in_place_scratch::<f64>(1, par));
+            self.mem =
+                MemBuffer::try_new(req).map_err(|e| format!("factorisation workspace: {e:?}"))?;
+            self.mem_par = par;
+        }
+        Ok(())
+    }
+
+    /// Factorise `K` (lower-triangle `values` of the problem's pattern);
+    /// returns whether LU was needed.
+    pub fn factorize(&mut self, problem: &Problem, values: &[f64]) -> Result<bool, String> {
+        let par = faer::get_global_parallelism();
+        self.scratch(par)?;
+        self.factor = Factor::None;
         let k = SparseColMatRef::new(problem.pattern(), values);
-        if let Ok(llt) = Llt::try_new_with_symbolic(self.llt.clone(), k, Side::Lower) {
-            llt.solve_in_place(ColMut::from_slice_mut(b));
+        let llt = self.symbolic.factorize_numeric_llt::<f64>(
+            &mut self.l_values,
+            k,
+            Side::Lower,
+            Default::default(),
+            par,
+            MemStack::new(&mut self.mem),
+            Default::default(),
+        );
+        if llt.is_ok() {
+            self.factor = Factor::Llt;
             return Ok(false);
         }
-        if self.lu.is_none() {
-            self.lu = Some(
-                SymbolicLu::try_new(problem.pattern())
-                    .map_err(|e| format!("symbolic LU failed: {e:?}"))?,
-            );
-        }
-        let symbolic = self.lu.clone().expect("set above");
-        let lu = Lu::try_new_with_symbolic(symbolic, k)
+        let full = problem.full_matrix(values)?;
+        let symbolic = SymbolicLu::try_new(full.symbolic())
+            .map_err(|e| format!("symbolic LU failed: {e:?}"))?;
+        let lu = Lu::try_new_with_symbolic(symbolic, full.as_ref())
             .map_err(|e| format!("tangent is singular (Cholesky and LU failed: {e:?})"))?;
-        lu.solve_in_place(ColMut::from_slice_mut(b));
+        self.factor = Factor::Lu(Box::new(lu));
         Ok(true)
     }
+
+    /// Solve `K x = b` in place with the held factorisation.
+    pub fn solve(&mut self, b: &mut [f64]) -> Result<(), String> {
+        match &self.factor {
+            Factor::None => Err("no factorisation to solve with".into()),
+            Factor::Llt => {
+                let par = self.mem_par;
+                LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+                    Conj::No,
+                    ColMut::from_slice_mut(b).as_mat_mut(),
+                    par,
+                    MemStack::new(&mut self.mem),
+                );
+                Ok(())
+            }
+            Factor::Lu(lu) => {
+                lu.solve_in_place(ColMut::from_slice_mut(b));
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The transposed pattern (rows sorted).
+fn transpose_pattern(p: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseColMat<usize> {
+    let mut cols: Vec<Vec<usize>> = vec![Vec::new(); p.nrows()];
+    for c in 0..p.ncols() {
+        for &r in &p.row_idx()[p.col_ptr()[c]..p.col_ptr()[c + 1]] {
+            cols[r].push(c);
+        }
+    }
+    let mut col_ptr = vec![0];
+    let mut row_idx = Vec::new();
+    for c in cols {
+        row_idx.extend(c);
+        col_ptr.push(row_idx.len());
+    }
+    SymbolicSparseColMat::new_checked(p.ncols(), p.nrows(), col_ptr, None, row_idx)
 }
 
 /// Everything a Newton solve needs besides the problem.
@@ -185,6 +353,7 @@ struct Newton<'a> {
     force_floor: f64,
     timings: Timings,
     iterations: usize,
+    factorizations: usize,
 }
 
 /// A converged Newton solve.
@@ -193,6 +362,7 @@ struct Converged {
     eval: Evaluation,
     residuals: Vec<f64>,
     lu_fallbacks: usize,
+    factorizations: usize,
 }
 
 impl Newton<'_> {
@@ -201,16 +371,26 @@ impl Newton<'_> {
         p: &Problem,
         u: &[f64],
         old: &[[PlasticState; 4]],
+        tangent: bool,
     ) -> Result<Evaluation, String> {
         let t0 = Instant::now();
-        let e = p.evaluate(u, old, true).map_err(|e| e.to_string());
+        let e = p.evaluate(u, old, tangent).map_err(|e| e.to_string());
         self.timings.assembly += t0.elapsed().as_secs_f64();
+        self.timings.evaluations += 1;
         let e = e?;
         if e.residual.iter().all(|r| r.is_finite()) {
             Ok(e)
         } else {
             Err("non-finite residual".into())
         }
+    }
+
+    /// The force scale `F` of the convergence test (module docs).
+    fn force_scale(&self, e: &Evaluation) -> f64 {
+        e.planes
+            .iter()
+            .map(|c| c.reaction.abs())
+            .fold(e.internal_norm.max(self.force_floor), f64::max)
     }
 
     /// Step 2 of the module docs from the predictor `u`.
@@ -221,45 +401,162 @@ impl Newton<'_> {
         old: &[[PlasticState; 4]],
     ) -> Result<Converged, String> {
         let s = self.settings;
-        let mut eval = self.evaluate(p, &u, old)?;
+        if s.quasi_newton > 0 {
+            return self.solve_bfgs(p, u, old);
+        }
+        let mut eval = self.evaluate(p, &u, old, true)?;
         let mut residuals = Vec::new();
         let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
-        let mut lu_fallbacks = 0;
+        let (mut lu_fallbacks, mut factorizations) = (0, 0);
+        let mut reuse = s.reuse_first;
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
-            let scale = eval.internal_norm.max(self.force_floor);
             let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
-            if r <= s.residual_tol * scale && energy_ok {
+            if r <= s.residual_tol * self.force_scale(&eval) && energy_ok {
                 return Ok(Converged {
                     u,
                     eval,
                     residuals,
                     lu_fallbacks,
+                    factorizations,
                 });
             }
             if it == s.max_iterations {
                 break;
             }
             self.iterations += 1;
+            if !(reuse && self.solver.has_factor()) {
+                let t0 = Instant::now();
+                let used_lu = self
+                    .solver
+                    .factorize(p, eval.matrix.as_deref().expect("tangent requested"));
+                self.timings.factorization += t0.elapsed().as_secs_f64();
+                factorizations += 1;
+                self.factorizations += 1;
+                lu_fallbacks += usize::from(used_lu?);
+            }
             let mut du: Vec<f64> = eval.residual.iter().map(|r| -r).collect();
             let t0 = Instant::now();
-            let used_lu = self.solver.solve(
-                p,
-                eval.matrix.as_deref().expect("tangent requested"),
-                &mut du,
-            );
-            self.timings.factorization += t0.elapsed().as_secs_f64();
-            lu_fallbacks += usize::from(used_lu?);
+            let solved = self.solver.solve(&mut du);
+            self.timings.solve += t0.elapsed().as_secs_f64();
+            solved?;
             let s0 = dot(&du, &eval.residual);
-            let (alpha, next) = self.line_search(p, &u, &du, s0, old)?;
+            let (alpha, next) = self.line_search(p, &u, &du, s0, old, true)?;
             add_scaled(&mut u, p, &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
+            reuse = norm(&next.residual) <= s.reuse_ratio * r;
             eval = next;
         }
         Err(format!(
             "{} Newton iterations without convergence (residual {:.3e} N)",
+            s.max_iterations,
+            residuals.last().copied().unwrap_or(f64::NAN)
+        ))
+    }
+
+    /// Factorise the tangent at `u` (evaluating it when `eval` lacks it).
+    fn refactor(
+        &mut self,
+        p: &Problem,
+        u: &[f64],
+        old: &[[PlasticState; 4]],
+        eval: &mut Evaluation,
+    ) -> Result<bool, String> {
+        if eval.matrix.is_none() {
+            *eval = self.evaluate(p, u, old, true)?;
+        }
+        let t0 = Instant::now();
+        let used_lu = self
+            .solver
+            .factorize(p, eval.matrix.as_deref().expect("tangent evaluated"));
+        self.timings.factorization += t0.elapsed().as_secs_f64();
+        self.factorizations += 1;
+        used_lu
+    }
+
+    /// Step 2 by L-BFGS (module docs): `H₀ = K⁻¹` of the last
+    /// factorisation, at most `quasi_newton` secant pairs.
+    fn solve_bfgs(
+        &mut self,
+        p: &Problem,
+        mut u: Vec<f64>,
+        old: &[[PlasticState; 4]],
+    ) -> Result<Converged, String> {
+        let s = self.settings;
+        let mut refactor = s.refactor_each_increment || !self.solver.has_factor();
+        let mut eval = self.evaluate(p, &u, old, refactor)?;
+        let mut residuals = Vec::new();
+        let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
+        let (mut lu_fallbacks, mut factorizations) = (0, 0);
+        let mut pairs: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::new();
+        let mut since_refactor = 0;
+        for it in 0..=s.max_iterations {
+            let r = norm(&eval.residual);
+            residuals.push(r);
+            let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
+            if r <= s.residual_tol * self.force_scale(&eval) && energy_ok {
+                return Ok(Converged {
+                    u,
+                    eval,
+                    residuals,
+                    lu_fallbacks,
+                    factorizations,
+                });
+            }
+            if it == s.max_iterations {
+                break;
+            }
+            self.iterations += 1;
+            if refactor {
+                lu_fallbacks += usize::from(self.refactor(p, &u, old, &mut eval)?);
+                factorizations += 1;
+                pairs.clear();
+                since_refactor = 0;
+            }
+            // Two-loop recursion: d = −H R.
+            let mut q: Vec<f64> = eval.residual.iter().map(|r| -r).collect();
+            let mut a = vec![0.0; pairs.len()];
+            for (k, (sk, yk, rho)) in pairs.iter().enumerate().rev() {
+                a[k] = rho * dot(sk, &q);
+                axpy(&mut q, -a[k], yk);
+            }
+            let t0 = Instant::now();
+            let solved = self.solver.solve(&mut q);
+            self.timings.solve += t0.elapsed().as_secs_f64();
+            solved?;
+            for (k, (sk, yk, rho)) in pairs.iter().enumerate() {
+                let b = rho * dot(yk, &q);
+                axpy(&mut q, a[k] - b, sk);
+            }
+            let du = q;
+            let s0 = dot(&du, &eval.residual);
+            let (alpha, next) = self.line_search(p, &u, &du, s0, old, false)?;
+            add_scaled(&mut u, p, &du, alpha);
+            energy = (alpha * s0).abs();
+            energy0.get_or_insert(energy);
+            let r_next = norm(&next.residual);
+            let sk: Vec<f64> = du.iter().map(|d| alpha * d).collect();
+            let yk: Vec<f64> = next
+                .residual
+                .iter()
+                .zip(&eval.residual)
+                .map(|(a, b)| a - b)
+                .collect();
+            let sy = dot(&sk, &yk);
+            if sy > 1e-12 * norm(&sk) * norm(&yk) {
+                if pairs.len() == s.quasi_newton {
+                    pairs.remove(0);
+                }
+                pairs.push((sk, yk, 1.0 / sy));
+            }
+            since_refactor += 1;
+            refactor = r_next > s.refactor_ratio * r || since_refactor >= s.refactor_every;
+            eval = next;
+        }
+        Err(format!(
+            "{} iterations without convergence (residual {:.3e} N)",
             s.max_iterations,
             residuals.last().copied().unwrap_or(f64::NAN)
         ))
@@ -273,13 +570,14 @@ impl Newton<'_> {
         du: &[f64],
         s0: f64,
         old: &[[PlasticState; 4]],
+        tangent: bool,
     ) -> Result<(f64, Evaluation), String> {
         let mut alpha = 1.0;
         let mut last_err = String::new();
         for ls in 0..=self.settings.line_search {
             let mut trial = u.to_vec();
             add_scaled(&mut trial, p, du, alpha);
-            match self.evaluate(p, &trial, old) {
+            match self.evaluate(p, &trial, old, tangent) {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
                     if s.abs() <= 0.8 * s0.abs() || ls == self.settings.line_search {
@@ -291,6 +589,13 @@ impl Newton<'_> {
             alpha *= 0.5;
         }
         Err(format!("line search failed: {last_err}"))
+    }
+}
+
+/// `y += a x`.
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += a * x;
     }
 }
 
@@ -353,27 +658,28 @@ pub fn solve_path(
         force_floor: 1e-10 * problem.model.material.elastic.young * size * size,
         timings: Timings::default(),
         iterations: 0,
+        factorizations: 0,
     };
     let mut steps = Vec::new();
-    let (mut t, mut dt, mut dt_prev) = (0.0, settings.initial_step, 0.0);
-    let mut u_prev = state.u.clone();
+    let (mut t, mut dt) = (0.0, settings.initial_step);
+    let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut cutbacks = 0;
     let stop = loop {
         if t >= t_end * (1.0 - 1e-12) {
             break Stop::Completed;
         }
-        let t_next = (t + dt).min(t_end);
+        let mut t_next = (t + dt).min(t_end);
+        if settings.landmark_spacing > 0.0 {
+            let s = settings.landmark_spacing;
+            let landmark = ((t / s + 1e-9).floor() + 1.0) * s;
+            t_next = t_next.min(landmark);
+        }
         let step = t_next - t;
         set_offsets(problem, &offsets(t_next));
-        let ratio = if dt_prev > 0.0 { step / dt_prev } else { 0.0 };
-        let predictor: Vec<f64> = state
-            .u
-            .iter()
-            .zip(&u_prev)
-            .map(|(u, up)| u + ratio * (u - up))
-            .collect();
+        let predictor = extrapolate(&history, &state.u, t, t_next, settings.predictor_order);
         match newton.solve(problem, predictor, &state.states) {
             Ok(c) => {
+                let factorizations = c.factorizations;
                 let record = StepRecord {
                     t: t_next,
                     iterations: c.residuals.len() - 1,
@@ -390,16 +696,22 @@ pub fn solve_path(
                     planes: c.eval.planes,
                     volume: c.eval.volume,
                 };
-                u_prev = std::mem::replace(&mut state.u, c.u);
+                history.push((t, std::mem::replace(&mut state.u, c.u)));
+                if history.len() > 2 {
+                    history.remove(0);
+                }
                 state.states = c.eval.states;
                 observer(&record, problem, &state);
-                if record.iterations <= settings.easy_iterations {
+                if record.iterations <= settings.easy_iterations
+                    || factorizations <= settings.easy_factorizations
+                {
                     dt = (1.5 * dt).min(settings.max_step);
                 }
                 steps.push(record);
-                (t, dt_prev, cutbacks) = (t_next, step, 0);
+                (t, cutbacks) = (t_next, 0);
             }
             Err(reason) => {
+                newton.solver.invalidate();
                 dt = 0.5 * step;
                 cutbacks += 1;
                 if dt < settings.min_step {
@@ -418,8 +730,40 @@ pub fn solve_path(
         stop,
         state,
         total_iterations: newton.iterations,
-        timings: newton.timings,
+        timings: Timings {
+            factorizations: newton.factorizations,
+            ..newton.timings
+        },
     }
+}
+
+/// Step 1: the Lagrange polynomial through the last converged states
+/// (`history`, oldest first, then `(t, u)`), of degree at most `order`,
+/// evaluated at `t_next`.
+fn extrapolate(
+    history: &[(f64, Vec<f64>)],
+    u: &[f64],
+    t: f64,
+    t_next: f64,
+    order: usize,
+) -> Vec<f64> {
+    let k = order.min(history.len());
+    let pts: Vec<(f64, &[f64])> = history[history.len() - k..]
+        .iter()
+        .map(|(t, u)| (*t, u.as_slice()))
+        .chain(std::iter::once((t, u)))
+        .collect();
+    let weights: Vec<f64> = (0..pts.len())
+        .map(|i| {
+            (0..pts.len())
+                .filter(|&j| j != i)
+                .map(|j| (t_next - pts[j].0) / (pts[i].0 - pts[j].0))
+                .product()
+        })
+        .collect();
+    (0..u.len())
+        .map(|g| pts.iter().zip(&weights).map(|((_, v), w)| w * v[g]).sum())
+        .collect()
 }
 
 fn set_offsets(problem: &mut Problem, offsets: &[f64]) {

@@ -144,6 +144,16 @@ impl J2Hencky {
 
     /// Steps 1–5 of the module docs and the consistent tangent.
     pub fn update(&self, f: &Matrix3<f64>, old: &PlasticState) -> Result<Update, ReturnError> {
+        self.update_with(f, old, true)
+    }
+
+    /// [`Self::update`], with the tangent left zero unless `with_tangent`.
+    pub fn update_with(
+        &self,
+        f: &Matrix3<f64>,
+        old: &PlasticState,
+        with_tangent: bool,
+    ) -> Result<Update, ReturnError> {
         let det = f.determinant();
         let f_inv_t = match f.try_inverse() {
             Some(inv) if det > 0.0 && det.is_finite() => inv.transpose(),
@@ -157,7 +167,11 @@ impl J2Hencky {
         let f_inv = f_inv_t.transpose();
         let cp_inv = symmetric(&(f_inv * be * f_inv_t));
         let p1 = tau * f_inv_t;
-        let tangent = self.tangent(f, &f_inv_t, &old.cp_inv, &trial, &pr, &tau);
+        let tangent = if with_tangent {
+            self.tangent(f, &f_inv_t, &old.cp_inv, &trial, &pr, &tau)
+        } else {
+            Tangent::zeros()
+        };
         Ok(Update {
             tau,
             p1,

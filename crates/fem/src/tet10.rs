@@ -183,28 +183,15 @@ impl Tet10 {
     ) -> Result<ElementResponse, ReturnError> {
         let mut force = ElementVector::zeros();
         let mut stiffness = with_tangent.then(|| Box::new(ElementMatrix::zeros()));
-        let mut states = *old;
         let mut tau = [Matrix3::zeros(); 4];
-        let mut volume = 0.0;
-        for (p, gp) in self.points.iter().enumerate() {
-            let f = self.deformation_gradient(p, u);
-            let up = model.update(&f, &old[p])?;
-            for a in 0..10 {
-                for i in 0..3 {
-                    force[3 * a + i] +=
-                        gp.weight * (0..3).map(|j| up.p1[(i, j)] * gp.grad[a][j]).sum::<f64>();
-                }
-            }
-            if let Some(k) = stiffness.as_deref_mut() {
-                add_stiffness(k, &gp.grad, gp.weight, &up.tangent);
-            }
-            states[p] = up.state;
-            tau[p] = up.tau;
-            volume += gp.weight * f.determinant();
-        }
-        if let Some(k) = stiffness.as_deref_mut() {
-            mirror_upper(k);
-        }
+        let (states, volume) = self.evaluate_with(
+            model,
+            u,
+            old,
+            &mut force,
+            stiffness.as_deref_mut(),
+            |p, t| tau[p] = *t,
+        )?;
         Ok(ElementResponse {
             force,
             stiffness,
@@ -212,6 +199,58 @@ impl Tet10 {
             tau,
             volume,
         })
+    }
+
+    /// Steps 1–3 into caller-owned storage (overwritten, no allocation):
+    /// returns the updated states and the current volume.
+    pub fn evaluate_into(
+        &self,
+        model: &J2Hencky,
+        u: &[[f64; 3]; 10],
+        old: &[PlasticState; 4],
+        force: &mut ElementVector,
+        stiffness: Option<&mut ElementMatrix>,
+    ) -> Result<([PlasticState; 4], f64), ReturnError> {
+        self.evaluate_with(model, u, old, force, stiffness, |_, _| {})
+    }
+
+    fn evaluate_with(
+        &self,
+        model: &J2Hencky,
+        u: &[[f64; 3]; 10],
+        old: &[PlasticState; 4],
+        force: &mut ElementVector,
+        mut stiffness: Option<&mut ElementMatrix>,
+        mut on_tau: impl FnMut(usize, &Matrix3<f64>),
+    ) -> Result<([PlasticState; 4], f64), ReturnError> {
+        force.fill(0.0);
+        if let Some(k) = stiffness.as_deref_mut() {
+            k.fill(0.0);
+        }
+        let mut states = *old;
+        let mut volume = 0.0;
+        for (p, gp) in self.points.iter().enumerate() {
+            let f = self.deformation_gradient(p, u);
+            let up = model.update_with(&f, &old[p], stiffness.is_some())?;
+            // f_ai += w P_iJ ∂_J N_a
+            let wp = up.p1 * gp.weight;
+            for a in 0..10 {
+                let g = &gp.grad[a];
+                for i in 0..3 {
+                    force[3 * a + i] += wp[(i, 0)] * g[0] + wp[(i, 1)] * g[1] + wp[(i, 2)] * g[2];
+                }
+            }
+            if let Some(k) = stiffness.as_deref_mut() {
+                add_stiffness(k, &gp.grad, gp.weight, &up.tangent);
+            }
+            states[p] = up.state;
+            on_tau(p, &up.tau);
+            volume += gp.weight * f.determinant();
+        }
+        if let Some(k) = stiffness {
+            mirror_upper(k);
+        }
+        Ok((states, volume))
     }
 }
 
