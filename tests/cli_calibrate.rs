@@ -170,3 +170,28 @@ fn densify_law_file(path: &Path) -> f64 {
     let v: toml::Value = toml::from_str(&text).unwrap();
     v["coefficients"]["alpha1"].as_float().unwrap()
 }
+
+/// The CI drift check: the worked lead calibration against the committed
+/// expectation `data/expected/lead.json` (tolerances per key in the file).
+#[test]
+#[cfg_attr(debug_assertions, ignore = "runs the FE cells: release only")]
+fn lead_calibration_has_not_drifted() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lead");
+    let o = densify(&[
+        "calibrate",
+        "calibration/lead.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--check",
+        "data/expected/lead.json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "drift:\n{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        stderr(&o)
+    );
+}

@@ -125,30 +125,19 @@ pub fn table(checks: &[KeyCheck]) -> String {
     s
 }
 
-/// An expected file from a summary: every number, with the relative tolerance
-/// of the first rule whose prefix matches its key (or `default_rel`), and an
-/// absolute floor `abs_floor` so that values near zero do not fail on noise.
+/// An expected file from a summary: every number for which `tolerance`
+/// gives `Some((abs, rel))`, with that tolerance (`None`: the key is not
+/// checked). `tolerance` sees the key and all numbers of the summary.
 pub fn expected_from_summary(
     summary: &Value,
-    rules: &[(&str, f64)],
-    default_rel: f64,
-    abs_floor: f64,
+    tolerance: impl Fn(&str, &BTreeMap<String, f64>) -> Option<(f64, f64)>,
 ) -> Expected {
-    let keys = flatten(summary)
-        .into_iter()
-        .map(|(key, value)| {
-            let rel = rules
-                .iter()
-                .find(|(prefix, _)| key.starts_with(prefix))
-                .map_or(default_rel, |r| r.1);
-            (
-                key,
-                Expectation {
-                    value,
-                    abs: abs_floor,
-                    rel,
-                },
-            )
+    let flat = flatten(summary);
+    let keys = flat
+        .iter()
+        .filter_map(|(key, &value)| {
+            let (abs, rel) = tolerance(key, &flat)?;
+            Some((key.clone(), Expectation { value, abs, rel }))
         })
         .collect();
     Expected {
@@ -179,7 +168,10 @@ mod tests {
     #[test]
     fn a_summary_passes_against_itself_and_a_perturbation_is_named() {
         let s = summary();
-        let mut expected = expected_from_summary(&s, &[("fit.", 1e-3)], 1e-6, 1e-12);
+        let rule = |k: &str, _: &BTreeMap<String, f64>| {
+            Some((1e-12, if k.starts_with("fit.") { 1e-3 } else { 1e-6 }))
+        };
+        let mut expected = expected_from_summary(&s, rule);
         assert!(check(&s, &expected).iter().all(KeyCheck::passed));
         expected
             .keys
@@ -216,7 +208,13 @@ mod tests {
 
     #[test]
     fn missing_or_non_finite_keys_drift() {
-        let e = expected_from_summary(&summary(), &[], 1e-6, 0.0);
+        let e = expected_from_summary(&summary(), |k, _| {
+            (!k.starts_with("dem.")).then_some((0.0, 1e-6))
+        });
+        assert!(
+            e.keys.keys().all(|k| !k.starts_with("dem.")),
+            "unchecked keys are left out"
+        );
         let checks = check(&json!({"power_fit": {"K2": 20.26}}), &e);
         assert!(checks.iter().any(|c| c.actual.is_none() && !c.passed()));
         assert!(table(&checks).contains("missing"));

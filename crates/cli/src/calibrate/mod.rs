@@ -58,13 +58,52 @@ pub struct CalibrateArgs {
     quiet: bool,
 }
 
-/// Relative tolerances of `--write-expected`, by key prefix (first match).
-const EXPECTED_RULES: [(&str, f64); 4] = [
-    ("power_fit.", 1e-6),
-    ("fe.", 1e-3),
-    ("fit.", 2e-2),
-    ("dem.", 2e-2),
-];
+/// The tolerance `--write-expected` states for a summary key (`None`: not
+/// checked), as `(abs, rel)`:
+/// * timings, iteration and capped-evaluation counts: not checked (they
+///   describe the run, not its result);
+/// * `power_fit.*`: 1e-6 relative; `fe.*`: 1e-3 relative;
+/// * `fit.coefficients.X`: 2 % or one standard error of X, whichever is
+///   larger (an ill-determined coefficient may slide along its valley of the
+///   cost without the law changing); `fit.std_errors.*` and correlations: 25 %;
+///   other `fit.*`: 2 %;
+/// * `dem.*`: 2 % (standard deviations over seeds: 25 %);
+/// * everything else: 1e-6 relative; always at least 1e-9 absolute.
+fn drift_tolerance(
+    key: &str,
+    flat: &std::collections::BTreeMap<String, f64>,
+) -> Option<(f64, f64)> {
+    let unchecked = ["timings_s.", "iterations", "capped", "steps", "cost"];
+    if unchecked
+        .iter()
+        .any(|u| key.starts_with(u) || key.ends_with(u))
+    {
+        return None;
+    }
+    let floor = 1e-9_f64;
+    if let Some(name) = key.strip_prefix("fit.coefficients.") {
+        let se = flat
+            .get(&format!("fit.std_errors.{name}"))
+            .copied()
+            .unwrap_or(0.0);
+        return Some((floor.max(se), 2e-2));
+    }
+    let rel = if key.starts_with("power_fit.") {
+        1e-6
+    } else if key.starts_with("fe.") {
+        1e-3
+    } else if key.starts_with("fit.std_errors.")
+        || key.contains("correlation")
+        || key.ends_with("_sd")
+    {
+        0.25
+    } else if key.starts_with("fit.") || key.starts_with("dem.") {
+        2e-2
+    } else {
+        1e-6
+    };
+    Some((floor, rel))
+}
 
 pub fn run(args: CalibrateArgs) -> Result<(), CliError> {
     if args.jobs == 0 {
@@ -92,8 +131,7 @@ pub fn run(args: CalibrateArgs) -> Result<(), CliError> {
     let progress = Progress::new(args.quiet);
     let summary = run_stages(&config, &args, &progress)?;
     if let Some(path) = &args.write_expected {
-        let mut e = check::expected_from_summary(&summary, &EXPECTED_RULES, 1e-6, 1e-9);
-        e.keys.retain(|k, _| !k.starts_with("timings_s."));
+        let mut e = check::expected_from_summary(&summary, drift_tolerance);
         e.description = Some(format!("expected summary of {}", args.config.display()));
         write_json(path, &serde_json::to_value(&e).expect("serialisable"))?;
     }
