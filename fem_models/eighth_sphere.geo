@@ -7,11 +7,15 @@
 //   level         0 coarse, 1 default, 2 fine (element size x1.6, x1, x0.55)
 //   size_surface  element size on the sphere, mm (<= 0: 0.110 R times the level factor)
 //   size_core     element size at the centre, mm (<= 0: 0.277 R times the level factor)
-// Size field: h(r) = size_surface + (size_core - size_surface) (1 - r/R), r = |x|.
+//   size_pole     element size at the contact pole (0, 0, R), mm (<= 0, the default:
+//                 no pole refinement); the size then grows as size_pole + pole_growth d
+//   pole_growth   growth of the pole size with the distance d to the pole (default 0.25)
+// Size field: h(r) = size_surface + (size_core - size_surface) (1 - r/R), r = |x|,
+// and with size_pole > 0 the smaller of h and size_pole + pole_growth |x - (0, 0, R)|.
 // Physical groups: sym_x, sym_y, sym_z (the planes x=0, y=0, z=0), surface, volume.
 // Only gmsh >= 4.8 features are used.
 SetFactory("OpenCASCADE");
-DefineConstant[ R = 5, level = 1, size_surface = 0, size_core = 0 ];
+DefineConstant[ R = 5, level = 1, size_surface = 0, size_core = 0, size_pole = 0, pole_growth = 0.25 ];
 Sphere(1) = {0, 0, 0, R, 0, Pi/2, Pi/2};
 
 e = 1e-6 * R;
@@ -36,7 +40,15 @@ ss = size_surface; If (ss <= 0) ss = 0.110 * R * f; EndIf
 sc = size_core; If (sc <= 0) sc = 0.277 * R * f; EndIf
 Field[1] = MathEval;
 Field[1].F = Sprintf("%.17g + (%.17g) * (1 - Sqrt(x*x + y*y + z*z) / %.17g)", ss, sc - ss, R);
-Background Field = 1;
+If (size_pole > 0)
+  Field[2] = MathEval;
+  Field[2].F = Sprintf("%.17g + %.17g * Sqrt(x*x + y*y + (z - %.17g)*(z - %.17g))", size_pole, pole_growth, R, R);
+  Field[3] = Min;
+  Field[3].FieldsList = {1, 2};
+  Background Field = 3;
+Else
+  Background Field = 1;
+EndIf
 Mesh.MeshSizeFromPoints = 0;
 Mesh.MeshSizeFromCurvature = 0;
 Mesh.MeshSizeExtendFromBoundary = 0;

@@ -46,6 +46,24 @@ pub enum FemCmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Write a unit-cell model as an ABAQUS/CalculiX input file: C3D10 mesh,
+    /// material with *ELASTIC and a *PLASTIC table of the hardening curve,
+    /// rigid planes, frictionless contact, symmetry and the plane motions.
+    ///
+    /// Example: densify fem export-inp fem_models/sc_die.toml -o sc_die.inp
+    ExportInp {
+        /// Unit-cell model TOML.
+        model: PathBuf,
+        /// Output .inp file.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Material TOML replacing the model's.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// Mesh (.msh) replacing the model's.
+        #[arg(long)]
+        mesh: Option<PathBuf>,
+    },
     /// Generate the random plane set of fem_models/random_planes.toml (paper §5).
     ///
     /// Example: densify fem random-planes --seed 1 -o data/random_planes.toml
@@ -71,18 +89,15 @@ pub fn run(cmd: FemCmd) -> Result<(), CliError> {
                 out_dir: out_dir.clone(),
                 snapshot_every,
             };
+            let mut shown = Progress::new(cell.x_end);
             let mut progress = |p: &CurvePoint| {
                 if !quiet {
-                    eprint!(
-                        "\rh/R = {:.4}  rho = {:.4}  F/(K2 R^2) = {:.4}  iterations {:2}   ",
-                        p.x, p.rho, p.force_scaled, p.iterations
-                    );
-                    let _ = std::io::stderr().flush();
+                    shown.update(p);
                 }
             };
             let result = run_cell(&cell, &opts, &mut progress).map_err(CliError::failed)?;
             if !quiet {
-                eprintln!();
+                shown.finish();
             }
             report(&result, &out_dir);
             super::fem_cells::after_run(&out_dir);
@@ -99,7 +114,91 @@ pub fn run(cmd: FemCmd) -> Result<(), CliError> {
             }
         }
         FemCmd::Bench { models, out } => bench(&models, out.as_deref()),
+        FemCmd::ExportInp {
+            model,
+            output,
+            material,
+            mesh,
+        } => {
+            let cell = UnitCell::read(&model, material.as_deref(), mesh.as_deref())
+                .map_err(CliError::input)?;
+            densify_fem::export::write_inp(&output, &cell).map_err(CliError::failed)?;
+            println!(
+                "{}: {} nodes, {} C3D10, {} rigid planes -> {}",
+                model.display(),
+                cell.mesh.nodes.len(),
+                cell.mesh.tets.len(),
+                cell.planes.len(),
+                output.display()
+            );
+            Ok(())
+        }
         FemCmd::RandomPlanes(a) => super::fem_cells::random_planes(a),
+    }
+}
+
+/// Progress of `densify fem run` on stderr: one line redrawn in place on a
+/// terminal, else a line at most every 5 s (and the last state at the end).
+struct Progress {
+    tty: bool,
+    x_end: f64,
+    started: std::time::Instant,
+    printed: Option<std::time::Instant>,
+    steps: usize,
+    iterations: usize,
+    last: Option<String>,
+}
+
+impl Progress {
+    fn new(x_end: f64) -> Self {
+        use std::io::IsTerminal;
+        Self {
+            tty: std::io::stderr().is_terminal(),
+            x_end,
+            started: std::time::Instant::now(),
+            printed: None,
+            steps: 0,
+            iterations: 0,
+            last: None,
+        }
+    }
+
+    fn update(&mut self, p: &CurvePoint) {
+        self.steps += 1;
+        self.iterations += p.iterations;
+        let line = format!(
+            "h/R {:.4} of {:.4} ({:3.0} %)  rho {:.4}  F/(K2R^2) {:.4}  step {} ({} iterations, {} in all)  {:.1} s",
+            p.x,
+            self.x_end,
+            100.0 * p.x / self.x_end,
+            p.rho,
+            p.force_scaled,
+            self.steps,
+            p.iterations,
+            self.iterations,
+            self.started.elapsed().as_secs_f64()
+        );
+        if self.tty {
+            eprint!("\r\x1b[2K{line}");
+            let _ = std::io::stderr().flush();
+        } else if self
+            .printed
+            .is_none_or(|t| t.elapsed().as_secs_f64() >= 5.0)
+        {
+            eprintln!("{line}");
+            self.printed = Some(std::time::Instant::now());
+            self.last = None;
+            return;
+        }
+        self.last = Some(line);
+    }
+
+    fn finish(&mut self) {
+        if self.tty {
+            eprintln!();
+        } else if let Some(line) = self.last.take() {
+            eprintln!("{line}");
+        }
     }
 }
 
