@@ -3,7 +3,7 @@
 //! curve F/(K2 R²) at h/R = 0.1 … 0.5.
 //!
 //! `cargo run --release -p densify-fem --example bench_sc [MODEL.toml ...]
-//! [--set solver_key=value ...] [--material FILE] [--x-end X] [-v]`
+//! [--set solver_key=value ...] [--material FILE] [--mesh FILE] [--x-end X] [-v]`
 //! (default: the three fem_models/sc_*.toml; `--set` overrides a `[solver]`
 //! setting of every model, `--x-end` the final h/R, `-v` prints every
 //! increment's residuals). Factorisation is sequential (faer `Par::Seq`, as
@@ -29,11 +29,13 @@ fn bench() -> Result<(), String> {
     let mut verbose = false;
     let mut x_end: Option<f64> = None;
     let mut material: Option<PathBuf> = None;
+    let mut mesh: Option<PathBuf> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "-v" => verbose = true,
             "--material" => material = args.next().map(PathBuf::from),
+            "--mesh" => mesh = args.next().map(PathBuf::from),
             "--x-end" => x_end = args.next().and_then(|v| v.parse().ok()),
             "--set" => sets.push(args.next().ok_or("--set needs key=value")?),
             _ => models.push(PathBuf::from(a)),
@@ -47,7 +49,8 @@ fn bench() -> Result<(), String> {
     }
     println!("model        steps  iters  factors  wall_s  assembly_s  factor_s  solve_s  F/(K2R2) at h/R = 0.1 0.2 0.3 0.4 0.5");
     for m in &models {
-        let mut cell = UnitCell::read(m, material.as_deref(), None).map_err(|e| e.to_string())?;
+        let mut cell =
+            UnitCell::read(m, material.as_deref(), mesh.as_deref()).map_err(|e| e.to_string())?;
         if let Some(x) = x_end {
             cell.x_end = x;
         }
@@ -77,7 +80,7 @@ fn bench() -> Result<(), String> {
         let at = |x: f64| {
             curve
                 .windows(2)
-                .find(|w| w[0].0 <= x && x <= w[1].0)
+                .find(|w| w[0].0 <= x + 1e-9 && x <= w[1].0 + 1e-9)
                 .map_or(f64::NAN, |w| {
                     w[0].1 + (w[1].1 - w[0].1) * (x - w[0].0) / (w[1].0 - w[0].0)
                 })
