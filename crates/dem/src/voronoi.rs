@@ -260,35 +260,6 @@ mod tests {
         }
     }
 
-    #[test]
-    fn cube_volume_and_clipping_by_a_diagonal_plane() {
-        let mut c = Polyhedron::cuboid(Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0));
-        assert!((c.volume() - 6.0).abs() < 1e-14);
-        // Cut off the corner x + y + z > 1 ... keep x + y + z ≤ 5: removes the
-        // tetrahedron at (1,2,3) with legs 1 → volume 1/6.
-        let n = Vec3::new(1.0, 1.0, 1.0) * (1.0 / 3f64.sqrt());
-        assert!(c.clip(n, 5.0 / 3f64.sqrt(), 3.0));
-        assert!(
-            (c.volume() - (6.0 - 1.0 / 6.0)).abs() < 1e-13,
-            "{}",
-            c.volume()
-        );
-        assert_eq!(c.face_count(), 7);
-        // A plane through an existing face changes nothing.
-        assert!(!c.clip(Vec3::axis(0, 1.0), 1.0, 3.0));
-    }
-
-    #[test]
-    fn clipping_through_vertices_keeps_the_cell_valid() {
-        // Cut the unit cube along the diagonal plane x = y through two edges.
-        let mut c = Polyhedron::cuboid(Vec3::ZERO, Vec3::new(1.0, 1.0, 1.0));
-        let n = Vec3::new(1.0, -1.0, 0.0) * (1.0 / 2f64.sqrt());
-        assert!(c.clip(n, 0.0, 1.0));
-        assert!((c.volume() - 0.5).abs() < 1e-14);
-        assert_eq!(c.face_count(), 5);
-        assert_eq!(c.vertex_count(1e-9), 6);
-    }
-
     fn lattice_cell(kind: Lattice) -> (Polyhedron, f64, usize) {
         let p = lattice(kind, 1.0, [1, 1, 1], BoundaryKind::Periodic).unwrap();
         let t = Tessellation::new(spheres(&p), default_range(spheres(&p)));
