@@ -263,19 +263,7 @@ impl UnitCell {
         material: Option<&Path>,
         mesh: Option<&Path>,
     ) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let file: ModelFile = toml::from_str(&text).map_err(|e| ModelError::Parse {
-            path: path.to_path_buf(),
-            message: e
-                .to_string()
-                .lines()
-                .map(str::trim)
-                .collect::<Vec<_>>()
-                .join(" "),
-        })?;
+        let file: ModelFile = read_toml(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let mesh_path = mesh.map_or_else(|| dir.join(&file.mesh), Path::to_path_buf);
         let material_path = material.map_or_else(|| dir.join(&file.material), Path::to_path_buf);
@@ -462,13 +450,13 @@ impl UnitCell {
     }
 }
 
-/// The planes of a `planes_file`, distances scaled to `radius`.
-fn read_planes_file(path: &Path, radius: f64) -> Result<Vec<PlaneSpec>, ModelError> {
+/// Read and deserialise a TOML file; parse errors on one line.
+fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ModelError> {
     let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    let file: PlanesFile = toml::from_str(&text).map_err(|e| ModelError::Parse {
+    toml::from_str(&text).map_err(|e| ModelError::Parse {
         path: path.to_path_buf(),
         message: e
             .to_string()
@@ -476,7 +464,12 @@ fn read_planes_file(path: &Path, radius: f64) -> Result<Vec<PlaneSpec>, ModelErr
             .map(str::trim)
             .collect::<Vec<_>>()
             .join(" "),
-    })?;
+    })
+}
+
+/// The planes of a `planes_file`, distances scaled to `radius`.
+fn read_planes_file(path: &Path, radius: f64) -> Result<Vec<PlaneSpec>, ModelError> {
+    let file: PlanesFile = read_toml(path)?;
     let v = Validator { path };
     let r = v.positive("radius", file.radius)?;
     let _ = file.seed;
