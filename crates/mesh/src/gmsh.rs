@@ -218,6 +218,10 @@ fn resolve(exe: PathBuf) -> Result<PathBuf, GmshError> {
 
 /// Run `exe args`, capturing stdout and stderr, killing it after `timeout`;
 /// a non-zero exit is an error quoting the log's last lines.
+///
+/// A just-written executable can be briefly "busy" (ETXTBSY) while a process
+/// forked elsewhere in this program still holds its write descriptor, until
+/// that child execs: the spawn is retried for up to a second in that case.
 fn run_logged(
     exe: &Path,
     args: &[String],
@@ -229,14 +233,16 @@ fn run_logged(
         exe: exe.to_path_buf(),
         source,
     };
-    let mut child = Command::new(exe)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .process_group(0)
-        .spawn()
-        .map_err(spawn_err)?;
+    let mut child = spawn_when_not_busy(|| {
+        Command::new(exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .process_group(0)
+            .spawn()
+    })
+    .map_err(spawn_err)?;
     let readers = [
         reader(
             child
@@ -329,6 +335,22 @@ fn version_tuple(v: &str) -> (u32, u32) {
     (p.next().unwrap_or(0), p.next().unwrap_or(0))
 }
 
+/// Run `spawn`, retrying while the executable is busy (ETXTBSY, see
+/// [`run_logged`]): 100 attempts 10 ms apart.
+fn spawn_when_not_busy(
+    mut spawn: impl FnMut() -> std::io::Result<std::process::Child>,
+) -> std::io::Result<std::process::Child> {
+    for _ in 0..100 {
+        match spawn() {
+            Err(e) if e.kind() == std::io::ErrorKind::ExecutableFileBusy => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            other => return other,
+        }
+    }
+    spawn()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -383,6 +405,30 @@ mod tests {
         );
         let e = e.unwrap_err().to_string();
         assert!(e.contains("Unknown variable") && e.contains("x.geo"), "{e}");
+    }
+
+    #[test]
+    fn a_busy_executable_is_retried_and_other_errors_are_not() {
+        let mut calls = 0;
+        let child = spawn_when_not_busy(|| {
+            calls += 1;
+            if calls < 3 {
+                Err(std::io::Error::from(std::io::ErrorKind::ExecutableFileBusy))
+            } else {
+                Command::new("true").spawn()
+            }
+        });
+        assert!(child.unwrap().wait().unwrap().success());
+        assert_eq!(calls, 3);
+        let mut calls = 0;
+        let e = spawn_when_not_busy(|| {
+            calls += 1;
+            Err(std::io::Error::from(std::io::ErrorKind::NotFound))
+        });
+        assert_eq!(
+            (e.unwrap_err().kind(), calls),
+            (std::io::ErrorKind::NotFound, 1)
+        );
     }
 
     #[test]
