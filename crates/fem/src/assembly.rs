@@ -100,6 +100,17 @@ pub struct Evaluation {
     pub volume: f64,
 }
 
+impl Evaluation {
+    /// Largest equivalent plastic strain over the Gauss points.
+    pub fn max_eps_p(&self) -> f64 {
+        self.states
+            .iter()
+            .flatten()
+            .map(|s| s.eps_p)
+            .fold(0.0, f64::max)
+    }
+}
+
 /// Per-element results of step 1, allocated once.
 struct Workspace {
     force: Vec<ElementVector>,

@@ -435,13 +435,7 @@ pub fn solve_path(
                     residuals: c.residuals,
                     cutbacks,
                     lu_fallbacks: c.lu_fallbacks,
-                    max_eps_p: c
-                        .eval
-                        .states
-                        .iter()
-                        .flatten()
-                        .map(|s| s.eps_p)
-                        .fold(0.0, f64::max),
+                    max_eps_p: c.eval.max_eps_p(),
                     planes: c.eval.planes.clone(),
                     volume: c.eval.volume,
                 };

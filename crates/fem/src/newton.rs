@@ -386,6 +386,15 @@ impl Newton<'_> {
     }
 
     /// The force scale `F` of the convergence test (module docs).
+    /// The convergence test of step 2: residual below `residual_tol` of the
+    /// force scale, and the last correction's energy below `energy_tol` of the
+    /// first one's (`energy0` is `None` before the first correction).
+    fn converged(&self, eval: &Evaluation, r: f64, energy0: Option<f64>, energy: f64) -> bool {
+        let s = self.settings;
+        let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
+        r <= s.residual_tol * self.force_scale(eval) && energy_ok
+    }
+
     fn force_scale(&self, e: &Evaluation) -> f64 {
         e.planes
             .iter()
@@ -412,8 +421,7 @@ impl Newton<'_> {
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
-            let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
-            if r <= s.residual_tol * self.force_scale(&eval) && energy_ok {
+            if self.converged(&eval, r, energy0, energy) {
                 return Ok(Converged {
                     u,
                     eval,
@@ -495,8 +503,7 @@ impl Newton<'_> {
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
-            let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
-            if r <= s.residual_tol * self.force_scale(&eval) && energy_ok {
+            if self.converged(&eval, r, energy0, energy) {
                 return Ok(Converged {
                     u,
                     eval,
@@ -686,13 +693,7 @@ pub fn solve_path(
                     residuals: c.residuals,
                     cutbacks,
                     lu_fallbacks: c.lu_fallbacks,
-                    max_eps_p: c
-                        .eval
-                        .states
-                        .iter()
-                        .flatten()
-                        .map(|s| s.eps_p)
-                        .fold(0.0, f64::max),
+                    max_eps_p: c.eval.max_eps_p(),
                     planes: c.eval.planes,
                     volume: c.eval.volume,
                 };
