@@ -47,7 +47,7 @@ fn bench() -> Result<(), String> {
             .map(|m| root.join(m))
             .to_vec();
     }
-    println!("model        steps  iters  factors  wall_s  assembly_s  factor_s  solve_s  F/(K2R2) at h/R = 0.1 0.2 0.3 0.4 0.5");
+    println!("model        steps  iters  evals  factors  wall_s  assembly_s  factor_s  solve_s  F/(K2R2) at h/R = 0.1 0.2 0.3 0.4 0.5");
     for m in &models {
         let mut cell =
             UnitCell::read(m, material.as_deref(), mesh.as_deref()).map_err(|e| e.to_string())?;
@@ -87,9 +87,10 @@ fn bench() -> Result<(), String> {
         };
         let t = &out.timings;
         println!(
-            "{name:12} {:5}  {:5}  {:7}  {wall:6.2}  {:10.2}  {:8.2}  {:7.2}  {:.4} {:.4} {:.4} {:.4} {:.4}  {}",
+            "{name:12} {:5}  {:5}  {:5}  {:7}  {wall:6.2}  {:10.2}  {:8.2}  {:7.2}  {:.4} {:.4} {:.4} {:.4} {:.4}  {}",
             out.steps.len(),
             out.total_iterations,
+            t.evaluations,
             t.factorizations,
             t.assembly,
             t.factorization,

@@ -24,7 +24,7 @@
 //! Constrained DOFs (the normal displacement of symmetry-plane nodes) have
 //! no equation: their entries are dropped.
 
-use crate::contact::{ContactFace, FaceMatrix, FaceVector, PlaneContact, RigidPlane};
+use crate::contact::{ContactFace, FaceMatrix, FaceVector, Penalty, PlaneContact, RigidPlane};
 use crate::return_map::{J2Hencky, PlasticState, ReturnError};
 use crate::tet10::{ElementMatrix, ElementVector, Tet10};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -128,8 +128,7 @@ pub struct Problem {
     pub elements: Vec<Tet10>,
     pub faces: Vec<ContactFace>,
     pub planes: Vec<RigidPlane>,
-    /// Penalty ε, N/mm³.
-    pub penalty: f64,
+    pub penalty: Penalty,
     pub model: J2Hencky,
     pub dofs: Dofs,
     pattern: SymbolicSparseColMat<usize>,
@@ -164,7 +163,7 @@ pub struct ProblemSpec {
     /// Contact candidates (TRI6).
     pub faces: Vec<[usize; 6]>,
     pub planes: Vec<RigidPlane>,
-    pub penalty: f64,
+    pub penalty: Penalty,
     pub model: J2Hencky,
     /// Eliminated global DOFs `3·node + component`.
     pub constrained: Vec<usize>,
@@ -381,7 +380,7 @@ impl Problem {
                 k.fill(0.0);
             }
             for (plane, total) in self.planes.iter().zip(&mut totals) {
-                let c = face.add_plane(plane, self.penalty, &x, &mut f, want_k.then_some(&mut k));
+                let c = face.add_plane(plane, &self.penalty, &x, &mut f, want_k.then_some(&mut k));
                 total.reaction += c.reaction;
                 total.max_penetration = total.max_penetration.max(c.max_penetration);
                 total.active_points += c.active_points;

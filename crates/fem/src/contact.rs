@@ -5,30 +5,70 @@
 //! A plane is `{x : n·x = d}` with `n` the unit normal pointing away from the
 //! body (out of the sphere, towards the plane) and `d` its current offset.
 //! The gap of a material point at current position `x` is `g = d − n·x`
-//! (penetration when `g < 0`). The contact energy is
-//! `Πc = ½ ε ∫_Γ₀ ⟨−g⟩² dA₀` over the reference area of the contact surface,
-//! so the contact pressure (force per reference area) is `p = ε ⟨−g⟩` and
+//! (penetration `s = −g` when `g < 0`). The contact energy is
+//! `Πc = ∫_Γ₀ φ(⟨−g⟩) dA₀` over the reference area of the contact surface,
+//! with the smoothed penalty ([`Penalty`]; Wriggers 2006, §10.3.4)
+//!
+//! ```text
+//! p(s) = φ'(s) = ε s²/(2 s₀)     for 0 < s < s₀,
+//!                ε (s − s₀/2)    for s ≥ s₀,
+//! ```
+//!
+//! the contact pressure (force per reference area). `s₀ = 0` is the plain
+//! penalty `p = ε s`. With `s₀ > 0` the pressure and its derivative are
+//! continuous where a point enters contact, so a quadrature point crossing
+//! the plane no longer switches a stiffness `ε NₐN_b dA₀` on or off within a
+//! Newton iteration (the cause of most iterations near the contact rim). Then
 //! * residual: `R_ai += ∫ p Nₐ nᵢ dA₀`,
-//! * tangent:  `K_ai,bk += ε ∫_{g<0} Nₐ N_b nᵢ n_k dA₀` (symmetric),
+//! * tangent:  `K_ai,bk += ∫_{g<0} p'(s) Nₐ N_b nᵢ n_k dA₀` (symmetric),
 //! * the reaction on the plane (the force the body exerts on it, along `n`):
 //!   `∫ p dA₀`, the integral of the contact pressure.
 //!
 //! The integrals use the 7-point degree-5 rule on each TRI6 face (Dunavant
 //! 1985), never the nodes: the corner shape functions of a 6-node face
 //! integrate to zero, so nodal contact would carry no load at the corners.
-//! The penetration left at convergence is bounded by `p_max/ε` and is
+//! The penetration left at convergence is bounded by `p_max/ε + s₀/2` and is
 //! reported per step.
 //!
 //! # Algorithm ([`ContactFace::add_plane`])
 //! 1. At each quadrature point interpolate `x = Σ Nₐ xₐ` and the gap.
-//! 2. Where `g < 0`, add the pressure to the residual, `ε NₐN_b n⊗n dA₀` to
-//!    the tangent, `p dA₀` to the plane's reaction and track `max(−g)`.
+//! 2. Where `g < 0`, add the pressure to the residual, `p'(s) NₐN_b n⊗n dA₀`
+//!    to the tangent, `p dA₀` to the plane's reaction and track `max(−g)`.
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
 /// Face force vector (6 nodes × 3) and tangent.
 pub type FaceVector = SVector<f64, 18>;
 pub type FaceMatrix = SMatrix<f64, 18, 18>;
+
+/// The smoothed penalty law of the module docs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Penalty {
+    /// ε, N/mm³.
+    pub stiffness: f64,
+    /// Width `s₀` of the quadratic onset, mm (0: the plain penalty).
+    pub smoothing: f64,
+}
+
+impl Penalty {
+    /// The plain penalty `p = ε s`.
+    pub fn plain(stiffness: f64) -> Self {
+        Self {
+            stiffness,
+            smoothing: 0.0,
+        }
+    }
+
+    /// Pressure `p(s)` and its derivative `p'(s)` at a penetration `s > 0`.
+    pub fn pressure(&self, s: f64) -> (f64, f64) {
+        let (eps, s0) = (self.stiffness, self.smoothing);
+        if s < s0 {
+            (eps * s * s / (2.0 * s0), eps * s / s0)
+        } else {
+            (eps * (s - 0.5 * s0), eps)
+        }
+    }
+}
 
 /// A rigid plane `{x : n·x = d}` (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,11 +176,11 @@ impl ContactFace {
     }
 
     /// Steps 1–2 of the module docs for one plane; `x` are the current
-    /// positions of the face's nodes, `penalty` is ε (N/mm³).
+    /// positions of the face's nodes.
     pub fn add_plane(
         &self,
         plane: &RigidPlane,
-        penalty: f64,
+        penalty: &Penalty,
         x: &[Vector3<f64>; 6],
         force: &mut FaceVector,
         stiffness: Option<&mut FaceMatrix>,
@@ -155,7 +195,7 @@ impl ContactFace {
             if g >= 0.0 {
                 continue;
             }
-            let p = -penalty * g;
+            let (p, dp) = penalty.pressure(-g);
             out.reaction += p * qp.area;
             out.max_penetration = out.max_penetration.max(-g);
             out.active_points += 1;
@@ -167,7 +207,7 @@ impl ContactFace {
             if let Some(k) = k_acc.as_deref_mut() {
                 for a in 0..6 {
                     for b in 0..6 {
-                        let s = penalty * qp.shape[a] * qp.shape[b] * qp.area;
+                        let s = dp * qp.shape[a] * qp.shape[b] * qp.area;
                         for i in 0..3 {
                             for kk in 0..3 {
                                 k[(3 * a + i, 3 * b + kk)] += s * nn[(i, kk)];
@@ -208,7 +248,7 @@ mod tests {
         };
         let cur = x.map(Vector3::from);
         let mut f = FaceVector::zeros();
-        let c = face.add_plane(&plane, 100.0, &cur, &mut f, None);
+        let c = face.add_plane(&plane, &Penalty::plain(100.0), &cur, &mut f, None);
         assert!((c.reaction - 100.0 * 0.01 * 2.0).abs() < 1e-12);
         assert!((c.max_penetration - 0.01).abs() < 1e-15);
         // Corner nodes of a TRI6 carry nothing under uniform pressure; the edge nodes a third each.
@@ -221,6 +261,29 @@ mod tests {
     }
 
     #[test]
+    fn smoothed_penalty_is_continuous_with_its_derivative_and_meets_the_plain_law() {
+        let law = Penalty {
+            stiffness: 50.0,
+            smoothing: 0.01,
+        };
+        let s0 = law.smoothing;
+        // At s0 both branches give p = ε s0/2 and p' = ε.
+        let (below, above) = (law.pressure(s0 * (1.0 - 1e-12)), law.pressure(s0));
+        assert!((below.0 - above.0).abs() < 1e-9 * above.0);
+        assert!((below.1 - above.1).abs() < 1e-9 * above.1);
+        assert!((above.0 - 0.5 * 50.0 * s0).abs() < 1e-12);
+        // p' is the derivative of p on both branches (central differences).
+        for s in [0.2 * s0, 0.7 * s0, 3.0 * s0] {
+            let h = 1e-7 * s0;
+            let fd = (law.pressure(s + h).0 - law.pressure(s - h).0) / (2.0 * h);
+            assert!((fd - law.pressure(s).1).abs() < 1e-6 * law.stiffness, "{s}");
+        }
+        // Beyond s0 the smoothed law is the plain one shifted by s0/2.
+        let plain = Penalty::plain(50.0);
+        assert!((law.pressure(0.1).0 - plain.pressure(0.1 - 0.5 * s0).0).abs() < 1e-12);
+    }
+
+    #[test]
     fn contact_tangent_matches_finite_differences() {
         let (x, face) = flat_face();
         // A tilted plane cutting through the face: part active, part not.
@@ -230,20 +293,29 @@ mod tests {
         };
         let cur = x.map(Vector3::from);
         let mut f0 = FaceVector::zeros();
-        let mut k = FaceMatrix::zeros();
-        let c = face.add_plane(&plane, 50.0, &cur, &mut f0, Some(&mut k));
-        assert!(c.active_points > 0 && c.active_points < 7);
-        let h = 1e-7;
-        let mut err: f64 = 0.0;
-        for col in 0..18 {
-            let (mut p, mut m) = (cur, cur);
-            p[col / 3][col % 3] += h;
-            m[col / 3][col % 3] -= h;
-            let (mut fp, mut fm) = (FaceVector::zeros(), FaceVector::zeros());
-            face.add_plane(&plane, 50.0, &p, &mut fp, None);
-            face.add_plane(&plane, 50.0, &m, &mut fm, None);
-            err = err.max(((fp - fm) / (2.0 * h) - k.column(col)).amax());
+        // Plain, and smoothed with some points on the quadratic onset.
+        for penalty in [
+            Penalty::plain(50.0),
+            Penalty {
+                stiffness: 50.0,
+                smoothing: 0.3,
+            },
+        ] {
+            let mut k = FaceMatrix::zeros();
+            let c = face.add_plane(&plane, &penalty, &cur, &mut f0, Some(&mut k));
+            assert!(c.active_points > 0 && c.active_points < 7);
+            let h = 1e-7;
+            let mut err: f64 = 0.0;
+            for col in 0..18 {
+                let (mut p, mut m) = (cur, cur);
+                p[col / 3][col % 3] += h;
+                m[col / 3][col % 3] -= h;
+                let (mut fp, mut fm) = (FaceVector::zeros(), FaceVector::zeros());
+                face.add_plane(&plane, &penalty, &p, &mut fp, None);
+                face.add_plane(&plane, &penalty, &m, &mut fm, None);
+                err = err.max(((fp - fm) / (2.0 * h) - k.column(col)).amax());
+            }
+            assert!(err < 1e-6 * k.amax(), "{err}");
         }
-        assert!(err < 1e-6 * k.amax(), "{err}");
     }
 }

@@ -108,7 +108,7 @@ fn coupling(p: &Problem, u: &[f64]) -> Coupling {
         let mut f = FaceVector::zeros();
         let mut k = FaceMatrix::zeros();
         for plane in &p.planes {
-            face.add_plane(plane, p.penalty, &x, &mut f, Some(&mut k));
+            face.add_plane(plane, &p.penalty, &x, &mut f, Some(&mut k));
         }
         for (a, &node) in face.nodes.iter().enumerate() {
             for i in 0..3 {
@@ -132,7 +132,7 @@ fn contact_moment(p: &Problem, u: &[f64], origin: Vector3<f64>) -> Vector3<f64> 
         let x = face.nodes.map(|k| p.position(u, k));
         let mut f = FaceVector::zeros();
         for plane in &p.planes {
-            face.add_plane(plane, p.penalty, &x, &mut f, None);
+            face.add_plane(plane, &p.penalty, &x, &mut f, None);
         }
         for (a, xa) in x.iter().enumerate() {
             // The residual holds +p N n; the force on the body is its negative.

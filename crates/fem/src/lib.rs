@@ -10,11 +10,11 @@
 //! stress of [`return_map`]; contact is a penalty on the gap to each plane,
 //! integrated over the reference area of the boundary TRI6 faces
 //! ([`contact`]). Everything derives from one incremental potential, so the
-//! tangent is symmetric and is factorised by sparse Cholesky ([`assembly`],
+//! tangent is symmetric and is factorised by a sparse `LDLᵀ` ([`assembly`],
 //! [`newton`]).
 //!
 //! Modules, in the order the algorithm uses them: [`return_map`] (material
-//! point), [`tet10`] (element), [`contact`] (planes), [`assembly`] (global
+//! point, with [`sym_eigen`] for its spectral decompositions), [`tet10`] (element), [`contact`] (planes), [`assembly`] (global
 //! system), [`newton`] (load stepping), [`unit_cell`] (models from TOML),
 //! [`output`] (files).
 
@@ -29,6 +29,7 @@ pub mod output;
 pub mod random_planes;
 pub mod return_map;
 pub mod run;
+pub mod sym_eigen;
 pub mod tet10;
 pub mod unit_cell;
 

@@ -17,9 +17,11 @@
 //!    multiple of `landmark_spacing`), move the planes, predict
 //!    `u = u_n + (Δt/Δt_prev)(u_n − u_{n−1})` (linear extrapolation).
 //! 2. Newton: assemble `R`, `K` at `u`; stop if converged; solve `K Δu = −R`
-//!    by sparse Cholesky (symbolic analysis once, identity ordering since
-//!    [`Problem`] numbers the equations in a fill-reducing order; LU if
-//!    Cholesky fails). The factorisation is reused (modified Newton) for the
+//!    by a sparse `LDLᵀ` factorisation (symbolic analysis once, identity
+//!    ordering since [`Problem`] numbers the equations in a fill-reducing
+//!    order; no pivoting, so it costs what Cholesky costs and also takes the
+//!    indefinite tangents that high pressures give through the geometric
+//!    stiffness; LU if a pivot is zero). The factorisation is reused (modified Newton) for the
 //!    next correction when the last correction reduced `‖R‖` by at least the
 //!    factor `reuse_ratio` (the tangent is then accurate: its change is of
 //!    the order of the correction), and for the first correction of an
@@ -44,9 +46,10 @@ use crate::assembly::{norm, Evaluation, Problem};
 use crate::contact::PlaneContact;
 use crate::return_map::PlasticState;
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
     SymmetricOrdering,
 };
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
@@ -145,7 +148,7 @@ pub struct StepRecord {
     pub residuals: Vec<f64>,
     /// Failed attempts before this one (cut-backs).
     pub cutbacks: usize,
-    /// Factorizations that fell back from Cholesky to LU.
+    /// Factorizations that fell back from `LDLᵀ` to LU (a zero pivot).
     pub lu_fallbacks: usize,
     /// Per plane: reaction, max penetration, active points.
     pub planes: Vec<PlaneContact>,
@@ -184,7 +187,7 @@ pub struct Timings {
     pub evaluations: usize,
     /// Residual and tangent evaluations (elements and contact).
     pub assembly: f64,
-    /// Numeric Cholesky (or LU) factorisations.
+    /// Numeric `LDLᵀ` (or LU) factorisations.
     pub factorization: f64,
     /// Triangular solves.
     pub solve: f64,
@@ -205,13 +208,13 @@ pub struct PathOutcome {
 /// The factorisation a [`LinearSolver`] holds.
 enum Factor {
     None,
-    /// The Cholesky factor is in `LinearSolver::l_values`.
-    Llt,
+    /// The `LDLᵀ` factor is in `LinearSolver::l_values`.
+    Ldlt,
     Lu(Box<Lu<usize, f64>>),
 }
 
-/// Sparse Cholesky with the symbolic analysis done once and the numeric
-/// buffers reused; LU of the full matrix as fallback.
+/// Sparse `LDLᵀ` (no pivoting) with the symbolic analysis done once and the
+/// numeric buffers reused; LU of the full matrix as fallback.
 pub struct LinearSolver {
     symbolic: SymbolicCholesky<usize>,
     l_values: Vec<f64>,
@@ -238,7 +241,7 @@ impl LinearSolver {
                 ..Default::default()
             },
         )
-        .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
+        .map_err(|e| format!("symbolic LDLT analysis failed: {e:?}"))?;
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(Self {
             symbolic,
@@ -249,7 +252,7 @@ impl LinearSolver {
         })
     }
 
-    /// Stored entries of the Cholesky factor.
+    /// Stored entries of the `LDLᵀ` factor.
     pub fn factor_len(&self) -> usize {
         self.symbolic.len_val()
     }
@@ -269,7 +272,7 @@ impl LinearSolver {
         if self.mem_par != par || self.mem.is_empty() {
             let req = self
                 .symbolic
-                .factorize_numeric_llt_scratch::<f64>(par, Default::default())
+                .factorize_numeric_ldlt_scratch::<f64>(par, Default::default())
                 .or(self.symbolic.solve_in_place_scratch::<f64>(1, par));
             self.mem =
                 MemBuffer::try_new(req).map_err(|e| format!("factorisation workspace: {e:?}"))?;
@@ -285,24 +288,24 @@ impl LinearSolver {
         self.scratch(par)?;
         self.factor = Factor::None;
         let k = SparseColMatRef::new(problem.pattern(), values);
-        let llt = self.symbolic.factorize_numeric_llt::<f64>(
+        let ldlt = self.symbolic.factorize_numeric_ldlt::<f64>(
             &mut self.l_values,
             k,
             Side::Lower,
-            Default::default(),
+            LdltRegularization::default(),
             par,
             MemStack::new(&mut self.mem),
             Default::default(),
         );
-        if llt.is_ok() {
-            self.factor = Factor::Llt;
+        if ldlt.is_ok() {
+            self.factor = Factor::Ldlt;
             return Ok(false);
         }
         let full = problem.full_matrix(values)?;
         let symbolic = SymbolicLu::try_new(full.symbolic())
             .map_err(|e| format!("symbolic LU failed: {e:?}"))?;
         let lu = Lu::try_new_with_symbolic(symbolic, full.as_ref())
-            .map_err(|e| format!("tangent is singular (Cholesky and LU failed: {e:?})"))?;
+            .map_err(|e| format!("tangent is singular (LDLT and LU failed: {e:?})"))?;
         self.factor = Factor::Lu(Box::new(lu));
         Ok(true)
     }
@@ -311,9 +314,9 @@ impl LinearSolver {
     pub fn solve(&mut self, b: &mut [f64]) -> Result<(), String> {
         match &self.factor {
             Factor::None => Err("no factorisation to solve with".into()),
-            Factor::Llt => {
+            Factor::Ldlt => {
                 let par = self.mem_par;
-                LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+                LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
                     Conj::No,
                     ColMut::from_slice_mut(b).as_mat_mut(),
                     par,

@@ -86,6 +86,8 @@ pub struct RunSummary {
     pub newton_iterations: usize,
     pub max_penetration_over_r: f64,
     pub penalty_n_per_mm3: f64,
+    /// Width of the penalty's quadratic onset, mm.
+    pub penalty_smoothing_mm: f64,
     pub wall_time_s: f64,
     pub assembly_s: f64,
     pub factorization_s: f64,

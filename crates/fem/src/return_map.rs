@@ -20,14 +20,17 @@
 //! Piola–Kirchhoff stress `P = τ F⁻ᵀ` and its tangent `A = ∂P/∂F`.
 //!
 //! # Algorithm (one Gauss point, given `F` and the converged `Cp⁻¹ₙ`, `εpₙ`)
-//! 1. Elastic predictor: `be_tr = F Cp⁻¹ₙ Fᵀ = Σ λᵢ nᵢ⊗nᵢ` (symmetric
-//!    eigen-decomposition), `εe_tr,i = ½ ln λᵢ`.
+//! 1. Elastic predictor: `be_tr = F Cp⁻¹ₙ Fᵀ = Σ λᵢ nᵢ⊗nᵢ` (closed-form
+//!    symmetric eigen-decomposition, [`crate::sym_eigen`]), `εe_tr,i = ½ ln λᵢ`.
 //! 2. Trial stress (principal): `p = K tr εe_tr`, `sᵢ = 2G dev εe_tr,i`,
 //!    `q_tr = √(3/2 Σ sᵢ²)`.
 //! 3. If `q_tr ≤ σy(εpₙ)` the step is elastic. Otherwise solve
 //!    `f(Δγ) = q_tr − 3G Δγ − σy(εpₙ + Δγ) = 0` on `[0, q_tr/(3G)]` with the
 //!    bracketed safeguarded Newton of `densify_law::roots` (valid when
-//!    `dσy/dεp = ∞` at `εp = 0`); `εp = εpₙ + Δγ`.
+//!    `dσy/dεp = ∞` at `εp = 0`), started from the perfectly plastic
+//!    estimate `Δγ₀ = (q_tr − σy(εpₙ))/(3G)`: `f(0) > 0 ≥ f(Δγ₀)`, and for
+//!    a concave `σy` (Ludwik and power laws with n ≤ 1) the Newton iterates
+//!    then fall monotonically onto the root from `Δγ₀`; `εp = εpₙ + Δγ`.
 //! 4. Radial return: `sᵢ ← (1 − 3GΔγ/q_tr) sᵢ`,
 //!    `εe,i = εe_tr,i − Δγ (3/2) s_tr,i / q_tr`, `τ = Σ (p + sᵢ) nᵢ⊗nᵢ`.
 //! 5. Update `be = Σ exp(2 εe,i) nᵢ⊗nᵢ`, `Cp⁻¹ = F⁻¹ be F⁻ᵀ`, `P = τ F⁻ᵀ`.
@@ -53,9 +56,10 @@
 //! `A` has the major symmetry `A_iJkL = A_kLiJ` (tested), and the global
 //! tangent is symmetric.
 
-use densify_law::roots::solve_bracketed;
+use crate::sym_eigen::symmetric_eigen;
+use densify_law::roots::solve_bracketed_from;
 use densify_law::Material;
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// `∂P/∂F` as a 9×9 matrix, row `3i + J` (component `P_iJ`), column `3k + L`.
 pub type Tangent = nalgebra::SMatrix<f64, 9, 9>;
@@ -208,7 +212,7 @@ impl J2Hencky {
         if q_tr <= sigma_y * (1.0 + 1e-12) {
             return Ok(elastic);
         }
-        let dg = self.solve_delta_gamma(q_tr, eps_p)?;
+        let dg = self.solve_delta_gamma(q_tr, eps_p, sigma_y)?;
         let h = self.material.hardening_modulus(eps_p + dg);
         let inv_3g_h = if h.is_finite() {
             1.0 / (3.0 * g + h)
@@ -227,18 +231,18 @@ impl J2Hencky {
         })
     }
 
-    /// Step 3: the root of `q_tr − 3GΔγ − σy(εpₙ + Δγ)` on `[0, q_tr/(3G)]`.
-    fn solve_delta_gamma(&self, q_tr: f64, eps_p: f64) -> Result<f64, ReturnError> {
+    /// Step 3: the root of `q_tr − 3GΔγ − σy(εpₙ + Δγ)` on `[0, q_tr/(3G)]`
+    /// (`f(0) = q_tr − σy(εpₙ) > 0 > f(q_tr/(3G))` for a plastic step and
+    /// `σy > 0`), from `Δγ₀`.
+    fn solve_delta_gamma(&self, q_tr: f64, eps_p: f64, sigma_y: f64) -> Result<f64, ReturnError> {
         let g3 = 3.0 * self.shear;
         let residual = |dg: f64| {
-            let e = eps_p + dg;
-            (
-                q_tr - g3 * dg - self.material.flow_stress(e),
-                -g3 - self.material.hardening_modulus(e),
-            )
+            let (sigma, h) = self.material.flow_stress_and_modulus(eps_p + dg);
+            (q_tr - g3 * dg - sigma, -g3 - h)
         };
         let hi = q_tr / g3;
-        solve_bracketed(residual, 0.0, hi, 1e-15 * hi, 1e-13 * q_tr)
+        let start = (q_tr - sigma_y) / g3;
+        solve_bracketed_from(residual, 0.0, hi, false, start, 1e-15 * hi, 1e-13 * q_tr)
             .map_err(|e| ReturnError::Return(format!("{e} (q_trial = {q_tr}, eps_p = {eps_p})")))
     }
 
@@ -293,8 +297,7 @@ impl J2Hencky {
 /// Step 1: eigen-decomposition of `be_tr = F Cp⁻¹ Fᵀ` and the trial log strains.
 fn trial_state(f: &Matrix3<f64>, cp_inv: &Matrix3<f64>) -> Result<Trial, ReturnError> {
     let be_tr = symmetric(&(f * cp_inv * f.transpose()));
-    let eig = SymmetricEigen::new(be_tr);
-    let lambda = eig.eigenvalues;
+    let (lambda, axes) = symmetric_eigen(&be_tr);
     if lambda.iter().any(|&l| !(l > 0.0 && l.is_finite())) {
         return Err(ReturnError::Return(format!(
             "trial elastic left Cauchy-Green tensor has eigenvalues {:?}",
@@ -304,7 +307,7 @@ fn trial_state(f: &Matrix3<f64>, cp_inv: &Matrix3<f64>) -> Result<Trial, ReturnE
     Ok(Trial {
         eps: lambda.map(|l| 0.5 * l.ln()),
         lambda,
-        axes: eig.eigenvectors,
+        axes,
     })
 }
 

@@ -142,7 +142,8 @@ pub fn run(
             .iter()
             .map(|p| p.max_penetration_over_r)
             .fold(0.0, f64::max),
-        penalty_n_per_mm3: problem.penalty,
+        penalty_n_per_mm3: problem.penalty.stiffness,
+        penalty_smoothing_mm: problem.penalty.smoothing,
         wall_time_s: outcome.timings.total,
         assembly_s: outcome.timings.assembly,
         factorization_s: outcome.timings.factorization,

@@ -10,6 +10,7 @@
 //! contact_surface = "surface"       # TRI6 group the planes can touch
 //! force_plane = "z"                 # the plane whose contact is the curve's F
 //! penalty = 100.0                   # contact penalty ε = penalty × E / R (N/mm³)
+//! smoothing = 1e-4                  # quadratic onset s₀ = smoothing × R (contact docs)
 //!
 //! [[symmetry]]                      # normal displacement of the group's nodes = 0
 //! group = "sym_x"
@@ -50,7 +51,7 @@
 //! removed by [`crate::free_sphere`].
 
 use crate::assembly::{Problem, ProblemError, ProblemSpec};
-use crate::contact::RigidPlane;
+use crate::contact::{Penalty, RigidPlane};
 use crate::free_sphere::Pins;
 use crate::newton::SolverSettings;
 use crate::return_map::J2Hencky;
@@ -141,6 +142,8 @@ struct ModelFile {
     force_plane: String,
     #[serde(default = "default_penalty")]
     penalty: f64,
+    #[serde(default = "default_smoothing")]
+    smoothing: f64,
     #[serde(default)]
     symmetry: Vec<SymmetrySpec>,
     #[serde(default)]
@@ -154,6 +157,15 @@ struct ModelFile {
 
 fn default_penalty() -> f64 {
     100.0
+}
+
+/// `s₀ = 1e-4 R`, below the penetration the default penalty leaves under a
+/// loaded contact (1.6–3.7e-4 R): the onset only spans the contact rim. On
+/// lead's SC cells it saves 15–35 % of the factorisations and moves
+/// F/(K2R²) by −5 % at h/R = 0.004, −0.6 % at 0.01 and < 0.2 % from 0.05 on
+/// (the plane acts `s₀/2` further in).
+fn default_smoothing() -> f64 {
+    1e-4
 }
 
 /// A plane-set file named by `planes_file`: distances in mm for `radius`
@@ -245,6 +257,8 @@ pub struct UnitCell {
     /// Index into `planes` of the plane giving F.
     pub force_plane: usize,
     pub penalty: f64,
+    /// Smoothing width of the penalty over `R` ([`crate::contact::Penalty`]).
+    pub smoothing: f64,
     pub symmetry: Vec<(String, usize)>,
     pub planes: Vec<PlaneSpec>,
     /// Unit outward normals of `planes`.
@@ -274,6 +288,7 @@ impl UnitCell {
             .map_err(|e| v.err("cell", &file.cell, e))?;
         let radius = v.positive("radius", file.radius)?;
         let penalty = v.positive("penalty", file.penalty)?;
+        let smoothing = v.non_negative("smoothing", file.smoothing)?;
         let mut file = file;
         if let Some(pf) = &file.planes_file {
             if !file.planes.is_empty() {
@@ -356,6 +371,7 @@ impl UnitCell {
             contact_surface: file.contact_surface,
             force_plane,
             penalty,
+            smoothing,
             symmetry,
             planes: file.planes,
             normals,
@@ -443,7 +459,10 @@ impl UnitCell {
             connectivity: self.mesh.tets.clone(),
             faces,
             planes,
-            penalty: self.penalty * self.material.elastic.young / self.radius,
+            penalty: Penalty {
+                stiffness: self.penalty * self.material.elastic.young / self.radius,
+                smoothing: self.smoothing * self.radius,
+            },
             model: J2Hencky::new(&self.material),
             constrained,
         })
@@ -508,6 +527,14 @@ impl Validator<'_> {
             Ok(v)
         } else {
             Err(self.err(field, v, "must be a finite number > 0"))
+        }
+    }
+
+    fn non_negative(&self, field: &str, v: f64) -> Result<f64, ModelError> {
+        if v >= 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(field, v, "must be a finite number >= 0"))
         }
     }
 

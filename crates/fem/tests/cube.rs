@@ -3,7 +3,7 @@
 //! the uniaxial hardening curve.
 
 use densify_fem::assembly::{Problem, ProblemSpec};
-use densify_fem::contact::RigidPlane;
+use densify_fem::contact::{Penalty, RigidPlane};
 use densify_fem::newton::{solve_path, SolverSettings, Stop};
 use densify_fem::return_map::J2Hencky;
 use densify_law::power_fit::uniaxial_stress;
@@ -34,7 +34,7 @@ fn cube_problem(material: &Material) -> Problem {
             normal: Vector3::new(0.0, 0.0, 1.0),
             offset: 1.0,
         }],
-        penalty: 1e6,
+        penalty: Penalty::plain(1e6),
         model: J2Hencky::new(material),
         constrained,
     })

@@ -64,8 +64,10 @@ fn elastic_sphere_on_a_rigid_plane_follows_hertz() {
     std::fs::write(&material, ELASTIC).unwrap();
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fem_models/sc_simple.toml");
     let mut cell = UnitCell::read(&model, Some(&material), Some(&mesh)).unwrap();
-    // ε = 1e4 E/R: the pole penetration is ~1e-3 of δ (and subtracted).
+    // ε = 1e4 E/R: the pole penetration is ~1e-3 of δ (and subtracted). The
+    // plain penalty: the default onset s₀ = 1e-4 R is a fifth of the smallest δ.
     cell.penalty = 1e4;
+    cell.smoothing = 0.0;
     let mut problem = cell.problem().unwrap();
     let (e, nu, r) = (10_000.0, 0.435, cell.radius);
     let e_star = e / (1.0 - nu * nu);

@@ -205,47 +205,48 @@ impl Material {
 
     /// Flow stress σ(εp), MPa, for εp ≥ 0.
     pub fn flow_stress(&self, eps_p: f64) -> f64 {
-        match &self.hardening {
-            Hardening::Ludwik { sigma_y, k, n } => sigma_y + k * ludwik_power(eps_p, *n),
-            Hardening::Power { k, n } => {
-                let eps = power_total_strain(*k, *n, self.elastic.young, eps_p);
-                k * eps.powf(*n)
-            }
-            Hardening::Tabular { points } => table_lookup(points, eps_p).0,
-        }
+        self.flow_stress_and_modulus(eps_p).0
     }
 
     /// Hardening modulus dσ/dεp. `+∞` at εp = 0 for Ludwik with n < 1; finite
     /// everywhere for the total-strain power law, where
     /// dσ/dεp = (nσ/ε) / (1 − nσ/(Eε)) (= nE/(1−n) at εp = 0).
     pub fn hardening_modulus(&self, eps_p: f64) -> f64 {
+        self.flow_stress_and_modulus(eps_p).1
+    }
+
+    /// `(σ(εp), dσ/dεp)` together: one power (and for the total-strain power
+    /// law one strain solve) serves both, which is what a return mapping
+    /// needs at every iteration.
+    pub fn flow_stress_and_modulus(&self, eps_p: f64) -> (f64, f64) {
         match &self.hardening {
-            Hardening::Ludwik { k, n, .. } => {
+            Hardening::Ludwik { sigma_y, k, n } => {
                 if *n == 0.0 {
-                    0.0
-                } else if eps_p <= 0.0 && *n < 1.0 {
-                    f64::INFINITY
-                } else {
-                    k * n * eps_p.powf(n - 1.0)
+                    // 0^0 = 1: Ludwik with n = 0 is flat at σY + K.
+                    return (sigma_y + k, 0.0);
                 }
+                let e = eps_p.max(0.0);
+                let power = e.powf(*n);
+                let modulus = if e == 0.0 {
+                    if *n < 1.0 {
+                        f64::INFINITY
+                    } else {
+                        *k
+                    }
+                } else {
+                    k * n * power / e
+                };
+                (sigma_y + k * power, modulus)
             }
             Hardening::Power { k, n } => {
-                let e = self.elastic.young;
-                let eps = power_total_strain(*k, *n, e, eps_p);
-                let ds_de = n * k * eps.powf(n - 1.0);
-                ds_de / (1.0 - ds_de / e)
+                let young = self.elastic.young;
+                let eps = power_total_strain(*k, *n, young, eps_p);
+                let sigma = k * eps.powf(*n);
+                let ds_de = n * sigma / eps;
+                (sigma, ds_de / (1.0 - ds_de / young))
             }
-            Hardening::Tabular { points } => table_lookup(points, eps_p).1,
+            Hardening::Tabular { points } => table_lookup(points, eps_p),
         }
-    }
-}
-
-/// εp^n with the convention 0^0 = 1 (Ludwik with n = 0 is flat at σY + K).
-fn ludwik_power(eps_p: f64, n: f64) -> f64 {
-    if n == 0.0 {
-        1.0
-    } else {
-        eps_p.max(0.0).powf(n)
     }
 }
 

@@ -24,8 +24,8 @@ pub enum RootError {
 /// 200 iterations (bisection alone halves a bracket of 1 to 1e-60).
 pub fn solve_bracketed(
     mut f: impl FnMut(f64) -> (f64, f64),
-    mut lo: f64,
-    mut hi: f64,
+    lo: f64,
+    hi: f64,
     x_tol: f64,
     f_tol: f64,
 ) -> Result<f64, RootError> {
@@ -42,8 +42,24 @@ pub fn solve_bracketed(
     if f_lo.signum() == f_hi.signum() {
         return Err(RootError::NotBracketed { lo, hi, f_lo, f_hi });
     }
-    let rising = f_hi > 0.0;
-    let mut x = if f_lo.abs() < f_hi.abs() { lo } else { hi };
+    let x0 = if f_lo.abs() < f_hi.abs() { lo } else { hi };
+    solve_bracketed_from(f, lo, hi, f_hi > 0.0, x0, x_tol, f_tol)
+}
+
+/// [`solve_bracketed`] from the start `x0 ∈ [lo, hi]`, for a caller who
+/// knows the signs at the ends without evaluating them: `f(lo) < 0 < f(hi)`
+/// when `rising`, `f(lo) > 0 > f(hi)` otherwise. A start from a
+/// linearisation leaves a few Newton steps (the return mapping's case).
+pub fn solve_bracketed_from(
+    mut f: impl FnMut(f64) -> (f64, f64),
+    mut lo: f64,
+    mut hi: f64,
+    rising: bool,
+    x0: f64,
+    x_tol: f64,
+    f_tol: f64,
+) -> Result<f64, RootError> {
+    let mut x = x0.clamp(lo, hi);
     let mut fx = f(x);
     for _ in 0..200 {
         let (v, dv) = fx;
@@ -82,6 +98,30 @@ mod tests {
         let f = |x: f64| (x.powf(0.35) - 0.5, 0.35 * x.powf(-0.65));
         let x = solve_bracketed(f, 0.0, 1.0, 1e-15, 1e-15).unwrap();
         assert!((x - 0.5f64.powf(1.0 / 0.35)).abs() < 1e-13);
+    }
+
+    #[test]
+    fn a_start_from_a_linearisation_needs_only_newton_steps() {
+        // The J2 return's shape: f(x) = q − 3G x − σ(x), concave, falling.
+        let (q, g3) = (300.0, 10_500.0);
+        let sigma = |x: f64| 5.0 + 15.5 * x.powf(0.35);
+        let mut calls = 0;
+        let f = |x: f64| {
+            calls += 1;
+            (q - g3 * x - sigma(x), -g3 - 15.5 * 0.35 * x.powf(-0.65))
+        };
+        let x0 = (q - sigma(0.0)) / g3;
+        let x = solve_bracketed_from(f, 0.0, q / g3, false, x0, 1e-18, 1e-12 * q).unwrap();
+        let reference = solve_bracketed(
+            |x: f64| (q - g3 * x - sigma(x), -g3 - 15.5 * 0.35 * x.powf(-0.65)),
+            0.0,
+            q / g3,
+            1e-18,
+            1e-12 * q,
+        )
+        .unwrap();
+        assert!((x - reference).abs() < 1e-15, "{x} vs {reference}");
+        assert!(calls <= 5, "{calls} evaluations");
     }
 
     #[test]
