@@ -28,7 +28,8 @@
 //! ```
 //!
 //! `K_c` the contact tangent and `T` the rigid translation of every node
-//! (`K_int T = 0`). One Cholesky of `K` solves `K [a W] = [−R_u  G]`; then
+//! (`K_int T = 0`). One factorisation of `K` ([`LinearSolver`]) solves
+//! `K [a W] = [−R_u  G]`; then
 //! `(H − Gᵀ W) Δc = −R_c − Gᵀ a` (3×3, pseudo-inverse for the directions
 //! no contact holds yet) and `Δu = a − W Δc`. Stepping, line search,
 //! convergence and cut-backs are those of [`crate::newton`], with `R_c`
@@ -36,12 +37,8 @@
 
 use crate::assembly::{norm, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
-use crate::newton::{PathOutcome, SolverSettings, State, StepRecord, Stop, Timings};
+use crate::newton::{LinearSolver, PathOutcome, SolverSettings, State, StepRecord, Stop, Timings};
 use crate::return_map::PlasticState;
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, Lu, SymbolicLlt, SymbolicLu};
-use faer::sparse::SparseColMatRef;
-use faer::{MatMut, Side};
 use nalgebra::{Matrix3, Vector3};
 use std::time::Instant;
 
@@ -151,43 +148,6 @@ fn net_force(e: &Evaluation, p: &Problem) -> Vector3<f64> {
         .sum()
 }
 
-/// Cholesky of the tangent with the symbolic analysis reused, LU fallback.
-struct Factor {
-    llt: SymbolicLlt<usize>,
-    lu: Option<SymbolicLu<usize>>,
-}
-
-impl Factor {
-    /// Solve `K X = B` in place for the columns of `b` (column-major,
-    /// `cols` columns); returns whether LU was needed.
-    fn solve(
-        &mut self,
-        p: &Problem,
-        values: &[f64],
-        b: &mut [f64],
-        cols: usize,
-    ) -> Result<bool, String> {
-        let n = p.dofs.free();
-        let k = SparseColMatRef::new(p.pattern(), values);
-        if let Ok(llt) = Llt::try_new_with_symbolic(self.llt.clone(), k, Side::Lower) {
-            llt.solve_in_place(MatMut::from_column_major_slice_mut(b, n, cols));
-            return Ok(false);
-        }
-        // The pattern stores the lower triangle only: LU takes both.
-        let full = p.full_matrix(values)?;
-        if self.lu.is_none() {
-            self.lu = Some(
-                SymbolicLu::try_new(full.symbolic())
-                    .map_err(|e| format!("symbolic LU failed: {e:?}"))?,
-            );
-        }
-        let lu = Lu::try_new_with_symbolic(self.lu.clone().expect("set above"), full.as_ref())
-            .map_err(|e| format!("tangent is singular (Cholesky and LU failed: {e:?})"))?;
-        lu.solve_in_place(MatMut::from_column_major_slice_mut(b, n, cols));
-        Ok(true)
-    }
-}
-
 /// Pseudo-inverse solve of a symmetric 3×3 system (eigenvalues below
 /// 1e-10 of the largest are dropped).
 fn solve3(s: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
@@ -210,7 +170,7 @@ fn solve3(s: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
 
 struct Newton<'a> {
     settings: &'a SolverSettings,
-    factor: Factor,
+    solver: LinearSolver,
     force_floor: f64,
     timings: Timings,
     iterations: usize,
@@ -302,14 +262,16 @@ impl Newton<'_> {
                 rhs.extend_from_slice(col);
             }
             let t0 = Instant::now();
-            let used_lu = self.factor.solve(
-                p,
-                eval.matrix.as_deref().expect("tangent requested"),
-                &mut rhs,
-                4,
-            );
+            let used_lu = self
+                .solver
+                .factorize(p, eval.matrix.as_deref().expect("tangent requested"));
             self.timings.factorization += t0.elapsed().as_secs_f64();
             lu_fallbacks += usize::from(used_lu?);
+            self.timings.factorizations += 1;
+            let t0 = Instant::now();
+            let solved = self.solver.solve_columns(&mut rhs, 4);
+            self.timings.solve += t0.elapsed().as_secs_f64();
+            solved?;
             let (a, w) = rhs.split_at(n);
             let mut schur = cp.h;
             let mut r3 = -rc;
@@ -384,15 +346,12 @@ pub fn solve_path(
         u: vec![0.0; 3 * problem.nodes.len()],
         states: vec![[PlasticState::default(); 4]; problem.elements.len()],
     };
-    let llt = match SymbolicLlt::try_new(problem.pattern(), Side::Lower) {
+    let solver = match LinearSolver::new(problem) {
         Ok(s) => s,
-        Err(e) => {
+        Err(reason) => {
             return PathOutcome {
                 steps: Vec::new(),
-                stop: Stop::Failed {
-                    t: 0.0,
-                    reason: format!("symbolic Cholesky failed: {e:?}"),
-                },
+                stop: Stop::Failed { t: 0.0, reason },
                 state,
                 total_iterations: 0,
                 timings: Timings::default(),
@@ -401,7 +360,7 @@ pub fn solve_path(
     };
     let mut newton = Newton {
         settings,
-        factor: Factor { llt, lu: None },
+        solver,
         force_floor: 1e-10 * problem.model.material.elastic.young * size2,
         timings: Timings::default(),
         iterations: 0,

@@ -55,7 +55,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{ColMut, Conj, Par, Side};
+use faer::{Conj, MatMut, Par, Side};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -220,6 +220,8 @@ pub struct LinearSolver {
     l_values: Vec<f64>,
     mem: MemBuffer,
     mem_par: Par,
+    /// Right-hand sides the scratch holds room for.
+    mem_cols: usize,
     factor: Factor,
 }
 
@@ -248,6 +250,7 @@ impl LinearSolver {
             l_values,
             mem: MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
             mem_par: Par::Seq,
+            mem_cols: 0,
             factor: Factor::None,
         })
     }
@@ -267,16 +270,19 @@ impl LinearSolver {
         self.factor = Factor::None;
     }
 
-    /// Scratch for `par`, reallocated when the parallelism changes.
-    fn scratch(&mut self, par: Par) -> Result<(), String> {
-        if self.mem_par != par || self.mem.is_empty() {
+    /// Scratch for `par` and `cols` right-hand sides, reallocated when the
+    /// parallelism changes or more columns are asked for.
+    fn scratch(&mut self, par: Par, cols: usize) -> Result<(), String> {
+        if self.mem_par != par || self.mem_cols < cols || self.mem.is_empty() {
+            let cols = cols.max(self.mem_cols).max(1);
             let req = self
                 .symbolic
                 .factorize_numeric_ldlt_scratch::<f64>(par, Default::default())
-                .or(self.symbolic.solve_in_place_scratch::<f64>(1, par));
+                .or(self.symbolic.solve_in_place_scratch::<f64>(cols, par));
             self.mem =
                 MemBuffer::try_new(req).map_err(|e| format!("factorisation workspace: {e:?}"))?;
             self.mem_par = par;
+            self.mem_cols = cols;
         }
         Ok(())
     }
@@ -285,7 +291,7 @@ impl LinearSolver {
     /// returns whether LU was needed.
     pub fn factorize(&mut self, problem: &Problem, values: &[f64]) -> Result<bool, String> {
         let par = faer::get_global_parallelism();
-        self.scratch(par)?;
+        self.scratch(par, 1)?;
         self.factor = Factor::None;
         let k = SparseColMatRef::new(problem.pattern(), values);
         let ldlt = self.symbolic.factorize_numeric_ldlt::<f64>(
@@ -312,20 +318,27 @@ impl LinearSolver {
 
     /// Solve `K x = b` in place with the held factorisation.
     pub fn solve(&mut self, b: &mut [f64]) -> Result<(), String> {
+        self.solve_columns(b, 1)
+    }
+
+    /// Solve `K X = B` in place for the `cols` columns of `b` (column-major).
+    pub fn solve_columns(&mut self, b: &mut [f64], cols: usize) -> Result<(), String> {
+        let rhs = MatMut::from_column_major_slice_mut(b, b.len() / cols.max(1), cols);
         match &self.factor {
             Factor::None => Err("no factorisation to solve with".into()),
             Factor::Ldlt => {
                 let par = self.mem_par;
+                self.scratch(par, cols)?;
                 LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
                     Conj::No,
-                    ColMut::from_slice_mut(b).as_mat_mut(),
+                    rhs,
                     par,
                     MemStack::new(&mut self.mem),
                 );
                 Ok(())
             }
             Factor::Lu(lu) => {
-                lu.solve_in_place(ColMut::from_slice_mut(b));
+                lu.solve_in_place(rhs);
                 Ok(())
             }
         }
