@@ -5,7 +5,9 @@
 //! `R = 5 mm` mesh scaled by `R / 5` is a mesh of the same density for radius
 //! `R` (gmsh itself, run at another `R`, may differ by a few elements through
 //! its absolute tolerances): [`load`] uses the committed files for any radius
-//! and needs gmsh only for the coarse level or explicit element sizes.
+//! and needs gmsh only for levels that are not committed (see
+//! [`committed_levels`]: the whole sphere's coarse level) or explicit element
+//! sizes.
 
 use crate::gmsh::{GenerateOptions, Gmsh, GmshError, GmshRun};
 use crate::{read_msh, Mesh, MshError};
@@ -163,13 +165,21 @@ pub fn fem_models_dir() -> PathBuf {
     }
 }
 
-/// The levels whose meshes are committed under `fem_models/meshes/`.
-pub const COMMITTED_LEVELS: [Level; 2] = [Level::Default, Level::Fine];
+/// The levels of `model` whose meshes are committed under
+/// `fem_models/meshes/`: all three for the eighth sphere (a mesh-convergence
+/// study needs no gmsh), default and fine for the whole sphere (its coarse
+/// level is generated on demand).
+pub fn committed_levels(model: Model) -> &'static [Level] {
+    match model {
+        Model::EighthSphere => &[Level::Coarse, Level::Default, Level::Fine],
+        Model::Sphere => &[Level::Default, Level::Fine],
+    }
+}
 
 /// Path of the committed mesh of `model` at `level` (binary MSH 4.1, R = 5),
-/// `None` for levels that are not committed.
+/// `None` for levels that are not committed (see [`committed_levels`]).
 pub fn committed_mesh(model: Model, level: Level) -> Option<PathBuf> {
-    COMMITTED_LEVELS.contains(&level).then(|| {
+    committed_levels(model).contains(&level).then(|| {
         fem_models_dir()
             .join("meshes")
             .join(format!("{}_{}.msh", model.name(), level.name()))
@@ -325,13 +335,14 @@ pub fn describe(
     })
 }
 
-/// Generate every committed mesh (binary MSH 4.1, R = 5) into `dir` and
-/// describe them; writes `dir/manifest.json`.
+/// Generate every committed mesh (the [`committed_levels`] of every model,
+/// binary MSH 4.1, R = 5) into `dir` and describe them; writes
+/// `dir/manifest.json`.
 pub fn regenerate(gmsh: &Gmsh, dir: &Path) -> Result<Manifest, ModelError> {
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let mut meshes = Vec::new();
     for model in Model::ALL {
-        for level in COMMITTED_LEVELS {
+        for &level in committed_levels(model) {
             let out = dir.join(format!("{}_{}.msh", model.name(), level.name()));
             let run = generate(
                 gmsh,
@@ -376,10 +387,17 @@ mod tests {
     }
 
     #[test]
-    fn only_default_and_fine_are_committed() {
+    fn every_eighth_sphere_level_but_not_the_sphere_coarse_is_committed() {
         assert!(committed_mesh(Model::Sphere, Level::Coarse).is_none());
         let p = committed_mesh(Model::EighthSphere, Level::Default).unwrap();
         assert!(p.ends_with("meshes/eighth_sphere_default.msh"));
+        let p = committed_mesh(Model::EighthSphere, Level::Coarse).unwrap();
+        assert!(p.ends_with("meshes/eighth_sphere_coarse.msh"));
+        assert_eq!(committed_levels(Model::EighthSphere), Level::ALL);
+        assert_eq!(
+            committed_levels(Model::Sphere),
+            [Level::Default, Level::Fine]
+        );
     }
 
     #[test]

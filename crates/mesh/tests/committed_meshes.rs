@@ -2,7 +2,9 @@
 //! volume/area against the exact sphere, and the TET10 edge-node placement.
 
 use densify_mesh::element::TET10_EDGES;
-use densify_mesh::models::{committed_mesh, read_manifest, COMMITTED_LEVELS, COMMITTED_RADIUS};
+use densify_mesh::models::{
+    self, committed_levels, committed_mesh, read_manifest, MeshParams, COMMITTED_RADIUS,
+};
 use densify_mesh::{quality, read_msh, Level, Mesh, Model};
 
 fn committed(model: Model, level: Level) -> Mesh {
@@ -21,7 +23,7 @@ fn volume_bound(level: Level) -> f64 {
 #[test]
 fn committed_meshes_have_their_groups_and_pass_the_quality_check() {
     for model in Model::ALL {
-        for level in COMMITTED_LEVELS {
+        for &level in committed_levels(model) {
             let m = committed(model, level);
             let names: Vec<&str> = m.groups.keys().map(String::as_str).collect();
             let mut want = model.groups().to_vec();
@@ -55,8 +57,19 @@ fn committed_meshes_have_their_groups_and_pass_the_quality_check() {
 #[test]
 fn committed_meshes_match_the_manifest() {
     let manifest = read_manifest().unwrap();
-    assert_eq!(manifest.meshes.len(), 4);
+    // Exactly one entry per committed mesh, in `regenerate`'s order.
+    let want: Vec<(Model, Level)> = Model::ALL
+        .into_iter()
+        .flat_map(|m| committed_levels(m).iter().map(move |&l| (m, l)))
+        .collect();
+    let have: Vec<(Model, Level)> = manifest.meshes.iter().map(|e| (e.model, e.level)).collect();
+    assert_eq!(have, want);
     for entry in &manifest.meshes {
+        assert_eq!(
+            entry.file,
+            format!("{}_{}.msh", entry.model.name(), entry.level.name())
+        );
+        assert_eq!(entry.radius, COMMITTED_RADIUS, "{}", entry.file);
         let m = committed(entry.model, entry.level);
         assert_eq!(
             (m.nodes.len(), m.tets.len()),
@@ -114,4 +127,15 @@ fn eighth_sphere_planes_and_surface_are_where_they_should_be() {
             "node {n} at r = {r}: not curved onto the sphere"
         );
     }
+}
+
+#[test]
+fn load_uses_the_committed_coarse_eighth_sphere() {
+    // At R = 2 gmsh itself makes another mesh (378 TET10 with 4.15.2), so
+    // equal counts show the committed R = 5 file was scaled, without gmsh.
+    let c = committed(Model::EighthSphere, Level::Coarse);
+    let m = models::load(Model::EighthSphere, &MeshParams::new(2.0, Level::Coarse)).unwrap();
+    assert_eq!((m.nodes.len(), m.tets.len()), (c.nodes.len(), c.tets.len()));
+    let (_, hi) = m.bounding_box().unwrap();
+    assert!(hi.iter().all(|&h| (h - 2.0).abs() < 1e-9), "{hi:?}");
 }

@@ -118,7 +118,7 @@ fn regenerated_equals_committed(model: Model) {
         );
     }
     let d = tempfile::tempdir().unwrap();
-    for level in models::COMMITTED_LEVELS {
+    for &level in models::committed_levels(model) {
         let (_, fresh) = generate(
             &g,
             model,
