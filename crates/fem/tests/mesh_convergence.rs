@@ -1,0 +1,106 @@
+//! Mesh convergence of the three lead SC cells (release only, about four
+//! minutes): `F/(K2R²)` near `h/R = 0.3` on the committed coarse (414 TET10),
+//! default (1199) and fine (5792) eighth-sphere meshes, whose element sizes
+//! are 1.6, 1 and 0.55 times the default's. The three runs of a cell take the
+//! same fixed increments `Δ(h/R) = 0.01`, so they share one time
+//! discretisation and the differences are the mesh's.
+//!
+//! Measured (release, lead): `F/(K2R²)` at `h/R = 0.3`, coarse / default /
+//! fine, simple 0.9545 / 0.9489 / 0.9437, die 0.9846 / 0.9820 / 0.9742,
+//! hydrostatic 1.6343 / 1.6164 / 1.6175; means over `0.2 ≤ h/R ≤ 0.3`
+//! 0.8331 / 0.8328 / 0.8290, 0.8539 / 0.8517 / 0.8472, 1.1815 / 1.1758 /
+//! 1.1705. The differences do not shrink in every case (die: 0.0026 then
+//! 0.0078 at `h/R = 0.3`): with element sizes in ratios 1.6 and 1.8 and a
+//! first-order rate, the two differences would be nearly equal, and the
+//! force at one `h` carries a ripple of a few tenths of a percent as the
+//! contact rim crosses surface nodes. What is asserted is what holds: the
+//! default mesh within 1.5 % of the fine one, at `h/R = 0.3` and in the
+//! mean over `[0.2, 0.3]`, and the coarse within 3 %.
+
+use densify_fem::output::interpolate;
+use densify_fem::run::{run, RunOptions};
+use densify_fem::unit_cell::UnitCell;
+use densify_mesh::models::{committed_mesh, Level, Model};
+use std::path::Path;
+
+const X: f64 = 0.3;
+
+/// `F/(K2R²)` at `h/R = X` and its mean over `[X − 0.1, X]` for `model` on
+/// the committed mesh of `level`.
+fn forces(model: &str, level: Level, dir: &Path) -> (f64, f64) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fem_models")
+        .join(model);
+    let mesh = committed_mesh(Model::EighthSphere, level).expect("committed level");
+    let mut cell = UnitCell::read(&path, None, Some(&mesh)).unwrap();
+    cell.x_end = cell.x_end.min(X);
+    cell.solver.initial_step = 0.01;
+    cell.solver.max_step = 0.01;
+    let opts = RunOptions {
+        out_dir: dir.join(format!("{model}-{}", level.name())),
+        snapshot_every: 0,
+    };
+    let r = run(&cell, &opts, &mut |_| {}).unwrap();
+    assert!(
+        r.summary.completed,
+        "{model} {level:?}: {}",
+        r.summary.stop_reason
+    );
+    let at = |x: f64| interpolate(&r.points, x, |p| p.force_scaled).expect("reaches h/R = 0.3");
+    // Trapezoids on a 0.005 grid (the increments are 0.01).
+    let n = 20;
+    let mean = (0..n)
+        .map(|i| {
+            let (a, b) = (
+                X - 0.1 + 0.1 * i as f64 / n as f64,
+                X - 0.1 + 0.1 * (i + 1) as f64 / n as f64,
+            );
+            0.5 * (at(a) + at(b))
+        })
+        .sum::<f64>()
+        / n as f64;
+    (at(X), mean)
+}
+
+/// Run the three levels and check them (module docs).
+fn close_to_the_fine_mesh(model: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let r = Level::ALL.map(|level| forces(model, level, tmp.path()));
+    let (f, m) = (r.map(|x| x.0), r.map(|x| x.1));
+    let diffs = |v: [f64; 3]| ((v[1] - v[0]).abs(), (v[2] - v[1]).abs());
+    let ((f1, f2), (m1, m2)) = (diffs(f), diffs(m));
+    println!(
+        "{model}: F/(K2R^2) at h/R = {X}: coarse {:.4}, default {:.4}, fine {:.4} (|differences| {f1:.4}, {f2:.4}); \
+         mean over [0.2, 0.3]: {:.4}, {:.4}, {:.4} ({m1:.4}, {m2:.4})",
+        f[0], f[1], f[2], m[0], m[1], m[2]
+    );
+    assert!(
+        f2 < 0.015 * f[2],
+        "{model}: default vs fine at h/R = {X}: {f:?}"
+    );
+    assert!(m2 < 0.015 * m[2], "{model}: default vs fine, mean: {m:?}");
+    for v in [f, m] {
+        assert!(
+            (v[0] - v[2]).abs() < 0.03 * v[2],
+            "{model}: coarse vs fine: {v:?}"
+        );
+    }
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+fn simple_compression_default_mesh_is_within_1_5_percent_of_fine() {
+    close_to_the_fine_mesh("sc_simple.toml");
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+fn die_compaction_default_mesh_is_within_1_5_percent_of_fine() {
+    close_to_the_fine_mesh("sc_die.toml");
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+fn hydrostatic_compaction_default_mesh_is_within_1_5_percent_of_fine() {
+    close_to_the_fine_mesh("sc_hydro.toml");
+}
