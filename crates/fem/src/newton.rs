@@ -21,11 +21,12 @@
 //!    ordering since [`Problem`] numbers the equations in a fill-reducing
 //!    order; no pivoting, so it costs what Cholesky costs and also takes the
 //!    indefinite tangents that high pressures give through the geometric
-//!    stiffness; LU if a pivot is zero). The factorisation is reused (modified Newton) for the
-//!    next correction when the last correction reduced `‖R‖` by at least the
-//!    factor `reuse_ratio` (the tangent is then accurate: its change is of
-//!    the order of the correction), and for the first correction of an
-//!    increment when `reuse_first`; otherwise `K` is refactorised at `u`.
+//!    stiffness; LU if a pivot is zero). The factorisation is reused
+//!    (modified Newton) for the next correction when the last correction
+//!    reduced `‖R‖` by at least the factor `reuse_ratio` (the tangent is then
+//!    accurate: its change is of the order of the correction), and for the
+//!    first correction of an increment when `reuse_first`; otherwise `K` is
+//!    refactorised at `u`.
 //!    With `quasi_newton = m > 0` the corrections are L-BFGS instead
 //!    (Matthies & Strang 1979; Nocedal & Wright 2006, Alg. 7.4): the
 //!    two-loop recursion over the last `m` secant pairs `(Δu, ΔR)` with
@@ -103,6 +104,9 @@ pub struct SolverSettings {
     /// Degree of the predictor's extrapolation from the last converged
     /// states (0: the last state, 1: linear, 2: quadratic).
     pub predictor_order: usize,
+    /// Largest incremental strain of one sub-step of the plastic update
+    /// ([`crate::return_map`], "Sub-steps"); 0: one step per increment.
+    pub substep_strain: f64,
 }
 
 impl Default for SolverSettings {
@@ -125,6 +129,7 @@ impl Default for SolverSettings {
             refactor_each_increment: false,
             refactor_ratio: 0.9,
             refactor_every: 20,
+            substep_strain: 0.0,
         }
     }
 }

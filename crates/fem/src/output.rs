@@ -89,8 +89,16 @@ pub struct RunSummary {
     /// Width of the penalty's quadratic onset, mm.
     pub penalty_smoothing_mm: f64,
     pub wall_time_s: f64,
+    /// Residual (and tangent) evaluations, elements and contact, s.
     pub assembly_s: f64,
+    /// Numeric factorisations of the tangent, s.
     pub factorization_s: f64,
+    /// Triangular solves, s.
+    pub solve_s: f64,
+    /// Residual evaluations (with or without the tangent), all attempts.
+    pub evaluations: usize,
+    /// Tangent factorisations, all attempts.
+    pub factorizations: usize,
 }
 
 /// Errors writing outputs.

@@ -55,6 +55,28 @@
 //! `Cp⁻¹ₙ` (the radial return minimises a convex function of `εe_tr`), so
 //! `A` has the major symmetry `A_iJkL = A_kLiJ` (tested), and the global
 //! tangent is symmetric.
+//!
+//! # Sub-steps (optional, `substep_strain > 0`)
+//! The return is backward Euler: exact along a proportional path, first order
+//! when the strain path turns within the increment, with an error set by the
+//! increment against the elastic strain `σy/3G` (5e-4 to 2e-3 for lead). A
+//! plastic update may therefore be split into `m = ⌈|F F̄⁻¹ − 1| / s_max⌉`
+//! sub-steps along `F_k = F̄ + (k/m)(F − F̄)` (`F̄` the converged `F`, kept in
+//! the state). Its material tangent stays exact: forward sensitivities
+//! `(dCp⁻¹, dεp)` of the state to the final `F` are carried through the
+//! sub-steps, each linearised with `dF_k = (k/m) dF` and the state's own
+//! perturbation: `dbe_tr` gains `F dCp⁻¹ Fᵀ`, `dτ` gains
+//! `√6 G H/(3G+H) N dεpₙ` (through `Δγ(εpₙ)`), and the new state follows from
+//! `dεe = dev(dτ)/2G + tr(dτ)/9K 1`, `dbe = Γ ∘ dεe` with
+//! `Γᵢⱼ = (e^{2εᵢ} − e^{2εⱼ})/(εᵢ − εⱼ)`, `dCp⁻¹ = d(F⁻¹ be F⁻ᵀ)` and
+//! `dΔγ = (√6 G N:dεe_tr − H dεpₙ)/(3G + H)` (tested against central
+//! differences). The sub-stepped `A` lacks the major symmetry (the map is
+//! no longer a gradient) while the element matrix is assembled symmetric
+//! ([`crate::tet10`] mirrors its upper blocks), so Newton is then only
+//! nearly quadratic. On lead's simple compression, sub-steps of 0.002
+//! bring `F/(K2R²)` at `h/R = 0.1` from 0.4244 to 0.4316 (increments of
+//! 0.002–0.025; 0.4341 with increments of 0.0025) at three times the cost,
+//! which is why it is off by default.
 
 use crate::sym_eigen::symmetric_eigen;
 use densify_law::roots::solve_bracketed_from;
@@ -71,6 +93,9 @@ pub struct PlasticState {
     pub cp_inv: Matrix3<f64>,
     /// Equivalent plastic strain εp.
     pub eps_p: f64,
+    /// The deformation gradient of this state (the start of the next
+    /// increment's sub-steps).
+    pub f: Matrix3<f64>,
 }
 
 impl Default for PlasticState {
@@ -78,6 +103,7 @@ impl Default for PlasticState {
         Self {
             cp_inv: Matrix3::identity(),
             eps_p: 0.0,
+            f: Matrix3::identity(),
         }
     }
 }
@@ -115,7 +141,13 @@ pub struct J2Hencky {
     pub bulk: f64,
     /// The hardening curve σy(εp) comes from here.
     pub material: Material,
+    /// Largest incremental strain `|F F̄⁻¹ − 1|` of one sub-step of a plastic
+    /// update (0: one step, no sub-stepping).
+    pub substep_strain: f64,
 }
+
+/// Sub-steps allowed per update: beyond, an increment is cut back instead.
+const MAX_SUBSTEPS: usize = 64;
 
 /// Trial state in the eigenbasis of `be_tr` (steps 1–2).
 struct Trial {
@@ -134,6 +166,28 @@ struct Principal {
     c: f64,
     /// Unit deviatoric trial direction N (principal components).
     dir: Vector3<f64>,
+    /// `1/(3G + H)` (0 when elastic or `H = ∞`).
+    inv_3g_h: f64,
+}
+
+/// Forward sensitivities to the update's final `F`, column `3k + L` for the
+/// unit direction `dF = e_k ⊗ e_L`: of `Cp⁻¹` and `εp` after the sub-steps
+/// done so far, and the tangent `∂P/∂F` of the last one linearised.
+#[derive(Default)]
+struct Sensitivity {
+    d_cp_inv: [Matrix3<f64>; 9],
+    d_eps_p: [f64; 9],
+    tangent: Tangent,
+}
+
+/// One single-step update (steps 1–5) with what its linearisation needs.
+struct Step {
+    f_inv_t: Matrix3<f64>,
+    trial: Trial,
+    pr: Principal,
+    tau: Matrix3<f64>,
+    p1: Matrix3<f64>,
+    state: PlasticState,
 }
 
 impl J2Hencky {
@@ -143,7 +197,15 @@ impl J2Hencky {
             shear: material.elastic.shear_modulus(),
             bulk: material.elastic.bulk_modulus(),
             material: material.clone(),
+            substep_strain: 0.0,
         }
+    }
+
+    /// The model with plastic updates split into sub-steps of incremental
+    /// strain at most `strain` (module docs, "Sub-steps").
+    pub fn with_substeps(mut self, strain: f64) -> Self {
+        self.substep_strain = strain;
+        self
     }
 
     /// Steps 1–5 of the module docs and the consistent tangent.
@@ -158,6 +220,63 @@ impl J2Hencky {
         old: &PlasticState,
         with_tangent: bool,
     ) -> Result<Update, ReturnError> {
+        let single = self.step(f, old)?;
+        let m = if single.pr.delta_gamma > 0.0 {
+            self.substeps(f, &old.f)?
+        } else {
+            1
+        };
+        if m == 1 {
+            let tangent = if with_tangent {
+                let mut sens = Sensitivity::default();
+                self.linearize(&single, old, f, 1.0, &mut sens);
+                sens.tangent
+            } else {
+                Tangent::zeros()
+            };
+            return Ok(finish(single, old, tangent));
+        }
+        // Sub-steps k = 1..m along F_k = F̄ + (k/m)(F − F̄), carrying the
+        // sensitivities of the state to F.
+        let mut state = *old;
+        let mut sens = Sensitivity::default();
+        for k in 1..=m {
+            let s = k as f64 / m as f64;
+            let fk = if k == m { *f } else { old.f + (f - old.f) * s };
+            let step = self.step(&fk, &state)?;
+            if with_tangent {
+                self.linearize(&step, &state, &fk, s, &mut sens);
+            }
+            if k == m {
+                return Ok(finish(step, old, sens.tangent));
+            }
+            state = step.state;
+        }
+        unreachable!("the loop returns at k = m")
+    }
+
+    /// Number of sub-steps for the increment from `f_old` to `f`:
+    /// `⌈|F F̄⁻¹ − 1| / substep_strain⌉`.
+    fn substeps(&self, f: &Matrix3<f64>, f_old: &Matrix3<f64>) -> Result<usize, ReturnError> {
+        if self.substep_strain <= 0.0 {
+            return Ok(1);
+        }
+        let inc = f_old
+            .try_inverse()
+            .map(|inv| (f * inv - Matrix3::identity()).norm())
+            .ok_or(ReturnError::Inverted(f_old.determinant()))?;
+        let m = (inc / self.substep_strain).ceil();
+        if m > MAX_SUBSTEPS as f64 {
+            return Err(ReturnError::Return(format!(
+                "incremental strain {inc:.3e} needs more than {MAX_SUBSTEPS} sub-steps of {}",
+                self.substep_strain
+            )));
+        }
+        Ok((m as usize).max(1))
+    }
+
+    /// Steps 1–5 for one (sub-)step from `old` to `f`.
+    fn step(&self, f: &Matrix3<f64>, old: &PlasticState) -> Result<Step, ReturnError> {
         let det = f.determinant();
         let f_inv_t = match f.try_inverse() {
             Some(inv) if det > 0.0 && det.is_finite() => inv.transpose(),
@@ -171,20 +290,18 @@ impl J2Hencky {
         let f_inv = f_inv_t.transpose();
         let cp_inv = symmetric(&(f_inv * be * f_inv_t));
         let p1 = tau * f_inv_t;
-        let tangent = if with_tangent {
-            self.tangent(f, &f_inv_t, &old.cp_inv, &trial, &pr, &tau)
-        } else {
-            Tangent::zeros()
+        let state = PlasticState {
+            cp_inv,
+            eps_p: old.eps_p + pr.delta_gamma,
+            f: *f,
         };
-        Ok(Update {
+        Ok(Step {
+            f_inv_t,
+            trial,
+            pr,
             tau,
             p1,
-            tangent,
-            state: PlasticState {
-                cp_inv,
-                eps_p: old.eps_p + pr.delta_gamma,
-            },
-            delta_gamma: pr.delta_gamma,
+            state,
         })
     }
 
@@ -208,6 +325,7 @@ impl J2Hencky {
             a: 1.0,
             c: 0.0,
             dir: Vector3::zeros(),
+            inv_3g_h: 0.0,
         };
         if q_tr <= sigma_y * (1.0 + 1e-12) {
             return Ok(elastic);
@@ -228,6 +346,7 @@ impl J2Hencky {
             a: shrink,
             c: 6.0 * g * g * (dg / q_tr - inv_3g_h),
             dir,
+            inv_3g_h,
         })
     }
 
@@ -246,40 +365,88 @@ impl J2Hencky {
             .map_err(|e| ReturnError::Return(format!("{e} (q_trial = {q_tr}, eps_p = {eps_p})")))
     }
 
-    /// `∂P/∂F` by the chain rule of the module docs, one unit `dF` per column.
-    fn tangent(
+    /// The linearisation of one (sub-)step `step` from `old` at `f`, whose
+    /// `F` moves by `s dF` when the update's final `F` moves by `dF`: for
+    /// each unit `dF = e_k ⊗ e_L` (column `3k + L`), from the sensitivities
+    /// `dCp⁻¹`, `dεp` of `old` in `sens`, the tangent column `dP` and, unless
+    /// `s = 1` (the last step), the sensitivities of the new state (module
+    /// docs, "Consistent tangent" and "Sub-steps").
+    fn linearize(
         &self,
+        step: &Step,
+        old: &PlasticState,
         f: &Matrix3<f64>,
-        f_inv_t: &Matrix3<f64>,
-        cp_inv: &Matrix3<f64>,
-        trial: &Trial,
-        pr: &Principal,
-        tau: &Matrix3<f64>,
-    ) -> Tangent {
-        let q = trial.axes;
-        let m = cp_inv * f.transpose() * q;
-        let theta = log_divided_differences(&trial.lambda);
-        let tau_finv_t = tau * f_inv_t;
-        let mut out = Tangent::zeros();
-        for k in 0..3 {
+        s: f64,
+        sens: &mut Sensitivity,
+    ) {
+        let (g, k_bulk) = (self.shear, self.bulk);
+        let last = s >= 1.0;
+        let q = step.trial.axes;
+        let qt = q.transpose();
+        let f_inv_t = step.f_inv_t;
+        let f_inv = f_inv_t.transpose();
+        let m = old.cp_inv * f.transpose() * q;
+        let qt_f = qt * f;
+        let theta = log_divided_differences(&step.trial.lambda);
+        // Only a step before the last passes its state on.
+        let gamma = (!last).then(|| exp_divided_differences(&step.pr.eps_e));
+        let tau_finv_t = step.tau * f_inv_t;
+        let cp_new = step.state.cp_inv;
+        // dτ' gains √6 G h/(3G+H) N dεp through the hardening of Δγ.
+        let plastic = step.pr.delta_gamma > 0.0;
+        let h_ratio = if plastic {
+            1.0 - 3.0 * g * step.pr.inv_3g_h
+        } else {
+            0.0
+        };
+        let de_coupling = 6f64.sqrt() * g * h_ratio;
+        for kk in 0..3 {
             for l in 0..3 {
-                // Qᵀ dF M with dF = e_k ⊗ e_l is the outer product of row k of Q and row l of M.
-                let x = q.row(k).transpose() * m.row(l);
-                let db = x + x.transpose();
+                let col = 3 * kk + l;
+                let (d_cp, d_ep) = (sens.d_cp_inv[col], sens.d_eps_p[col]);
+                // Qᵀ dF M with dF = s e_k ⊗ e_L: the outer product of row k
+                // of Q and row L of M.
+                let x = q.row(kk).transpose() * m.row(l) * s;
+                let mut db = x + x.transpose();
+                if d_cp != Matrix3::zeros() {
+                    db += qt_f * d_cp * qt_f.transpose();
+                }
                 let deps = db.component_mul(&theta) * 0.5;
-                let dtau_p = self.d_tau_principal_basis(&deps, pr);
-                let dtau = q * dtau_p * q.transpose();
+                let mut dtau_p = self.d_tau_principal_basis(&deps, &step.pr);
+                if d_ep != 0.0 {
+                    dtau_p += Matrix3::from_diagonal(&step.pr.dir) * (de_coupling * d_ep);
+                }
+                let dtau = q * dtau_p * qt;
                 let mut df_t = Matrix3::zeros();
-                df_t[(l, k)] = 1.0;
+                df_t[(l, kk)] = s;
                 let dp = dtau * f_inv_t - tau_finv_t * df_t * f_inv_t;
                 for i in 0..3 {
                     for j in 0..3 {
-                        out[(3 * i + j, 3 * k + l)] = dp[(i, j)];
+                        sens.tangent[(3 * i + j, col)] = dp[(i, j)];
                     }
                 }
+                let Some(gamma) = &gamma else {
+                    continue;
+                };
+                // dεe = C⁻¹ : dτ, dbe = Γ ∘ dεe, dCp⁻¹ = d(F⁻¹ be F⁻ᵀ).
+                let tr = dtau_p.trace();
+                let deps_e = (dtau_p - Matrix3::identity() * (tr / 3.0)) / (2.0 * g)
+                    + Matrix3::identity() * (tr / (9.0 * k_bulk));
+                let dbe = q * deps_e.component_mul(gamma) * qt;
+                let df = df_t.transpose();
+                sens.d_cp_inv[col] = symmetric(
+                    &(f_inv * dbe * f_inv_t - f_inv * df * cp_new - cp_new * df_t * f_inv_t),
+                );
+                // dΔγ = (dq_tr − H dεpₙ)/(3G + H), dq_tr = √6 G N : dε_tr.
+                let d_dgamma = if plastic {
+                    6f64.sqrt() * g * step.pr.dir.dot(&deps.diagonal()) * step.pr.inv_3g_h
+                        - h_ratio * d_ep
+                } else {
+                    0.0
+                };
+                sens.d_eps_p[col] = d_ep + d_dgamma;
             }
         }
-        out
     }
 
     /// `dτ = D : dε` with both tensors in the eigenbasis of `be_tr`, where `N`
@@ -309,6 +476,32 @@ fn trial_state(f: &Matrix3<f64>, cp_inv: &Matrix3<f64>) -> Result<Trial, ReturnE
         lambda,
         axes,
     })
+}
+
+/// Γᵢⱼ = (exp 2εᵢ − exp 2εⱼ)/(εᵢ − εⱼ), Γᵢᵢ = 2 exp 2εᵢ: the derivative of
+/// `be = exp(2 εe)` in the eigenbasis, evaluated as
+/// `2 exp(εᵢ + εⱼ) sinh(d)/d`, `d = εᵢ − εⱼ`, with the series for small `d`.
+fn exp_divided_differences(eps: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| {
+        let d = eps[i] - eps[j];
+        let sinhc = if d.abs() < 1e-4 {
+            1.0 + d * d / 6.0
+        } else {
+            d.sinh() / d
+        };
+        2.0 * (eps[i] + eps[j]).exp() * sinhc
+    })
+}
+
+/// The update from `old` that `step` ends, with the tangent.
+fn finish(step: Step, old: &PlasticState, tangent: Tangent) -> Update {
+    Update {
+        tau: step.tau,
+        p1: step.p1,
+        tangent,
+        delta_gamma: step.state.eps_p - old.eps_p,
+        state: step.state,
+    }
 }
 
 /// θᵢⱼ = (ln λᵢ − ln λⱼ)/(λᵢ − λⱼ), θᵢᵢ = 1/λᵢ (module docs).
@@ -404,6 +597,58 @@ mod tests {
         let e = fd_error(&m, &f, &old);
         println!("plastic FD relative error {e:.2e}");
         assert!(e < 1e-6, "{e}");
+    }
+
+    /// A prior plastic state reached along `general_f`, and an increment
+    /// that turns the strain path (a shear on top of it).
+    fn turning_increment(m: &J2Hencky) -> (PlasticState, Matrix3<f64>) {
+        let old = prior_state(m);
+        let turn = Matrix3::new(0.0, 0.12, 0.0, 0.04, 0.0, -0.06, 0.0, 0.03, -0.05);
+        (old, general_f(0.2) + turn)
+    }
+
+    #[test]
+    fn substepped_tangent_matches_finite_differences() {
+        let m = model().with_substeps(0.02);
+        let (old, f) = turning_increment(&m);
+        let steps = m.substeps(&f, &old.f).unwrap();
+        assert!(steps >= 5, "{steps} sub-steps");
+        let e = fd_error(&m, &f, &old);
+        println!("{steps} sub-steps: FD relative error {e:.2e}");
+        assert!(e < 1e-6, "{e}");
+    }
+
+    #[test]
+    fn substeps_approach_the_finely_integrated_path() {
+        // Reference: the straight F path in 2000 single steps.
+        let m = model();
+        let (old, f) = turning_increment(&m);
+        let n = 2000;
+        let mut state = old;
+        let mut reference = None;
+        for k in 1..=n {
+            let fk = old.f + (f - old.f) * (k as f64 / n as f64);
+            let up = m.update_with(&fk, &state, false).unwrap();
+            state = up.state;
+            reference = Some(up.tau);
+        }
+        let reference = reference.unwrap();
+        let err = |strain: f64| {
+            let up = m
+                .clone()
+                .with_substeps(strain)
+                .update_with(&f, &old, false)
+                .unwrap();
+            (up.tau - reference).norm() / reference.norm()
+        };
+        let (one, coarse, fine) = (err(0.0), err(0.04), err(0.01));
+        println!("stress error vs 2000 steps: one step {one:.2e}, sub-steps of 0.04 {coarse:.2e}, of 0.01 {fine:.2e}");
+        // First order: the error falls with the sub-step size.
+        assert!(one > 2e-4, "the increment is meant to be large: {one}");
+        assert!(
+            coarse < 0.5 * one && fine < 0.5 * coarse,
+            "{one} {coarse} {fine}"
+        );
     }
 
     #[test]

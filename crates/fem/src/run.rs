@@ -147,6 +147,9 @@ pub fn run(
         wall_time_s: outcome.timings.total,
         assembly_s: outcome.timings.assembly,
         factorization_s: outcome.timings.factorization,
+        solve_s: outcome.timings.solve,
+        evaluations: outcome.timings.evaluations,
+        factorizations: outcome.timings.factorizations,
     };
     let names: Vec<String> = cell.planes.iter().map(|p| p.name.clone()).collect();
     match cell.cell {

@@ -30,6 +30,7 @@
 //!
 //! [solver]                          # optional, see newton::SolverSettings
 //! max_step = 0.02
+//! # substep_strain = 0.002          # sub-stepped plastic updates (return_map docs)
 //! ```
 //! The load parameter is `x = h/R`; a plane that approaches the centre by
 //! `u = h/2` is the mirror plane between two spheres whose centres approach
@@ -463,7 +464,7 @@ impl UnitCell {
                 stiffness: self.penalty * self.material.elastic.young / self.radius,
                 smoothing: self.smoothing * self.radius,
             },
-            model: J2Hencky::new(&self.material),
+            model: J2Hencky::new(&self.material).with_substeps(self.solver.substep_strain),
             constrained,
         })
     }
@@ -611,6 +612,7 @@ impl Validator<'_> {
         self.positive("solver.min_step", s.min_step)?;
         self.positive("solver.residual_tol", s.residual_tol)?;
         self.positive("solver.energy_tol", s.energy_tol)?;
+        self.non_negative("solver.substep_strain", s.substep_strain)?;
         if s.max_iterations == 0 {
             return Err(self.err("solver.max_iterations", 0, "must be at least 1"));
         }
@@ -625,5 +627,50 @@ impl Validator<'_> {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `fem_models/sc_simple.toml` edited by `edit`, written next to the
+    /// original so its relative paths hold, and read.
+    fn edited_model(edit: impl Fn(String) -> String) -> Result<UnitCell, ModelError> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fem_models");
+        let text = edit(std::fs::read_to_string(dir.join("sc_simple.toml")).unwrap());
+        let file = tempfile::Builder::new()
+            .suffix(".toml")
+            .tempfile_in(&dir)
+            .unwrap();
+        std::fs::write(file.path(), text).unwrap();
+        UnitCell::read(file.path(), None, None)
+    }
+
+    #[test]
+    fn negative_smoothing_or_substep_strain_names_the_field() {
+        let solver = |line: &'static str| {
+            move |t: String| t.replacen("[solver]", &format!("[solver]\n{line}"), 1)
+        };
+        for (edit, field) in [
+            (solver("substep_strain = -0.01"), "solver.substep_strain"),
+            (solver("substep_strain = nan"), "solver.substep_strain"),
+        ] {
+            let Err(e) = edited_model(edit) else {
+                panic!("{field}: an invalid value was accepted");
+            };
+            assert!(
+                matches!(&e, ModelError::Invalid { field: f, .. } if f == field),
+                "{e}"
+            );
+        }
+        let Err(e) = edited_model(|t| t.replace("smoothing = 1e-4", "smoothing = -1e-4")) else {
+            panic!("a negative smoothing was accepted");
+        };
+        assert!(
+            matches!(&e, ModelError::Invalid { field, .. } if field == "smoothing"),
+            "{e}"
+        );
+        assert!(edited_model(solver("substep_strain = 0.01")).is_ok());
     }
 }

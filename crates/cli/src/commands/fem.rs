@@ -233,7 +233,9 @@ fn report(r: &RunResult, out_dir: &Path) {
 fn bench(models: &[PathBuf], out: Option<&Path>) -> Result<(), CliError> {
     let tmp = tempfile::tempdir().map_err(CliError::failed)?;
     let base = out.unwrap_or(tmp.path());
-    println!("model                      steps  iterations  wall_s  assembly_s  factorization_s  completed");
+    println!(
+        "model                      steps  iterations  evaluations  factorizations  wall_s  assembly_s  factorization_s  solve_s  other_s  completed"
+    );
     for model in models {
         let cell = UnitCell::read(model, None, None).map_err(CliError::input)?;
         let opts = RunOptions {
@@ -242,14 +244,20 @@ fn bench(models: &[PathBuf], out: Option<&Path>) -> Result<(), CliError> {
         };
         let r = run_cell(&cell, &opts, &mut |_| {}).map_err(CliError::failed)?;
         let s = &r.summary;
+        // The rest: predictor, line-search vectors, observers and I/O.
+        let other = s.wall_time_s - s.assembly_s - s.factorization_s - s.solve_s;
         println!(
-            "{:26} {:5}  {:10}  {:6.2}  {:10.2}  {:15.2}  {}",
+            "{:26} {:5}  {:10}  {:11}  {:14}  {:6.2}  {:10.2}  {:15.2}  {:7.2}  {:7.2}  {}",
             model.display().to_string(),
             s.steps,
             s.newton_iterations,
+            s.evaluations,
+            s.factorizations,
             s.wall_time_s,
             s.assembly_s,
             s.factorization_s,
+            s.solve_s,
+            other,
             s.completed
         );
     }
