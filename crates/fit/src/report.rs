@@ -387,7 +387,10 @@ pub fn write_family_outputs(
     let mut csv = String::from("n2,h_over_R,case,rho,fe,fitted,paper,storakers\n");
     for m in &family.members {
         let material = m.curves.iter().find_map(|c| c.meta.material.clone());
-        let sub = dir.join(format!("n2_{}", m.n2));
+        // n2 of a member comes from a power-law fit (0.24000000000000007,
+        // -3e-31): its directory is named after it to 1e-3, without -0.
+        let nominal = (m.n2 * 1000.0).round() / 1000.0 + 0.0;
+        let sub = dir.join(format!("n2_{nominal}"));
         let (rows, _) = write_outputs(&sub, &m.calibration, &m.curves, material)?;
         for line in curves_csv(&rows).lines().skip(1) {
             csv.push_str(&format!("{},{line}\n", m.n2));
