@@ -220,39 +220,35 @@ impl J2Hencky {
         old: &PlasticState,
         with_tangent: bool,
     ) -> Result<Update, ReturnError> {
+        // An elastic step is exact in one step; a plastic one may need m.
         let single = self.step(f, old)?;
         let m = if single.pr.delta_gamma > 0.0 {
             self.substeps(f, &old.f)?
         } else {
             1
         };
-        if m == 1 {
-            let tangent = if with_tangent {
-                let mut sens = Sensitivity::default();
-                self.linearize(&single, old, f, 1.0, &mut sens);
-                sens.tangent
-            } else {
-                Tangent::zeros()
-            };
-            return Ok(finish(single, old, tangent));
-        }
-        // Sub-steps k = 1..m along F_k = F̄ + (k/m)(F − F̄), carrying the
-        // sensitivities of the state to F.
+        // Sub-steps k = 1..m−1 along F_k = F̄ + (k/m)(F − F̄), carrying the
+        // sensitivities of the state to F; then the step to F itself.
         let mut state = *old;
         let mut sens = Sensitivity::default();
-        for k in 1..=m {
+        for k in 1..m {
             let s = k as f64 / m as f64;
-            let fk = if k == m { *f } else { old.f + (f - old.f) * s };
+            let fk = old.f + (f - old.f) * s;
             let step = self.step(&fk, &state)?;
             if with_tangent {
                 self.linearize(&step, &state, &fk, s, &mut sens);
             }
-            if k == m {
-                return Ok(finish(step, old, sens.tangent));
-            }
             state = step.state;
         }
-        unreachable!("the loop returns at k = m")
+        let last = if m == 1 {
+            single
+        } else {
+            self.step(f, &state)?
+        };
+        if with_tangent {
+            self.linearize(&last, &state, f, 1.0, &mut sens);
+        }
+        Ok(finish(last, old, sens.tangent))
     }
 
     /// Number of sub-steps for the increment from `f_old` to `f`:
