@@ -3,7 +3,7 @@
 
 use crate::CliError;
 use clap::Subcommand;
-use densify_fem::output::{interpolate, CurvePoint};
+use densify_fem::output::{interpolate, CurvePoint, RunSummary};
 use densify_fem::run::{run as run_cell, RunOptions, RunResult};
 use densify_fem::unit_cell::UnitCell;
 use std::io::Write;
@@ -34,10 +34,11 @@ pub enum FemCmd {
         #[arg(long)]
         quiet: bool,
     },
-    /// Wall time and Newton iterations of unit-cell runs (release build
+    /// Wall time, Newton iterations and where the time goes (evaluations,
+    /// factorisations, solves, the rest) of unit-cell runs (release build
     /// recommended); outputs go to a temporary directory unless --out is given.
     ///
-    /// Example: densify fem bench fem_models/sc_simple.toml fem_models/sc_die.toml fem_models/sc_hydro.toml
+    /// Example: densify fem bench fem_models/sc_simple.toml fem_models/sc_die.toml fem_models/sc_hydro.toml --repeat 3
     Bench {
         /// Unit-cell model TOML files.
         #[arg(required = true)]
@@ -45,6 +46,10 @@ pub enum FemCmd {
         /// Keep the outputs below this directory (one subdirectory per model).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run each model this many times and report the fastest run (the
+        /// work counters are the same every time: the runs are deterministic).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        repeat: u32,
     },
     /// Write a unit-cell model as an ABAQUS/CalculiX input file: C3D10 mesh,
     /// material with *ELASTIC and a *PLASTIC table of the hardening curve,
@@ -113,7 +118,11 @@ pub fn run(cmd: FemCmd) -> Result<(), CliError> {
                 )))
             }
         }
-        FemCmd::Bench { models, out } => bench(&models, out.as_deref()),
+        FemCmd::Bench {
+            models,
+            out,
+            repeat,
+        } => bench(&models, out.as_deref(), repeat),
         FemCmd::ExportInp {
             model,
             output,
@@ -230,7 +239,7 @@ fn report(r: &RunResult, out_dir: &Path) {
     println!("outputs: {}", out_dir.display());
 }
 
-fn bench(models: &[PathBuf], out: Option<&Path>) -> Result<(), CliError> {
+fn bench(models: &[PathBuf], out: Option<&Path>, repeat: u32) -> Result<(), CliError> {
     let tmp = tempfile::tempdir().map_err(CliError::failed)?;
     let base = out.unwrap_or(tmp.path());
     println!(
@@ -242,8 +251,17 @@ fn bench(models: &[PathBuf], out: Option<&Path>) -> Result<(), CliError> {
             out_dir: base.join(default_out(model).file_name().unwrap_or_default()),
             snapshot_every: 0,
         };
-        let r = run_cell(&cell, &opts, &mut |_| {}).map_err(CliError::failed)?;
-        let s = &r.summary;
+        let mut best: Option<RunSummary> = None;
+        for _ in 0..repeat {
+            let r = run_cell(&cell, &opts, &mut |_| {}).map_err(CliError::failed)?;
+            if best
+                .as_ref()
+                .is_none_or(|b| r.summary.wall_time_s < b.wall_time_s)
+            {
+                best = Some(r.summary);
+            }
+        }
+        let s = &best.expect("repeat >= 1");
         // The rest: predictor, line-search vectors, observers and I/O.
         let other = s.wall_time_s - s.assembly_s - s.factorization_s - s.solve_s;
         println!(
