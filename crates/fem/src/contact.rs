@@ -7,7 +7,8 @@
 //! The gap of a material point at current position `x` is `g = d − n·x`
 //! (penetration `s = −g` when `g < 0`). The contact energy is
 //! `Πc = ∫_Γ₀ φ(⟨−g⟩) dA₀` over the reference area of the contact surface,
-//! with the smoothed penalty ([`Penalty`]; Wriggers 2006, §10.3.4)
+//! with a C¹ regularised penalty ([`Penalty`]; regularised penalty laws are
+//! discussed in Wriggers, Computational Contact Mechanics, 2006)
 //!
 //! ```text
 //! p(s) = φ'(s) = ε s²/(2 s₀)     for 0 < s < s₀,
