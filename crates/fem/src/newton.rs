@@ -386,6 +386,124 @@ struct Converged {
     factorizations: usize,
 }
 
+/// A secant pair `(sₖ, yₖ, 1/(sₖ·yₖ))` of L-BFGS.
+type SecantPair = (Vec<f64>, Vec<f64>, f64);
+
+/// How step 2 turns a residual into a correction (module docs).
+enum Corrector {
+    /// Newton on the tangent, refactorised unless the last correction
+    /// reduced `‖R‖` by the factor `reuse_ratio` (`reuse`).
+    Newton { reuse: bool },
+    /// L-BFGS over the last secant pairs with `H₀ = K⁻¹` of the held
+    /// factorisation, refactorised when `refactor`.
+    Lbfgs {
+        pairs: Vec<SecantPair>,
+        since_refactor: usize,
+        refactor: bool,
+    },
+}
+
+impl Corrector {
+    /// The corrector of `settings` at the start of an increment.
+    fn new(settings: &SolverSettings, has_factor: bool) -> Self {
+        if settings.quasi_newton == 0 {
+            Corrector::Newton {
+                reuse: settings.reuse_first,
+            }
+        } else {
+            Corrector::Lbfgs {
+                pairs: Vec::new(),
+                since_refactor: 0,
+                refactor: settings.refactor_each_increment || !has_factor,
+            }
+        }
+    }
+
+    /// Whether the first evaluation of the increment needs the tangent.
+    fn tangent_first(&self) -> bool {
+        match self {
+            Corrector::Newton { .. } => true,
+            Corrector::Lbfgs { refactor, .. } => *refactor,
+        }
+    }
+
+    /// Whether line-search evaluations need the tangent (Newton may
+    /// factorise at the next iterate; L-BFGS only at a refactorisation).
+    fn tangents(&self) -> bool {
+        matches!(self, Corrector::Newton { .. })
+    }
+
+    /// Whether to factorise the tangent before this correction (and, for
+    /// L-BFGS, start the secant pairs afresh).
+    fn refactor(&mut self, has_factor: bool) -> bool {
+        match self {
+            Corrector::Newton { reuse } => !(*reuse && has_factor),
+            Corrector::Lbfgs {
+                pairs,
+                since_refactor,
+                refactor,
+            } => {
+                if *refactor {
+                    pairs.clear();
+                    *since_refactor = 0;
+                }
+                *refactor
+            }
+        }
+    }
+
+    /// The correction `Δu = −H R` (`H = K⁻¹` for Newton, the two-loop
+    /// recursion for L-BFGS), with `solve` applying `K⁻¹` in place.
+    fn direction(
+        &self,
+        residual: &[f64],
+        mut solve: impl FnMut(&mut [f64]) -> Result<(), String>,
+    ) -> Result<Vec<f64>, String> {
+        let mut q: Vec<f64> = residual.iter().map(|r| -r).collect();
+        let Corrector::Lbfgs { pairs, .. } = self else {
+            solve(&mut q)?;
+            return Ok(q);
+        };
+        let mut a = vec![0.0; pairs.len()];
+        for (k, (sk, yk, rho)) in pairs.iter().enumerate().rev() {
+            a[k] = rho * dot(sk, &q);
+            axpy(&mut q, -a[k], yk);
+        }
+        solve(&mut q)?;
+        for (k, (sk, yk, rho)) in pairs.iter().enumerate() {
+            let b = rho * dot(yk, &q);
+            axpy(&mut q, a[k] - b, sk);
+        }
+        Ok(q)
+    }
+
+    /// After the step `α Δu` from residual `r0` to `r1`: Newton decides on
+    /// reuse, L-BFGS stores the secant pair and decides on refactorising.
+    fn learn(&mut self, s: &SolverSettings, du: &[f64], alpha: f64, r0: &[f64], r1: &[f64]) {
+        let (n0, n1) = (norm(r0), norm(r1));
+        match self {
+            Corrector::Newton { reuse } => *reuse = n1 <= s.reuse_ratio * n0,
+            Corrector::Lbfgs {
+                pairs,
+                since_refactor,
+                refactor,
+            } => {
+                let sk: Vec<f64> = du.iter().map(|d| alpha * d).collect();
+                let yk: Vec<f64> = r1.iter().zip(r0).map(|(a, b)| a - b).collect();
+                let sy = dot(&sk, &yk);
+                if sy > 1e-12 * norm(&sk) * norm(&yk) {
+                    if pairs.len() == s.quasi_newton {
+                        pairs.remove(0);
+                    }
+                    pairs.push((sk, yk, 1.0 / sy));
+                }
+                *since_refactor += 1;
+                *refactor = n1 > s.refactor_ratio * n0 || *since_refactor >= s.refactor_every;
+            }
+        }
+    }
+}
+
 impl Newton<'_> {
     fn evaluate(
         &mut self,
@@ -423,7 +541,9 @@ impl Newton<'_> {
             .fold(e.internal_norm.max(self.force_floor), f64::max)
     }
 
-    /// Step 2 of the module docs from the predictor `u`.
+    /// Step 2 of the module docs from the predictor `u`: corrections by
+    /// Newton or L-BFGS ([`Corrector`]), each followed by the line search,
+    /// until the convergence test holds.
     fn solve(
         &mut self,
         p: &Problem,
@@ -431,14 +551,11 @@ impl Newton<'_> {
         old: &[[PlasticState; 4]],
     ) -> Result<Converged, String> {
         let s = self.settings;
-        if s.quasi_newton > 0 {
-            return self.solve_bfgs(p, u, old);
-        }
-        let mut eval = self.evaluate(p, &u, old, true)?;
+        let mut corrector = Corrector::new(s, self.solver.has_factor());
+        let mut eval = self.evaluate(p, &u, old, corrector.tangent_first())?;
         let mut residuals = Vec::new();
         let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
         let (mut lu_fallbacks, mut factorizations) = (0, 0);
-        let mut reuse = s.reuse_first;
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
@@ -455,34 +572,32 @@ impl Newton<'_> {
                 break;
             }
             self.iterations += 1;
-            if !(reuse && self.solver.has_factor()) {
-                let t0 = Instant::now();
-                let used_lu = self
-                    .solver
-                    .factorize(p, eval.matrix.as_deref().expect("tangent requested"));
-                self.timings.factorization += t0.elapsed().as_secs_f64();
+            if corrector.refactor(self.solver.has_factor()) {
+                lu_fallbacks += usize::from(self.refactor(p, &u, old, &mut eval)?);
                 factorizations += 1;
-                self.factorizations += 1;
-                lu_fallbacks += usize::from(used_lu?);
             }
-            let mut du: Vec<f64> = eval.residual.iter().map(|r| -r).collect();
-            let t0 = Instant::now();
-            let solved = self.solver.solve(&mut du);
-            self.timings.solve += t0.elapsed().as_secs_f64();
-            solved?;
+            let du = corrector.direction(&eval.residual, |b| self.solve_held(b))?;
             let s0 = dot(&du, &eval.residual);
-            let (alpha, next) = self.line_search(p, &u, &du, s0, old, true)?;
+            let (alpha, next) = self.line_search(p, &u, &du, s0, old, corrector.tangents())?;
             add_scaled(&mut u, p, &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
-            reuse = norm(&next.residual) <= s.reuse_ratio * r;
+            corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
             eval = next;
         }
         Err(format!(
-            "{} Newton iterations without convergence (residual {:.3e} N)",
+            "{} iterations without convergence (residual {:.3e} N)",
             s.max_iterations,
             residuals.last().copied().unwrap_or(f64::NAN)
         ))
+    }
+
+    /// `K x = b` in place with the held factorisation, timed.
+    fn solve_held(&mut self, b: &mut [f64]) -> Result<(), String> {
+        let t0 = Instant::now();
+        let solved = self.solver.solve(b);
+        self.timings.solve += t0.elapsed().as_secs_f64();
+        solved
     }
 
     /// Factorise the tangent at `u` (evaluating it when `eval` lacks it).
@@ -503,91 +618,6 @@ impl Newton<'_> {
         self.timings.factorization += t0.elapsed().as_secs_f64();
         self.factorizations += 1;
         used_lu
-    }
-
-    /// Step 2 by L-BFGS (module docs): `H₀ = K⁻¹` of the last
-    /// factorisation, at most `quasi_newton` secant pairs.
-    fn solve_bfgs(
-        &mut self,
-        p: &Problem,
-        mut u: Vec<f64>,
-        old: &[[PlasticState; 4]],
-    ) -> Result<Converged, String> {
-        let s = self.settings;
-        let mut refactor = s.refactor_each_increment || !self.solver.has_factor();
-        let mut eval = self.evaluate(p, &u, old, refactor)?;
-        let mut residuals = Vec::new();
-        let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
-        let (mut lu_fallbacks, mut factorizations) = (0, 0);
-        let mut pairs: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::new();
-        let mut since_refactor = 0;
-        for it in 0..=s.max_iterations {
-            let r = norm(&eval.residual);
-            residuals.push(r);
-            if self.converged(&eval, r, energy0, energy) {
-                return Ok(Converged {
-                    u,
-                    eval,
-                    residuals,
-                    lu_fallbacks,
-                    factorizations,
-                });
-            }
-            if it == s.max_iterations {
-                break;
-            }
-            self.iterations += 1;
-            if refactor {
-                lu_fallbacks += usize::from(self.refactor(p, &u, old, &mut eval)?);
-                factorizations += 1;
-                pairs.clear();
-                since_refactor = 0;
-            }
-            // Two-loop recursion: d = −H R.
-            let mut q: Vec<f64> = eval.residual.iter().map(|r| -r).collect();
-            let mut a = vec![0.0; pairs.len()];
-            for (k, (sk, yk, rho)) in pairs.iter().enumerate().rev() {
-                a[k] = rho * dot(sk, &q);
-                axpy(&mut q, -a[k], yk);
-            }
-            let t0 = Instant::now();
-            let solved = self.solver.solve(&mut q);
-            self.timings.solve += t0.elapsed().as_secs_f64();
-            solved?;
-            for (k, (sk, yk, rho)) in pairs.iter().enumerate() {
-                let b = rho * dot(yk, &q);
-                axpy(&mut q, a[k] - b, sk);
-            }
-            let du = q;
-            let s0 = dot(&du, &eval.residual);
-            let (alpha, next) = self.line_search(p, &u, &du, s0, old, false)?;
-            add_scaled(&mut u, p, &du, alpha);
-            energy = (alpha * s0).abs();
-            energy0.get_or_insert(energy);
-            let r_next = norm(&next.residual);
-            let sk: Vec<f64> = du.iter().map(|d| alpha * d).collect();
-            let yk: Vec<f64> = next
-                .residual
-                .iter()
-                .zip(&eval.residual)
-                .map(|(a, b)| a - b)
-                .collect();
-            let sy = dot(&sk, &yk);
-            if sy > 1e-12 * norm(&sk) * norm(&yk) {
-                if pairs.len() == s.quasi_newton {
-                    pairs.remove(0);
-                }
-                pairs.push((sk, yk, 1.0 / sy));
-            }
-            since_refactor += 1;
-            refactor = r_next > s.refactor_ratio * r || since_refactor >= s.refactor_every;
-            eval = next;
-        }
-        Err(format!(
-            "{} iterations without convergence (residual {:.3e} N)",
-            s.max_iterations,
-            residuals.last().copied().unwrap_or(f64::NAN)
-        ))
     }
 
     /// The backtracking line search of step 2.
