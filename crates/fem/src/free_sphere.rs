@@ -37,7 +37,9 @@
 
 use crate::assembly::{norm, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
-use crate::newton::{LinearSolver, PathOutcome, SolverSettings, State, StepRecord, Stop, Timings};
+use crate::newton::{
+    body_size, LinearSolver, PathOutcome, SolverSettings, State, StepRecord, Stop, Timings,
+};
 use crate::return_map::PlasticState;
 use nalgebra::{Matrix3, Vector3};
 use std::time::Instant;
@@ -333,35 +335,16 @@ pub fn solve_path(
     observer: &mut dyn FnMut(&StepRecord, &FreeStep, &Problem, &State),
 ) -> PathOutcome {
     let started = Instant::now();
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for x in &problem.nodes {
-        for i in 0..3 {
-            lo[i] = lo[i].min(x[i]);
-            hi[i] = hi[i].max(x[i]);
-        }
-    }
-    let size2: f64 = (0..3).map(|i| (hi[i] - lo[i]).powi(2)).sum();
-    let mut state = State {
-        u: vec![0.0; 3 * problem.nodes.len()],
-        states: vec![[PlasticState::default(); 4]; problem.elements.len()],
-    };
+    let size = body_size(problem);
+    let mut state = State::at_rest(problem);
     let solver = match LinearSolver::new(problem) {
         Ok(s) => s,
-        Err(reason) => {
-            return PathOutcome {
-                steps: Vec::new(),
-                stop: Stop::Failed { t: 0.0, reason },
-                state,
-                total_iterations: 0,
-                timings: Timings::default(),
-            }
-        }
+        Err(reason) => return PathOutcome::not_started(state, reason),
     };
     let mut newton = Newton {
         settings,
         solver,
-        force_floor: 1e-10 * problem.model.material.elastic.young * size2,
+        force_floor: 1e-10 * problem.model.material.elastic.young * size * size,
         timings: Timings::default(),
         iterations: 0,
     };

@@ -142,6 +142,16 @@ pub struct State {
     pub states: Vec<[PlasticState; 4]>,
 }
 
+impl State {
+    /// The undeformed state of `problem`: no displacement, virgin Gauss points.
+    pub fn at_rest(problem: &Problem) -> Self {
+        Self {
+            u: vec![0.0; 3 * problem.nodes.len()],
+            states: vec![[PlasticState::default(); 4]; problem.elements.len()],
+        }
+    }
+}
+
 /// One converged increment.
 #[derive(Debug, Clone)]
 pub struct StepRecord {
@@ -208,6 +218,19 @@ pub struct PathOutcome {
     /// Newton iterations over all attempts, including failed ones.
     pub total_iterations: usize,
     pub timings: Timings,
+}
+
+impl PathOutcome {
+    /// A path that could not start, for `reason`.
+    pub(crate) fn not_started(state: State, reason: String) -> Self {
+        Self {
+            steps: Vec::new(),
+            stop: Stop::Failed { t: 0.0, reason },
+            state,
+            total_iterations: 0,
+            timings: Timings::default(),
+        }
+    }
 }
 
 /// The factorisation a [`LinearSolver`] holds.
@@ -671,7 +694,7 @@ fn add_scaled(u: &mut [f64], p: &Problem, du: &[f64], alpha: f64) {
 }
 
 /// Size of the body: diagonal of the bounding box of the nodes.
-fn body_size(p: &Problem) -> f64 {
+pub(crate) fn body_size(p: &Problem) -> f64 {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for x in &p.nodes {
@@ -694,21 +717,10 @@ pub fn solve_path(
 ) -> PathOutcome {
     let started = Instant::now();
     let size = body_size(problem);
-    let mut state = State {
-        u: vec![0.0; 3 * problem.nodes.len()],
-        states: vec![[PlasticState::default(); 4]; problem.elements.len()],
-    };
+    let mut state = State::at_rest(problem);
     let solver = match LinearSolver::new(problem) {
         Ok(s) => s,
-        Err(reason) => {
-            return PathOutcome {
-                steps: Vec::new(),
-                stop: Stop::Failed { t: 0.0, reason },
-                state,
-                total_iterations: 0,
-                timings: Timings::default(),
-            }
-        }
+        Err(reason) => return PathOutcome::not_started(state, reason),
     };
     let mut newton = Newton {
         settings,
