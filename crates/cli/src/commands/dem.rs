@@ -15,7 +15,10 @@ use densify_dem::{
     jam, lattice, random_sequential, BoundaryKind, Compaction, ContactLaw, DemError, JamOptions,
     Lattice, LoadMode, Packing, PairDensity, Record, Simulation, SolverOptions, Stop,
 };
-use densify_law::{Harthong, HarthongCoefficients, LawFile, StiffnessCap, Storakers};
+use densify_law::{
+    fit_power_law, Harthong, HarthongCoefficients, LawFile, Material, PowerFitRange, StiffnessCap,
+    Storakers,
+};
 use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
@@ -122,6 +125,10 @@ pub struct CompactionArgs {
     /// Cap on S2/(K2 R); default the bulk modulus of lead, E/(3(1−2ν))/K2 with E = 10000, ν = 0.435.
     #[arg(long)]
     cap: Option<f64>,
+    /// Material file: K2 and n2 from its power-law fit (Eq. 2) and the S2
+    /// cap from its bulk modulus, instead of --k2, --n2 and --cap.
+    #[arg(long, conflicts_with_all = ["k2", "n2", "cap"])]
+    material: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "hydrostatic")]
     mode: ModeArg,
     #[arg(long, value_enum, default_value = "walls")]
@@ -297,23 +304,33 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
-    let coefficients = match &args.coeffs {
-        Some(p) => LawFile::read(p).map_err(CliError::input)?.coefficients,
-        None => HarthongCoefficients::paper(args.n2),
-    };
+/// K2, n2 and the S2 cap: from `--material`, else from `--k2`, `--n2` and
+/// `--cap` (default: lead's bulk modulus).
+fn material_constants(args: &CompactionArgs) -> Result<(f64, f64, StiffnessCap), CliError> {
+    if let Some(path) = &args.material {
+        let m = Material::read(path).map_err(CliError::input)?;
+        let fit = fit_power_law(&m, PowerFitRange::default()).map_err(CliError::input)?;
+        let cap = StiffnessCap::bulk_modulus(m.elastic.young, m.elastic.poisson, fit.k2);
+        return Ok((fit.k2, fit.n2, cap));
+    }
     let cap = match args.cap {
         Some(c) => StiffnessCap::Scaled(c),
         None => StiffnessCap::bulk_modulus(10_000.0, 0.435, args.k2),
     };
+    Ok((args.k2, args.n2, cap))
+}
+
+fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
+    let (k2, n2, cap) = material_constants(args)?;
+    let coefficients = match &args.coeffs {
+        Some(p) => LawFile::read(p).map_err(CliError::input)?.coefficients,
+        None => HarthongCoefficients::paper(n2),
+    };
     let harthong = ContactLaw::Harthong {
         law: Harthong::new(coefficients, cap),
-        k2: args.k2,
+        k2,
     };
-    let storakers = ContactLaw::Storakers(Storakers {
-        k2: args.k2,
-        n2: args.n2,
-    });
+    let storakers = ContactLaw::Storakers(Storakers { k2, n2 });
     Ok(match args.law {
         LawChoice::Harthong => vec![harthong],
         LawChoice::Storakers => vec![storakers],
