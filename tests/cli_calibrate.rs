@@ -3,24 +3,10 @@
 //! check against itself, a perturbed expectation and the committed one.
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn densify(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_densify"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("the densify binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{densify, repo_root as repo, stderr};
+use std::path::Path;
 
 fn lead_material() -> String {
     repo()

@@ -2,20 +2,10 @@
 //! takes K2 and n2 from the material's power-law fit (Eq. 2) and the S2 cap
 //! from its bulk modulus.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn densify(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_densify"))
-        .args(args)
-        .current_dir(repo_root())
-        .output()
-        .expect("the densify binary runs")
-}
-
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use common::{densify, stderr};
+use std::path::Path;
 
 const COPPER: &str = "calibration/materials/copper_ofhc.toml";
 
@@ -48,9 +38,9 @@ fn sc_run(out: &Path, extra: &[&str]) -> (Vec<f64>, String) {
     ];
     args.extend_from_slice(extra);
     let o = densify(&args);
-    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{stderr}");
-    (wall_forces(out), stderr)
+    let log = stderr(&o);
+    assert!(o.status.success(), "{log}");
+    (wall_forces(out), log)
 }
 
 #[test]

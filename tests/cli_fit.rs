@@ -3,14 +3,9 @@
 
 use densify_law::{integrate_path, CellPath, Harthong, HarthongCoefficients, StiffnessCap};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn densify(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_densify"))
-        .args(args)
-        .output()
-        .expect("the densify binary runs")
-}
+use common::densify;
 
 /// A run directory of `cell` with the paper's law at `n2`, 30 points up to
 /// ρ = 0.97 (h/R = 0.6 for simple compression).

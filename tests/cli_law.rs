@@ -1,23 +1,9 @@
 //! End-to-end tests of `densify law` and `densify material` through the binary.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn densify(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_densify"))
-        .args(args)
-        .current_dir(repo_root())
-        .output()
-        .expect("the densify binary runs")
-}
-
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{densify, stderr};
+use std::process::Output;
 
 fn parse_csv(o: &Output) -> (String, Vec<Vec<f64>>) {
     let text = String::from_utf8(o.stdout.clone()).unwrap();

@@ -2,16 +2,10 @@
 //! which owns the binary; see crates/cli/Cargo.toml).
 
 use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
-fn densify(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_densify"));
-    c.args(args);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().unwrap()
-}
+use common::densify_env as densify;
+use std::process::Output;
 
 fn text(o: &Output) -> (String, String) {
     (
