@@ -21,6 +21,7 @@
 pub mod assembly;
 pub mod bcc;
 pub mod contact;
+pub mod elastic_sphere;
 pub mod export;
 pub mod free_sphere;
 pub mod lattice;
