@@ -280,6 +280,25 @@ impl Problem {
 
     /// Steps 1–3 of the module docs at the global displacement `u` (3 per
     /// node, zero on constrained DOFs) from the converged states `old`.
+    /// Every Gauss point's [`J2Hencky::continue_flow`] by `c` (in parallel,
+    /// each point on its own).
+    pub fn continued_states(
+        &self,
+        states: &[[PlasticState; 4]],
+        c: f64,
+    ) -> Result<Vec<[PlasticState; 4]>, ReturnError> {
+        states
+            .par_iter()
+            .map(|gp| {
+                let mut out = *gp;
+                for (o, s) in out.iter_mut().zip(gp) {
+                    *o = self.model.continue_flow(s, c)?;
+                }
+                Ok(out)
+            })
+            .collect()
+    }
+
     pub fn evaluate(
         &self,
         u: &[f64],

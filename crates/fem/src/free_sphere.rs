@@ -38,7 +38,8 @@
 use crate::assembly::{norm, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
 use crate::newton::{
-    body_size, LinearSolver, PathOutcome, SolverSettings, State, StepRecord, Stop, Timings,
+    body_size, starting_states, LinearSolver, PathOutcome, SolverSettings, State, StepRecord, Stop,
+    Timings,
 };
 use crate::return_map::PlasticState;
 use nalgebra::{Matrix3, Vector3};
@@ -369,7 +370,9 @@ pub fn solve_path(
             .map(|(u, up)| u + ratio * (u - up))
             .collect();
         let shift_pred = shift + (shift - shift_prev) * ratio;
-        match newton.solve(problem, &base, predictor, shift_pred, &state.states) {
+        let previous = (dt_prev > 0.0).then(|| dt_prev / step);
+        let start = starting_states(problem, &state.states, settings, previous);
+        match start.and_then(|start| newton.solve(problem, &base, predictor, shift_pred, &start)) {
             Ok(c) => {
                 let record = StepRecord {
                     t: t_next,

@@ -15,7 +15,10 @@
 //! # Algorithm ([`solve_path`])
 //! 1. Propose `t_{n+1} = min(t_n + Δt, t_end)` (and not beyond the next
 //!    multiple of `landmark_spacing`), move the planes, predict
-//!    `u = u_n + (Δt/Δt_prev)(u_n − u_{n−1})` (linear extrapolation).
+//!    `u = u_n + (Δt/Δt_prev)(u_n − u_{n−1})` (linear extrapolation), and
+//!    continue each Gauss point's plastic flow along the previous increment
+//!    (`flow_continuation`; [`crate::return_map`], "Flow continuation"),
+//!    which makes the return second order on turning strain paths.
 //! 2. Newton: assemble `R`, `K` at `u`; stop if converged; solve `K Δu = −R`
 //!    by a sparse `LDLᵀ` factorisation (symbolic analysis once, identity
 //!    ordering since [`Problem`] numbers the equations in a fill-reducing
@@ -58,6 +61,7 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::time::Instant;
 
 /// Newton and stepping settings (all optional in a model file).
@@ -107,6 +111,11 @@ pub struct SolverSettings {
     /// Largest incremental strain of one sub-step of the plastic update
     /// ([`crate::return_map`], "Sub-steps"); 0: one step per increment.
     pub substep_strain: f64,
+    /// Continue each Gauss point's plastic flow along the previous increment
+    /// before an increment (step 1; [`crate::return_map`], "Flow
+    /// continuation"): second order instead of first on turning paths, for
+    /// loading that does not reverse.
+    pub flow_continuation: bool,
 }
 
 impl Default for SolverSettings {
@@ -130,6 +139,7 @@ impl Default for SolverSettings {
             refactor_ratio: 0.9,
             refactor_every: 20,
             substep_strain: 0.0,
+            flow_continuation: true,
         }
     }
 }
@@ -747,7 +757,9 @@ pub fn solve_path(
         let step = t_next - t;
         set_offsets(problem, &offsets(t_next));
         let predictor = extrapolate(&history, &state.u, t, t_next, settings.predictor_order);
-        match newton.solve(problem, predictor, &state.states) {
+        let ratio = history.last().map(|(t_prev, _)| (t - t_prev) / step);
+        let start = starting_states(problem, &state.states, settings, ratio);
+        match start.and_then(|start| newton.solve(problem, predictor, &start)) {
             Ok(c) => {
                 let factorizations = c.factorizations;
                 let record = StepRecord {
@@ -798,6 +810,25 @@ pub fn solve_path(
             factorizations: newton.factorizations,
             ..newton.timings
         },
+    }
+}
+
+/// Step 1's flow continuation: the Gauss-point states an increment starts
+/// from, given `ratio = Δtₙ/Δtₙ₊₁` of the previous increment to this one
+/// (`None` for the first): [`Problem::continued_states`] by
+/// `c = 1/(r (r + 2))` ([`crate::return_map`], "Flow continuation").
+pub(crate) fn starting_states<'a>(
+    problem: &Problem,
+    states: &'a [[PlasticState; 4]],
+    settings: &SolverSettings,
+    ratio: Option<f64>,
+) -> Result<Cow<'a, [[PlasticState; 4]]>, String> {
+    match ratio {
+        Some(r) if settings.flow_continuation => problem
+            .continued_states(states, 1.0 / (r * (r + 2.0)))
+            .map(Cow::Owned)
+            .map_err(|e| format!("flow continuation: {e}")),
+        _ => Ok(Cow::Borrowed(states)),
     }
 }
 

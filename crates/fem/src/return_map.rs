@@ -56,6 +56,30 @@
 //! `A` has the major symmetry `A_iJkL = A_kLiJ` (tested), and the global
 //! tangent is symmetric.
 //!
+//! # Flow continuation (the load stepping's default)
+//! Along a path whose direction turns at the rate `κ` (per unit strain), an
+//! increment much longer than the elastic strain ends with the stress
+//! along the chord `Fₙ → Fₙ₊₁`, i.e. along the path's direction at
+//! mid-increment: the deviatoric stress lags by `κ Δε/2`, an error of first
+//! order that each increment makes anew. It biased lead's unit-cell curves
+//! low by 1–3 % at the default increments. Before an increment, the load
+//! stepping therefore lets every Gauss point's plastic flow go on along the
+//! previous increment ([`J2Hencky::continue_flow`]): one update from the
+//! converged state to `F_c = fᶜ Fₙ` (`f = Fₙ Fₙ₋₁⁻¹`, the power by its
+//! binomial series, so that `F_c` continues the path in logarithmic
+//! strain), `c = 1/(r (r + 2))`, `r = Δtₙ/Δtₙ₊₁`, whose internal variables
+//! `(Cp⁻¹, εp)` start the increment. If the path is the quadratic through
+//! `Fₙ₋₁, Fₙ, Fₙ₊₁`, the last leg `F_c → Fₙ₊₁` points along its end
+//! tangent (`E(s) = E₀ + v s + a s²/2` at `s = −r, 0, 1` gives
+//! `E(1) − F_c ∝ v + a`), so the stress ends along the path's current
+//! direction: on a path turning at `κ = 1–10`, increments of 0.03 give a
+//! deviatoric stress error of 1.6e-3–2.1e-2 instead of 1.5e-2–1.5e-1.
+//! `F_c` does not depend on `Fₙ₊₁`, so the increment's update is the
+//! single backward-Euler step above, with its symmetric tangent and cost;
+//! a Gauss point elastic at `F_c` keeps its state. It assumes the loading
+//! goes on in the same sense (a reversing point would gain the plastic
+//! strain of a third of its last increment).
+//!
 //! # Sub-steps (optional, `substep_strain > 0`)
 //! The return is backward Euler: exact along a proportional path, first order
 //! when the strain path turns within the increment, with an error set by the
@@ -73,10 +97,10 @@
 //! differences). The sub-stepped `A` lacks the major symmetry (the map is
 //! no longer a gradient) while the element matrix is assembled symmetric
 //! ([`crate::tet10`] mirrors its upper blocks), so Newton is then only
-//! nearly quadratic. On lead's simple compression, sub-steps of 0.002
-//! bring `F/(K2R²)` at `h/R = 0.1` from 0.4244 to 0.4316 (increments of
-//! 0.002–0.025; 0.4341 with increments of 0.0025) at three times the cost,
-//! which is why it is off by default.
+//! nearly quadratic. Sub-steps along the chord resolve the elastic
+//! transient inside an increment but not the turning of the path (the
+//! chord's direction is the path's at mid-increment); they are off by
+//! default, the flow continuation below being the cheaper remedy.
 
 use crate::sym_eigen::symmetric_eigen;
 use densify_law::roots::solve_bracketed_from;
@@ -96,6 +120,9 @@ pub struct PlasticState {
     /// The deformation gradient of this state (the start of the next
     /// increment's sub-steps).
     pub f: Matrix3<f64>,
+    /// The deformation gradient at the start of the increment that ended
+    /// here ([`J2Hencky::continue_flow`]).
+    pub f_prev: Matrix3<f64>,
 }
 
 impl Default for PlasticState {
@@ -104,6 +131,7 @@ impl Default for PlasticState {
             cp_inv: Matrix3::identity(),
             eps_p: 0.0,
             f: Matrix3::identity(),
+            f_prev: Matrix3::identity(),
         }
     }
 }
@@ -213,6 +241,33 @@ impl J2Hencky {
         self.update_with(f, old, true)
     }
 
+    /// The internal variables after the flow of the increment that ended in
+    /// `old` has gone on by the fraction `c` of it: one update to
+    /// `F_c = fᶜ Fₙ`, `f = Fₙ Fₙ₋₁⁻¹` the increment's relative deformation,
+    /// `fᶜ = 1 + c H + c(c − 1)/2 H²` (`H = f − 1`, the binomial series to
+    /// second order: `F_c` continues the path in logarithmic strain, where
+    /// the return measures it), keeping `old`'s `F` and `Fₙ₋₁` (module docs,
+    /// "Flow continuation"). Elastic at `F_c`, it returns `old`.
+    pub fn continue_flow(&self, old: &PlasticState, c: f64) -> Result<PlasticState, ReturnError> {
+        let prev_inv = old
+            .f_prev
+            .try_inverse()
+            .ok_or(ReturnError::Inverted(old.f_prev.determinant()))?;
+        let h = old.f * prev_inv - Matrix3::identity();
+        let power = Matrix3::identity() + h * c + h * h * (0.5 * c * (c - 1.0));
+        let f_c = power * old.f;
+        let moved = self.update_with(&f_c, old, false)?;
+        if moved.delta_gamma == 0.0 {
+            return Ok(*old);
+        }
+        let moved = moved.state;
+        Ok(PlasticState {
+            cp_inv: moved.cp_inv,
+            eps_p: moved.eps_p,
+            ..*old
+        })
+    }
+
     /// [`Self::update`], with the tangent left zero unless `with_tangent`.
     pub fn update_with(
         &self,
@@ -290,6 +345,7 @@ impl J2Hencky {
             cp_inv,
             eps_p: old.eps_p + pr.delta_gamma,
             f: *f,
+            f_prev: old.f,
         };
         Ok(Step {
             f_inv_t,
@@ -496,7 +552,10 @@ fn finish(step: Step, old: &PlasticState, tangent: Tangent) -> Update {
         p1: step.p1,
         tangent,
         delta_gamma: step.state.eps_p - old.eps_p,
-        state: step.state,
+        state: PlasticState {
+            f_prev: old.f,
+            ..step.state
+        },
     }
 }
 
@@ -601,6 +660,70 @@ mod tests {
         let old = prior_state(m);
         let turn = Matrix3::new(0.0, 0.12, 0.0, 0.04, 0.0, -0.06, 0.0, 0.03, -0.05);
         (old, general_f(0.2) + turn)
+    }
+
+    /// `F = exp(E(t))` with the deviatoric log strain `E` turning at the
+    /// rate `kappa` per unit strain (coaxial, so the exact solution is the
+    /// small-strain one in principal log strains).
+    fn turning_path(t: f64, kappa: f64) -> Matrix3<f64> {
+        let d1 = Vector3::new(1.0, -0.5, -0.5) * (2.0f64 / 3.0).sqrt();
+        let d2 = Vector3::new(0.0, 1.0, -1.0) / 2f64.sqrt();
+        let e = d1 * ((kappa * t).sin() / kappa) + d2 * ((1.0 - (kappa * t).cos()) / kappa);
+        Matrix3::from_diagonal(&e.map(f64::exp))
+    }
+
+    /// The deviatoric Kirchhoff stress at `t_end` after increments `dt`
+    /// along [`turning_path`], with or without flow continuation.
+    fn follow(m: &J2Hencky, dt: f64, kappa: f64, t_end: f64, continuation: bool) -> Matrix3<f64> {
+        let n = (t_end / dt).round() as usize;
+        let mut state = PlasticState::default();
+        let mut tau = Matrix3::zeros();
+        for k in 1..=n {
+            if continuation && k > 1 {
+                state = m.continue_flow(&state, 1.0 / 3.0).unwrap();
+            }
+            let up = m
+                .update_with(&turning_path(k as f64 * dt, kappa), &state, false)
+                .unwrap();
+            state = up.state;
+            tau = up.tau;
+        }
+        tau - Matrix3::identity() * (tau.trace() / 3.0)
+    }
+
+    #[test]
+    fn flow_continuation_keeps_the_stress_along_a_turning_path() {
+        let m = model();
+        for kappa in [1.0, 3.0] {
+            let exact = follow(&m, 2e-5, kappa, 0.3, false);
+            let err = |cont| (follow(&m, 0.03, kappa, 0.3, cont) - exact).norm() / exact.norm();
+            let (chord, continued) = (err(false), err(true));
+            println!("kappa {kappa}: increments of 0.03, deviatoric stress error {chord:.2e} (chord), {continued:.2e} (continued)");
+            // The chord lags by κΔε/2.
+            assert!((chord / (0.5 * kappa * 0.03) - 1.0).abs() < 0.1, "{chord}");
+            assert!(continued < 0.2 * chord, "{continued} vs {chord}");
+        }
+    }
+
+    #[test]
+    fn flow_continuation_is_exact_on_a_straight_path() {
+        // Fₙ + c (Fₙ − Fₙ₋₁) stays on a straight path, which the return
+        // follows exactly in any number of steps.
+        let m = model();
+        let f_at = |t: f64| turning_path(t, 1e-9);
+        let mut state = PlasticState::default();
+        let mut tau = Matrix3::zeros();
+        for k in 1..=10 {
+            if k > 1 {
+                state = m.continue_flow(&state, 1.0 / 3.0).unwrap();
+            }
+            let up = m.update(&f_at(0.03 * k as f64), &state).unwrap();
+            state = up.state;
+            tau = up.tau;
+        }
+        let one = m.update(&f_at(0.3), &PlasticState::default()).unwrap();
+        assert!((tau - one.tau).norm() < 1e-9 * one.tau.norm());
+        assert!((state.eps_p - one.state.eps_p).abs() < 1e-12);
     }
 
     #[test]

@@ -30,6 +30,7 @@
 //!
 //! [solver]                          # optional, see newton::SolverSettings
 //! max_step = 0.02
+//! # flow_continuation = false       # plain backward Euler (return_map docs)
 //! # substep_strain = 0.002          # sub-stepped plastic updates (return_map docs)
 //! ```
 //! The load parameter is `x = h/R`; a plane that approaches the centre by
