@@ -5,12 +5,13 @@
 //! same fixed increments `Δ(h/R) = 0.01`, so they share one time
 //! discretisation and the differences are the mesh's.
 //!
-//! Measured (release, lead): `F/(K2R²)` at `h/R = 0.3`, coarse / default /
-//! fine, simple 0.9545 / 0.9489 / 0.9437, die 0.9846 / 0.9820 / 0.9742,
-//! hydrostatic 1.6343 / 1.6164 / 1.6175; means over `0.2 ≤ h/R ≤ 0.3`
-//! 0.8331 / 0.8328 / 0.8290, 0.8539 / 0.8517 / 0.8472, 1.1815 / 1.1758 /
-//! 1.1705. The differences do not shrink in every case (die: 0.0026 then
-//! 0.0078 at `h/R = 0.3`): with element sizes in ratios 1.6 and 1.8 and a
+//! Measured (release, lead, flow continuation): `F/(K2R²)` at `h/R = 0.3`,
+//! coarse / default / fine, simple 0.9573 / 0.9523 / 0.9468, die
+//! 0.9875 / 0.9865 / 0.9776, hydrostatic 1.6492 / 1.6375 / 1.6325; means
+//! over `0.2 ≤ h/R ≤ 0.3` 0.8364 / 0.8364 / 0.8325, 0.8576 / 0.8557 /
+//! 0.8511, 1.1939 / 1.1902 / 1.1856. The differences shrink only for the
+//! hydrostatic cell at `h/R = 0.3` (simple 0.0049 then 0.0056, die 0.0010
+//! then 0.0089): with element sizes in ratios 1.6 and 1.8 and a
 //! first-order rate, the two differences would be nearly equal, and the
 //! force at one `h` carries a ripple of a few tenths of a percent as the
 //! contact rim crosses surface nodes. What is asserted is what holds: the
