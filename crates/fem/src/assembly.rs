@@ -278,8 +278,6 @@ impl Problem {
         Vector3::from(self.nodes[n]) + Vector3::new(u[3 * n], u[3 * n + 1], u[3 * n + 2])
     }
 
-    /// Steps 1–3 of the module docs at the global displacement `u` (3 per
-    /// node, zero on constrained DOFs) from the converged states `old`.
     /// Every Gauss point's [`J2Hencky::continue_flow`] by `c` (in parallel,
     /// each point on its own).
     pub fn continued_states(
@@ -299,6 +297,8 @@ impl Problem {
             .collect()
     }
 
+    /// Steps 1–3 of the module docs at the global displacement `u` (3 per
+    /// node, zero on constrained DOFs) from the converged states `old`.
     pub fn evaluate(
         &self,
         u: &[f64],
