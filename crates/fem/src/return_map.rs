@@ -143,8 +143,6 @@ pub struct Update {
     pub tau: Matrix3<f64>,
     /// First Piola–Kirchhoff stress P = τ F⁻ᵀ.
     pub p1: Matrix3<f64>,
-    /// Consistent tangent ∂P/∂F.
-    pub tangent: Tangent,
     /// The updated internal variables.
     pub state: PlasticState,
     /// Plastic multiplier Δγ of the step (0 when elastic).
@@ -236,9 +234,20 @@ impl J2Hencky {
         self
     }
 
-    /// Steps 1–5 of the module docs and the consistent tangent.
+    /// Steps 1–5 of the module docs.
     pub fn update(&self, f: &Matrix3<f64>, old: &PlasticState) -> Result<Update, ReturnError> {
-        self.update_with(f, old, true)
+        self.update_with(f, old, None)
+    }
+
+    /// [`Self::update`] and the consistent tangent `∂P/∂F`.
+    pub fn update_with_tangent(
+        &self,
+        f: &Matrix3<f64>,
+        old: &PlasticState,
+    ) -> Result<(Update, Tangent), ReturnError> {
+        let mut tangent = Tangent::zeros();
+        let up = self.update_with(f, old, Some(&mut tangent))?;
+        Ok((up, tangent))
     }
 
     /// The internal variables after the flow of the increment that ended in
@@ -256,7 +265,7 @@ impl J2Hencky {
         let h = old.f * prev_inv - Matrix3::identity();
         let power = Matrix3::identity() + h * c + h * h * (0.5 * c * (c - 1.0));
         let f_c = power * old.f;
-        let moved = self.update_with(&f_c, old, false)?;
+        let moved = self.update(&f_c, old)?;
         if moved.delta_gamma == 0.0 {
             return Ok(*old);
         }
@@ -268,12 +277,13 @@ impl J2Hencky {
         })
     }
 
-    /// [`Self::update`], with the tangent left zero unless `with_tangent`.
+    /// [`Self::update`], writing the consistent tangent into `tangent` when
+    /// given (every entry; a residual-only update builds none of it).
     pub fn update_with(
         &self,
         f: &Matrix3<f64>,
         old: &PlasticState,
-        with_tangent: bool,
+        tangent: Option<&mut Tangent>,
     ) -> Result<Update, ReturnError> {
         // An elastic step is exact in one step; a plastic one may need m.
         let single = self.step(f, old)?;
@@ -285,13 +295,13 @@ impl J2Hencky {
         // Sub-steps k = 1..m−1 along F_k = F̄ + (k/m)(F − F̄), carrying the
         // sensitivities of the state to F; then the step to F itself.
         let mut state = *old;
-        let mut sens = Sensitivity::default();
+        let mut sens = tangent.is_some().then(Sensitivity::default);
         for k in 1..m {
             let s = k as f64 / m as f64;
             let fk = old.f + (f - old.f) * s;
             let step = self.step(&fk, &state)?;
-            if with_tangent {
-                self.linearize(&step, &state, &fk, s, &mut sens);
+            if let Some(sens) = sens.as_mut() {
+                self.linearize(&step, &state, &fk, s, sens);
             }
             state = step.state;
         }
@@ -300,10 +310,11 @@ impl J2Hencky {
         } else {
             self.step(f, &state)?
         };
-        if with_tangent {
-            self.linearize(&last, &state, f, 1.0, &mut sens);
+        if let (Some(sens), Some(tangent)) = (sens.as_mut(), tangent) {
+            self.linearize(&last, &state, f, 1.0, sens);
+            *tangent = sens.tangent;
         }
-        Ok(finish(last, old, sens.tangent))
+        Ok(finish(last, old))
     }
 
     /// Number of sub-steps for the increment from `f_old` to `f`:
@@ -545,12 +556,11 @@ fn exp_divided_differences(eps: &Vector3<f64>) -> Matrix3<f64> {
     })
 }
 
-/// The update from `old` that `step` ends, with the tangent.
-fn finish(step: Step, old: &PlasticState, tangent: Tangent) -> Update {
+/// The update from `old` that `step` ends.
+fn finish(step: Step, old: &PlasticState) -> Update {
     Update {
         tau: step.tau,
         p1: step.p1,
-        tangent,
         delta_gamma: step.state.eps_p - old.eps_p,
         state: PlasticState {
             f_prev: old.f,
@@ -597,7 +607,7 @@ mod tests {
     /// Central differences of P(F) against the analytic tangent; relative
     /// error in the Frobenius norm.
     fn fd_error(m: &J2Hencky, f: &Matrix3<f64>, old: &PlasticState) -> f64 {
-        let exact = m.update(f, old).unwrap().tangent;
+        let exact = m.update_with_tangent(f, old).unwrap().1;
         let h = 1e-6;
         let mut fd = Tangent::zeros();
         for k in 0..3 {
@@ -683,7 +693,7 @@ mod tests {
                 state = m.continue_flow(&state, 1.0 / 3.0).unwrap();
             }
             let up = m
-                .update_with(&turning_path(k as f64 * dt, kappa), &state, false)
+                .update(&turning_path(k as f64 * dt, kappa), &state)
                 .unwrap();
             state = up.state;
             tau = up.tau;
@@ -747,17 +757,13 @@ mod tests {
         let mut reference = None;
         for k in 1..=n {
             let fk = old.f + (f - old.f) * (k as f64 / n as f64);
-            let up = m.update_with(&fk, &state, false).unwrap();
+            let up = m.update(&fk, &state).unwrap();
             state = up.state;
             reference = Some(up.tau);
         }
         let reference = reference.unwrap();
         let err = |strain: f64| {
-            let up = m
-                .clone()
-                .with_substeps(strain)
-                .update_with(&f, &old, false)
-                .unwrap();
+            let up = m.clone().with_substeps(strain).update(&f, &old).unwrap();
             (up.tau - reference).norm() / reference.norm()
         };
         let (one, coarse, fine) = (err(0.0), err(0.04), err(0.01));
@@ -784,8 +790,8 @@ mod tests {
     fn repeated_eigenvalues_undeformed_and_equal_stretch() {
         let m = model();
         // Undeformed: P = 0 and A is the small-strain elasticity tensor.
-        let up = m
-            .update(&Matrix3::identity(), &PlasticState::default())
+        let (up, tangent) = m
+            .update_with_tangent(&Matrix3::identity(), &PlasticState::default())
             .unwrap();
         assert!(up.p1.norm() < 1e-12);
         let (g, k) = (m.shear, m.bulk);
@@ -797,7 +803,7 @@ mod tests {
                         let d = |a: usize, b: usize| f64::from(u8::from(a == b));
                         let c = lame * d(i, j) * d(kk, l)
                             + g * (d(i, kk) * d(j, l) + d(i, l) * d(j, kk));
-                        let a = up.tangent[(3 * i + j, 3 * kk + l)];
+                        let a = tangent[(3 * i + j, 3 * kk + l)];
                         assert!((a - c).abs() < 1e-9 * k, "A[{i}{j}{kk}{l}] = {a}, want {c}");
                     }
                 }
@@ -815,7 +821,7 @@ mod tests {
     fn tangent_has_major_symmetry() {
         let m = model();
         let old = prior_state(&m);
-        let a = m.update(&general_f(0.25), &old).unwrap().tangent;
+        let a = m.update_with_tangent(&general_f(0.25), &old).unwrap().1;
         let asym = (a - a.transpose()).norm() / a.norm();
         assert!(asym < 1e-12, "{asym}");
     }

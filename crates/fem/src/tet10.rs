@@ -229,9 +229,10 @@ impl Tet10 {
         }
         let mut states = *old;
         let mut volume = 0.0;
+        let mut tangent = stiffness.is_some().then(Tangent::zeros);
         for (p, gp) in self.points.iter().enumerate() {
             let f = self.deformation_gradient(p, u);
-            let up = model.update_with(&f, &old[p], stiffness.is_some())?;
+            let up = model.update_with(&f, &old[p], tangent.as_mut())?;
             // f_ai += w P_iJ ∂_J N_a
             let wp = up.p1 * gp.weight;
             for a in 0..10 {
@@ -240,8 +241,8 @@ impl Tet10 {
                     force[3 * a + i] += wp[(i, 0)] * g[0] + wp[(i, 1)] * g[1] + wp[(i, 2)] * g[2];
                 }
             }
-            if let Some(k) = stiffness.as_deref_mut() {
-                add_stiffness(k, &gp.grad, gp.weight, &up.tangent);
+            if let (Some(k), Some(a)) = (stiffness.as_deref_mut(), &tangent) {
+                add_stiffness(k, &gp.grad, gp.weight, a);
             }
             states[p] = up.state;
             on_tau(p, &up.tau);
