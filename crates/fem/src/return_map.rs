@@ -81,10 +81,10 @@
 //! strain of a third of its last increment).
 //!
 //! # Sub-steps (optional, `substep_strain > 0`)
-//! The return is backward Euler: exact along a proportional path, first order
-//! when the strain path turns within the increment, with an error set by the
-//! increment against the elastic strain `σy/3G` (5e-4 to 2e-3 for lead). A
-//! plastic update may therefore be split into `m = ⌈|F F̄⁻¹ − 1| / s_max⌉`
+//! Within one increment the stress turns from its old direction to the
+//! chord's over an elastic strain `σy/3G` (5e-4 to 2e-3 for lead), a
+//! transient that one backward-Euler step does not follow. A plastic update
+//! may therefore be split into `m = ⌈|F F̄⁻¹ − 1| / s_max⌉`
 //! sub-steps along `F_k = F̄ + (k/m)(F − F̄)` (`F̄` the converged `F`, kept in
 //! the state). Its material tangent stays exact: forward sensitivities
 //! `(dCp⁻¹, dεp)` of the state to the final `F` are carried through the
