@@ -14,9 +14,16 @@
 //! then 0.0089): with element sizes in ratios 1.6 and 1.8 and a
 //! first-order rate, the two differences would be nearly equal, and the
 //! force at one `h` carries a ripple of a few tenths of a percent as the
-//! contact rim crosses surface nodes. What is asserted is what holds: the
-//! default mesh within 1.5 % of the fine one, at `h/R = 0.3` and in the
-//! mean over `[0.2, 0.3]`, and the coarse within 3 %.
+//! contact rim crosses surface nodes. The surface element size sets the
+//! error: gmsh meshes with the coarse surface size (0.88 mm) and the
+//! default core, the default surface (0.55 mm) and the coarse core, and the
+//! fine surface (0.30 mm) and the default core give simple 0.9570, 0.9498,
+//! 0.9474 and die 0.9909, 0.9822, 0.9785 at `h/R = 0.3`, close to the
+//! coarse, default and fine meshes; equal differences over surface sizes
+//! in ratios 1.6 and 1.8 mean a rate of about `h^0.5` (a rate of 1 would
+//! put the default 1.3 % above the limit, 0.5 about 2 %). What is asserted
+//! is what holds: the default mesh within 1.5 % of the fine one, at
+//! `h/R = 0.3` and in the mean over `[0.2, 0.3]`, and the coarse within 3 %.
 
 use densify_fem::output::interpolate;
 use densify_fem::run::{run, RunOptions};
