@@ -61,7 +61,8 @@ fn bad_configs_fail_before_any_computation_naming_the_field() {
 /// The coarsest calibration, with one DEM seed: every output file exists,
 /// `--check` passes against its own summary and fails (exit 1, key named)
 /// against an expectation with one perturbed coefficient. The FE cells of the
-/// second and third run are reused from the first (input hash).
+/// second run are reused from the first (input hash); a different build of
+/// densify reruns them.
 #[test]
 #[cfg_attr(debug_assertions, ignore = "runs the FE cells: release only")]
 fn coarse_lead_calibration_writes_everything_and_checks_drift() {
@@ -119,7 +120,6 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         &cfg,
         "--out",
         out.to_str().unwrap(),
-        "--quiet",
         "--check",
         expected.to_str().unwrap(),
     ]);
@@ -130,6 +130,26 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         String::from_utf8_lossy(&o.stdout),
         stderr(&o)
     );
+    assert!(stderr(&o).contains("sc-simple: reused"), "{}", stderr(&o));
+
+    // Another build of densify (here: the same binary with one byte
+    // appended) reruns the cells instead of reusing the first build's curves.
+    let rebuilt = dir.path().join("densify-rebuilt");
+    let mut bytes = std::fs::read(env!("CARGO_BIN_EXE_densify")).unwrap();
+    bytes.push(0);
+    std::fs::write(&rebuilt, bytes).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&rebuilt, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    let o = std::process::Command::new(&rebuilt)
+        .args(["calibrate", &cfg, "--out", out.to_str().unwrap()])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("sc-simple: ran in"), "{}", stderr(&o));
 
     let mut e: Value = serde_json::from_str(&std::fs::read_to_string(&expected).unwrap()).unwrap();
     let key = "fit.coefficients.gamma1";

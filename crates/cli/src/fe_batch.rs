@@ -1,6 +1,7 @@
 //! A batch of FE unit-cell runs in parallel, each reused when the content
-//! hash of its inputs (model, material and mesh files, radius, densify
-//! version) equals the one stored beside its outputs. Used by
+//! hash of its inputs (model, material and mesh files, radius, and the
+//! densify executable itself, so that a rebuilt solver reruns) equals the
+//! one stored beside its outputs. Used by
 //! `densify calibrate` and `densify fit family`.
 
 use crate::progress::Progress;
@@ -8,6 +9,7 @@ use densify_fem::run::{run as run_cell, RunOptions};
 use densify_fem::unit_cell::UnitCell;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::Instant;
 
 /// One unit-cell run to do.
@@ -103,7 +105,7 @@ fn run_job(job: &FeJob, force: bool, progress: &Progress) -> Result<FeOutcome, S
 /// FNV-1a (64 bit) of everything a run depends on, as hex.
 fn input_hash(job: &FeJob) -> Result<String, String> {
     let mut h = Fnv1a::default();
-    h.write(env!("CARGO_PKG_VERSION").as_bytes());
+    h.write(&executable_digest()?.to_le_bytes());
     let mut files: Vec<&Path> = vec![&job.model, &job.material];
     files.extend(job.mesh.as_deref());
     for file in files {
@@ -111,6 +113,23 @@ fn input_hash(job: &FeJob) -> Result<String, String> {
     }
     h.write(&job.radius.unwrap_or(0.0).to_le_bytes());
     Ok(format!("{:016x}", h.0))
+}
+
+/// FNV-1a of the running executable's bytes, read once per process: FE
+/// results of another build of the solver (whose curves may differ at the
+/// same version number) are not reused.
+fn executable_digest() -> Result<u64, String> {
+    static DIGEST: OnceLock<Result<u64, String>> = OnceLock::new();
+    DIGEST
+        .get_or_init(|| {
+            let exe = std::env::current_exe()
+                .map_err(|e| format!("cannot locate the densify executable: {e}"))?;
+            let bytes = std::fs::read(&exe).map_err(|e| format!("{}: {e}", exe.display()))?;
+            let mut h = Fnv1a::default();
+            h.write(&bytes);
+            Ok(h.0)
+        })
+        .clone()
 }
 
 /// The 64-bit FNV-1a hash (Fowler–Noll–Vo), stable across platforms and Rust versions.
