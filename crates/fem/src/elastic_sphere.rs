@@ -32,10 +32,11 @@
 //! * `u_r(θ = 0) = n A + (n + αₙ) B`;
 //!
 //! the uniform mode `n = 0` is `u_r = a₀ R/(3K)`. The approach of a plate to
-//! the centre is `−u_r` at the pole, summed over the modes. The Hertz
-//! pressure is the contact solution of the sphere to `O((a/R)²)`: the
+//! the centre is `−u_r` at the pole, summed over the modes. Taking Hertz's
+//! pressure on the sphere is the leading-order approximation: the
 //! finite-sphere correction displaces the small contact area almost
-//! rigidly, which shifts `δ` but not the pressure.
+//! rigidly, which shifts `δ` but hardly the pressure (not quantified here;
+//! the FE test agrees with this reference to 0.4–0.6 % for δ/R ≥ 0.002).
 //!
 //! The modes converge like a Fourier series of a function with a
 //! square-root edge; [`SphereBetweenPlates::approach`] sums
