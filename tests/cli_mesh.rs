@@ -124,3 +124,31 @@ fn convert_writes_inp_and_vtu_and_refuses_other_extensions() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("`stl` is not vtu or inp"));
 }
+
+#[test]
+fn refine_splits_every_element_and_keeps_the_sphere() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("r.msh");
+    let src = committed("eighth_sphere_coarse.msh");
+    let o = densify(&["mesh", "refine", &src, "-o", out.to_str().unwrap()], &[]);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    // 414 TET10 in the committed coarse mesh (its manifest entry).
+    assert!(stdout.contains("3312 TET10"), "{stdout}");
+    assert!(
+        stdout.contains("surface on the sphere of R = 5.000000"),
+        "{stdout}"
+    );
+    let o = densify(&["mesh", "info", out.to_str().unwrap()], &[]);
+    let (info, _) = text(&o);
+    let volume_error: f64 = info
+        .split("relative error volume ")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{info}"));
+    assert!(volume_error.abs() < 1e-5, "{info}");
+    let o = densify(&["mesh", "refine", "nowhere.msh", "-o", "x.msh"], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("nowhere.msh"), "{}", text(&o).1);
+}

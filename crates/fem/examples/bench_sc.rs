@@ -3,9 +3,10 @@
 //! curve F/(K2 R²) at h/R = 0.1 … 0.5.
 //!
 //! `cargo run --release -p densify-fem --example bench_sc [MODEL.toml ...]
-//! [--set solver_key=value ...] [--material FILE] [--mesh FILE] [--x-end X] [-v]`
+//! [--set solver_key=value ...] [--material FILE] [--mesh FILE] [--refine N] [--x-end X] [-v]`
 //! (default: the three fem_models/sc_*.toml; `--set` overrides a `[solver]`
-//! setting of every model, `--x-end` the final h/R, `-v` prints every
+//! setting of every model, `--refine N` refines the mesh uniformly N times
+//! (`densify_mesh::refine`, the contact surface snapped to the sphere), `--x-end` the final h/R, `-v` prints every
 //! increment's residuals). Factorisation is sequential (faer `Par::Seq`, as
 //! in the CLI). No files are written.
 
@@ -31,12 +32,14 @@ fn bench() -> Result<(), String> {
     let mut x_end: Option<f64> = None;
     let mut material: Option<PathBuf> = None;
     let mut mesh: Option<PathBuf> = None;
+    let mut refinements = 0usize;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "-v" => verbose = true,
             "--material" => material = args.next().map(PathBuf::from),
             "--mesh" => mesh = args.next().map(PathBuf::from),
+            "--refine" => refinements = args.next().and_then(|v| v.parse().ok()).unwrap_or(0),
             "--x-end" => x_end = args.next().and_then(|v| v.parse().ok()),
             "--set" => sets.push(args.next().ok_or("--set needs key=value")?),
             _ => models.push(PathBuf::from(a)),
@@ -54,6 +57,15 @@ fn bench() -> Result<(), String> {
             UnitCell::read(m, material.as_deref(), mesh.as_deref()).map_err(|e| e.to_string())?;
         if let Some(x) = x_end {
             cell.x_end = x;
+        }
+        for _ in 0..refinements {
+            cell.mesh = densify_mesh::refine::refine(&cell.mesh).map_err(|e| e.to_string())?;
+            densify_mesh::refine::snap_to_sphere(
+                &mut cell.mesh,
+                &cell.contact_surface,
+                cell.radius,
+            )
+            .map_err(|e| e.to_string())?;
         }
         cell.solver = override_settings(&cell.solver, &sets)?;
         let fit =

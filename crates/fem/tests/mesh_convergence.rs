@@ -35,6 +35,23 @@
 //! coarse and default levels are not in the asymptotic range (die: coarse
 //! to default 0.0010); the fine and finer ones agree within 0.3 %.
 //!
+//! Nested meshes separate the discretisation error from the change of
+//! topology between independent gmsh runs: `densify mesh refine` splits
+//! every element into eight on the mesh's own geometry (element size
+//! halved exactly, `crates/mesh/src/refine.rs`). From a gmsh mesh of 146
+//! TET10 (`size_surface = 1.2`, `size_core = 4.5`), refined once (1168) and
+//! twice (9344), `F/(K2R²)` at `h/R = 0.3` (the `bench_sc` example with
+//! `--mesh root.msh --refine N` and the increments above): simple 0.9649 /
+//! 0.9497 / 0.9455 (differences −0.0152, −0.0042), die 1.0085 / 0.9817 /
+//! 0.9772 (−0.0268, −0.0045), hydrostatic 1.6403 / 1.6377 / 1.6312
+//! (−0.0026, −0.0065). The twice-refined values are within 0.25 % of the
+//! finer gmsh mesh's above. Simple and die converge at an observed order of
+//! about 2 (ratios 0.28 and 0.17); the hydrostatic cell's first difference
+//! is below the 0.2–0.3 % by which equal-sized meshes scatter (its 230-TET10
+//! root gives 1.6782 then 1.6295), so its differences do not order. The
+//! committed levels were kept: a nested default (1168 TET10) changes none of
+//! this for the hydrostatic cell and would move every calibrated number.
+//!
 //! What is asserted is what holds on the committed levels: the default mesh
 //! within 1.5 % of the fine one, at `h/R = 0.3` and in the mean over
 //! `[0.2, 0.3]`, and the coarse within 3 %.

@@ -1,5 +1,5 @@
 //! Unit-cell meshes for densify: the in-memory quadratic tetrahedral mesh, gmsh
-//! driving, MSH readers and VTU/PVD/INP writers.
+//! driving, MSH readers, uniform refinement and MSH/VTU/PVD/INP writers.
 //!
 //! # Node ordering (the project's TET10 convention)
 //! Corners `0..4`, then the edge nodes
@@ -18,7 +18,10 @@
 //! - [`gmsh::Gmsh::locate`] then [`gmsh::Gmsh::generate`] or [`models::generate`];
 //! - [`quality::check`]: scaled Jacobians, inverted elements, volume and areas,
 //!   [`quality::QualityReport::errors`] against the exact sphere;
-//! - [`vtu::write_vtu`], [`vtu::PvdSeries`] (ParaView) and [`inp::write_inp_mesh`]
+//! - [`refine::refine`]: every TET10 into eight on the mesh's own geometry (a
+//!   nested family for convergence studies), [`refine::snap_to_sphere`];
+//! - [`msh::write_msh22`] (gmsh MSH 2.2 ASCII, read back by gmsh and meshio),
+//!   [`vtu::write_vtu`], [`vtu::PvdSeries`] (ParaView) and [`inp::write_inp_mesh`]
 //!   (ABAQUS/CalculiX model data into any `Write`, for the caller to append steps).
 
 pub mod element;
@@ -28,6 +31,7 @@ mod mesh;
 pub mod models;
 pub mod msh;
 pub mod quality;
+pub mod refine;
 pub mod structured;
 pub mod vtu;
 

@@ -119,3 +119,19 @@ fn meshio_reads_our_inp_with_the_same_points_cells_and_sets() {
         names("cell_sets")
     );
 }
+
+#[test]
+fn meshio_reads_our_msh22_with_the_same_points_and_cells() {
+    if !meshio_or_notice("meshio_reads_our_msh22_with_the_same_points_and_cells") {
+        return;
+    }
+    // A refined mesh: the file densify writes for `densify mesh refine`.
+    let m = densify_mesh::refine::refine(&mesh()).unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("m.msh");
+    densify_mesh::msh::write_msh22(&path, &m).unwrap();
+    let j = meshio_dump(&path);
+    assert_eq!(as_f64s(&j["points"]), m.nodes.as_flattened());
+    // meshio converts gmsh's TET10 order to VTK's, which is ours.
+    assert_eq!(as_f64s(&j["tetra10"]), cells_of(&m));
+}

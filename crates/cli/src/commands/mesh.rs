@@ -4,8 +4,9 @@ use crate::CliError;
 use clap::{Args, Subcommand};
 use densify_mesh::gmsh::{Gmsh, GmshError};
 use densify_mesh::models::{self, MeshParams, ModelError};
+use densify_mesh::msh::write_msh22;
 use densify_mesh::quality::{self, QualityReport};
-use densify_mesh::{inp, read_msh, vtu, GroupDim, Level, Mesh, Model};
+use densify_mesh::{inp, read_msh, refine, vtu, GroupDim, Level, Mesh, Model};
 use std::path::{Path, PathBuf};
 
 /// Smallest scaled Jacobian a generated mesh may have.
@@ -28,6 +29,21 @@ pub enum MeshCmd {
     /// Convert an MSH file to VTU (ParaView) or INP (ABAQUS/CalculiX), by the
     /// output's extension.
     Convert { input: PathBuf, output: PathBuf },
+    /// Refine a mesh uniformly (each TET10 into 8, each TRI6 into 4, on the
+    /// mesh's quadratic geometry) into MSH 2.2 ASCII: a nested family for a
+    /// convergence study. An (eighth) sphere's `surface` nodes are moved onto
+    /// the sphere after each refinement.
+    ///
+    /// Example: densify mesh refine fem_models/meshes/eighth_sphere_default.msh -o fine2.msh
+    Refine {
+        input: PathBuf,
+        /// Output MSH 2.2 file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Number of refinements (the element size halves each time).
+        #[arg(long, default_value_t = 1)]
+        times: usize,
+    },
     /// Regenerate the committed meshes and manifest of fem_models/meshes/.
     Regenerate {
         /// Write them here instead.
@@ -68,6 +84,11 @@ pub fn run(cmd: MeshCmd) -> Result<(), CliError> {
         MeshCmd::Sphere(a) => generate(Model::Sphere, &a),
         MeshCmd::Info { file } => info(&file),
         MeshCmd::Convert { input, output } => convert(&input, &output),
+        MeshCmd::Refine {
+            input,
+            output,
+            times,
+        } => refine(&input, &output, times),
         MeshCmd::Regenerate { dir } => regenerate(dir),
     }
 }
@@ -204,6 +225,33 @@ fn convert(input: &Path, output: &Path) -> Result<(), CliError> {
         mesh.tets.len()
     );
     Ok(())
+}
+
+fn refine(input: &Path, output: &Path, times: usize) -> Result<(), CliError> {
+    let mut mesh = read_msh(input).map_err(CliError::input)?;
+    let sphere = Model::recognise(&mesh)
+        .map(|(_, r)| r)
+        .filter(|_| mesh.groups.contains_key("surface"));
+    for _ in 0..times {
+        mesh = refine::refine(&mesh).map_err(CliError::input)?;
+        if let Some(r) = sphere {
+            refine::snap_to_sphere(&mut mesh, "surface", r).map_err(CliError::failed)?;
+        }
+    }
+    write_msh22(output, &mesh).map_err(CliError::failed)?;
+    let snapped = sphere.map_or(String::new(), |r| {
+        format!(", surface on the sphere of R = {r:.6}")
+    });
+    println!(
+        "{}: {} refined {times} time(s){snapped}",
+        output.display(),
+        input.display()
+    );
+    let report = quality::check(&mesh);
+    print_report(&mesh, &report);
+    report
+        .validate(MIN_SCALED_JACOBIAN)
+        .map_err(CliError::failed)
 }
 
 fn regenerate(dir: Option<PathBuf>) -> Result<(), CliError> {

@@ -10,10 +10,15 @@
 //! - nodes not used by any kept element are dropped (the others keep their
 //!   file order), so every node carries degrees of freedom;
 //! - physical groups are named by `$PhysicalNames`, or `physical_<dim>d_<tag>`.
+//!
+//! [`write_msh22`] writes a mesh back as MSH 2.2 ASCII.
 
 mod cursor;
 mod v2;
 mod v4;
+mod write;
+
+pub use write::{msh22_string, write_msh22, MshWriteError};
 
 use crate::element::{GMSH_TET10, TET10_EDGES, TRI6_EDGES};
 use crate::{GroupDim, Mesh, PhysicalGroup};
