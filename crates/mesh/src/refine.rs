@@ -122,17 +122,23 @@ fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
     (0..3).map(|i| (a[i] - b[i]).powi(2)).sum()
 }
 
-/// Orient four barycentric points positively in the reference tetrahedron.
-fn orient(slots: &mut [usize; 4]) {
+/// Signed volume of the tetrahedron on four of a parent's node slots, in
+/// the parent's reference coordinates `ξ = (L1, L2, L3)`.
+fn reference_volume(slots: &[usize; 4]) -> f64 {
     let xi = |s: usize| {
         let l = node_barycentric(s);
         [l[1], l[2], l[3]]
     };
     let o = xi(slots[0]);
+    // det of the edge vectors as rows equals det of them as columns.
     let rows: [[f64; 3]; 3] =
         std::array::from_fn(|r| std::array::from_fn(|j| xi(slots[r + 1])[j] - o[j]));
-    // det of the edge vectors as rows equals det of them as columns.
-    if det3(&rows) < 0.0 {
+    det3(&rows) / 6.0
+}
+
+/// Orient four node slots positively in the reference tetrahedron.
+fn orient(slots: &mut [usize; 4]) {
+    if reference_volume(slots) < 0.0 {
         slots.swap(2, 3);
     }
 }
@@ -308,14 +314,7 @@ mod tests {
             let mut total = 0.0;
             for mut s in kids {
                 orient(&mut s);
-                let xi = |s: usize| {
-                    let l = node_barycentric(s);
-                    [l[1], l[2], l[3]]
-                };
-                let o = xi(s[0]);
-                let rows: [[f64; 3]; 3] =
-                    std::array::from_fn(|r| std::array::from_fn(|j| xi(s[r + 1])[j] - o[j]));
-                let v = det3(&rows) / 6.0;
+                let v = reference_volume(&s);
                 assert!((v - 1.0 / 48.0).abs() < 1e-15, "diagonal {d:?}: {v}");
                 total += v;
             }
