@@ -140,15 +140,23 @@ fn refine_splits_every_element_and_keeps_the_sphere() {
         "{stdout}"
     );
     let o = densify(&["mesh", "info", out.to_str().unwrap()], &[]);
-    let (info, _) = text(&o);
+    let (info, err) = text(&o);
+    assert!(o.status.success(), "{err}");
     let volume_error: f64 = info
         .split("relative error volume ")
         .nth(1)
         .and_then(|s| s.split(',').next())
         .and_then(|s| s.trim().parse().ok())
         .unwrap_or_else(|| panic!("{info}"));
-    assert!(volume_error.abs() < 1e-5, "{info}");
+    // The coarse mesh's own error is -1.39e-5; snapped, the refined one's is -8.7e-7.
+    assert!(volume_error.abs() < 2e-6, "{info}");
     let o = densify(&["mesh", "refine", "nowhere.msh", "-o", "x.msh"], &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("nowhere.msh"), "{}", text(&o).1);
+    let o = densify(
+        &["mesh", "refine", &src, "-o", "x.msh", "--times", "0"],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("--times = 0"), "{}", text(&o).1);
 }

@@ -48,6 +48,12 @@ pub enum MeshError {
         found: GroupDim,
         wanted: GroupDim,
     },
+    #[error("node {node} at {x:?} cannot be moved radially onto a sphere of radius {radius}")]
+    NotOnARay {
+        node: usize,
+        x: [f64; 3],
+        radius: f64,
+    },
 }
 
 impl Mesh {

@@ -19,9 +19,11 @@
 //! 1. The child corners are the parent's ten nodes: a parent's corner or edge
 //!    node keeps its index.
 //! 2. Each parent splits into the four corner tetrahedra `(cᵢ, m_ij, m_ik,
-//!    m_il)` and the four tetrahedra of the inner octahedron around its
-//!    shortest diagonal (Bey 1995, *Tetrahedral grid refinement*, Computing
-//!    55), each oriented positively in the parent's reference coordinates.
+//!    m_il)` and the four tetrahedra of the inner octahedron around one of
+//!    its three diagonals (the red refinement of Bey 1995, *Tetrahedral grid
+//!    refinement*, Computing 55; here the shortest diagonal, a common choice
+//!    for the children's shape), each oriented positively in the parent's
+//!    reference coordinates.
 //! 3. A child edge is keyed by its two end nodes; its mid node is created
 //!    once, at the parent's quadratic map evaluated at the edge's reference
 //!    midpoint. On a shared face the map is the face's TRI6 interpolation,
@@ -39,7 +41,7 @@
 //! surface at every level. [`snap_to_sphere`] moves the nodes of a surface
 //! group radially onto the sphere, so the refined mesh approximates the
 //! sphere itself to the finer size; the move is of the order of the
-//! parent's geometric error (about 1e-4 of the radius for the eighth sphere's
+//! parent's geometric error (at most 1.3e-5 of the radius for the eighth sphere's
 //! coarse mesh), far below the element size.
 
 use crate::element::{det3, TET10_EDGES};
@@ -181,11 +183,7 @@ pub fn refine(mesh: &Mesh) -> Result<Mesh, MeshError> {
         let x: [[f64; 3]; 10] = std::array::from_fn(|k| mesh.nodes[tet[k]]);
         let diagonal = *DIAGONALS
             .iter()
-            .min_by(|d, e| {
-                dist2(x[d.0], x[d.1])
-                    .partial_cmp(&dist2(x[e.0], x[e.1]))
-                    .expect("finite coordinates")
-            })
+            .min_by(|d, e| dist2(x[d.0], x[d.1]).total_cmp(&dist2(x[e.0], x[e.1])))
             .expect("three diagonals");
         let map = |l: [f64; 4]| {
             let n = tet10_shape(l);
@@ -251,11 +249,25 @@ pub fn refine(mesh: &Mesh) -> Result<Mesh, MeshError> {
 
 /// Move the nodes of the surface group `group` radially onto the sphere of
 /// `radius` centred at the origin (module docs). Nodes on a plane through
-/// the origin stay on it.
+/// the origin stay on it. A node at the centre, or a radius that is not
+/// positive and finite, is an error (the mesh is left unchanged).
 pub fn snap_to_sphere(mesh: &mut Mesh, group: &str, radius: f64) -> Result<(), MeshError> {
-    for k in mesh.surface_nodes(group)? {
+    let nodes = mesh.surface_nodes(group)?;
+    let norm = |x: [f64; 3]| x.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let bad = |k: usize| MeshError::NotOnARay {
+        node: k,
+        x: mesh.nodes[k],
+        radius,
+    };
+    if let Some(&k) = nodes
+        .iter()
+        .find(|&&k| !(radius > 0.0 && radius.is_finite() && norm(mesh.nodes[k]) > 0.0))
+    {
+        return Err(bad(k));
+    }
+    for k in nodes {
         let x = mesh.nodes[k];
-        let r = x.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let r = norm(x);
         mesh.nodes[k] = x.map(|c| c * radius / r);
     }
     Ok(())
@@ -421,6 +433,13 @@ mod tests {
         }
         let e = snap_to_sphere(&mut r, "nowhere", 1.0).unwrap_err();
         assert!(e.to_string().contains("nowhere"));
+        // The corner at the origin belongs to the symmetry planes.
+        let e = snap_to_sphere(&mut r, "xmin", 1.0).unwrap_err().to_string();
+        assert!(e.contains("[0.0, 0.0, 0.0]"), "{e}");
+        let e = snap_to_sphere(&mut r, "surface", f64::NAN)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("NaN"), "{e}");
     }
 
     #[test]

@@ -32,7 +32,8 @@ pub enum MeshCmd {
     /// Refine a mesh uniformly (each TET10 into 8, each TRI6 into 4, on the
     /// mesh's quadratic geometry) into MSH 2.2 ASCII: a nested family for a
     /// convergence study. An (eighth) sphere's `surface` nodes are moved onto
-    /// the sphere after each refinement.
+    /// the sphere after each refinement. Nothing is written if the refined
+    /// mesh fails the quality check.
     ///
     /// Example: densify mesh refine fem_models/meshes/eighth_sphere_default.msh -o fine2.msh
     Refine {
@@ -40,7 +41,7 @@ pub enum MeshCmd {
         /// Output MSH 2.2 file.
         #[arg(short, long)]
         output: PathBuf,
-        /// Number of refinements (the element size halves each time).
+        /// Number of refinements, 1 to 4 (the element size halves each time).
         #[arg(long, default_value_t = 1)]
         times: usize,
     },
@@ -227,18 +228,25 @@ fn convert(input: &Path, output: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Most refinements `densify mesh refine` makes at once (each multiplies the
+/// element count by 8).
+const MAX_REFINEMENTS: usize = 4;
+
 fn refine(input: &Path, output: &Path, times: usize) -> Result<(), CliError> {
+    if !(1..=MAX_REFINEMENTS).contains(&times) {
+        return Err(CliError::Input(format!(
+            "--times = {times}: must be 1 to {MAX_REFINEMENTS} (each refinement multiplies the elements by 8)"
+        )));
+    }
     let mut mesh = read_msh(input).map_err(CliError::input)?;
-    let sphere = Model::recognise(&mesh)
-        .map(|(_, r)| r)
-        .filter(|_| mesh.groups.contains_key("surface"));
+    let sphere = sphere_radius(&mesh);
     for _ in 0..times {
         mesh = refine::refine(&mesh).map_err(CliError::input)?;
         if let Some(r) = sphere {
             refine::snap_to_sphere(&mut mesh, "surface", r).map_err(CliError::failed)?;
         }
     }
-    write_msh22(output, &mesh).map_err(CliError::failed)?;
+    let report = quality::check(&mesh);
     let snapped = sphere.map_or(String::new(), |r| {
         format!(", surface on the sphere of R = {r:.6}")
     });
@@ -247,11 +255,26 @@ fn refine(input: &Path, output: &Path, times: usize) -> Result<(), CliError> {
         output.display(),
         input.display()
     );
-    let report = quality::check(&mesh);
     print_report(&mesh, &report);
     report
         .validate(MIN_SCALED_JACOBIAN)
-        .map_err(CliError::failed)
+        .map_err(CliError::failed)?;
+    write_msh22(output, &mesh).map_err(CliError::failed)
+}
+
+/// The radius of a mesh [`Model::recognise`] takes for an (eighth) sphere
+/// whose `surface` nodes already lie on that sphere (within 1e-3 R), so that
+/// refinement may move its new surface nodes onto it; `None` otherwise.
+fn sphere_radius(mesh: &Mesh) -> Option<f64> {
+    let (_, r) = Model::recognise(mesh)?;
+    let nodes = mesh.surface_nodes("surface").ok()?;
+    nodes
+        .iter()
+        .all(|&k| {
+            let d = mesh.nodes[k].iter().map(|c| c * c).sum::<f64>().sqrt();
+            (d - r).abs() <= 1e-3 * r
+        })
+        .then_some(r)
 }
 
 fn regenerate(dir: Option<PathBuf>) -> Result<(), CliError> {

@@ -7,7 +7,11 @@
 //! the TRI6 faces (type 9) then the TET10s (type 11, in gmsh's node order,
 //! [`GMSH_TET10`]), each with two tags, its physical group and an elementary
 //! entity equal to it. MSH 2.2 gives an element one physical group, so a
-//! mesh with an element in two groups of the same dimension is refused.
+//! mesh with an element in two groups of the same dimension is refused, as
+//! are two groups of one dimension with the same tag (they would merge on
+//! reading), a group name with a `"`, a group element that does not exist
+//! and a coordinate that is not finite. An empty group is written to
+//! `$PhysicalNames` but has no elements to come back with.
 
 use crate::element::GMSH_TET10;
 use crate::{GroupDim, Mesh};
@@ -29,6 +33,16 @@ pub enum MshWriteError {
         first: String,
         second: String,
     },
+    #[error("physical groups `{first}` and `{second}` have the same dimension and tag {tag}; they would merge on reading")]
+    SameTag {
+        first: String,
+        second: String,
+        tag: i32,
+    },
+    #[error("physical group `{name}`: {why}")]
+    BadGroup { name: String, why: String },
+    #[error("node {node} has a coordinate that is not finite: {x:?}")]
+    NotFinite { node: usize, x: [f64; 3] },
 }
 
 /// The physical group of every element of one kind (`None`: in no group).
@@ -45,6 +59,12 @@ fn group_of(
             continue;
         }
         for &e in &g.elements {
+            if e >= count {
+                return Err(MshWriteError::BadGroup {
+                    name: name.clone(),
+                    why: format!("element {e} does not exist (the mesh has {count})"),
+                });
+            }
             if let Some(first) = of[e] {
                 return Err(MshWriteError::TwoGroups {
                     kind: if dim == GroupDim::Volume {
@@ -62,6 +82,37 @@ fn group_of(
         }
     }
     Ok(tag)
+}
+
+/// Names, tags and coordinates the format can carry (module docs).
+fn check(mesh: &Mesh, tags: &[(String, i32)]) -> Result<(), MshWriteError> {
+    let mut seen: std::collections::HashMap<(bool, i32), &str> = Default::default();
+    for ((name, g), (_, t)) in mesh.groups.iter().zip(tags) {
+        if name.contains('"') || name.contains('\n') {
+            return Err(MshWriteError::BadGroup {
+                name: name.clone(),
+                why: "a name with a `\"` or a line break cannot be written".into(),
+            });
+        }
+        if let Some(first) = seen.insert((g.dim == GroupDim::Volume, *t), name) {
+            return Err(MshWriteError::SameTag {
+                first: first.to_string(),
+                second: name.clone(),
+                tag: *t,
+            });
+        }
+    }
+    match mesh
+        .nodes
+        .iter()
+        .position(|x| !x.iter().all(|c| c.is_finite()))
+    {
+        Some(node) => Err(MshWriteError::NotFinite {
+            node,
+            x: mesh.nodes[node],
+        }),
+        None => Ok(()),
+    }
 }
 
 /// The MSH 2.2 ASCII text of `mesh` (module docs).
@@ -88,6 +139,7 @@ pub fn msh22_string(mesh: &Mesh) -> Result<String, MshWriteError> {
             (name.clone(), t)
         })
         .collect();
+    check(mesh, &tags)?;
     let tri_tag = group_of(mesh, GroupDim::Surface, mesh.tris.len(), &tags)?;
     let tet_tag = group_of(mesh, GroupDim::Volume, mesh.tets.len(), &tags)?;
     let mut s = String::from("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n");
@@ -166,5 +218,33 @@ mod tests {
         m.groups.insert("left".into(), xmin);
         let e = msh22_string(&m).unwrap_err().to_string();
         assert!(e.contains("`left`") && e.contains("`xmin`"), "{e}");
+    }
+
+    #[test]
+    fn what_would_not_read_back_is_refused() {
+        let base = box_tet10([1.0, 1.0, 1.0], [1, 1, 1]);
+        let mut m = base.clone();
+        m.groups.get_mut("xmin").unwrap().tag = 7;
+        m.groups.get_mut("xmax").unwrap().tag = 7;
+        let e = msh22_string(&m).unwrap_err().to_string();
+        assert!(
+            e.contains("`xmax`") && e.contains("`xmin`") && e.contains("same"),
+            "{e}"
+        );
+        let mut m = base.clone();
+        m.nodes[3][1] = f64::NAN;
+        let e = msh22_string(&m).unwrap_err().to_string();
+        assert!(e.contains("node 3") && e.contains("NaN"), "{e}");
+        let mut m = base.clone();
+        let g = m.groups.remove("xmin").unwrap();
+        m.groups.insert("a\"b".into(), g);
+        assert!(msh22_string(&m)
+            .unwrap_err()
+            .to_string()
+            .contains("cannot be written"));
+        let mut m = base;
+        m.groups.get_mut("volume").unwrap().elements.push(99);
+        let e = msh22_string(&m).unwrap_err().to_string();
+        assert!(e.contains("`volume`") && e.contains("element 99"), "{e}");
     }
 }
