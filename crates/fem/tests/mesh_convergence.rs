@@ -38,54 +38,81 @@
 //! Nested meshes separate the discretisation error from the change of
 //! topology between independent gmsh runs: `densify mesh refine` splits
 //! every element into eight on the mesh's own geometry (element size
-//! halved exactly, `crates/mesh/src/refine.rs`). From a gmsh mesh of 146
-//! TET10 (`size_surface = 1.2`, `size_core = 4.5`), refined once (1168) and
-//! twice (9344), `F/(K2R²)` at `h/R = 0.3` (the `bench_sc` example with
-//! `--mesh root.msh --refine N` and the increments above): simple 0.9649 /
-//! 0.9497 / 0.9455 (differences −0.0152, −0.0042), die 1.0085 / 0.9817 /
-//! 0.9772 (−0.0268, −0.0045), hydrostatic 1.6403 / 1.6377 / 1.6312
-//! (−0.0026, −0.0065). The twice-refined values are within 0.25 % of the
-//! finer gmsh mesh's above. Simple and die converge at an observed order of
-//! about 2 (ratios 0.28 and 0.17); the hydrostatic cell's first difference
-//! is below the 0.2–0.3 % by which equal-sized meshes scatter (its 230-TET10
-//! root gives 1.6782 then 1.6295), so its differences do not order. The
-//! committed levels were kept: a nested default (1168 TET10) changes none of
-//! this for the hydrostatic cell and would move every calibrated number.
+//! halved exactly, `crates/mesh/src/refine.rs`). The second family here is
+//! `data/meshes/eighth_sphere_root146.msh` (gmsh, `size_surface = 1.2`,
+//! `size_core = 4.5`: 146 TET10, chosen before this study because its once
+//! refined mesh, 1168 TET10, runs the SC cells in the default mesh's time),
+//! refined once and twice (9344 TET10). Measured `F/(K2R²)` at
+//! `h/R = 0.3`: simple 0.9649 / 0.9497 / 0.9455 (differences −0.0152,
+//! −0.0042), die 1.0085 / 0.9817 / 0.9772 (−0.0268, −0.0045),
+//! hydrostatic 1.6403 / 1.6377 / 1.6312 (−0.0026, −0.0065); at `h/R = 0.2`
+//! hydrostatic 0.8576 / 0.8455 / 0.8461 (−0.0121, +0.0006). The
+//! twice-refined values are within 0.25 % of the finer gmsh mesh's above.
+//! Simple and die converge at an observed order of about 2 (difference
+//! ratios 0.28 and 0.17). The hydrostatic cell at `h/R = 0.3` (ρ = 0.85,
+//! where the three contacts are large and the material is forced into the
+//! cell's edges) does not order: its coarse value is within 0.2 % of the
+//! others, below the 0.2–0.3 % by which equal-sized meshes scatter (a
+//! 230-TET10 root gives 1.6782 then 1.6295), and a 10× stiffer penalty
+//! gives 1.6440 / 1.6436 / 1.6356, no better ordered. The committed levels
+//! were kept: a nested default would not change that for the hydrostatic
+//! cell and would move every calibrated number.
 //!
-//! What is asserted is what holds on the committed levels: the default mesh
-//! within 1.5 % of the fine one, at `h/R = 0.3` and in the mean over
-//! `[0.2, 0.3]`, and the coarse within 3 %.
+//! Asserted on the committed levels: the default mesh within 1.5 % of the
+//! fine one, at `h/R = 0.3` and in the mean over `[0.2, 0.3]`, and the
+//! coarse within 3 %. On the nested family: the second difference less than
+//! half the first (an observed order above 1) for simple and die at
+//! `h/R = 0.3` and for the hydrostatic cell at `h/R = 0.2`, and at
+//! `h/R = 0.3` its once-refined mesh within 0.6 % of the twice-refined.
 
-use densify_fem::output::interpolate;
+use densify_fem::output::{interpolate, CurvePoint};
 use densify_fem::run::{run, RunOptions};
 use densify_fem::unit_cell::UnitCell;
 use densify_mesh::models::{committed_mesh, Level, Model};
+use densify_mesh::refine::{refine, snap_to_sphere};
+use densify_mesh::{read_msh, Mesh};
 use std::path::Path;
 
 const X: f64 = 0.3;
 
-/// `F/(K2R²)` at `h/R = X` and its mean over `[X − 0.1, X]` for `model` on
-/// the committed mesh of `level`.
-fn forces(model: &str, level: Level, dir: &Path) -> (f64, f64) {
+/// The curve of `model` on `mesh` (`None`: the committed mesh of `level`)
+/// to `h/R = X` in fixed increments of 0.01.
+fn curve(model: &str, mesh: Option<Mesh>, tag: &str, dir: &Path) -> Vec<CurvePoint> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../fem_models")
         .join(model);
-    let mesh = committed_mesh(Model::EighthSphere, level).expect("committed level");
-    let mut cell = UnitCell::read(&path, None, Some(&mesh)).unwrap();
+    let mut cell = UnitCell::read(&path, None, None).unwrap();
+    if let Some(m) = mesh {
+        cell.mesh = m;
+    }
     cell.x_end = cell.x_end.min(X);
     cell.solver.initial_step = 0.01;
     cell.solver.max_step = 0.01;
     let opts = RunOptions {
-        out_dir: dir.join(format!("{model}-{}", level.name())),
+        out_dir: dir.join(format!("{model}-{tag}")),
         snapshot_every: 0,
     };
     let r = run(&cell, &opts, &mut |_| {}).unwrap();
     assert!(
         r.summary.completed,
-        "{model} {level:?}: {}",
+        "{model} {tag}: {}",
         r.summary.stop_reason
     );
-    let at = |x: f64| interpolate(&r.points, x, |p| p.force_scaled).expect("reaches h/R = 0.3");
+    r.points
+}
+
+/// `F/(K2R²)` of a curve at `h/R = x`.
+fn force_at(points: &[CurvePoint], x: f64) -> f64 {
+    interpolate(points, x, |p| p.force_scaled).expect("the curve reaches x")
+}
+
+/// `F/(K2R²)` at `h/R = X` and its mean over `[X − 0.1, X]` for `model` on
+/// the committed mesh of `level`.
+fn forces(model: &str, level: Level, dir: &Path) -> (f64, f64) {
+    let path = committed_mesh(Model::EighthSphere, level).expect("committed level");
+    let mesh = read_msh(path).unwrap();
+    let points = curve(model, Some(mesh), level.name(), dir);
+    let at = |x: f64| force_at(&points, x);
     // Trapezoids on a 0.005 grid (the increments are 0.01).
     let n = 20;
     let mean = (0..n)
@@ -142,4 +169,67 @@ fn die_compaction_default_mesh_is_within_1_5_percent_of_fine() {
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn hydrostatic_compaction_default_mesh_is_within_1_5_percent_of_fine() {
     close_to_the_fine_mesh("sc_hydro.toml");
+}
+
+/// The curves of `model` on the nested family (module docs): the root mesh,
+/// refined once and twice, each refinement's surface snapped to the sphere.
+fn nested_curves(model: &str) -> [Vec<CurvePoint>; 3] {
+    let root =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/meshes/eighth_sphere_root146.msh");
+    let tmp = tempfile::tempdir().unwrap();
+    let mut mesh = read_msh(root).unwrap();
+    std::array::from_fn(|level| {
+        if level > 0 {
+            mesh = refine(&mesh).unwrap();
+            snap_to_sphere(&mut mesh, "surface", 5.0).unwrap();
+        }
+        curve(
+            model,
+            Some(mesh.clone()),
+            &format!("nested{level}"),
+            tmp.path(),
+        )
+    })
+}
+
+/// `F/(K2R²)` at `x` on the three nested meshes, printed with the
+/// differences and the ratio of the second to the first.
+fn nested_at(model: &str, curves: &[Vec<CurvePoint>; 3], x: f64) -> ([f64; 3], f64) {
+    let f = [0, 1, 2].map(|l| force_at(&curves[l], x));
+    let (d1, d2) = (f[1] - f[0], f[2] - f[1]);
+    let ratio = (d2 / d1).abs();
+    println!(
+        "{model} nested, h/R = {x}: {:.4} / {:.4} / {:.4} (differences {d1:+.4}, {d2:+.4}, ratio {ratio:.2}, observed order {:.2})",
+        f[0], f[1], f[2], -ratio.log2()
+    );
+    (f, ratio)
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+fn simple_compression_converges_under_nested_refinement() {
+    let c = nested_curves("sc_simple.toml");
+    let (f, ratio) = nested_at("simple", &c, X);
+    assert!(ratio < 0.5, "simple: differences do not halve: {f:?}");
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+fn die_compaction_converges_under_nested_refinement() {
+    let c = nested_curves("sc_die.toml");
+    let (f, ratio) = nested_at("die", &c, X);
+    assert!(ratio < 0.5, "die: differences do not halve: {f:?}");
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+fn hydrostatic_compaction_converges_under_nested_refinement_to_h_0_2() {
+    let c = nested_curves("sc_hydro.toml");
+    let (f, ratio) = nested_at("hydrostatic", &c, 0.2);
+    assert!(ratio < 0.5, "hydrostatic at h/R = 0.2: {f:?}");
+    let (f, _) = nested_at("hydrostatic", &c, X);
+    assert!(
+        (f[1] - f[2]).abs() < 0.006 * f[2],
+        "hydrostatic at h/R = {X}: once vs twice refined: {f:?}"
+    );
 }
