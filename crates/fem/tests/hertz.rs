@@ -15,6 +15,11 @@
 //! rising to 5.3 % at 0.01, because Hertz's δ is an approach to points far
 //! away in a half-space while the sphere's centre is at distance R: the
 //! finite sphere itself exceeds Hertz by 1.05 % at 5e-4 and 4.84 % at 0.01.
+//! How far the exact sphere is from Hertz at δ/R = 0.01 depends on ν
+//! (`SphereBetweenPlates`): +0.7 % at ν = 0, +4.4 % at 0.2, +5.0 % at 0.25,
+//! +5.3 % at 0.3, +5.4 % at 0.35, +5.2 % at 0.4, +4.8 % at 0.435 (lead),
+//! +3.9 % at 0.49. For 0.25 ≤ ν ≤ 0.42, so for most metals, an exact solver
+//! would itself be more than 5 % above Hertz at δ/R = 0.01.
 //! Asserted: within 1 % of the finite sphere for δ/R ≥ 0.002 and 1.5 %
 //! below; within 5 % of Hertz up to δ/R = 0.008 and 6 % up to 0.01.
 
