@@ -39,7 +39,7 @@ use crate::assembly::{norm, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
 use crate::newton::{
     attempt_precision, body_size, starting_states, LinearSolver, PathOutcome, SolverSettings,
-    State, StepRecord, Stop, Timings,
+    State, StepControl, StepRecord, Stop, Timings,
 };
 use crate::return_map::PlasticState;
 use nalgebra::{Matrix3, Vector3};
@@ -352,18 +352,18 @@ pub fn solve_path(
     };
     let origin = Vector3::from(problem.nodes[pins.a]);
     let mut steps = Vec::new();
-    let (mut t, mut dt, mut dt_prev) = (0.0, settings.initial_step, 0.0);
+    let mut control = StepControl::new(settings, t_end);
+    let mut dt_prev = 0.0;
     let mut u_prev = state.u.clone();
     let (mut shift, mut shift_prev) = (Vector3::zeros(), Vector3::zeros());
-    let mut cutbacks = 0;
     let stop = loop {
-        if t >= t_end * (1.0 - 1e-12) {
+        let Some(t_next) = control.propose() else {
             break Stop::Completed;
-        }
-        let t_next = (t + dt).min(t_end);
+        };
+        let t = control.t;
         let step = t_next - t;
         let base = offsets(t_next);
-        newton.solver.precision = attempt_precision(settings, cutbacks);
+        newton.solver.precision = attempt_precision(settings, control.cutbacks);
         let ratio = if dt_prev > 0.0 { step / dt_prev } else { 0.0 };
         let predictor: Vec<f64> = state
             .u
@@ -380,7 +380,7 @@ pub fn solve_path(
                     t: t_next,
                     iterations: c.residuals.len() - 1,
                     residuals: c.residuals,
-                    cutbacks,
+                    cutbacks: control.cutbacks,
                     lu_fallbacks: c.lu_fallbacks,
                     max_eps_p: c.eval.max_eps_p(),
                     planes: c.eval.planes.clone(),
@@ -403,21 +403,14 @@ pub fn solve_path(
                     states: state.states.clone(),
                 };
                 observer(&record, &free, problem, &fixed_frame);
-                if record.iterations <= settings.easy_iterations {
-                    dt = (1.5 * dt).min(settings.max_step);
-                }
+                control.accept(t_next, record.iterations <= settings.easy_iterations);
                 steps.push(record);
-                (t, dt_prev, cutbacks) = (t_next, step, 0);
+                dt_prev = step;
             }
             Err(reason) => {
-                dt = 0.5 * step;
-                cutbacks += 1;
-                if dt < settings.min_step {
+                if let Err(stop) = control.reject(t_next, &reason) {
                     set_planes(problem, &offsets(t), &shift);
-                    break Stop::Failed {
-                        t,
-                        reason: format!("increment {dt:.3e} below min_step {:.3e} at t = {t_next:.6}; last failure: {reason}", settings.min_step),
-                    };
+                    break stop;
                 }
             }
         }

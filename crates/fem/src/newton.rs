@@ -831,22 +831,16 @@ pub fn solve_path(
         factorizations: 0,
     };
     let mut steps = Vec::new();
-    let (mut t, mut dt) = (0.0, settings.initial_step);
+    let mut control = StepControl::new(settings, t_end);
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut cutbacks = 0;
     let stop = loop {
-        if t >= t_end * (1.0 - 1e-12) {
+        let Some(t_next) = control.propose() else {
             break Stop::Completed;
-        }
-        let mut t_next = (t + dt).min(t_end);
-        if settings.landmark_spacing > 0.0 {
-            let s = settings.landmark_spacing;
-            let landmark = ((t / s + 1e-9).floor() + 1.0) * s;
-            t_next = t_next.min(landmark);
-        }
+        };
+        let t = control.t;
         let step = t_next - t;
         set_offsets(problem, &offsets(t_next));
-        newton.solver.precision = attempt_precision(settings, cutbacks);
+        newton.solver.precision = attempt_precision(settings, control.cutbacks);
         let predictor = extrapolate(&history, &state.u, t, t_next, settings.predictor_order);
         let ratio = history.last().map(|(t_prev, _)| (t - t_prev) / step);
         let start = starting_states(problem, &state.states, settings, ratio);
@@ -857,7 +851,7 @@ pub fn solve_path(
                     t: t_next,
                     iterations: c.residuals.len() - 1,
                     residuals: c.residuals,
-                    cutbacks,
+                    cutbacks: control.cutbacks,
                     lu_fallbacks: c.lu_fallbacks,
                     max_eps_p: c.eval.max_eps_p(),
                     planes: c.eval.planes,
@@ -869,24 +863,18 @@ pub fn solve_path(
                 }
                 state.states = c.eval.states;
                 observer(&record, problem, &state);
-                if record.iterations <= settings.easy_iterations
-                    || factorizations <= settings.easy_factorizations
-                {
-                    dt = (1.5 * dt).min(settings.max_step);
-                }
+                control.accept(
+                    t_next,
+                    record.iterations <= settings.easy_iterations
+                        || factorizations <= settings.easy_factorizations,
+                );
                 steps.push(record);
-                (t, cutbacks) = (t_next, 0);
             }
             Err(reason) => {
                 newton.solver.invalidate();
-                dt = 0.5 * step;
-                cutbacks += 1;
-                if dt < settings.min_step {
+                if let Err(stop) = control.reject(t_next, &reason) {
                     set_offsets(problem, &offsets(t));
-                    break Stop::Failed {
-                        t,
-                        reason: format!("increment {dt:.3e} below min_step {:.3e} at t = {t_next:.6}; last failure: {reason}", settings.min_step),
-                    };
+                    break stop;
                 }
             }
         }
@@ -901,6 +889,72 @@ pub fn solve_path(
             factorizations: newton.factorizations,
             ..newton.timings
         },
+    }
+}
+
+/// Steps 1, 3 and 4's control of the increments, shared with
+/// [`crate::free_sphere::solve_path`]: the load level of the next attempt,
+/// `Δt ← min(1.5 Δt, Δt_max)` after an easy increment, halving after a
+/// failed attempt and the stop below `Δt_min`.
+pub(crate) struct StepControl<'s> {
+    settings: &'s SolverSettings,
+    t_end: f64,
+    /// The last converged load level.
+    pub t: f64,
+    dt: f64,
+    /// Failed attempts at the current increment so far.
+    pub cutbacks: usize,
+}
+
+impl<'s> StepControl<'s> {
+    pub fn new(settings: &'s SolverSettings, t_end: f64) -> Self {
+        Self {
+            settings,
+            t_end,
+            t: 0.0,
+            dt: settings.initial_step,
+            cutbacks: 0,
+        }
+    }
+
+    /// `t_{n+1} = min(t_n + Δt, t_end)`, and not beyond the next multiple of
+    /// `landmark_spacing`; `None` once `t_end` is reached.
+    pub fn propose(&self) -> Option<f64> {
+        if self.t >= self.t_end * (1.0 - 1e-12) {
+            return None;
+        }
+        let mut t_next = (self.t + self.dt).min(self.t_end);
+        let s = self.settings.landmark_spacing;
+        if s > 0.0 {
+            t_next = t_next.min(((self.t / s + 1e-9).floor() + 1.0) * s);
+        }
+        Some(t_next)
+    }
+
+    /// The increment to `t_next` converged; it was `easy` when it took few
+    /// iterations (or factorisations).
+    pub fn accept(&mut self, t_next: f64, easy: bool) {
+        if easy {
+            self.dt = (1.5 * self.dt).min(self.settings.max_step);
+        }
+        (self.t, self.cutbacks) = (t_next, 0);
+    }
+
+    /// The attempt at `t_next` failed for `reason`: halve the increment, or
+    /// the failure to report once it would fall below `min_step`.
+    pub fn reject(&mut self, t_next: f64, reason: &str) -> Result<(), Stop> {
+        self.dt = 0.5 * (t_next - self.t);
+        self.cutbacks += 1;
+        if self.dt < self.settings.min_step {
+            return Err(Stop::Failed {
+                t: self.t,
+                reason: format!(
+                    "increment {:.3e} below min_step {:.3e} at t = {t_next:.6}; last failure: {reason}",
+                    self.dt, self.settings.min_step
+                ),
+            });
+        }
+        Ok(())
     }
 }
 
@@ -967,5 +1021,60 @@ fn extrapolate(
 fn set_offsets(problem: &mut Problem, offsets: &[f64]) {
     for (plane, &d) in problem.planes.iter_mut().zip(offsets) {
         plane.offset = d;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn settings() -> SolverSettings {
+        SolverSettings {
+            initial_step: 0.02,
+            max_step: 0.04,
+            min_step: 0.004,
+            landmark_spacing: 0.05,
+            ..SolverSettings::default()
+        }
+    }
+
+    #[test]
+    fn increments_stop_at_landmarks_and_the_end() {
+        let s = settings();
+        let mut c = StepControl::new(&s, 0.12);
+        let mut levels = Vec::new();
+        while let Some(t) = c.propose() {
+            levels.push(t);
+            c.accept(t, true);
+        }
+        // 0.02, then 0.03 (1.5×) to the landmark 0.05, then 0.04 (capped)
+        // to 0.09, then the end.
+        let want = [0.02, 0.05, 0.09, 0.10, 0.12];
+        assert_eq!(levels.len(), want.len(), "{levels:?}");
+        for (a, b) in levels.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{levels:?}");
+        }
+    }
+
+    #[test]
+    fn a_failed_attempt_halves_and_fails_below_min_step() {
+        let s = settings();
+        let mut c = StepControl::new(&s, 1.0);
+        let t = c.propose().unwrap();
+        assert!(c.reject(t, "diverged").is_ok());
+        assert_eq!((c.propose(), c.cutbacks), (Some(0.01), 1));
+        assert!(c.reject(0.01, "diverged").is_ok());
+        match c.reject(0.005, "diverged again") {
+            Err(Stop::Failed { t, reason }) => {
+                assert_eq!(t, 0.0);
+                assert!(
+                    reason.contains("below min_step") && reason.contains("diverged again"),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        c.accept(0.0025, false);
+        assert_eq!(c.cutbacks, 0, "a converged increment resets the count");
     }
 }
