@@ -38,7 +38,7 @@
 use crate::assembly::{norm, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
 use crate::newton::{
-    attempt_precision, body_size, starting_states, LinearSolver, PathOutcome, SolverSettings,
+    attempt_precision, path_start, starting_states, LinearSolver, PathOutcome, SolverSettings,
     State, StepControl, StepRecord, Stop, Timings,
 };
 use crate::return_map::PlasticState;
@@ -337,16 +337,14 @@ pub fn solve_path(
     observer: &mut dyn FnMut(&StepRecord, &FreeStep, &Problem, &State),
 ) -> PathOutcome {
     let started = Instant::now();
-    let size = body_size(problem);
-    let mut state = State::at_rest(problem);
-    let solver = match LinearSolver::new(problem) {
-        Ok(s) => s,
-        Err(reason) => return PathOutcome::not_started(state, reason),
+    let (mut state, solver, force_floor) = match path_start(problem) {
+        Ok(start) => start,
+        Err(outcome) => return *outcome,
     };
     let mut newton = Newton {
         settings,
         solver,
-        force_floor: 1e-10 * problem.model.material.elastic.young * size * size,
+        force_floor,
         timings: Timings::default(),
         iterations: 0,
     };

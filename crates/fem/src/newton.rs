@@ -793,8 +793,27 @@ fn add_scaled(u: &mut [f64], p: &Problem, du: &[f64], alpha: f64) {
     }
 }
 
+/// What a path starts from: the body at rest, the linear solver with its
+/// symbolic analysis, and the force floor `f_floor = 1e-10 E L²` of the
+/// convergence test (module docs); the outcome to return when the analysis
+/// fails.
+pub(crate) fn path_start(
+    problem: &Problem,
+) -> Result<(State, LinearSolver, f64), Box<PathOutcome>> {
+    let size = body_size(problem);
+    let state = State::at_rest(problem);
+    match LinearSolver::new(problem) {
+        Ok(solver) => Ok((
+            state,
+            solver,
+            1e-10 * problem.model.material.elastic.young * size * size,
+        )),
+        Err(reason) => Err(Box::new(PathOutcome::not_started(state, reason))),
+    }
+}
+
 /// Size of the body: diagonal of the bounding box of the nodes.
-pub(crate) fn body_size(p: &Problem) -> f64 {
+fn body_size(p: &Problem) -> f64 {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for x in &p.nodes {
@@ -816,16 +835,14 @@ pub fn solve_path(
     observer: &mut dyn FnMut(&StepRecord, &Problem, &State),
 ) -> PathOutcome {
     let started = Instant::now();
-    let size = body_size(problem);
-    let mut state = State::at_rest(problem);
-    let solver = match LinearSolver::new(problem) {
-        Ok(s) => s,
-        Err(reason) => return PathOutcome::not_started(state, reason),
+    let (mut state, solver, force_floor) = match path_start(problem) {
+        Ok(start) => start,
+        Err(outcome) => return *outcome,
     };
     let mut newton = Newton {
         settings,
         solver,
-        force_floor: 1e-10 * problem.model.material.elastic.young * size * size,
+        force_floor,
         timings: Timings::default(),
         iterations: 0,
         factorizations: 0,
