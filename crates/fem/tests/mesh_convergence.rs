@@ -53,8 +53,9 @@
 //! where the three contacts are large and the material is forced into the
 //! cell's edges) does not order: its coarse value is within 0.2 % of the
 //! others, below the 0.2–0.3 % by which equal-sized meshes scatter (a
-//! 230-TET10 root gives 1.6782 then 1.6295), and a 10× stiffer penalty
-//! gives 1.6440 / 1.6436 / 1.6356, no better ordered. The committed levels
+//! 230-TET10 root gives 1.6782 then 1.6295); neither a 10× stiffer
+//! penalty (1.6440 / 1.6436 / 1.6356) nor increments of 0.0025
+//! (1.6477 / 1.6443 / 1.6352) orders them. The committed levels
 //! were kept: a nested default would not change that for the hydrostatic
 //! cell and would move every calibrated number.
 //!
