@@ -167,6 +167,14 @@ fn worst(rows: &[Row], lo: f64, hi: f64, error: fn(&Row) -> f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The worst `|F/F_sphere − 1|` for `δ/R ≥ 0.002` and over all rows, printed.
+fn against_the_finite_sphere(rows: &[Row]) -> (f64, f64) {
+    let large = worst(rows, 0.002, 1.0, |r| r.vs_sphere);
+    let all = worst(rows, 0.0, 1.0, |r| r.vs_sphere);
+    println!("worst |F/F_sphere - 1|: {large:.4} for delta/R >= 0.002, {all:.4} for all");
+    (large, all)
+}
+
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn elastic_sphere_on_a_rigid_plane_follows_hertz() {
@@ -177,12 +185,8 @@ fn elastic_sphere_on_a_rigid_plane_follows_hertz() {
         worst(&rows, 0.0, 0.008, |r| r.vs_hertz),
         worst(&rows, 0.0, 0.01, |r| r.vs_hertz),
     );
-    let (s_large, s_all) = (
-        worst(&rows, 0.002, 1.0, |r| r.vs_sphere),
-        worst(&rows, 0.0, 1.0, |r| r.vs_sphere),
-    );
+    let (s_large, s_all) = against_the_finite_sphere(&rows);
     println!("worst |F/F_Hertz - 1|: {h8:.4} for delta/R <= 0.008, {h10:.4} for delta/R <= 0.01");
-    println!("worst |F/F_sphere - 1|: {s_large:.4} for delta/R >= 0.002, {s_all:.4} for all");
     assert!(s_large < 0.01, "{s_large}");
     assert!(s_all < 0.015, "{s_all}");
     assert!(h8 < 0.05, "{h8}");
@@ -197,12 +201,8 @@ fn nearly_incompressible_sphere_is_within_5_percent_of_hertz() {
         return;
     };
     let h10 = worst(&rows, 0.0, 0.01, |r| r.vs_hertz);
-    let (s_large, s_all) = (
-        worst(&rows, 0.002, 1.0, |r| r.vs_sphere),
-        worst(&rows, 0.0, 1.0, |r| r.vs_sphere),
-    );
+    let (s_large, s_all) = against_the_finite_sphere(&rows);
     println!("worst |F/F_Hertz - 1|: {h10:.4} for delta/R <= 0.01");
-    println!("worst |F/F_sphere - 1|: {s_large:.4} for delta/R >= 0.002, {s_all:.4} for all");
     assert!(s_large < 0.01, "{s_large}");
     assert!(s_all < 0.02, "{s_all}");
     assert!(h10 < 0.05, "{h10}");

@@ -206,20 +206,23 @@ fn nested_at(model: &str, curves: &[Vec<CurvePoint>; 3], x: f64) -> ([f64; 3], f
     (f, ratio)
 }
 
+/// On the nested family, the second difference at `h/R = X` is less than
+/// half the first (an observed order above 1).
+fn differences_halve_at_x(model: &str, name: &str) {
+    let (f, ratio) = nested_at(name, &nested_curves(model), X);
+    assert!(ratio < 0.5, "{name}: differences do not halve: {f:?}");
+}
+
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn simple_compression_converges_under_nested_refinement() {
-    let c = nested_curves("sc_simple.toml");
-    let (f, ratio) = nested_at("simple", &c, X);
-    assert!(ratio < 0.5, "simple: differences do not halve: {f:?}");
+    differences_halve_at_x("sc_simple.toml", "simple");
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn die_compaction_converges_under_nested_refinement() {
-    let c = nested_curves("sc_die.toml");
-    let (f, ratio) = nested_at("die", &c, X);
-    assert!(ratio < 0.5, "die: differences do not halve: {f:?}");
+    differences_halve_at_x("sc_die.toml", "die");
 }
 
 #[test]
