@@ -83,6 +83,15 @@ impl Dofs {
         self.map[g]
     }
 
+    /// `u += α Δu` for `u` on the global DOFs and `Δu` on the equations.
+    pub fn add_scaled(&self, u: &mut [f64], du: &[f64], alpha: f64) {
+        for (ug, eq) in u.iter_mut().zip(&self.map) {
+            if let Some(eq) = eq {
+                *ug += alpha * du[*eq];
+            }
+        }
+    }
+
     /// Renumber: equation `e` becomes `new_of_old[e]` (a permutation).
     fn renumber(&mut self, new_of_old: &[usize]) {
         for eq in self.map.iter_mut().flatten() {
@@ -449,7 +458,12 @@ impl Problem {
 
 /// Euclidean norm.
 pub fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+    dot(v, v).sqrt()
+}
+
+/// Euclidean inner product.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Add a local matrix (column-major, as nalgebra stores it) through its slots.
@@ -574,4 +588,23 @@ fn slots(pattern: &SymbolicSparseColMat<usize>, dofs: &Dofs, nodes: &[usize]) ->
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constrained_dofs_have_no_equation_and_take_no_correction() {
+        // Two nodes; node 0's y and node 1's y are eliminated.
+        let d = Dofs::new(2, &[1, 4]);
+        assert_eq!(d.free(), 4);
+        let eqs: Vec<Option<usize>> = (0..6).map(|g| d.equation(g)).collect();
+        assert_eq!(eqs, [Some(0), None, Some(1), Some(2), None, Some(3)]);
+        let mut u = vec![1.0; 6];
+        d.add_scaled(&mut u, &[1.0, 2.0, 3.0, 4.0], 0.5);
+        assert_eq!(u, [1.5, 1.0, 2.0, 2.5, 1.0, 3.0]);
+        assert_eq!(dot(&[1.0, 2.0], &[3.0, 4.0]), 11.0);
+        assert_eq!(norm(&[3.0, 4.0]), 5.0);
+    }
 }

@@ -35,7 +35,7 @@
 //! convergence and cut-backs are those of [`crate::newton`], with `R_c`
 //! part of the residual and the energy norm.
 
-use crate::assembly::{norm, Evaluation, Problem};
+use crate::assembly::{dot, norm, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
 use crate::newton::{
     attempt_precision, path_start, starting_states, LinearSolver, PathOutcome, SolverSettings,
@@ -193,18 +193,6 @@ fn set_planes(p: &mut Problem, base: &[f64], shift: &Vector3<f64>) {
     }
 }
 
-fn add_scaled(u: &mut [f64], p: &Problem, du: &[f64], alpha: f64) {
-    for (g, ug) in u.iter_mut().enumerate() {
-        if let Some(eq) = p.dofs.equation(g) {
-            *ug += alpha * du[eq];
-        }
-    }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 impl Newton<'_> {
     fn evaluate(
         &mut self,
@@ -295,7 +283,7 @@ impl Newton<'_> {
             let mut last_err = String::new();
             for ls in 0..=s.line_search {
                 let mut trial = u.clone();
-                add_scaled(&mut trial, p, &du, alpha);
+                p.dofs.add_scaled(&mut trial, &du, alpha);
                 let tshift = shift + dc * alpha;
                 match self.evaluate(p, base, &trial, &tshift, old) {
                     Ok((e, trc)) => {

@@ -50,7 +50,7 @@
 //!    (when `factor_precision = "single"`); below `Δt_min` stop, keeping
 //!    every converged step, and report why.
 
-use crate::assembly::{norm, Evaluation, Problem};
+use crate::assembly::{dot, norm, Evaluation, Problem};
 use crate::contact::PlaneContact;
 use crate::return_map::PlasticState;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -702,7 +702,7 @@ impl Newton<'_> {
             let du = corrector.direction(&eval.residual, |b| self.solve_held(b))?;
             let s0 = dot(&du, &eval.residual);
             let (alpha, next) = self.line_search(p, &u, &du, s0, old, corrector.tangents())?;
-            add_scaled(&mut u, p, &du, alpha);
+            p.dofs.add_scaled(&mut u, &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
             corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
@@ -757,7 +757,7 @@ impl Newton<'_> {
         let mut last_err = String::new();
         for ls in 0..=self.settings.line_search {
             let mut trial = u.to_vec();
-            add_scaled(&mut trial, p, du, alpha);
+            p.dofs.add_scaled(&mut trial, du, alpha);
             match self.evaluate(p, &trial, old, tangent) {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
@@ -777,19 +777,6 @@ impl Newton<'_> {
 fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     for (y, x) in y.iter_mut().zip(x) {
         *y += a * x;
-    }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// `u += α Δu` with Δu on the equations.
-fn add_scaled(u: &mut [f64], p: &Problem, du: &[f64], alpha: f64) {
-    for (g, ug) in u.iter_mut().enumerate() {
-        if let Some(eq) = p.dofs.equation(g) {
-            *ug += alpha * du[eq];
-        }
     }
 }
 
