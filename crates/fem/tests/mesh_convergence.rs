@@ -38,33 +38,34 @@
 //! Nested meshes separate the discretisation error from the change of
 //! topology between independent gmsh runs: `densify mesh refine` splits
 //! every element into eight on the mesh's own geometry (element size
-//! halved exactly, `crates/mesh/src/refine.rs`). The second family here is
-//! `data/meshes/eighth_sphere_root146.msh` (gmsh, `size_surface = 1.2`,
-//! `size_core = 4.5`: 146 TET10, chosen before this study because its once
-//! refined mesh, 1168 TET10, runs the SC cells in the default mesh's time),
-//! refined once and twice (9344 TET10). Measured `F/(K2R²)` at
-//! `h/R = 0.3`: simple 0.9649 / 0.9497 / 0.9455 (differences −0.0152,
-//! −0.0042), die 1.0085 / 0.9817 / 0.9772 (−0.0268, −0.0045),
-//! hydrostatic 1.6403 / 1.6377 / 1.6312 (−0.0026, −0.0065); at `h/R = 0.2`
-//! hydrostatic 0.8576 / 0.8455 / 0.8461 (−0.0121, +0.0006). The
-//! twice-refined values are within 0.25 % of the finer gmsh mesh's above.
-//! Simple and die converge at an observed order of about 2 (difference
-//! ratios 0.28 and 0.17). The hydrostatic cell at `h/R = 0.3` (ρ = 0.85,
-//! where the three contacts are large and the material is forced into the
-//! cell's edges) does not order: its coarse value is within 0.2 % of the
-//! others, below the 0.2–0.3 % by which equal-sized meshes scatter (a
-//! 230-TET10 root gives 1.6782 then 1.6295); neither a 10× stiffer
-//! penalty (1.6440 / 1.6436 / 1.6356) nor increments of 0.0025
-//! (1.6477 / 1.6443 / 1.6352) orders them. The committed levels
-//! were kept: a nested default would not change that for the hydrostatic
-//! cell and would move every calibrated number.
+//! halved exactly, `crates/mesh/src/refine.rs`). The nested family here is
+//! `data/meshes/eighth_sphere_root230.msh`, gmsh at twice the default
+//! level's element sizes (`size_surface = 1.1`, `size_core = 2.77`: 230
+//! TET10), refined once (1840, the default level's sizes) and twice (14 720).
+//! Measured `F/(K2R²)` at `h/R = 0.3` (increments 0.01): simple 0.9556 /
+//! 0.9471 / 0.9450 (differences −0.0085, −0.0021, ratio 0.25), die 0.9911 /
+//! 0.9785 / 0.9768 (−0.0126, −0.0017, 0.13), hydrostatic 1.6782 / 1.6295 /
+//! 1.6342 (−0.0487, +0.0047, 0.10). The twice-refined values are within
+//! 0.15 % of the 14 000-TET10 gmsh mesh's above. The family is not the
+//! committed levels because its once-refined mesh runs the hydrostatic cell
+//! in 5.3–5.8 s, over the 5 s limit of the default mesh.
+//!
+//! A coarser root does not order the hydrostatic cell: from 146 TET10
+//! (`size_surface = 1.2`, `size_core = 4.5`; 1168 and 9344 refined)
+//! simple 0.9649 / 0.9497 / 0.9455 and die 1.0085 / 0.9817 / 0.9772 shrink
+//! (ratios 0.28, 0.16) but hydrostatic 1.6403 / 1.6377 / 1.6312 does not
+//! (2.5), whether with a 10× stiffer penalty (1.6440 / 1.6436 / 1.6356)
+//! or increments of 0.0025 (1.6477 / 1.6443 / 1.6352): its coarse value is
+//! within 0.16 % of the once-refined one, below the 0.2–0.3 % by which
+//! equal-sized meshes scatter at ρ = 0.85, where the three contacts are
+//! large and the material is forced into the cell's edges.
 //!
 //! Asserted on the committed levels: the default mesh within 1.5 % of the
 //! fine one, at `h/R = 0.3` and in the mean over `[0.2, 0.3]`, and the
-//! coarse within 3 %. On the nested family: the second difference less than
-//! half the first (an observed order above 1) for simple and die at
-//! `h/R = 0.3` and for the hydrostatic cell at `h/R = 0.2`, and at
-//! `h/R = 0.3` its once-refined mesh within 0.6 % of the twice-refined.
+//! coarse within 3 %. On the nested family, for each cell: the second
+//! difference at `h/R = 0.3` less than half the first (the differences
+//! shrink, at an observed order above 1). Release only: the twice-refined
+//! runs take 4 to 6 minutes each.
 
 use densify_fem::output::{interpolate, CurvePoint};
 use densify_fem::run::{run, RunOptions};
@@ -176,7 +177,7 @@ fn hydrostatic_compaction_default_mesh_is_within_1_5_percent_of_fine() {
 /// refined once and twice, each refinement's surface snapped to the sphere.
 fn nested_curves(model: &str) -> [Vec<CurvePoint>; 3] {
     let root =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/meshes/eighth_sphere_root146.msh");
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/meshes/eighth_sphere_root230.msh");
     let tmp = tempfile::tempdir().unwrap();
     let mut mesh = read_msh(root).unwrap();
     std::array::from_fn(|level| {
@@ -193,47 +194,42 @@ fn nested_curves(model: &str) -> [Vec<CurvePoint>; 3] {
     })
 }
 
-/// `F/(K2R²)` at `x` on the three nested meshes, printed with the
-/// differences and the ratio of the second to the first.
-fn nested_at(model: &str, curves: &[Vec<CurvePoint>; 3], x: f64) -> ([f64; 3], f64) {
-    let f = [0, 1, 2].map(|l| force_at(&curves[l], x));
-    let (d1, d2) = (f[1] - f[0], f[2] - f[1]);
-    let ratio = (d2 / d1).abs();
-    println!(
-        "{model} nested, h/R = {x}: {:.4} / {:.4} / {:.4} (differences {d1:+.4}, {d2:+.4}, ratio {ratio:.2}, observed order {:.2})",
-        f[0], f[1], f[2], -ratio.log2()
-    );
-    (f, ratio)
-}
-
 /// On the nested family, the second difference at `h/R = X` is less than
-/// half the first (an observed order above 1).
-fn differences_halve_at_x(model: &str, name: &str) {
-    let (f, ratio) = nested_at(name, &nested_curves(model), X);
-    assert!(ratio < 0.5, "{name}: differences do not halve: {f:?}");
+/// half the first (module docs); `h/R = 0.2` is printed beside it.
+fn differences_halve(model: &str, name: &str) {
+    let curves = nested_curves(model);
+    let ratio_at = |x: f64| {
+        let f = [0, 1, 2].map(|l| force_at(&curves[l], x));
+        let (d1, d2) = (f[1] - f[0], f[2] - f[1]);
+        let ratio = (d2 / d1).abs();
+        println!(
+            "{name} nested, h/R = {x}: {:.4} / {:.4} / {:.4} (differences {d1:+.4}, {d2:+.4}, ratio {ratio:.2}, observed order {:.2})",
+            f[0], f[1], f[2], -ratio.log2()
+        );
+        (f, ratio)
+    };
+    ratio_at(0.2);
+    let (f, ratio) = ratio_at(X);
+    assert!(
+        ratio < 0.5,
+        "{name}: differences at h/R = {X} do not halve: {f:?}"
+    );
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn simple_compression_converges_under_nested_refinement() {
-    differences_halve_at_x("sc_simple.toml", "simple");
+    differences_halve("sc_simple.toml", "simple");
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn die_compaction_converges_under_nested_refinement() {
-    differences_halve_at_x("sc_die.toml", "die");
+    differences_halve("sc_die.toml", "die");
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
-fn hydrostatic_compaction_converges_under_nested_refinement_to_h_0_2() {
-    let c = nested_curves("sc_hydro.toml");
-    let (f, ratio) = nested_at("hydrostatic", &c, 0.2);
-    assert!(ratio < 0.5, "hydrostatic at h/R = 0.2: {f:?}");
-    let (f, _) = nested_at("hydrostatic", &c, X);
-    assert!(
-        (f[1] - f[2]).abs() < 0.006 * f[2],
-        "hydrostatic at h/R = {X}: once vs twice refined: {f:?}"
-    );
+fn hydrostatic_compaction_converges_under_nested_refinement() {
+    differences_halve("sc_hydro.toml", "hydrostatic");
 }
