@@ -47,8 +47,9 @@
 //! 0.9785 / 0.9768 (−0.0126, −0.0017, 0.13), hydrostatic 1.6782 / 1.6295 /
 //! 1.6342 (−0.0487, +0.0047, 0.10). The twice-refined values are within
 //! 0.15 % of the 14 000-TET10 gmsh mesh's above. The family is not the
-//! committed levels because its once-refined mesh runs the hydrostatic cell
-//! in 5.3–5.8 s, over the 5 s limit of the default mesh.
+//! committed levels because its once-refined mesh (about 27 ms per f32
+//! factorisation against the default's 13.5) runs the SC cells in 7.2 /
+//! 8.1 / 9.2 s, over the 5 s limit of the default mesh.
 //!
 //! A coarser root does not order the hydrostatic cell: from 146 TET10
 //! (`size_surface = 1.2`, `size_core = 4.5`; 1168 and 9344 refined)
