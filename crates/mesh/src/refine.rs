@@ -178,19 +178,27 @@ pub fn refine(mesh: &Mesh) -> Result<Mesh, MeshError> {
         index: HashMap::new(),
         nodes: mesh.nodes.clone(),
     };
+    // The oriented children of each diagonal choice, once for all parents.
+    let splits = DIAGONALS.map(|d| {
+        children(d).map(|mut slots| {
+            orient(&mut slots);
+            slots
+        })
+    });
     let mut tets = Vec::with_capacity(8 * mesh.tets.len());
     for tet in &mesh.tets {
         let x: [[f64; 3]; 10] = std::array::from_fn(|k| mesh.nodes[tet[k]]);
-        let diagonal = *DIAGONALS
-            .iter()
-            .min_by(|d, e| dist2(x[d.0], x[d.1]).total_cmp(&dist2(x[e.0], x[e.1])))
+        let shortest = (0..DIAGONALS.len())
+            .min_by(|&d, &e| {
+                let len = |i: usize| dist2(x[DIAGONALS[i].0], x[DIAGONALS[i].1]);
+                len(d).total_cmp(&len(e))
+            })
             .expect("three diagonals");
         let map = |l: [f64; 4]| {
             let n = tet10_shape(l);
             std::array::from_fn(|i| (0..10).map(|k| n[k] * x[k][i]).sum())
         };
-        for mut slots in children(diagonal) {
-            orient(&mut slots);
+        for slots in splits[shortest] {
             let mut child = [0; 10];
             for (c, &s) in slots.iter().enumerate() {
                 child[c] = tet[s];
