@@ -136,7 +136,10 @@ fn meshio_reads(path: &Path, planes: usize, tets: usize) {
             .map(|_| Command::new(py).args(["-c", script]).arg(path).output())
     });
     let Some(out) = out else {
-        println!("NOTICE: meshio reading of the exported .inp NOT RUN: no python with meshio");
+        densify_mesh::tools::not_run(
+            "meshio reading of the exported .inp",
+            "no python with meshio",
+        );
         return;
     };
     let out = out.unwrap();

@@ -80,7 +80,7 @@ fn press(name: &str, nu: f64) -> Option<Vec<Row>> {
     let gmsh = match Gmsh::locate() {
         Ok(g) => g,
         Err(e) => {
-            println!("NOTICE: {name} NOT RUN: {e}");
+            densify_mesh::tools::not_run(name, &e.to_string());
             return None;
         }
     };

@@ -22,7 +22,9 @@
 //!   nested family for convergence studies), [`refine::snap_to_sphere`];
 //! - [`msh::write_msh22`] (gmsh MSH 2.2 ASCII, read back by gmsh and meshio),
 //!   [`vtu::write_vtu`], [`vtu::PvdSeries`] (ParaView) and [`inp::write_inp_mesh`]
-//!   (ABAQUS/CalculiX model data into any `Write`, for the caller to append steps).
+//!   (ABAQUS/CalculiX model data into any `Write`, for the caller to append steps);
+//! - [`tools::not_run`]: how a test reports a missing external tool (a notice,
+//!   or a failure under `DENSIFY_REQUIRE_TOOLS=1`, as in CI).
 
 pub mod element;
 pub mod gmsh;
@@ -33,6 +35,7 @@ pub mod msh;
 pub mod quality;
 pub mod refine;
 pub mod structured;
+pub mod tools;
 pub mod vtu;
 
 pub use mesh::{GroupDim, Mesh, MeshError, PhysicalGroup};

@@ -1,9 +1,11 @@
 //! Helpers shared by the integration tests: optional external tools that
-//! are reported (never silently skipped) when absent.
+//! are reported (never silently skipped) when absent, and fail the test
+//! under `DENSIFY_REQUIRE_TOOLS=1` (`densify_mesh::tools`).
 
 #![allow(dead_code)] // each test binary uses a subset
 
 use densify_mesh::gmsh::Gmsh;
+use densify_mesh::tools::not_run;
 use std::process::Command;
 
 /// The located gmsh, or `None` after printing why the caller is skipped.
@@ -11,7 +13,7 @@ pub fn gmsh_or_notice(test: &str) -> Option<Gmsh> {
     match Gmsh::locate() {
         Ok(g) => Some(g),
         Err(e) => {
-            println!("NOTICE: {test} NOT RUN: {e}");
+            not_run(test, &e.to_string());
             None
         }
     }
@@ -24,8 +26,9 @@ pub fn meshio_or_notice(test: &str) -> bool {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        println!(
-            "NOTICE: {test} NOT RUN: python3 with meshio is not available (pip install meshio)"
+        not_run(
+            test,
+            "python3 with meshio is not available (pip install meshio)",
         );
     }
     ok
