@@ -56,7 +56,7 @@ fn generate_then_info_on_a_machine_with_gmsh() {
     );
     let (stdout, err) = text(&o);
     if o.status.code() == Some(2) && err.contains("gmsh not found") {
-        println!("NOTICE: generate_then_info_on_a_machine_with_gmsh NOT RUN: {err}");
+        densify_mesh::tools::not_run("generate_then_info_on_a_machine_with_gmsh", &err);
         return;
     }
     assert!(o.status.success(), "{err}");
@@ -107,7 +107,8 @@ fn convert_writes_inp_and_vtu_and_refuses_other_extensions() {
     let d = tempfile::tempdir().unwrap();
     let src = committed("eighth_sphere_default.msh");
     for ext in ["inp", "vtu"] {
-        let out = d.path().join(format!("m.{ext}"));
+        // The output's folder does not exist yet: the command creates it.
+        let out = d.path().join(format!("new/{ext}/m.{ext}"));
         let o = densify(&["mesh", "convert", &src, out.to_str().unwrap()], &[]);
         assert!(o.status.success(), "{}", text(&o).1);
         assert!(std::fs::metadata(&out).unwrap().len() > 10_000);
@@ -128,7 +129,7 @@ fn convert_writes_inp_and_vtu_and_refuses_other_extensions() {
 #[test]
 fn refine_splits_every_element_and_keeps_the_sphere() {
     let d = tempfile::tempdir().unwrap();
-    let out = d.path().join("r.msh");
+    let out = d.path().join("not/yet/r.msh");
     let src = committed("eighth_sphere_coarse.msh");
     let o = densify(&["mesh", "refine", &src, "-o", out.to_str().unwrap()], &[]);
     let (stdout, err) = text(&o);

@@ -65,8 +65,28 @@
 //! fine one, at `h/R = 0.3` and in the mean over `[0.2, 0.3]`, and the
 //! coarse within 3 %. On the nested family, for each cell: the second
 //! difference at `h/R = 0.3` less than half the first (the differences
-//! shrink, at an observed order above 1). Release only: the twice-refined
-//! runs take 4 to 6 minutes each.
+//! shrink, at an observed order above 1).
+//!
+//! # What CI runs and what is opt-in
+//! The twice-refined runs take 4 to 6 minutes each and the fine level about
+//! a minute per cell (three times that on a slow CI machine), so the default
+//! test run makes neither:
+//! 1. CI (`cargo test --release`) runs, per cell, the root and the
+//!    once-refined mesh of the nested family and the committed coarse and
+//!    default levels, and takes the twice-refined force from
+//!    `data/mesh_convergence/nested_root230.toml`. The ratio check still
+//!    fails when a change breaks the convergence order: the root and
+//!    once-refined forces are recomputed, only the finest is stored. The
+//!    coarse and default levels must lie within 3 % and 1.5 % of the
+//!    twice-refined force at `h/R = 0.3` (measured: simple +1.30 / +0.78 %,
+//!    die +1.10 / +0.99 %, hydrostatic +0.92 / +0.20 %).
+//! 2. Opt-in, `cargo test --release -p densify-fem --test mesh_convergence -- --ignored --nocapture`
+//!    (about 20 minutes on 2 cores): the whole nested study, all three
+//!    levels run, with the committed file compared with the new
+//!    twice-refined forces (1e-4 relative; the test prints the file's text
+//!    for an update when a deliberate change moves them), and the committed
+//!    coarse / default / fine levels against each other (the bounds
+//!    below).
 
 use densify_fem::output::{interpolate, CurvePoint};
 use densify_fem::run::{run, RunOptions};
@@ -157,80 +177,168 @@ fn close_to_the_fine_mesh(model: &str) {
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+#[ignore = "opt-in: the fine mesh (5792 TET10); cargo test --release -p densify-fem --test mesh_convergence -- --ignored"]
 fn simple_compression_default_mesh_is_within_1_5_percent_of_fine() {
     close_to_the_fine_mesh("sc_simple.toml");
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+#[ignore = "opt-in: the fine mesh (5792 TET10); cargo test --release -p densify-fem --test mesh_convergence -- --ignored"]
 fn die_compaction_default_mesh_is_within_1_5_percent_of_fine() {
     close_to_the_fine_mesh("sc_die.toml");
 }
 
 #[test]
-#[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
+#[ignore = "opt-in: the fine mesh (5792 TET10); cargo test --release -p densify-fem --test mesh_convergence -- --ignored"]
 fn hydrostatic_compaction_default_mesh_is_within_1_5_percent_of_fine() {
     close_to_the_fine_mesh("sc_hydro.toml");
 }
 
-/// The curves of `model` on the nested family (module docs): the root mesh,
-/// refined once and twice, each refinement's surface snapped to the sphere.
-fn nested_curves(model: &str) -> [Vec<CurvePoint>; 3] {
+/// The nested family's curve of `model` at refinement `level` (0: the root;
+/// 1, 2: refined once, twice, each refinement's surface snapped to the
+/// sphere).
+fn nested_curve(model: &str, level: usize, dir: &Path) -> Vec<CurvePoint> {
     let root =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/meshes/eighth_sphere_root230.msh");
-    let tmp = tempfile::tempdir().unwrap();
     let mut mesh = read_msh(root).unwrap();
-    std::array::from_fn(|level| {
-        if level > 0 {
-            mesh = refine(&mesh).unwrap();
-            snap_to_sphere(&mut mesh, "surface", 5.0).unwrap();
-        }
-        curve(
-            model,
-            Some(mesh.clone()),
-            &format!("nested{level}"),
-            tmp.path(),
-        )
-    })
+    for _ in 0..level {
+        mesh = refine(&mesh).unwrap();
+        snap_to_sphere(&mut mesh, "surface", 5.0).unwrap();
+    }
+    curve(model, Some(mesh), &format!("nested{level}"), dir)
 }
 
-/// On the nested family, the second difference at `h/R = X` is less than
-/// half the first (module docs); `h/R = 0.2` is printed beside it.
-fn differences_halve(model: &str, name: &str) {
-    let curves = nested_curves(model);
-    let ratio_at = |x: f64| {
-        let f = [0, 1, 2].map(|l| force_at(&curves[l], x));
-        let (d1, d2) = (f[1] - f[0], f[2] - f[1]);
-        let ratio = (d2 / d1).abs();
-        println!(
-            "{name} nested, h/R = {x}: {:.4} / {:.4} / {:.4} (differences {d1:+.4}, {d2:+.4}, ratio {ratio:.2}, observed order {:.2})",
-            f[0], f[1], f[2], -ratio.log2()
-        );
-        (f, ratio)
-    };
-    ratio_at(0.2);
-    let (f, ratio) = ratio_at(X);
-    assert!(
-        ratio < 0.5,
-        "{name}: differences at h/R = {X} do not halve: {f:?}"
+/// The committed twice-refined results (`data/mesh_convergence/nested_root230.toml`).
+#[derive(serde::Deserialize)]
+struct Twice {
+    cells: std::collections::BTreeMap<String, TwiceCell>,
+}
+
+/// `F/(K2R²)` of one cell on the twice-refined mesh.
+#[derive(serde::Deserialize)]
+struct TwiceCell {
+    force_at_0_2: f64,
+    force_at_0_3: f64,
+}
+
+const TWICE: &str = "../../data/mesh_convergence/nested_root230.toml";
+
+fn twice(model: &str) -> TwiceCell {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(TWICE);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut t: Twice = toml::from_str(&text).unwrap();
+    t.cells
+        .remove(model)
+        .unwrap_or_else(|| panic!("{}: no [cells.\"{model}\"]", path.display()))
+}
+
+/// The ratio of the second difference to the first at `h/R = x` for the
+/// forces `f` of the three levels, printed with the observed order.
+fn ratio(name: &str, x: f64, f: [f64; 3]) -> f64 {
+    let (d1, d2) = (f[1] - f[0], f[2] - f[1]);
+    let ratio = (d2 / d1).abs();
+    println!(
+        "{name} nested, h/R = {x}: {:.4} / {:.4} / {:.4} (differences {d1:+.4}, {d2:+.4}, ratio {ratio:.2}, observed order {:.2})",
+        f[0], f[1], f[2], -ratio.log2()
     );
+    ratio
+}
+
+/// CI's check (module docs, "What CI runs"): the root and the once-refined
+/// mesh are run, the twice-refined force is the committed one, and the
+/// second difference at `h/R = X` is less than half the first; the committed
+/// coarse and default levels are within 3 % and 1.5 % of that twice-refined
+/// force.
+fn converges_against_committed_twice(model: &str, name: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let curves = [0, 1].map(|l| nested_curve(model, l, tmp.path()));
+    let t = twice(model);
+    for (x, f2) in [(0.2, t.force_at_0_2), (X, t.force_at_0_3)] {
+        let f = [force_at(&curves[0], x), force_at(&curves[1], x), f2];
+        let r = ratio(name, x, f);
+        if x == X {
+            assert!(
+                r < 0.5,
+                "{name}: differences at h/R = {X} do not halve (twice-refined from {TWICE}): {f:?}"
+            );
+        }
+    }
+    for (level, bound) in [(Level::Coarse, 0.03), (Level::Default, 0.015)] {
+        let path = committed_mesh(Model::EighthSphere, level).expect("committed level");
+        let points = curve(
+            model,
+            Some(read_msh(path).unwrap()),
+            level.name(),
+            tmp.path(),
+        );
+        let (f, f2) = (force_at(&points, X), t.force_at_0_3);
+        println!(
+            "{name}: {} mesh {f:.4} at h/R = {X}, {:+.2} % from the twice-refined {f2:.4}",
+            level.name(),
+            100.0 * (f / f2 - 1.0)
+        );
+        assert!(
+            (f - f2).abs() < bound * f2,
+            "{name}: the {} mesh is more than {} % from the twice-refined force: {f} vs {f2}",
+            level.name(),
+            100.0 * bound
+        );
+    }
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn simple_compression_converges_under_nested_refinement() {
-    differences_halve("sc_simple.toml", "simple");
+    converges_against_committed_twice("sc_simple.toml", "simple");
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn die_compaction_converges_under_nested_refinement() {
-    differences_halve("sc_die.toml", "die");
+    converges_against_committed_twice("sc_die.toml", "die");
 }
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only (cargo test --release)")]
 fn hydrostatic_compaction_converges_under_nested_refinement() {
-    differences_halve("sc_hydro.toml", "hydrostatic");
+    converges_against_committed_twice("sc_hydro.toml", "hydrostatic");
+}
+
+/// The whole nested study (opt-in, module docs): all three levels run, the
+/// ratio asserted for each cell, and the twice-refined forces compared with
+/// the committed file (1e-4 relative), whose text is printed for an update.
+#[test]
+#[ignore = "opt-in nested study, about 15 minutes on 2 cores: cargo test --release -p densify-fem --test mesh_convergence -- --ignored"]
+fn nested_study_all_three_levels() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut text = String::new();
+    let mut stale = Vec::new();
+    for (model, name) in [
+        ("sc_simple.toml", "simple"),
+        ("sc_die.toml", "die"),
+        ("sc_hydro.toml", "hydrostatic"),
+    ] {
+        let curves = [0, 1, 2].map(|l| nested_curve(model, l, tmp.path()));
+        let f = |x: f64| [0, 1, 2].map(|l| force_at(&curves[l], x));
+        ratio(name, 0.2, f(0.2));
+        let r = ratio(name, X, f(X));
+        assert!(
+            r < 0.5,
+            "{name}: differences at h/R = {X} do not halve: {:?}",
+            f(X)
+        );
+        let t = twice(model);
+        for (committed, now) in [(t.force_at_0_2, f(0.2)[2]), (t.force_at_0_3, f(X)[2])] {
+            if (committed - now).abs() > 1e-4 * now.abs() {
+                stale.push(format!("{name}: committed {committed}, now {now}"));
+            }
+        }
+        text += &format!(
+            "[cells.\"{model}\"]\nforce_at_0_2 = {}\nforce_at_0_3 = {}\n",
+            f(0.2)[2],
+            f(X)[2]
+        );
+    }
+    println!("twice-refined results ({TWICE}):\n{text}");
+    assert!(stale.is_empty(), "{TWICE} is stale: {stale:?}");
 }
