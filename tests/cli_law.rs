@@ -175,3 +175,24 @@ fn lead_power_fit_in_json() {
         "{k2} {n2}"
     );
 }
+
+/// `--plot` into a folder that does not exist: the folder is made and a PNG
+/// written (every command that writes a file creates its folder).
+#[test]
+fn plot_goes_into_a_new_folder() {
+    let d = tempfile::tempdir().unwrap();
+    let png = d.path().join("plots/new/simple.png");
+    let o = densify(&[
+        "law",
+        "curve",
+        "--path",
+        "simple",
+        "--n2",
+        "0.24",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..4], &[0x89, b'P', b'N', b'G']);
+}

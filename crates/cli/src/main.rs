@@ -8,6 +8,7 @@ mod calibrate;
 mod commands;
 mod error;
 mod fe_batch;
+mod files;
 mod plot;
 mod progress;
 

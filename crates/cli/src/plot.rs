@@ -84,6 +84,7 @@ impl LineChart {
     /// Render the chart to a PNG file of `width` × `height` pixels.
     pub fn write_png(&self, path: &Path, width: u32, height: u32) -> Result<(), String> {
         register_font();
+        crate::files::create_parent(path)?;
         let fail = |e: &dyn std::fmt::Display| format!("{}: cannot draw plot: {e}", path.display());
         let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(&e))?;

@@ -1,5 +1,6 @@
 //! `densify mesh ...`: unit-cell meshes with gmsh, their checks and conversions.
 
+use crate::files::create_parent_or_fail;
 use crate::CliError;
 use clap::{Args, Subcommand};
 use densify_mesh::gmsh::{Gmsh, GmshError};
@@ -134,6 +135,7 @@ fn generate(model: Model, a: &GenerateArgs) -> Result<(), CliError> {
         size_core: a.size_core,
     };
     let gmsh = Gmsh::locate().map_err(gmsh_error)?;
+    create_parent_or_fail(&a.output)?;
     let run = models::generate(&gmsh, model, &params, &a.output, a.binary).map_err(gmsh_error)?;
     let mesh = read_msh(&a.output).map_err(CliError::failed)?;
     println!(
@@ -215,6 +217,7 @@ fn convert(input: &Path, output: &Path) -> Result<(), CliError> {
         return Err(CliError::Input(msg));
     }
     let mesh = read_msh(input).map_err(CliError::input)?;
+    create_parent_or_fail(output)?;
     match ext {
         "vtu" => vtu::write_vtu(output, &mesh, &[], &[]).map_err(CliError::failed)?,
         _ => inp::write_inp(output, &mesh).map_err(CliError::failed)?,
@@ -259,6 +262,7 @@ fn refine(input: &Path, output: &Path, times: usize) -> Result<(), CliError> {
     report
         .validate(MIN_SCALED_JACOBIAN)
         .map_err(CliError::failed)?;
+    create_parent_or_fail(output)?;
     write_msh22(output, &mesh).map_err(CliError::failed)
 }
 
