@@ -31,6 +31,35 @@ fn config(dir: &Path, extra: &str) -> String {
     p.display().to_string()
 }
 
+/// `--check` with a file that is neither an expected file nor a summary
+/// fails before any stage runs and says in one line what it expected.
+#[test]
+fn a_check_file_of_the_wrong_kind_is_refused_before_any_computation() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let cfg = config(dir.path(), "");
+    let wrong = dir.path().join("fit.json");
+    std::fs::write(&wrong, r#"{"coefficients": {"alpha1": 0.8}}"#).unwrap();
+    let o = densify(&[
+        "calibrate",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--check",
+        wrong.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("fit.json")
+            && err.contains("--write-expected")
+            && err.contains("[coefficients]"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!out.exists(), "nothing may be computed or written");
+}
+
 #[test]
 fn bad_configs_fail_before_any_computation_naming_the_field() {
     let dir = tempfile::tempdir().unwrap();
@@ -72,7 +101,8 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         dir.path(),
         "mesh_level = \"coarse\"\ncells = [\"sc-simple\", \"sc-die\", \"sc-hydro\"]\n[dem]\nseeds = [1]\n",
     );
-    let expected = dir.path().join("expected.json");
+    // In a folder that does not exist yet (the command creates it).
+    let expected = dir.path().join("expected/expected.json");
     let o = densify(&[
         "calibrate",
         &cfg,
@@ -131,6 +161,26 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         stderr(&o)
     );
     assert!(stderr(&o).contains("sc-simple: reused"), "{}", stderr(&o));
+
+    // An earlier run's summary.json is a valid --check file (default
+    // tolerances); a summary copied elsewhere so this run cannot overwrite it.
+    let earlier = dir.path().join("earlier_summary.json");
+    std::fs::copy(out.join("summary.json"), &earlier).unwrap();
+    let o = densify(&[
+        "calibrate",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--check",
+        earlier.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "summary check: {}", stderr(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("keys within tolerance"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
 
     // Another build of densify (here: the same binary with one byte
     // appended) reruns the cells instead of reusing the first build's curves.

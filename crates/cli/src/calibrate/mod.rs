@@ -14,7 +14,9 @@
 //!    the paper's law and Storåkers'.
 //! 7. `report`: `summary.json`, plots, `report.md`, `report.html`.
 //! 8. With `--check EXPECTED.json`, compare the summary key by key and exit 1
-//!    on drift.
+//!    on drift. The file is an expected file (values and tolerances, from
+//!    `--write-expected`) or an earlier run's `summary.json`, checked with
+//!    the tolerances `--write-expected` would state.
 
 mod check;
 mod config;
@@ -44,7 +46,8 @@ pub struct CalibrateArgs {
     /// Threads for the FE cells (they run in parallel).
     #[arg(long, default_value_t = 2)]
     jobs: usize,
-    /// Compare summary.json with this expected file; exit 1 on drift.
+    /// Compare summary.json with this expected file (from --write-expected)
+    /// or an earlier run's summary.json (default tolerances); exit 1 on drift.
     #[arg(long)]
     check: Option<PathBuf>,
     /// Write an expected file (for --check) from this run's summary.
@@ -142,10 +145,58 @@ pub fn run(args: CalibrateArgs) -> Result<(), CliError> {
     }
 }
 
+/// The expectation of `--check` from the file `path`: an expected file
+/// (`{"keys": …}`, written by `--write-expected`), or an earlier run's
+/// `summary.json`, whose numbers are then expected with the tolerances
+/// `--write-expected` would state ([`drift_tolerance`]).
 fn read_expected(path: &Path) -> Result<check::Expected, CliError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::Input(format!("{}: cannot read: {e}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
+    let value: Value = serde_json::from_str(&text)
+        .map_err(|e| CliError::Input(format!("{}: not JSON: {e}", path.display())))?;
+    expected_from_value(value).map_err(|why| CliError::Input(format!("{}: {why}", path.display())))
+}
+
+/// The keys by which `--check` recognises a `summary.json` of this command.
+const SUMMARY_KEYS: [&str; 4] = ["power_fit", "fe", "fit", "dem"];
+
+/// [`read_expected`] of parsed JSON; the error says in one line what was
+/// expected and how to make it.
+fn expected_from_value(value: Value) -> Result<check::Expected, String> {
+    let Some(object) = value.as_object() else {
+        return Err(format!(
+            "--check expects a JSON object, found {}",
+            json_kind(&value)
+        ));
+    };
+    if object.contains_key("keys") {
+        return serde_json::from_value(value)
+            .map_err(|e| format!("not an expected file of --write-expected: {e}"));
+    }
+    if SUMMARY_KEYS.iter().all(|k| object.contains_key(*k)) {
+        let mut e = check::expected_from_summary(&value, drift_tolerance);
+        e.description = Some("an earlier summary.json, default tolerances".into());
+        return Ok(e);
+    }
+    let found: Vec<&str> = object.keys().map(String::as_str).collect();
+    Err(format!(
+        "--check expects an expected file (top-level \"keys\", made by `densify calibrate CONFIG \
+         --write-expected FILE`) or a summary.json of `densify calibrate` (top-level {}); found \
+         top-level keys [{}]",
+        SUMMARY_KEYS.join(", "),
+        found.join(", ")
+    ))
+}
+
+fn json_kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
 }
 
 fn drift_check(summary: &Value, expected: &check::Expected, path: &Path) -> Result<(), CliError> {
@@ -413,6 +464,63 @@ fn write_report(
 }
 
 fn write_json(path: &Path, v: &Value) -> Result<(), CliError> {
+    crate::files::create_parent_or_fail(path)?;
     let text = serde_json::to_string_pretty(v).expect("JSON values serialise") + "\n";
     std::fs::write(path, text).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary() -> Value {
+        json!({"power_fit": {"K2": 20.26}, "fe": {"sc-simple": {"steps": 36}},
+               "fit": {"coefficients": {"alpha1": 0.8}, "std_errors": {"alpha1": 0.05}},
+               "dem": {"fitted": {"rho_reached_min": 0.95}}, "timings_s": {"total": 14.7}})
+    }
+
+    #[test]
+    fn a_summary_is_expected_with_the_default_tolerances() {
+        let e = expected_from_value(summary()).unwrap();
+        let keys: Vec<&str> = e.keys.keys().map(String::as_str).collect();
+        assert_eq!(
+            keys,
+            [
+                "dem.fitted.rho_reached_min",
+                "fit.coefficients.alpha1",
+                "fit.std_errors.alpha1",
+                "power_fit.K2"
+            ],
+            "timings and step counts are not checked"
+        );
+        let a = &e.keys["fit.coefficients.alpha1"];
+        assert_eq!((a.value, a.abs, a.rel), (0.8, 0.05, 2e-2));
+        assert_eq!(e.keys["power_fit.K2"].rel, 1e-6);
+        assert!(check::check(&summary(), &e)
+            .iter()
+            .all(check::KeyCheck::passed));
+    }
+
+    #[test]
+    fn an_expected_file_is_read_as_written() {
+        let e = expected_from_value(json!({"keys": {"power_fit.K2": {"value": 20.0, "rel": 0.1}}}))
+            .unwrap();
+        assert_eq!(e.keys["power_fit.K2"].rel, 0.1);
+        let bad = expected_from_value(json!({"keys": {"power_fit.K2": {"value": 20.0, "tol": 1}}}))
+            .unwrap_err();
+        assert!(bad.contains("unknown field `tol`"), "{bad}");
+    }
+
+    #[test]
+    fn anything_else_is_refused_in_one_line_saying_how_to_make_one() {
+        let e = expected_from_value(json!({"dem": {}, "fit": {}})).unwrap_err();
+        assert!(!e.contains('\n'), "{e}");
+        assert!(
+            e.contains("--write-expected") && e.contains("summary.json"),
+            "{e}"
+        );
+        assert!(e.contains("found top-level keys [dem, fit]"), "{e}");
+        let e = expected_from_value(json!([1, 2])).unwrap_err();
+        assert!(e.contains("found an array"), "{e}");
+    }
 }
