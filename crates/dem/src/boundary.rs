@@ -5,7 +5,7 @@
 //! Wall `w = 2·axis + side` is the plane `x_axis = lo_axis` (side 0) or
 //! `x_axis = hi_axis` (side 1); its outward normal points out of the box. A
 //! sphere of radius R whose centre lies at distance `g` from a wall indents it
-//! by δ = R − g. By the mirror convention of the design notes (§2) the wall is
+//! by δ = R − g. By the mirror convention of docs/design.md §2 the wall is
 //! the symmetry plane between the sphere and its image, so the contact is that
 //! of two equal spheres with approach h = 2δ.
 //!

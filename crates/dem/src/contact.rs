@@ -24,7 +24,7 @@
 //!    turns tensile.
 //!
 //! Storåkers, linear and Hertz are total laws `F(h)`; they ignore ρ.
-//! The wall contact is the mirror image of a sphere contact (design notes §2):
+//! The wall contact is the mirror image of a sphere contact (docs/design.md §2):
 //! `h = 2δ`, pair radius `R = r_i`, Storåkers' `R0 = R/2`, `ρ_ij = ρ_i`.
 
 use crate::cell_list::Shift;

@@ -16,7 +16,7 @@
 //! | [`solver`] | quasi-static strain-controlled compaction; jammed random starts |
 //! | [`bench`](mod@bench) | throughput measurements (cells/s, steps/s) |
 //!
-//! Conventions (design notes §2): units mm, N, MPa; approach `h = r_i + r_j − d`;
+//! Conventions (docs/design.md §2): units mm, N, MPa; approach `h = r_i + r_j − d`;
 //! sphere–wall indentation δ gives `h = 2δ` with `ρ_ij = ρ_i` (mirror image).
 
 pub mod bench;

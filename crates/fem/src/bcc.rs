@@ -10,8 +10,8 @@
 //!
 //! In the eighth-sphere model (`fem_models/bcc_hydro.toml`) the mirror
 //! planes are the (1,1,1) plane at `Rλ` (inside the octant: it carries one
-//! whole primary contact, share 1) and the three axis planes at `aλ/2`
-//! with `a/2 = 2R/√3` at λ = 1 (each carries a quarter of a secondary
+//! whole primary contact, share 1) and the three axis planes at `a/2`
+//! (`a` already carries λ: `a/2 = (2R/√3) λ`; each carries a quarter of a secondary
 //! contact: secondary force = 4 × axis-plane reaction, share ¼). All move
 //! with `motion = "lattice"`.
 //!

@@ -6,7 +6,7 @@
 //! A plane at initial distance `d` from the centre sits at `d λ`, λ = 1 − x/2,
 //! `x = h/R` of the primary contacts (planes at `d = R`). It is the mirror
 //! plane of a neighbour whose centre is at `2dλ`, so by the centre-distance
-//! definition (design notes §2) its approach is
+//! definition (docs/design.md §2) its approach is
 //!
 //! ```text
 //! h/R = 2 − 2 (d/R) λ = 2 − 2δ + δ x,      δ = d/R,

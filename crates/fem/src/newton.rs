@@ -647,7 +647,6 @@ impl Newton<'_> {
         }
     }
 
-    /// The force scale `F` of the convergence test (module docs).
     /// The convergence test of step 2: residual below `residual_tol` of the
     /// force scale, and the last correction's energy below `energy_tol` of the
     /// first one's (`energy0` is `None` before the first correction).
@@ -657,6 +656,7 @@ impl Newton<'_> {
         r <= s.residual_tol * self.force_scale(eval) && energy_ok
     }
 
+    /// The force scale `F` of the convergence test (module docs).
     fn force_scale(&self, e: &Evaluation) -> f64 {
         e.planes
             .iter()

@@ -100,7 +100,7 @@
 //! nearly quadratic. Sub-steps along the chord resolve the elastic
 //! transient inside an increment but not the turning of the path (the
 //! chord's direction is the path's at mid-increment); they are off by
-//! default, the flow continuation below being the cheaper remedy.
+//! default, the flow continuation above being the cheaper remedy.
 
 use crate::sym_eigen::symmetric_eigen;
 use densify_law::roots::solve_bracketed_from;

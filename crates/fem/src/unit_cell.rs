@@ -1,5 +1,5 @@
 //! Unit-cell models: a sphere (or its eighth) between rigid planes, read from
-//! TOML (design notes §2, §6).
+//! TOML (docs/design.md §2, §6).
 //!
 //! # Model file
 //! ```toml
@@ -36,7 +36,7 @@
 //! ```
 //! The load parameter is `x = h/R`; a plane that approaches the centre by
 //! `u = h/2` is the mirror plane between two spheres whose centres approach
-//! by `h` (design notes §2). The force of one whole contact is the plane's
+//! by `h` (docs/design.md §2). The force of one whole contact is the plane's
 //! reaction divided by its `share` (¼ for a plane normal to an axis in the
 //! eighth-sphere model).
 //!

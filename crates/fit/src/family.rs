@@ -340,7 +340,7 @@ pub struct Reference {
 }
 
 impl Default for Reference {
-    /// K2 = 20.5 MPa (lead), R = 5 mm (design notes §6).
+    /// K2 = 20.5 MPa (lead), R = 5 mm (docs/design.md §4, §6).
     fn default() -> Self {
         Self {
             k2: 20.5,

@@ -9,7 +9,7 @@
 //! S2 is singular at ρ = 1, and a DEM can push a pair density past 1 (overlapping
 //! spheres outgrow their cells). [`StiffnessCap`] bounds S2 explicitly; every
 //! capped evaluation is flagged in the returned [`Stiffness`] so callers count
-//! them (design notes §3).
+//! them (docs/design.md §3).
 
 use crate::HarthongCoefficients;
 

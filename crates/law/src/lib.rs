@@ -5,7 +5,7 @@
 //! were derived on, the integration of the incremental law along those paths,
 //! and the materials (hardening curves and their power-law fit, Eq. 2).
 //!
-//! Conventions (design notes §2): units mm, N, MPa; `h` is the approach of two
+//! Conventions (docs/design.md §2): units mm, N, MPa; `h` is the approach of two
 //! sphere centres, `h = 2R − d`; forces are given for one whole contact and
 //! usually in the scaled form `F/(K2 R²)` against `x = h/R` (Eq. 9), stiffnesses
 //! as `S/(K2 R)`. A sphere–wall contact is the mirror image of a sphere–sphere

@@ -1,4 +1,4 @@
-//! Relative-density paths of the unit cells (design notes §2, §6).
+//! Relative-density paths of the unit cells (docs/design.md §2, §6).
 //!
 //! A path gives the relative density ρ of the cell as a function of the scaled
 //! approach `x = h/R` of the contact being followed; the law integrated along
@@ -129,7 +129,7 @@ mod tests {
 
     #[test]
     fn sc_hydro_is_dense_at_the_papers_overlap() {
-        // Design notes §2: ρ = 1 at h/R ≈ 0.388.
+        // docs/design.md §6: ρ = 1 at h/R ≈ 0.388.
         let x = CellPath::ScHydro.x_at_rho(1.0).unwrap();
         assert!((x - 0.388).abs() < 1e-3, "{x}");
     }

@@ -6,7 +6,7 @@
 //! 1/R0 = 1/R1 + 1/R2,   c² = 1.43 e^{−0.97 n},   n = n2.
 //! ```
 //!
-//! Sphere–wall contact uses the mirror convention of the design notes (§2): the
+//! Sphere–wall contact uses the mirror convention of docs/design.md §2: the
 //! wall is the symmetry plane between the sphere and its image, so an
 //! indentation δ is an approach h = 2δ between sphere and image, with
 //! R0 = R/2 as for two equal spheres.

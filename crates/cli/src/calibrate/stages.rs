@@ -1,4 +1,4 @@
-//! The stages of a calibration, in data-flow order (design notes §1):
+//! The stages of a calibration, in data-flow order (docs/design.md §1):
 //! material → mesh → FE unit cells → fit → DEM check. Each writes into its own
 //! folder of the output directory and returns what the next stages and the
 //! report need; a failing stage is named and leaves the earlier outputs.
