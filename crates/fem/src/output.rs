@@ -56,6 +56,19 @@ pub fn interpolate(
     Some(value(a) + w * (value(b) - value(a)))
 }
 
+/// The smallest scaled Jacobian of `mesh`'s elements with every node moved
+/// by the displacement `u` (3 per node, mm).
+pub fn min_scaled_jacobian(mesh: &Mesh, u: &[f64]) -> f64 {
+    mesh.tets
+        .iter()
+        .map(|t| {
+            densify_mesh::quality::scaled_jacobian(
+                &t.map(|n| std::array::from_fn(|k| mesh.nodes[n][k] + u[3 * n + k])),
+            )
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// The content of `run.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
@@ -85,6 +98,11 @@ pub struct RunSummary {
     pub steps: usize,
     pub newton_iterations: usize,
     pub max_penetration_over_r: f64,
+    /// Smallest scaled Jacobian of the elements (`densify_mesh::quality`)
+    /// on the undeformed mesh and at the last converged state: 1 for a
+    /// regular tetrahedron, ≤ 0 when inverted.
+    pub min_scaled_jacobian_start: f64,
+    pub min_scaled_jacobian_end: f64,
     pub penalty_n_per_mm3: f64,
     /// Width of the penalty's quadratic onset, mm.
     pub penalty_smoothing_mm: f64,
@@ -354,4 +372,30 @@ fn cell_fields(mesh: &Mesh, elements: &[Tet10], model: &J2Hencky, state: &State)
         out[2].push(pr);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use densify_mesh::structured::box_tet10;
+
+    /// Unmoved, it is the quality check's minimum; a uniform dilatation
+    /// keeps it (the scaled Jacobian is scale-free); a shear lowers it;
+    /// collapsing the box onto a plane makes it ≤ 0.
+    #[test]
+    fn min_scaled_jacobian_follows_the_displacement() {
+        let mesh = box_tet10([1.0, 1.0, 1.0], [2, 2, 2]);
+        let moved = |f: &dyn Fn([f64; 3]) -> [f64; 3]| -> Vec<f64> {
+            mesh.nodes.iter().flat_map(|&x| f(x)).collect()
+        };
+        let rest = min_scaled_jacobian(&mesh, &vec![0.0; 3 * mesh.nodes.len()]);
+        let (lo, _) = densify_mesh::quality::check(&mesh).scaled_jacobian_range();
+        assert_eq!(rest, lo);
+        let dilated = min_scaled_jacobian(&mesh, &moved(&|x| x.map(|c| 0.7 * c)));
+        assert!((dilated - rest).abs() < 1e-12, "{dilated} vs {rest}");
+        let sheared = min_scaled_jacobian(&mesh, &moved(&|x| [0.8 * x[2], 0.0, 0.0]));
+        assert!(sheared < rest - 0.05, "{sheared} vs {rest}");
+        let flat = min_scaled_jacobian(&mesh, &moved(&|x| [0.0, 0.0, -x[2]]));
+        assert!(flat <= 1e-12, "{flat}");
+    }
 }

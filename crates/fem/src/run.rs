@@ -142,6 +142,11 @@ pub fn run(
             .iter()
             .map(|p| p.max_penetration_over_r)
             .fold(0.0, f64::max),
+        min_scaled_jacobian_start: output::min_scaled_jacobian(
+            &cell.mesh,
+            &vec![0.0; outcome.state.u.len()],
+        ),
+        min_scaled_jacobian_end: output::min_scaled_jacobian(&cell.mesh, &outcome.state.u),
         penalty_n_per_mm3: problem.penalty.stiffness,
         penalty_smoothing_mm: problem.penalty.smoothing,
         wall_time_s: outcome.timings.total,

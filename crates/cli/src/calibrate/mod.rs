@@ -339,6 +339,7 @@ fn fe_summary(fe: &[stages::FeRun]) -> Result<Value, CliError> {
             "steps": s["steps"],
             "newton_iterations": s["newton_iterations"],
             "max_penetration_over_R": s["max_penetration_over_r"],
+            "min_scaled_jacobian_end": s["min_scaled_jacobian_end"],
         });
         if r.cell == config::Cell::BccHydro {
             let bcc = densify_fem::bcc::BccSummary::from_run_dir(&r.outcome.dir)
