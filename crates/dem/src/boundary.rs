@@ -12,6 +12,9 @@
 //! # Periodic cell
 //! The cell tiles space; sphere `j` has images at `x_j + s ∘ L` for integer
 //! shifts `s`. Contacts and radical cells are built through these images.
+//! The solver never wraps the centres (the shift of a pair keys its contact
+//! history, see [`crate::cell_list`]); [`Domain::wrap`] gives the image of a
+//! point inside `[lo, hi)`, for the files written and for a canonical start.
 //!
 //! # Loading
 //! Loading is strain-controlled. A load step of nominal strain Δε scales the
@@ -133,6 +136,32 @@ impl Domain {
         }
     }
 
+    /// The periodic image of `p` in `[lo, hi)` (walls: `p` itself).
+    ///
+    /// Per axis `x − L ⌊(x − lo)/L⌋`; a coordinate already in `[lo, hi)` is
+    /// kept bit for bit (so wrapping twice changes nothing), and a result that
+    /// rounding puts on `hi` (a point just below `lo`) is brought back into
+    /// `[lo, hi)`.
+    pub fn wrap(&self, p: Vec3) -> Vec3 {
+        if !self.is_periodic() {
+            return p;
+        }
+        let l = self.lengths();
+        let mut q = p;
+        for a in 0..3 {
+            let (lo, hi) = (self.lo[a], self.hi[a]);
+            if lo <= p[a] && p[a] < hi {
+                continue;
+            }
+            let mut x = p[a] - l[a] * ((p[a] - lo) / l[a]).floor();
+            if x >= hi {
+                x -= l[a];
+            }
+            q[a] = x.max(lo);
+        }
+        q
+    }
+
     /// Outward unit normal of wall `w`.
     pub fn wall_normal(w: usize) -> Vec3 {
         Vec3::axis(w / 2, if w & 1 == 0 { -1.0 } else { 1.0 })
@@ -223,6 +252,33 @@ mod tests {
         assert!((d.wall_gap(5, p) - 0.1).abs() < 1e-15);
         assert_eq!(Domain::wall_normal(0), Vec3::new(-1.0, 0.0, 0.0));
         assert_eq!(Domain::wall_normal(5), Vec3::new(0.0, 0.0, 1.0));
+    }
+
+    #[test]
+    fn wrap_gives_the_image_in_the_cell() {
+        let d = Domain::periodic(Vec3::new(-1.0, 0.0, 0.0), Vec3::new(1.0, 3.0, 0.5));
+        let q = d.wrap(Vec3::new(2.5, -0.5, 0.25));
+        assert_eq!(q, Vec3::new(0.5, 2.5, 0.25));
+        // Inside coordinates are untouched, and wrapping is idempotent.
+        let inside = Vec3::new(0.1, 2.9, 1e-300);
+        assert_eq!(d.wrap(inside), inside);
+        assert_eq!(d.wrap(q), q);
+        // Just below lo: x − lo + L rounds to L, which must not stay on hi.
+        let q = d.wrap(Vec3::new(-1.0 - 2.3e-16, -1e-17, 0.0));
+        for a in 0..3 {
+            assert!(d.lo[a] <= q[a] && q[a] < d.hi[a], "{q:?}");
+        }
+        // A whole number of cells away: the same point (exact here).
+        assert_eq!(
+            d.wrap(Vec3::new(4.5, 9.5, -1.75)),
+            Vec3::new(0.5, 0.5, 0.25)
+        );
+        // Walls: no images.
+        let w = Domain::walls(d.lo, d.hi);
+        assert_eq!(
+            w.wrap(Vec3::new(2.5, -0.5, 0.25)),
+            Vec3::new(2.5, -0.5, 0.25)
+        );
     }
 
     #[test]

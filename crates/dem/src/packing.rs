@@ -50,6 +50,15 @@ impl Packing {
         self.solid_volume() / self.domain.volume()
     }
 
+    /// Move every centre of a periodic packing to its image in `[lo, hi)`
+    /// ([`Domain::wrap`]); a packing with walls is left as it is.
+    pub fn wrap_into_domain(&mut self) {
+        let d = self.domain;
+        for x in &mut self.positions {
+            *x = d.wrap(*x);
+        }
+    }
+
     /// Mean radius, the length scale of the scaled outputs.
     pub fn mean_radius(&self) -> f64 {
         self.radii.iter().sum::<f64>() / self.radii.len().max(1) as f64
