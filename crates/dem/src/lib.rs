@@ -9,6 +9,7 @@
 //! | [`vec3`] | the 3-vector |
 //! | [`boundary`] | walls or periodic cell; strain-controlled load steps |
 //! | [`packing`] | spheres, SC/BCC/FCC lattices, random sequential addition |
+//! | [`packing_file`] | the packing file (CSV): centres, radii, box, boundary |
 //! | [`cell_list`] | neighbour search through periodic images |
 //! | [`voronoi`] | radical cells by half-space clipping; ρ_i |
 //! | [`contact`] | contact history; Harthong (Eqs. 6–10), Storåkers (Eq. 14), linear, Hertz |
@@ -25,6 +26,7 @@ pub mod cell_list;
 pub mod contact;
 pub mod output;
 pub mod packing;
+pub mod packing_file;
 pub mod solver;
 pub mod vec3;
 pub mod voronoi;
@@ -32,6 +34,7 @@ pub mod voronoi;
 pub use boundary::{BoundaryKind, Domain, LoadMode};
 pub use contact::{Contact, ContactLaw, Partner};
 pub use packing::{lattice, random_sequential, Lattice, Packing, PackingError};
+pub use packing_file::PackingFileError;
 pub use solver::{
     jam, Appearance, Compaction, DemError, JamOptions, Jammed, PairDensity, Record, Simulation,
     SolverOptions, Stop,
