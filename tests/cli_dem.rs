@@ -1,10 +1,13 @@
-//! `densify dem compaction` end to end through the binary: `--material`
-//! takes K2 and n2 from the material's power-law fit (Eq. 2) and the S2 cap
-//! from its bulk modulus.
+//! `densify dem` end to end through the binary: `--material` takes K2 and
+//! n2 from the material's power-law fit (Eq. 2) and the S2 cap from its bulk
+//! modulus; a written VTK state alone rebuilds the run's radical cells; a
+//! run restarts bit for bit from its `start_packing.csv`; the commands
+//! create their output folders.
 
 mod common;
 
 use common::{densify, stderr};
+use densify_dem::{cell_volumes, Domain, Spheres, Vec3};
 use std::path::Path;
 
 const COPPER: &str = "calibration/materials/copper_ofhc.toml";
@@ -93,4 +96,249 @@ fn a_material_file_excludes_the_explicit_power_law() {
             "{stderr}"
         );
     }
+}
+
+/// Run `densify args`, asserting success; the standard error.
+fn ok(args: &[&str]) -> String {
+    let o = densify(args);
+    let log = stderr(&o);
+    assert!(o.status.success(), "{args:?}: {log}");
+    log
+}
+
+/// A short Harthong compaction of a small jammed polydisperse start, with
+/// `extra` arguments.
+fn small_run(out: &Path, boundary: &str, extra: &[&str]) {
+    // Starts whose relaxations are short: 12 spheres with walls (jammed at
+    // rho = 0.41), 10 periodic (0.62).
+    let (n, seed, rho_max) = match boundary {
+        "walls" => ("12", "2", "0.43"),
+        _ => ("10", "0", "0.635"),
+    };
+    let dir = out.to_str().unwrap().to_string();
+    let mut args = vec![
+        "dem",
+        "compaction",
+        "--n",
+        n,
+        "--seed",
+        seed,
+        "--spread",
+        "0.2",
+        "--rho-max",
+        rho_max,
+        "--out",
+        &dir,
+    ];
+    args.extend_from_slice(extra);
+    ok(&args);
+}
+
+/// The values of the first `DataArray` named `name` (`""`: the points) of a
+/// VTK XML file, read with nothing but string search.
+fn vtp_array(text: &str, name: &str) -> Vec<f64> {
+    let body = if name.is_empty() {
+        let p = &text[text.find("<Points>").unwrap()..];
+        &p[p.find("<DataArray").unwrap()..]
+    } else {
+        &text[text.find(&format!("Name=\"{name}\"")).unwrap()..]
+    };
+    let values = &body[body.find('>').unwrap() + 1..body.find("</DataArray>").unwrap()];
+    values
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+/// The `file` attributes of the collection's `DataSet`s with `part`.
+fn pvd_files(text: &str, part: &str) -> Vec<String> {
+    text.lines()
+        .filter(|l| l.contains(&format!("part=\"{part}\"")))
+        .map(|l| {
+            let f = &l[l.find("file=\"").unwrap() + 6..];
+            f[..f.find('"').unwrap()].to_string()
+        })
+        .collect()
+}
+
+/// The domain of a state file's `box` and `periodic` field data.
+fn state_domain(text: &str) -> Domain {
+    let b = vtp_array(text, "box");
+    let (lo, hi) = (Vec3::new(b[0], b[2], b[4]), Vec3::new(b[1], b[3], b[5]));
+    match vtp_array(text, "periodic").as_slice() {
+        [0.0] => Domain::walls(lo, hi),
+        [1.0] => Domain::periodic(lo, hi),
+        other => panic!("periodic = {other:?}"),
+    }
+}
+
+/// Every state of a walled and a periodic run, parsed from its file alone
+/// (centres, radii, box, periodic flag), rebuilds radical cells whose
+/// ρ_i = V_sphere / V_cell is the `rho` the run recorded, to 1e-9.
+#[test]
+fn a_written_state_alone_rebuilds_the_run_densities() {
+    let tmp = tempfile::tempdir().unwrap();
+    for boundary in ["walls", "periodic"] {
+        let out = tmp.path().join(boundary);
+        small_run(&out, boundary, &["--boundary", boundary, "--vtk"]);
+        let vtk = out.join("harthong/vtk");
+        let pvd = std::fs::read_to_string(vtk.join("states.pvd")).unwrap();
+        let (states, walls) = (pvd_files(&pvd, "0"), pvd_files(&pvd, "1"));
+        let curve = std::fs::read_to_string(out.join("harthong/curve.csv")).unwrap();
+        assert_eq!(states.len(), curve.lines().count() - 1);
+        assert_eq!(walls.len(), states.len());
+        assert!(states.len() > 3, "{boundary}: {} states", states.len());
+        let mut worst = 0.0f64;
+        for (state, wall) in states.iter().zip(&walls) {
+            let text = std::fs::read_to_string(vtk.join(state)).unwrap();
+            let domain = state_domain(&text);
+            assert_eq!(domain.is_periodic(), boundary == "periodic");
+            let wall_text = std::fs::read_to_string(vtk.join(wall)).unwrap();
+            assert_eq!(state_domain(&wall_text), domain, "{wall}");
+            let positions: Vec<Vec3> = vtp_array(&text, "")
+                .chunks(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2]))
+                .collect();
+            let (radii, rho) = (vtp_array(&text, "radius"), vtp_array(&text, "rho"));
+            assert_eq!((radii.len(), rho.len()), (positions.len(), positions.len()));
+            for x in &positions {
+                let inside = (0..3).all(|a| domain.lo[a] <= x[a] && x[a] <= domain.hi[a]);
+                assert!(inside, "{state}: centre {x:?} outside the box");
+            }
+            let spheres = Spheres {
+                positions: &positions,
+                radii: &radii,
+                domain: &domain,
+            };
+            let volumes = cell_volumes(spheres).unwrap();
+            for ((v, r), rho) in volumes.iter().zip(&radii).zip(&rho) {
+                let rebuilt = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / v;
+                worst = worst.max((rebuilt / rho - 1.0).abs());
+            }
+        }
+        eprintln!(
+            "{boundary}: {} states, max relative rho error {worst:.2e}",
+            states.len()
+        );
+        assert!(worst < 1e-9, "{boundary}: {worst:e}");
+    }
+}
+
+/// A run from the `start_packing.csv` another run wrote repeats it bit for
+/// bit (curve and contact appearances), with walls and periodic.
+#[test]
+fn a_run_restarts_bit_for_bit_from_its_start_packing() {
+    let tmp = tempfile::tempdir().unwrap();
+    for boundary in ["walls", "periodic"] {
+        let first = tmp.path().join(boundary).join("first");
+        small_run(&first, boundary, &["--boundary", boundary]);
+        let start = first.join("start_packing.csv");
+        let again = tmp.path().join(boundary).join("again");
+        // The boundary comes from the file.
+        small_run(&again, boundary, &["--packing", start.to_str().unwrap()]);
+        for file in [
+            "start_packing.csv",
+            "harthong/curve.csv",
+            "harthong/contacts.csv",
+        ] {
+            let a = std::fs::read(first.join(file)).unwrap();
+            let b = std::fs::read(again.join(file)).unwrap();
+            assert!(a == b, "{boundary}: {file} differs");
+        }
+        let text = std::fs::read_to_string(&start).unwrap();
+        assert!(
+            text.contains(&format!("# boundary = {boundary}\n")),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn a_bad_packing_file_is_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("bad.csv");
+    std::fs::write(
+        &path,
+        "# format = densify-packing 1\n# boundary = walls\n# lo = 0 0 0\n# hi = 1 1 1\n\
+         x,y,z,radius\n0.5,0.5,0.5,-0.19\n",
+    )
+    .unwrap();
+    let (p, out) = (path.to_str().unwrap(), tmp.path().to_str().unwrap());
+    let o = densify(&["dem", "compaction", "--packing", p, "--out", out]);
+    assert_eq!(o.status.code(), Some(2));
+    let expected =
+        format!("--packing {p}: line 6: sphere 0: radius = `-0.19`: must be a positive number");
+    assert!(stderr(&o).contains(&expected), "{}", stderr(&o));
+    let missing = tmp.path().join("none.csv");
+    let m = missing.to_str().unwrap();
+    let o = densify(&["dem", "compaction", "--packing", m, "--out", out]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains(&format!("--packing {m}: ")),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_packing_file_and_another_boundary_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("sc.csv");
+    std::fs::write(
+        &path,
+        "# format = densify-packing 1\n# boundary = periodic\n# lo = 0 0 0\n# hi = 1 1 1\n\
+         x,y,z,radius\n0.5,0.5,0.5,0.5\n",
+    )
+    .unwrap();
+    let (p, out) = (path.to_str().unwrap(), tmp.path().to_str().unwrap());
+    let o = densify(&[
+        "dem",
+        "compaction",
+        "--packing",
+        p,
+        "--boundary",
+        "walls",
+        "--out",
+        out,
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let expected = format!("--boundary walls: the packing file {p} has boundary = periodic");
+    assert!(stderr(&o).contains(&expected), "{}", stderr(&o));
+}
+
+/// `dem compaction --out` and `dem bench --out` create missing folders.
+#[test]
+fn dem_commands_create_their_output_folders() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("a/b/c");
+    let dir = out.to_str().unwrap();
+    ok(&[
+        "dem",
+        "compaction",
+        "--packing",
+        "sc",
+        "--rho-max",
+        "0.6",
+        "--out",
+        dir,
+    ]);
+    for file in ["start_packing.csv", "force.png", "harthong/curve.csv"] {
+        assert!(out.join(file).is_file(), "{file}");
+    }
+    let table = tmp.path().join("d/e/bench.csv");
+    let t = table.to_str().unwrap();
+    let args = [
+        "dem",
+        "bench",
+        "--sizes",
+        "15",
+        "--threads",
+        "1",
+        "--repeats",
+        "1",
+    ];
+    ok(&[&args[..], &["--cell-tol", "0", "--out", t]].concat());
+    let text = std::fs::read_to_string(&table).unwrap();
+    assert!(text.starts_with("spheres,threads,"), "{text}");
+    assert_eq!(text.lines().count(), 2);
 }

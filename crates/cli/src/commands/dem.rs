@@ -1,9 +1,18 @@
 //! `densify dem compaction`: DEM compaction of a lattice or a jammed random
 //! packing with the Harthong (Eq. 10) and/or Storåkers (Eq. 14) law.
 //!
-//! Output layout under `--out DIR`: `DIR/<law>/curve.csv`, `contacts.csv`
-//! and (with `--vtk`) `vtk/state_NNNN.vtk`; with `--seeds K > 1` one
-//! `DIR/seed_S/<law>/` per seed and `DIR/summary.csv` with the overlaps at
+//! The start is a touching lattice (`--packing sc|bcc|fcc`), a jammed random
+//! packing (`--packing random`), or any other value of `--packing`: the path
+//! of a packing file ([`densify_dem::packing_file`]), e.g. the
+//! `start_packing.csv` of an earlier run, which then repeats bit for bit.
+//!
+//! Output layout under `--out DIR` (folders created as needed):
+//! `DIR/start_packing.csv` (the start, as a packing file), `DIR/<law>/curve.csv`,
+//! `contacts.csv` and, with `--vtk`, `vtk/state_NNNN.vtp` (spheres),
+//! `vtk/walls_NNNN.vtp` (walls, or the periodic cell's outline) and
+//! `vtk/states.pvd` (the series for ParaView; [`densify_dem::output`]); with
+//! `--seeds K > 1` one `DIR/seed_S/` per seed holding its `start_packing.csv`
+//! and `<law>/` folders, and `DIR/summary.csv` with the overlaps at
 //! `--report-rho`; `DIR/force.png` plots the wall force against density for
 //! the laws run (first seed).
 
@@ -12,8 +21,8 @@ use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::output::{self, at_density};
 use densify_dem::{
-    jam, lattice, random_sequential, BoundaryKind, Compaction, ContactLaw, DemError, JamOptions,
-    Lattice, LoadMode, Packing, PairDensity, Record, Simulation, SolverOptions, Stop,
+    jam, lattice, packing_file, random_sequential, BoundaryKind, Compaction, ContactLaw, DemError,
+    JamOptions, Lattice, LoadMode, Packing, PairDensity, Record, Simulation, SolverOptions, Stop,
 };
 use densify_law::{
     fit_power_law, Harthong, HarthongCoefficients, LawFile, Material, PowerFitRange, StiffnessCap,
@@ -49,17 +58,30 @@ pub struct BenchArgs {
     /// Harthong rate (fraction of R; 0 to skip).
     #[arg(long, default_value_t = 1e-3)]
     cell_tol: f64,
-    /// Also write the table to this CSV file.
+    /// Also write the table to this CSV file (its folder is created).
     #[arg(long)]
     out: Option<PathBuf>,
 }
 
-#[derive(Clone, Copy, PartialEq, ValueEnum)]
-pub enum PackingKind {
+/// The start packing named by `--packing`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PackingArg {
+    /// Random sequential addition, then jamming.
     Random,
-    Sc,
-    Bcc,
-    Fcc,
+    /// A touching lattice.
+    Lattice(Lattice),
+    /// A packing file.
+    File(PathBuf),
+}
+
+/// `--packing`: `random`, `sc`, `bcc`, `fcc`, or else the path of a packing file.
+fn parse_packing(s: &str) -> Result<PackingArg, String> {
+    match s {
+        "" => Err("expected random, sc, bcc, fcc or the path of a packing file".into()),
+        "random" => Ok(PackingArg::Random),
+        "sc" | "bcc" | "fcc" => Ok(PackingArg::Lattice(s.parse()?)),
+        _ => Ok(PackingArg::File(PathBuf::from(s))),
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -91,8 +113,11 @@ pub enum PairArg {
 
 #[derive(Args)]
 pub struct CompactionArgs {
-    #[arg(long, value_enum, default_value = "random")]
-    packing: PackingKind,
+    /// The start: random (jammed), sc, bcc, fcc, or the path of a packing
+    /// file (e.g. the start_packing.csv of an earlier run: centres, radii,
+    /// box and boundary come from it).
+    #[arg(long, default_value = "random", value_parser = parse_packing)]
+    packing: PackingArg,
     /// Number of spheres of a random packing.
     #[arg(long, default_value_t = 15)]
     n: usize,
@@ -131,8 +156,10 @@ pub struct CompactionArgs {
     material: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "hydrostatic")]
     mode: ModeArg,
-    #[arg(long, value_enum, default_value = "walls")]
-    boundary: BoundaryArg,
+    /// Walls (default) or periodic; a packing file carries its own, which
+    /// this must match if given.
+    #[arg(long, value_enum)]
+    boundary: Option<BoundaryArg>,
     #[arg(long, value_enum, default_value = "mean")]
     pair_density: PairArg,
     /// Stop density, in (0, 1).
@@ -161,7 +188,8 @@ pub struct CompactionArgs {
     /// neighbours moved more than this fraction of R (0: every cell, every step).
     #[arg(long, default_value_t = 0.0)]
     cell_tol: f64,
-    /// Write a VTK point file per recorded state.
+    /// Write the VTK files of every recorded state (spheres and walls) and
+    /// the ParaView collection vtk/states.pvd.
     #[arg(long)]
     vtk: bool,
     #[arg(long, default_value = "dem_out")]
@@ -234,8 +262,8 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
             .join(" ")
     );
     if let Some(path) = &args.out {
-        std::fs::write(path, table.join("\n") + "\n")
-            .map_err(|e| CliError::failed(format!("--out {}: {e}", path.display())))?;
+        output::write(path, &(table.join("\n") + "\n"))
+            .map_err(|e| CliError::failed(format!("--out {e}")))?;
     }
     Ok(())
 }
@@ -267,7 +295,7 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
     if !(0.0..=1.0).contains(&args.n2) {
         return Err(input("--n2", args.n2, "must lie in [0, 1]"));
     }
-    if args.packing == PackingKind::Random && args.n == 0 {
+    if args.packing == PackingArg::Random && args.n == 0 {
         return Err(input("--n", args.n, "must be >= 1"));
     }
     if args.cells == 0 {
@@ -338,21 +366,39 @@ fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
     })
 }
 
+/// `--boundary`, walls by default.
 fn boundary(args: &CompactionArgs) -> BoundaryKind {
     match args.boundary {
-        BoundaryArg::Walls => BoundaryKind::Walls,
-        BoundaryArg::Periodic => BoundaryKind::Periodic,
+        Some(BoundaryArg::Periodic) => BoundaryKind::Periodic,
+        Some(BoundaryArg::Walls) | None => BoundaryKind::Walls,
     }
 }
 
-/// The start packing: a touching lattice, or RSA then jamming.
+/// The start packing: a touching lattice, RSA then jamming, or a packing file.
 fn start_packing(args: &CompactionArgs, seed: u64) -> Result<(Packing, String), CliError> {
     let b = boundary(args);
-    let kind = match args.packing {
-        PackingKind::Sc => Lattice::Sc,
-        PackingKind::Bcc => Lattice::Bcc,
-        PackingKind::Fcc => Lattice::Fcc,
-        PackingKind::Random => {
+    let kind = match &args.packing {
+        PackingArg::Lattice(kind) => *kind,
+        PackingArg::File(path) => {
+            let p =
+                packing_file::read(path).map_err(|e| CliError::Input(format!("--packing {e}")))?;
+            if args.boundary.is_some() && b != p.domain.kind {
+                return Err(CliError::Input(format!(
+                    "--boundary {b}: the packing file {} has boundary = {}",
+                    path.display(),
+                    p.domain.kind
+                )));
+            }
+            let note = format!(
+                "packing file {}: {} spheres, {}, rho = {:.4}",
+                path.display(),
+                p.len(),
+                p.domain.kind,
+                p.density()
+            );
+            return Ok((p, note));
+        }
+        PackingArg::Random => {
             let rsa = random_sequential(args.n, args.radius, args.spread, 0.15, b, seed)
                 .map_err(CliError::input)?;
             let jam_options = JamOptions {
@@ -399,8 +445,6 @@ fn run_one(
     let r_mean = packing.mean_radius();
     let mut sim = Simulation::new(packing, law, options)?;
     let vtk_dir = dir.join("vtk");
-    std::fs::create_dir_all(if args.vtk { &vtk_dir } else { dir })
-        .map_err(|e| CliError::failed(format!("{}: {e}", dir.display())))?;
     let mode = match args.mode {
         ModeArg::Hydrostatic => LoadMode::Hydrostatic,
         ModeArg::Die => LoadMode::Die,
@@ -412,9 +456,14 @@ fn run_one(
     let mut records = Vec::new();
     let stop = sim.compact::<CliError>(&spec, |sim, rec| {
         if args.vtk {
-            let file = vtk_dir.join(format!("state_{:04}.vtk", records.len()));
-            let title = format!("{} rho {:.6}", sim.law.name(), rec.rho);
-            output::write(&file, &output::vtk_points(sim, &title)).map_err(CliError::failed)?;
+            let [spheres, walls] = output::state_files(records.len());
+            output::write(&vtk_dir.join(spheres), &output::vtp_spheres(sim))
+                .map_err(CliError::failed)?;
+            output::write(&vtk_dir.join(walls), &output::vtp_walls(sim))
+                .map_err(CliError::failed)?;
+            // Refreshed every state, so an interrupted run opens too.
+            output::write(&vtk_dir.join("states.pvd"), &output::pvd(records.len() + 1))
+                .map_err(CliError::failed)?;
         }
         records.push(rec.clone());
         Ok(())
@@ -430,7 +479,7 @@ fn run_one(
 fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     check(&args)?;
     let laws = laws(&args)?;
-    let seeds = if args.packing == PackingKind::Random {
+    let seeds = if args.packing == PackingArg::Random {
         args.seeds
     } else {
         1
@@ -440,16 +489,21 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     );
     let mut table: Vec<(usize, [f64; 4])> = Vec::new();
     let mut plotted: Vec<Series> = Vec::new();
+    let mut kind = None;
     for seed in args.seed..args.seed + seeds {
         let (packing, note) = start_packing(&args, seed)?;
         eprintln!("{note}");
+        let seed_dir = if seeds > 1 {
+            args.out.join(format!("seed_{seed}"))
+        } else {
+            args.out.clone()
+        };
+        packing_file::write(&seed_dir.join("start_packing.csv"), &packing)
+            .map_err(CliError::failed)?;
+        kind = Some(packing.domain.kind);
         let start_rho = packing.density();
         for (k, &law) in laws.iter().enumerate() {
-            let dir = if seeds > 1 {
-                args.out.join(format!("seed_{seed}")).join(law.name())
-            } else {
-                args.out.join(law.name())
-            };
+            let dir = seed_dir.join(law.name());
             let (records, stop, capped) = run_one(&args, packing.clone(), law, &dir)?;
             let last = records.last().map_or(start_rho, |r| r.rho);
             let stop_note = match stop {
@@ -491,7 +545,10 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     }
     print_table(&args, &laws, &table);
     let chart = LineChart {
-        title: format!("DEM {} compaction", args.boundary_name()),
+        title: format!(
+            "DEM {} compaction",
+            args.boundary_name(kind.unwrap_or(boundary(&args)))
+        ),
         x_label: "relative density".into(),
         y_label: "F_wall/(K2 R²)".into(),
         series: plotted,
@@ -502,12 +559,12 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
 }
 
 impl CompactionArgs {
-    fn boundary_name(&self) -> String {
+    fn boundary_name(&self, kind: BoundaryKind) -> String {
         let mode = match self.mode {
             ModeArg::Hydrostatic => "hydrostatic",
             ModeArg::Die => "die",
         };
-        format!("{mode}, {}", boundary(self))
+        format!("{mode}, {kind}")
     }
 }
 
