@@ -50,10 +50,13 @@
 //! relaxation path (hence h_max of a random packing) depends on it.
 //!
 //! # Adaptive increments
-//! Δε is the smallest of: the nominal step; `c_ρ (1 − ρ_max)/(k ρ_max)` with
-//! ρ_max the largest cell density, k the number of compressed axes and
-//! c_ρ = 0.05, so that no density moves by more than 5 % of its distance to 1
-//! (S2 ∝ 1/(1 − ρ)); and the step that lands exactly on the target density.
+//! Δε is the smallest of: the nominal step; `c_ρ max(1 − ρ_max, 0.02)/(k ρ_max)`
+//! with ρ_max the larger of the packing density and (for a law that reads
+//! densities) the largest cell density, k the number of compressed axes and
+//! c_ρ = 0.05 (`density_step`), so that no density moves by more than 5 % of
+//! its distance to 1 (S2 ∝ 1/(1 − ρ)), the floor 0.02 keeping the step
+//! finite once a cell passes 0.98; and the step that lands exactly on the
+//! target density.
 
 use crate::cell_list::{CellList, Shift};
 use crate::contact::{Contact, ContactLaw, Moment, Partner, Update};
