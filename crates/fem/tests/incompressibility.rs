@@ -1,5 +1,5 @@
-//! Plastic incompressibility on the lead SC simple cell (default mesh, to
-//! h/R = 0.3): with `det Fp = 1` the volume changes only elastically, so
+//! Plastic incompressibility on the lead SC simple cell (default mesh, over
+//! the model's whole path to h/R = 1.0): with `det Fp = 1` the volume changes only elastically, so
 //! (a) at every Gauss point `ln det F = p/K` (p the Kirchhoff mean stress,
 //! K the bulk modulus: Hencky's volumetric law), and (b) the sphere's volume
 //! change obeys `|ΔV/V| ≤ 1.01 · max |p|/K` (the factor bounds
@@ -23,7 +23,7 @@ fn plastic_flow_changes_the_volume_only_elastically() {
     let out = solve_path(
         &mut problem,
         &|x| cell.offsets(x),
-        0.3,
+        cell.x_end,
         &cell.solver,
         &mut |rec, p, st| {
             let k = p.model.bulk;
@@ -52,9 +52,11 @@ fn plastic_flow_changes_the_volume_only_elastically() {
         out.stop
     );
     println!(
-        "{checked} states to h/R = 0.3: max eps_p {max_eps_p:.3}, max |dV/V| {max_dv:.2e}, \
-         max |dV/V| / (max|p|/K) {worst_ratio:.3}, max |ln J - p/K| {worst_identity:.1e}"
+        "{checked} states to h/R = {}: max eps_p {max_eps_p:.3}, max |dV/V| {max_dv:.2e}, \
+         max |dV/V| / (max|p|/K) {worst_ratio:.3}, max |ln J - p/K| {worst_identity:.1e}",
+        cell.x_end
     );
+    assert!(cell.x_end >= 1.0, "the model runs the paper's range");
     assert!(max_eps_p > 0.3, "plastic flow expected: {max_eps_p}");
     assert!(worst_identity < 1e-9, "{worst_identity}");
     assert!(worst_ratio <= 1.01, "{worst_ratio}");

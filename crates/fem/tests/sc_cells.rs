@@ -1,6 +1,9 @@
-//! The three lead SC unit cells on the default eighth-sphere mesh (release
-//! only: about a minute in total): the curves agree while the contacts are
-//! independent and part in the paper's order (Harthong et al. 2009, §3.1).
+//! The three lead SC unit cells on the default eighth-sphere mesh over the
+//! models' whole paths (simple to h/R = 1, die to ρ = 0.95, hydrostatic to
+//! ρ = 0.95; release only: about a minute and a half in total): the curves
+//! agree while the contacts are independent and part in the paper's order
+//! (Harthong et al. 2009, §3.1); no element degenerates and the penetration
+//! stays below 1e-3 R.
 
 use densify_fem::output::{interpolate, CurvePoint};
 use densify_fem::run::{run, RunOptions};
@@ -22,6 +25,23 @@ fn curve(model: &str, dir: &Path) -> Vec<CurvePoint> {
         r.summary.max_penetration_over_r < 1e-3,
         "{model}: penetration {}",
         r.summary.max_penetration_over_r
+    );
+    // The paths run to h/R = 1 (simple) and ρ = 0.95 (die, h/R = 0.898):
+    // no element may have degenerated on the way (measured at the end:
+    // 0.11 simple, 0.08 die on the coarse mesh; 0.18–0.22 undeformed).
+    let end = r.points.last().expect("converged states");
+    println!(
+        "{model}: h/R = {:.4}, smallest scaled Jacobian {:.3} (undeformed {:.3}), volume change {:+.2e}, max penetration {:.2e} R",
+        end.x,
+        r.summary.min_scaled_jacobian_end,
+        r.summary.min_scaled_jacobian_start,
+        end.volume_change,
+        r.summary.max_penetration_over_r
+    );
+    assert!(
+        r.summary.min_scaled_jacobian_end > 0.02,
+        "{model}: an element degenerated: smallest scaled Jacobian {}",
+        r.summary.min_scaled_jacobian_end
     );
     r.points
 }
