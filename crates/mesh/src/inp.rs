@@ -13,6 +13,15 @@
 //! - volume groups: `*ELSET, ELSET=g`.
 //!
 //! Every node is in `NALL`, every element in `EALL`.
+//!
+//! Numbers are written by [`number`]: CalculiX reads each field of a data
+//! line into 20 characters (`F20.0`), so a longer field is cut (22-character
+//! coordinates such as `3.399077683617228e-32` were read as garbage and a
+//! `*SHELL SECTION` thickness as zero). A field is the shortest text that
+//! reads back to the same `f64` when that fits in 20 characters, else the
+//! most significant digits that fit: 14 for an exponent of up to two
+//! digits (a relative error of at most 5·10⁻¹⁴), 13 for a negative number
+//! with a negative three-digit exponent (5·10⁻¹³).
 
 use crate::{GroupDim, Mesh, MeshError};
 use std::io::Write;
@@ -32,6 +41,24 @@ pub enum InpError {
     Mesh(#[from] MeshError),
 }
 
+/// The widest number field CalculiX reads (`F20.0`).
+pub const FIELD_WIDTH: usize = 20;
+
+/// `x` as an `.inp` number field of at most [`FIELD_WIDTH`] characters
+/// (module docs): `{:e}` (shortest round trip) when it fits, else `{:.pe}`
+/// with the largest precision `p ≤ 13` that fits.
+pub fn number(x: f64) -> String {
+    let shortest = format!("{x:e}");
+    if shortest.len() <= FIELD_WIDTH {
+        return shortest;
+    }
+    (0..=13)
+        .rev()
+        .map(|p| format!("{x:.p$e}"))
+        .find(|s| s.len() <= FIELD_WIDTH)
+        .unwrap_or(shortest)
+}
+
 /// Write `ids` (0-based) as 1-based numbers, 16 per line (the ABAQUS limit).
 fn write_ids(w: &mut impl Write, ids: impl IntoIterator<Item = usize>) -> std::io::Result<()> {
     let ids: Vec<String> = ids.into_iter().map(|i| (i + 1).to_string()).collect();
@@ -46,7 +73,14 @@ pub fn write_inp_mesh(w: &mut impl Write, mesh: &Mesh) -> Result<(), InpError> {
     let owners = mesh.face_owners()?;
     writeln!(w, "*NODE, NSET=NALL")?;
     for (i, x) in mesh.nodes.iter().enumerate() {
-        writeln!(w, "{}, {:.16e}, {:.16e}, {:.16e}", i + 1, x[0], x[1], x[2])?;
+        writeln!(
+            w,
+            "{}, {}, {}, {}",
+            i + 1,
+            number(x[0]),
+            number(x[1]),
+            number(x[2])
+        )?;
     }
     writeln!(w, "*ELEMENT, TYPE=C3D10, ELSET=EALL")?;
     for (e, t) in mesh.tets.iter().enumerate() {
@@ -158,6 +192,48 @@ mod tests {
             "{s}"
         );
         assert!(s.contains("*ELSET, ELSET=solid\n1\n"), "{s}");
+    }
+
+    #[test]
+    fn numbers_fit_twenty_characters_and_read_back() {
+        let cases = [
+            0.0,
+            -0.0,
+            5.0,
+            -1.5,
+            0.1,
+            3.399077683617228e-32,
+            -3.061616997868383e-16,
+            std::f64::consts::PI * 1e5,
+            -std::f64::consts::E * 1e-123,
+            -f64::MIN_POSITIVE,
+            f64::MAX,
+            -f64::MAX,
+            1.0 / 3.0,
+        ];
+        for x in cases {
+            let s = number(x);
+            assert!(
+                s.len() <= FIELD_WIDTH,
+                "{x:e}: {s} ({} characters)",
+                s.len()
+            );
+            let back: f64 = s.parse().unwrap();
+            let digits = if x.abs() > 1e-100 && x.abs() < 1e100 {
+                5e-14
+            } else {
+                5e-13
+            };
+            assert!(
+                (back - x).abs() <= digits * x.abs(),
+                "{x:e}: {s} reads {back:e}"
+            );
+        }
+        // Exact when the shortest form fits; 14 digits when it does not.
+        assert_eq!(number(5.0), "5e0");
+        assert_eq!(number(0.1), "1e-1");
+        assert_eq!(number(3.399077683617228e-32), "3.3990776836172e-32");
+        assert_eq!(number(-f64::MIN_POSITIVE), "-2.225073858507e-308");
     }
 
     #[test]
