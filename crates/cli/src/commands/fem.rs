@@ -3,6 +3,7 @@
 
 use crate::CliError;
 use clap::Subcommand;
+use densify_fem::export::ExportError;
 use densify_fem::output::{interpolate, CurvePoint, RunSummary};
 use densify_fem::run::{run as run_cell, RunOptions, RunResult};
 use densify_fem::unit_cell::UnitCell;
@@ -53,9 +54,12 @@ pub enum FemCmd {
     },
     /// Write a unit-cell model as an ABAQUS/CalculiX input file: C3D10 mesh,
     /// material with *ELASTIC and a *PLASTIC table of the hardening curve,
-    /// rigid planes, frictionless contact, symmetry and the plane motions.
+    /// each rigid plane as a C3D8 plate moved with it, frictionless penalty
+    /// contact, symmetry and the plane motions (lattice cells only; the
+    /// output's folder is created). Run it with `ccx -i <stem>` in its
+    /// folder; the planes' reactions are the `total force` lines of the .dat.
     ///
-    /// Example: densify fem export-inp fem_models/sc_die.toml -o sc_die.inp
+    /// Example: densify fem export-inp fem_models/sc_die.toml -o runs/ccx/sc_die.inp
     ExportInp {
         /// Unit-cell model TOML.
         model: PathBuf,
@@ -131,9 +135,12 @@ pub fn run(cmd: FemCmd) -> Result<(), CliError> {
         } => {
             let cell = UnitCell::read(&model, material.as_deref(), mesh.as_deref())
                 .map_err(CliError::input)?;
-            densify_fem::export::write_inp(&output, &cell).map_err(CliError::failed)?;
+            densify_fem::export::write_inp(&output, &cell).map_err(|e| match e {
+                ExportError::Unsupported { .. } => CliError::input(e),
+                _ => CliError::failed(e),
+            })?;
             println!(
-                "{}: {} nodes, {} C3D10, {} rigid planes -> {}",
+                "{}: {} nodes, {} C3D10, {} rigid plates -> {}",
                 model.display(),
                 cell.mesh.nodes.len(),
                 cell.mesh.tets.len(),
