@@ -1,7 +1,8 @@
 //! A unit-cell model as an ABAQUS/CalculiX input file (`.inp`), so the same
 //! computation can be rerun in those codes. CalculiX 2.20 runs it as
 //! written (`crates/fem/tests/calculix.rs` compares its force with
-//! densify's); every keyword is also an ABAQUS/Standard keyword.
+//! densify's); every keyword and parameter written is also one of
+//! ABAQUS/Standard's (not run here: no ABAQUS).
 //!
 //! # What is written ([`write_inp`])
 //! 1. `*HEADING`, then the mesh by [`densify_mesh::inp::write_inp_mesh`]
@@ -16,13 +17,14 @@
 //!    (`<PLANE>_NODES`) gets the plane's displacement, so the plate moves
 //!    as a rigid body without a rigid-body constraint and its elastic
 //!    material `PLATE` (the sphere's E, ν) is never strained; the plane's
-//!    reaction is the sum of its nodes' RF. (The alternatives fail in
-//!    CalculiX 2.20: an S4R plate in `*RIGID BODY` aborts with
-//!    `munmap_chunk(): invalid pointer`; a C3D8 plate in
-//!    `*RIGID BODY, REF NODE=…` with the reference node's rotations held
-//!    by `*BOUNDARY` DOFs 4–6 runs but transmits no force; holding them by a
-//!    CalculiX `ROT NODE` gives the same force as the prescribed plate, to
-//!    the 7 digits of the `.dat`, but ABAQUS has no `ROT NODE`.)
+//!    reaction is the sum of its nodes' RF. (The alternatives, tried in
+//!    CalculiX 2.20: an S4R plate in `*RIGID BODY, REF NODE=…, ELSET=…`
+//!    with the reference node's rotations held by `*BOUNDARY` DOFs 4–6
+//!    aborts with `munmap_chunk(): invalid pointer`; a C3D8 plate so held
+//!    runs but transmits no force (the reference node's RF and the
+//!    contact stay ≈ 0); holding the rotations by a CalculiX `ROT NODE`
+//!    gives the prescribed plate's force to the 7 digits of the `.dat`,
+//!    but ABAQUS has no `ROT NODE`.)
 //! 3. `*MATERIAL, NAME=MAT` with `*ELASTIC` (E, ν) and `*PLASTIC`: the flow
 //!    stress σ(εp) of the material at [`plastic_strains`] (true stress,
 //!    plastic strain, MPa), `*SOLID SECTION` on all sphere elements.
@@ -35,7 +37,11 @@
 //!    `h/R = 0.05` on), and one
 //!    `*CONTACT PAIR, TYPE=SURFACE TO SURFACE` per plane: the sphere's
 //!    quadratic contact surface dependent (slave), the plate face
-//!    independent (master).
+//!    independent (master). (`PRESSURE-OVERCLOSURE=HARD`, CalculiX's own
+//!    penalty, converges as well and gives `F/(K2R²)` 0.4308 and 0.7155
+//!    against LINEAR's 0.4303 and 0.7142 at `h/R = 0.1` and 0.2 on the
+//!    coarse sc_simple; LINEAR is kept so both codes have densify's
+//!    penalty.)
 //! 5. `*BOUNDARY`: the symmetry groups' normal DOF. One `*STEP, NLGEOM`
 //!    with `*STATIC` over the step time `t ∈ [0, 1]`, `h/R = t × h_end/R`:
 //!    the plates move (the default ramp) by their plane's offset change
@@ -45,8 +51,8 @@
 //!    and at most `max_step` (all over `h_end/R`), the initial and the
 //!    largest capped at [`MAX_INCREMENT`], with at most [`MAX_INCREMENTS`]
 //!    increments. The cap is CalculiX's need, not densify's: its force at a
-//!    given `h/R` depends on the increment size (the contact elements
-//!    follow the increments), on the coarse mesh of sc_simple at
+//!    given `h/R` depends on the increment size; on the coarse mesh of
+//!    sc_simple at
 //!    `h/R ≈ 0.09` 0.366 with `Δ(h/R) = 0.025` (densify's `max_step`),
 //!    0.388 with 0.004, `F/(K2R²)`; at `h/R = 0.1` and 0.2, 0.430 and 0.714
 //!    with 0.004, 0.433 and 0.713 with 0.002.

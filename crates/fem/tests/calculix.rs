@@ -26,7 +26,10 @@
 //! 0.7246 / 0.7211, 0.9574 / 0.9486, at 0.6 1.6669 / 1.6450 (−1.3 %);
 //! die 0.4310 / 0.4313, 0.7321 / 0.7307, 0.9878 / 0.9816, at 0.6
 //! 2.0016 / 1.9702 (−1.6 %); hydrostatic (to ρ = 0.95, `h/R = 0.360`)
-//! 0.4252 / 0.4238, 0.8349 / 0.8478 (+1.5 %), 1.6481 / 1.6479.
+//! 0.4252 / 0.4238, 0.8349 / 0.8478 (+1.5 %), 1.6481 / 1.6479; and
+//! `fem_models/bcc_hydro.toml` (to ρ = 0.95, `h/R = 0.211`, 40 s of
+//! CalculiX), the (111) contact 0.4228 / 0.4244 at `h/R = 0.1`,
+//! 1.0050 / 1.0027 at 0.2.
 //!
 //! Without `ccx` on the PATH the test prints a NOTICE and passes, unless
 //! `DENSIFY_REQUIRE_TOOLS=1`, when it fails.
