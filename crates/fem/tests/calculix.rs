@@ -48,17 +48,14 @@ const X_END: f64 = 0.2;
 const COMPARED: [f64; 2] = [0.1, 0.2];
 
 /// Whether `ccx` can be started; when not, a NOTICE (or, with
-/// `DENSIFY_REQUIRE_TOOLS=1`, a failure).
+/// `DENSIFY_REQUIRE_TOOLS=1`, a failure: `densify_mesh::tools`).
 fn ccx_or_notice(test: &str) -> bool {
     // `ccx -v` prints the version and exits with 201: only the start counts.
     let found = Command::new("ccx").arg("-v").output().is_ok();
     if !found {
-        assert!(
-            std::env::var("DENSIFY_REQUIRE_TOOLS").as_deref() != Ok("1"),
-            "{test}: ccx (CalculiX) is not on the PATH and DENSIFY_REQUIRE_TOOLS=1"
-        );
-        println!(
-            "NOTICE: {test} NOT RUN: ccx (CalculiX) is not on the PATH (apt install calculix-ccx)"
+        densify_mesh::tools::not_run(
+            test,
+            "ccx (CalculiX) is not on the PATH (apt install calculix-ccx)",
         );
     }
     found
