@@ -19,7 +19,20 @@
 //!    D = diag(dθ/dq) (β1, δ1 for the log parameters); standard errors
 //!    √diag Cov_θ and correlations Cov_ij / √(Cov_ii Cov_jj). The condition
 //!    number is that of the correlation-scaled JᵀJ.
-//! 6. Per case: RMS and max of the relative error (F − y)/max(|y|, floor).
+//! 6. Per case, on the fitted points: RMS and max of the relative error
+//!    (F − y)/max(|y|, floor) of the fitted law, and of the paper's law
+//!    (Eq. 10 with the coefficients of Eq. 11 at the curves' n2) on the same
+//!    points with the same floor, so the two compare like with like.
+//! 7. Per case and h/R bin of width [`BIN_WIDTH`] (bin k holds
+//!    k·w < h/R ≤ (k+1)·w): the same errors of both laws, to say where along
+//!    the path a law misses. A case whose fitted RMS exceeds [`RMS_TARGET`]
+//!    gets a warning naming its bins above the target.
+//! 8. Unless δ1 is already held, a second fit with δ1 held at
+//!    `delta1_held_fit` (the paper's constant δ1 = 8 of Eq. 11) runs first,
+//!    with the same settings otherwise; its optimum is also the last start of
+//!    the free fit, so the free fit's cost is never above the held one's (a
+//!    constrained minimum cannot be lower than the unconstrained one). The
+//!    held fit is kept in [`Calibration::delta1_held`].
 
 use crate::curves::{Case, FeCurve};
 use crate::levenberg_marquardt::LevenbergMarquardt;
@@ -47,7 +60,21 @@ pub struct FitSettings {
     /// `HarthongCoefficients::NAMES` (e.g. δ1 = 8, constant in the paper's
     /// Eq. 11, which removes the weakest direction of the fit).
     pub hold: [Option<f64>; 5],
+    /// δ1 of the second fit of step 8 (δ1 held there); `None` = no second
+    /// fit. Ignored when `hold` already fixes δ1.
+    pub delta1_held_fit: Option<f64>,
 }
+
+/// h/R width of the bins of step 7.
+pub const BIN_WIDTH: f64 = 0.2;
+
+/// RMS relative error per case the fitted law should reach over the whole
+/// path (step 7's warning otherwise).
+pub const RMS_TARGET: f64 = 0.03;
+
+/// δ1 of the paper's Eq. 11 (a constant in n2): the default held value of
+/// step 8.
+pub const PAPER_DELTA1: f64 = 8.0;
 
 impl Default for FitSettings {
     fn default() -> Self {
@@ -58,6 +85,7 @@ impl Default for FitSettings {
             nelder_mead_iters: 400,
             starts: Vec::new(),
             hold: [None; 5],
+            delta1_held_fit: Some(PAPER_DELTA1),
         }
     }
 }
@@ -77,6 +105,34 @@ pub struct CaseStats {
     pub max_rel: f64,
     /// Line of `file` where the largest relative error is.
     pub max_rel_line: usize,
+    /// RMS and max relative error of the paper's law (Eq. 10, 11 at n2) on
+    /// the same points.
+    pub paper_rms_rel: f64,
+    pub paper_max_rel: f64,
+    /// Step 7, bins holding at least one point, in h/R order.
+    pub bins: Vec<BinStats>,
+}
+
+/// The errors of both laws in one h/R bin of one case (step 7).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BinStats {
+    /// The bin is `h_over_r_from < h/R <= h_over_r_to`.
+    pub h_over_r_from: f64,
+    pub h_over_r_to: f64,
+    pub points: usize,
+    /// Fitted law.
+    pub rms_rel: f64,
+    pub max_rel: f64,
+    /// Paper law (Eq. 10, 11 at n2).
+    pub paper_rms_rel: f64,
+    pub paper_max_rel: f64,
+}
+
+impl BinStats {
+    /// The bin as text, `0.2-0.4`.
+    pub fn label(&self) -> String {
+        format!("{}-{}", self.h_over_r_from, self.h_over_r_to)
+    }
 }
 
 /// One start of the multi-start.
@@ -120,12 +176,31 @@ pub struct Calibration {
     pub starts: Vec<StartReport>,
     pub warnings: Vec<String>,
     pub settings: FitSettings,
+    /// Step 8: the fit with δ1 held (`None` when δ1 was held in this one, or
+    /// `delta1_held_fit` is `None`, or that fit failed: see `warnings`).
+    pub delta1_held: Option<Box<Calibration>>,
 }
 
 impl Calibration {
     /// The correlation of γ1 and δ1 (expected strong).
     pub fn gamma1_delta1_correlation(&self) -> Option<f64> {
         self.correlation[2][3]
+    }
+
+    /// The pair of coefficients with the largest |correlation| (i < j), with
+    /// that correlation; `None` without correlations.
+    pub fn strongest_correlation(&self) -> Option<(usize, usize, f64)> {
+        let mut best: Option<(usize, usize, f64)> = None;
+        for i in 0..5 {
+            for j in i + 1..5 {
+                if let Some(c) = self.correlation[i][j] {
+                    if best.is_none_or(|b| c.abs() > b.2.abs()) {
+                        best = Some((i, j, c));
+                    }
+                }
+            }
+        }
+        best
     }
 }
 
@@ -175,13 +250,39 @@ pub enum FitError {
     },
 }
 
-/// Calibrate θ to `curves` (module docs).
+/// Calibrate θ to `curves` (module docs), with the δ1-held fit of step 8.
 pub fn calibrate(curves: &[FeCurve], settings: &FitSettings) -> Result<Calibration, FitError> {
     check_settings(settings)?;
+    let mut held = None;
+    let mut held_failure = None;
+    if let (None, Some(delta1)) = (settings.hold[3], settings.delta1_held_fit) {
+        let mut s = settings.clone();
+        s.hold[3] = Some(delta1);
+        s.delta1_held_fit = None;
+        match fit_once(curves, &s, None) {
+            Ok(c) => held = Some(c),
+            Err(e) => {
+                held_failure = Some(format!("the fit with delta1 held at {delta1} failed: {e}"))
+            }
+        }
+    }
+    let mut cal = fit_once(curves, settings, held.as_ref().map(|h| h.coefficients))?;
+    cal.warnings.extend(held_failure);
+    cal.delta1_held = held.map(Box::new);
+    Ok(cal)
+}
+
+/// Steps 1–7, with `extra_start` appended to the seeds.
+fn fit_once(
+    curves: &[FeCurve],
+    settings: &FitSettings,
+    extra_start: Option<HarthongCoefficients>,
+) -> Result<Calibration, FitError> {
     let n2 = check_curves(curves)?;
     let mut warnings = Vec::new();
     let (cases, left_out) = prepare_cases(curves, settings, &mut warnings)?;
-    let seeds = seeds(settings, n2);
+    let mut seeds = seeds(settings, n2);
+    seeds.extend(extra_start);
     let param = identify(&cases, &seeds[0], &settings.hold, &mut warnings)?;
     let problem = FitProblem { cases, param };
     let (best, starts) = multi_start(&problem, &seeds, settings)?;
@@ -193,12 +294,14 @@ pub fn calibrate(curves: &[FeCurve], settings: &FitSettings) -> Result<Calibrati
             best.termination
         ));
     }
-    let case_stats = problem
+    let paper = HarthongCoefficients::paper(n2).to_array();
+    let case_stats: Vec<CaseStats> = problem
         .cases
         .iter()
         .zip(left_out)
-        .map(|(c, n)| case_stats(c, n, &theta))
+        .map(|(c, n)| case_stats(c, n, &theta, &paper))
         .collect();
+    warn_on_target(&case_stats, &mut warnings);
     Ok(Calibration {
         coefficients: HarthongCoefficients::from_array(theta),
         std_errors: stats.std_errors,
@@ -217,6 +320,7 @@ pub fn calibrate(curves: &[FeCurve], settings: &FitSettings) -> Result<Calibrati
         starts,
         warnings,
         settings: settings.clone(),
+        delta1_held: None,
     })
 }
 
@@ -242,6 +346,9 @@ fn check_settings(s: &FitSettings) -> Result<(), FitError> {
             }
             _ => {}
         }
+    }
+    if let Some(d) = s.delta1_held_fit.filter(|d| !(d.is_finite() && *d > 0.0)) {
+        return bad("delta1_held_fit", d, "must be finite and > 0");
     }
     if s.hold.iter().all(Option::is_some) {
         return bad("hold", 5.0, "at least one coefficient must be fitted");
@@ -587,11 +694,10 @@ fn warn_on_coupling(corr: &[[Option<f64>; 5]; 5], warnings: &mut Vec<String>) {
     }
 }
 
-/// Step 6.
-fn case_stats(c: &CaseData, left_out: usize, theta: &[f64; 5]) -> CaseStats {
-    let errors = c.relative_errors(theta);
+/// RMS and max of |e|, and the index of the max (0 when empty).
+pub fn error_summary(errors: &[f64]) -> (f64, f64, usize) {
     let n = errors.len().max(1) as f64;
-    let (imax, max_rel) = errors
+    let (imax, max) = errors
         .iter()
         .enumerate()
         .fold((0, 0.0_f64), |(bi, bv), (i, e)| {
@@ -601,15 +707,86 @@ fn case_stats(c: &CaseData, left_out: usize, theta: &[f64; 5]) -> CaseStats {
                 (bi, bv)
             }
         });
+    (
+        (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+        max,
+        imax,
+    )
+}
+
+/// Bin index of step 7: k with k·w < x ≤ (k+1)·w (a 1e-9 tolerance keeps a
+/// point on an edge, 0.6 = 3 × 0.2 in floating point, in the lower bin).
+fn bin_index(x: f64) -> usize {
+    ((x / BIN_WIDTH - 1e-9).ceil() - 1.0).max(0.0) as usize
+}
+
+/// Steps 6 and 7 for one case: fitted θ and the paper's θ.
+fn case_stats(c: &CaseData, left_out: usize, theta: &[f64; 5], paper: &[f64; 5]) -> CaseStats {
+    let errors = c.relative_errors(theta);
+    let paper_errors = c.relative_errors(paper);
+    let (rms_rel, max_rel, imax) = error_summary(&errors);
+    let (paper_rms_rel, paper_max_rel, _) = error_summary(&paper_errors);
+    let mut bins = Vec::new();
+    let mut start = 0;
+    while start < errors.len() {
+        let k = bin_index(c.x[start]);
+        let end = start
+            + c.x[start..]
+                .iter()
+                .take_while(|&&x| bin_index(x) == k)
+                .count();
+        let (rms, max, _) = error_summary(&errors[start..end]);
+        let (p_rms, p_max, _) = error_summary(&paper_errors[start..end]);
+        let edge = |k: usize| (k as f64 * BIN_WIDTH * 1e9).round() / 1e9;
+        bins.push(BinStats {
+            h_over_r_from: edge(k),
+            h_over_r_to: edge(k + 1),
+            points: end - start,
+            rms_rel: rms,
+            max_rel: max,
+            paper_rms_rel: p_rms,
+            paper_max_rel: p_max,
+        });
+        start = end;
+    }
     CaseStats {
         case: c.case,
         file: c.file.clone(),
         points: errors.len(),
         left_out,
         x_max: c.x.last().copied().unwrap_or(0.0),
-        rms_rel: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+        rms_rel,
         max_rel,
         max_rel_line: c.lines.get(imax).copied().unwrap_or(0),
+        paper_rms_rel,
+        paper_max_rel,
+        bins,
+    }
+}
+
+/// Step 7's warning: every case whose fitted RMS exceeds [`RMS_TARGET`],
+/// with its bins above the target.
+fn warn_on_target(cases: &[CaseStats], warnings: &mut Vec<String>) {
+    for c in cases.iter().filter(|c| c.rms_rel > RMS_TARGET) {
+        let over: Vec<String> = c
+            .bins
+            .iter()
+            .filter(|b| b.rms_rel > RMS_TARGET)
+            .map(|b| format!("{} at {:.2} %", b.label(), 100.0 * b.rms_rel))
+            .collect();
+        warnings.push(format!(
+            "the fitted Eq. 10 misses the {:.0} % RMS target on case {}: {:.2} % RMS over \
+             0 < h/R <= {:.3}; h/R bins above the target: {}",
+            100.0 * RMS_TARGET,
+            c.case,
+            100.0 * c.rms_rel,
+            c.x_max,
+            if over.is_empty() {
+                "none".to_string()
+            } else {
+                over.join(", ")
+            }
+        ));
     }
 }
 
@@ -742,6 +919,7 @@ pub(crate) mod tests {
         assert_eq!(fit.coefficients.delta1, truth().delta1);
         assert_eq!(fit.free, [true, true, true, false, true]);
         assert!(fit.std_errors[3].is_none());
+        assert!(fit.delta1_held.is_none(), "no second fit when δ1 is held");
         let err = rel_err(&fit.coefficients, &truth());
         assert!(err.iter().all(|e| *e < 1e-6), "{err:?}");
         let bad = FitSettings {
@@ -786,6 +964,143 @@ pub(crate) mod tests {
         }
         let rho = fit.gamma1_delta1_correlation().unwrap();
         assert!(rho.abs() > 0.5, "gamma1-delta1 correlation {rho}");
+    }
+
+    /// Step 8 on 1 % noisy curves of a θ with δ1 = 6.5: the second fit keeps
+    /// δ1 at 8 exactly, reports it as held, and its cost is not below the
+    /// free fit's (nor is its error on the data much better).
+    #[test]
+    fn delta1_held_fit_holds_8_and_costs_at_least_the_free_fit() {
+        let fit = calibrate(&all_cases(truth(), 0.01), &FitSettings::default()).unwrap();
+        let held = fit.delta1_held.as_deref().expect("second fit");
+        assert_eq!(held.coefficients.delta1, 8.0);
+        assert_eq!(held.free, [true, true, true, false, true]);
+        assert_eq!(held.std_errors[3], None);
+        assert!(held.std_errors[0].is_some() && held.correlation[0][1].is_some());
+        assert!(held.delta1_held.is_none());
+        assert!(held.cost >= fit.cost, "{} < {}", held.cost, fit.cost);
+        assert_eq!(held.settings.hold[3], Some(8.0));
+        eprintln!(
+            "delta1 held: cost {:.4e} vs free {:.4e}, theta {:?}",
+            held.cost, fit.cost, held.coefficients
+        );
+        // The free fit had the held optimum among its starts.
+        let last = fit.starts.last().unwrap();
+        assert_eq!(last.seed, held.coefficients);
+        let none = FitSettings {
+            delta1_held_fit: None,
+            ..FitSettings::default()
+        };
+        let alone = calibrate(&all_cases(truth(), 0.01), &none).unwrap();
+        assert!(alone.delta1_held.is_none());
+        assert_eq!(alone.starts.len(), fit.starts.len() - 1);
+        let bad = FitSettings {
+            delta1_held_fit: Some(0.0),
+            ..FitSettings::default()
+        };
+        let e = calibrate(&all_cases(truth(), 0.0), &bad).unwrap_err();
+        assert!(e.to_string().contains("delta1_held_fit"), "{e}");
+    }
+
+    /// The paper-law errors and the bins of steps 6–7 on a six-point simple
+    /// curve made by hand: y = k·F_paper with F_paper written out here
+    /// (n2 = 0: α1 = 0.97, β1 = 1.75, γ1 = 11, δ1 = 8; S2 = 0 on the simple
+    /// path), so each paper-law relative error is exactly 1/k − 1.
+    #[test]
+    fn paper_law_errors_and_bins_match_a_hand_computation() {
+        let f =
+            |x: f64| 0.97 * ((1.75 * x).exp() - 1.0) / 1.75 + 11.0 * (1.0 - (-8.0 * x).exp()) / 8.0;
+        let xs = [0.1, 0.2, 0.3, 0.5, 0.7, 0.9];
+        let ks = [1.1, 0.95, 1.1, 0.95, 1.02, 1.0];
+        let path = Case::Simple.path();
+        let curve = FeCurve {
+            file: "hand/simple/curve.csv".into(),
+            case: Case::Simple,
+            meta: RunMeta {
+                cell: path.name().into(),
+                material: None,
+                k2: 20.5,
+                n2: 0.0,
+                radius: 5.0,
+                mesh: None,
+                stop_reason: None,
+            },
+            points: xs
+                .iter()
+                .zip(ks)
+                .enumerate()
+                .map(|(i, (&x, k))| FePoint {
+                    line: i + 2,
+                    x,
+                    rho: path.rho(x),
+                    force: k * f(x),
+                })
+                .collect(),
+        };
+        let fit = calibrate(&[curve], &FitSettings::default()).unwrap();
+        let c = &fit.cases[0];
+        // Smallest force 0.86 is far above the floor 0.02 · 3.5.
+        let e: Vec<f64> = ks.iter().map(|k| 1.0 / k - 1.0).collect();
+        let rms = (e.iter().map(|v| v * v).sum::<f64>() / 6.0).sqrt();
+        assert!(
+            (c.paper_rms_rel - rms).abs() < 1e-12,
+            "{} vs {rms}",
+            c.paper_rms_rel
+        );
+        assert!((c.paper_max_rel - (1.0 - 1.0 / 1.1)).abs() < 1e-12);
+        let b = &c.bins;
+        let edges: Vec<(f64, f64, usize)> = b
+            .iter()
+            .map(|b| (b.h_over_r_from, b.h_over_r_to, b.points))
+            .collect();
+        assert_eq!(
+            edges,
+            [
+                (0.0, 0.2, 2),
+                (0.2, 0.4, 1),
+                (0.4, 0.6, 1),
+                (0.6, 0.8, 1),
+                (0.8, 1.0, 1)
+            ]
+        );
+        assert_eq!(b[1].label(), "0.2-0.4");
+        let first = ((e[0] * e[0] + e[1] * e[1]) / 2.0).sqrt();
+        assert!((b[0].paper_rms_rel - first).abs() < 1e-12);
+        assert!((b[4].paper_rms_rel - 0.0).abs() < 1e-12);
+        assert!((b[3].paper_max_rel - (1.0 - 1.0 / 1.02)).abs() < 1e-12);
+        // The fitted law's bins recombine into its case RMS.
+        let sum: f64 = b.iter().map(|b| b.rms_rel.powi(2) * b.points as f64).sum();
+        assert!(((sum / 6.0).sqrt() - c.rms_rel).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bins_put_edge_points_in_the_lower_bin() {
+        assert_eq!(bin_index(0.05), 0);
+        assert_eq!(bin_index(0.2), 0);
+        assert_eq!(bin_index(0.2 + 1e-6), 1);
+        assert_eq!(bin_index(3.0 * 0.2), 2);
+        assert_eq!(bin_index(1.0), 4);
+        assert_eq!(bin_index(1.05), 5);
+    }
+
+    /// 10 % noise cannot be fitted to 3 % RMS: the warning names the case
+    /// and its bins.
+    #[test]
+    fn missing_the_rms_target_is_a_warning_naming_case_and_bins() {
+        let fit = calibrate(&all_cases(truth(), 0.1), &FitSettings::default()).unwrap();
+        let w: Vec<&String> = fit
+            .warnings
+            .iter()
+            .filter(|w| w.contains("misses the 3 % RMS target on case"))
+            .collect();
+        assert_eq!(w.len(), 3, "{:?}", fit.warnings);
+        assert!(
+            w[0].contains("case simple") && w[0].contains("0-0.2 at "),
+            "{}",
+            w[0]
+        );
+        let quiet = calibrate(&all_cases(truth(), 0.01), &FitSettings::default()).unwrap();
+        assert!(!quiet.warnings.iter().any(|w| w.contains("RMS target")));
     }
 
     #[test]

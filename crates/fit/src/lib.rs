@@ -19,7 +19,10 @@ pub mod levenberg_marquardt;
 pub mod model;
 pub mod report;
 
-pub use calibrate::{calibrate, Calibration, CaseStats, FitError, FitSettings, StartReport};
+pub use calibrate::{
+    calibrate, BinStats, Calibration, CaseStats, FitError, FitSettings, StartReport, BIN_WIDTH,
+    PAPER_DELTA1, RMS_TARGET,
+};
 pub use curves::{find_curves, Case, CurveError, FeCurve, FePoint, RunMeta};
 pub use family::{
     fit_family, fit_forms, Family, FamilyError, FormFit, FunctionalForms, Reference,

@@ -5,10 +5,15 @@
 //! `fit.json` keys: `material`, `n2`, `coefficients` {alpha1, beta1, gamma1,
 //! delta1, alpha2}, `std_errors` (same keys, `null` when held or singular),
 //! `correlation` {`names`, `matrix`}, `gamma1_delta1_correlation`, `rms_rel`
-//! and `max_rel` {simple, die, hydro} (present cases), `cases` (per-case
-//! details), `paper_coefficients`, `iterations`, `residual_evaluations`,
+//! and `max_rel` {simple, die, hydro} (present cases), `paper_law` {`rms_rel`,
+//! `max_rel`: the same errors of Eq. 10 with Eq. 11 at n2, on the same
+//! points}, `rms_rel_by_bin` {case: {`0-0.2`, `0.2-0.4`, …: fitted RMS in
+//! that h/R bin}}, `cases` (per-case details, with `bins`: both laws' errors
+//! per bin), `paper_coefficients`, `iterations`, `residual_evaluations`,
 //! `jacobian_evaluations`, `cost`, `residual_variance`, `condition_number`,
-//! `termination`, `points`, `starts`, `warnings`, `settings`, `method`.
+//! `termination`, `points`, `starts`, `warnings`, `settings`, `method`, and
+//! `delta1_held`: the same document for the fit with δ1 held at 8 (absent
+//! when δ1 was held in the main fit).
 //!
 //! `curves.csv` header: `h_over_R,case,rho,fe,fitted,paper,storakers`, one row
 //! per FE point; the law columns are empty where ρ > rho_max.
@@ -57,6 +62,13 @@ pub struct Correlation {
     pub matrix: [[Option<f64>; 5]; 5],
 }
 
+/// Per-case errors of the paper's law in `fit.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperLawJson {
+    pub rms_rel: BTreeMap<&'static str, f64>,
+    pub max_rel: BTreeMap<&'static str, f64>,
+}
+
 /// The content of `fit.json` (module docs).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FitJson<'a> {
@@ -68,6 +80,8 @@ pub struct FitJson<'a> {
     pub gamma1_delta1_correlation: Option<f64>,
     pub rms_rel: BTreeMap<&'static str, f64>,
     pub max_rel: BTreeMap<&'static str, f64>,
+    pub paper_law: PaperLawJson,
+    pub rms_rel_by_bin: BTreeMap<&'static str, BTreeMap<String, f64>>,
     pub paper_coefficients: HarthongCoefficients,
     /// Which coefficients were fitted (false = held at the start value).
     pub free: Keyed<bool>,
@@ -84,6 +98,8 @@ pub struct FitJson<'a> {
     pub warnings: &'a [String],
     pub settings: &'a FitSettings,
     pub method: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delta1_held: Option<Box<FitJson<'a>>>,
 }
 
 impl<'a> FitJson<'a> {
@@ -92,7 +108,6 @@ impl<'a> FitJson<'a> {
         let per_case =
             |f: fn(&CaseStats) -> f64| cal.cases.iter().map(|c| (c.case.name(), f(c))).collect();
         Self {
-            material,
             n2: cal.n2,
             coefficients: cal.coefficients,
             std_errors: Keyed::from_array(cal.std_errors),
@@ -103,6 +118,18 @@ impl<'a> FitJson<'a> {
             gamma1_delta1_correlation: cal.gamma1_delta1_correlation(),
             rms_rel: per_case(|c| c.rms_rel),
             max_rel: per_case(|c| c.max_rel),
+            paper_law: PaperLawJson {
+                rms_rel: per_case(|c| c.paper_rms_rel),
+                max_rel: per_case(|c| c.paper_max_rel),
+            },
+            rms_rel_by_bin: cal
+                .cases
+                .iter()
+                .map(|c| {
+                    let bins = c.bins.iter().map(|b| (b.label(), b.rms_rel)).collect();
+                    (c.case.name(), bins)
+                })
+                .collect(),
             paper_coefficients: HarthongCoefficients::paper(cal.n2),
             free: Keyed::from_array(cal.free),
             cases: &cal.cases,
@@ -118,6 +145,11 @@ impl<'a> FitJson<'a> {
             warnings: &cal.warnings,
             settings: &cal.settings,
             method: METHOD,
+            delta1_held: cal
+                .delta1_held
+                .as_deref()
+                .map(|h| Box::new(FitJson::new(h, material.clone()))),
+            material,
         }
     }
 }
@@ -433,6 +465,21 @@ mod tests {
             assert!(json["max_rel"][case].is_f64(), "{case}");
         }
         assert!(json["iterations"].as_u64().unwrap() > 0);
+        // The paper law and the bins beside the fitted law; the δ1-held fit.
+        for case in ["simple", "die", "hydro"] {
+            let stats = cal.cases.iter().find(|c| c.case.name() == case).unwrap();
+            assert_eq!(json["paper_law"]["rms_rel"][case], stats.paper_rms_rel);
+            assert_eq!(json["paper_law"]["max_rel"][case], stats.paper_max_rel);
+            let bins = json["rms_rel_by_bin"][case].as_object().unwrap();
+            assert_eq!(bins.len(), stats.bins.len());
+            assert_eq!(bins["0-0.2"], stats.bins[0].rms_rel);
+        }
+        let held = &json["delta1_held"];
+        assert_eq!(held["coefficients"]["delta1"], 8.0);
+        assert!(held["std_errors"]["delta1"].is_null() && held["std_errors"]["beta1"].is_f64());
+        assert!(held["correlation"]["matrix"][0][1].is_f64());
+        assert!(held["rms_rel"]["die"].is_f64() && held["max_rel"]["hydro"].is_f64());
+        assert!(held.get("delta1_held").is_none());
 
         let law = LawFile::read(&tmp.path().join("law.toml")).unwrap();
         assert_eq!(law.coefficients, cal.coefficients);
