@@ -1,6 +1,18 @@
 //! PNG line charts with an embedded font (DejaVu Sans, licence beside it in
 //! `assets/`), so plots render on machines without fontconfig or system fonts.
+//!
+//! # Colours and legends
+//! A series takes its colour from [`PALETTE`]: by default the one of its
+//! position in the chart, or the one it is given with [`Series::colour`], so
+//! the FE points and the law curves of one case (or one n2) share a colour
+//! and differ by style (markers, solid, dashed). [`group_colour`] numbers
+//! groups without the grey kept for reference curves ([`GREY`]). The legend
+//! shows each series' style in its colour; a series with an empty label has no
+//! legend entry, and one without points is a legend entry only (a style key).
+//! Numbers in labels go through [`round_label`], so an n2 of
+//! 0.1000000000000005 reads 0.1.
 
+use densify_fit::CurveRow;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -22,6 +34,8 @@ pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub style: Style,
+    /// Index into [`PALETTE`]; `None` = the series' position in the chart.
+    pub colour: Option<usize>,
 }
 
 impl Series {
@@ -30,7 +44,37 @@ impl Series {
             label: label.into(),
             points,
             style,
+            colour: None,
         }
+    }
+
+    /// The same series drawn in `PALETTE[index % PALETTE.len()]`.
+    pub fn colour(mut self, index: usize) -> Self {
+        self.colour = Some(index);
+        self
+    }
+}
+
+/// `v` for a label: a value within 1e-9 of a number with at most six
+/// decimals prints as that number with its shortest decimals and no minus
+/// sign on zero (`-3.2e-32` → `0`, `0.1000000000000005` → `0.1`); any other
+/// prints with four significant digits (`0.23641774829` → `0.2364`).
+pub fn round_label(v: f64) -> String {
+    if !v.is_finite() {
+        return v.to_string();
+    }
+    for decimals in 0..=6 {
+        let scale = 10f64.powi(decimals);
+        let r = (v * scale).round() / scale;
+        if (v - r).abs() <= 1e-9 {
+            return format!("{:.*}", decimals as usize, r + 0.0);
+        }
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if (-3..4).contains(&magnitude) {
+        format!("{:.*}", (3 - magnitude) as usize, v)
+    } else {
+        format!("{v:.3e}")
     }
 }
 
@@ -71,14 +115,69 @@ fn data_range(series: &[Series], pick: impl Fn(&(f64, f64)) -> f64) -> (f64, f64
     (lo - pad, hi + pad)
 }
 
-const COLOURS: [RGBColor; 6] = [
+/// Ten colours that tell apart (the "tab10" set of matplotlib's default
+/// cycle): blue, orange, green, red, purple, brown, pink, grey, olive, cyan.
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
 ];
+
+/// The grey of [`PALETTE`], for reference curves (Storåkers) and style keys.
+pub const GREY: usize = 7;
+
+/// Palette index of group `k` (a case, an n2): the palette without grey, so
+/// nine groups get distinct colours.
+pub fn group_colour(k: usize) -> usize {
+    let i = k % (PALETTE.len() - 1);
+    if i >= GREY {
+        i + 1
+    } else {
+        i
+    }
+}
+
+/// Legend-only series in grey that say what each style stands for, e.g.
+/// `[("FE", Style::Markers), ("fitted Eq. 10", Style::Line)]`.
+pub fn style_keys(keys: &[(&str, Style)]) -> Vec<Series> {
+    keys.iter()
+        .map(|&(label, style)| Series::new(label, Vec::new(), style).colour(GREY))
+        .collect()
+}
+
+/// FE markers, fitted law (solid) and paper law (dashed) of one group of
+/// rows in one colour; the legend names the group once, on the fitted curve.
+pub fn law_series(rows: &[&CurveRow], label: &str, colour: usize) -> Vec<Series> {
+    let pick = |f: fn(&CurveRow) -> Option<f64>| -> Vec<(f64, f64)> {
+        rows.iter().filter_map(|r| f(r).map(|y| (r.x, y))).collect()
+    };
+    vec![
+        Series::new("", pick(|r| Some(r.fe)), Style::Markers).colour(colour),
+        Series::new(label, pick(|r| r.fitted), Style::Line).colour(colour),
+        Series::new("", pick(|r| r.paper), Style::Dashed).colour(colour),
+    ]
+}
+
+/// The style keys of [`law_series`].
+pub fn law_style_keys() -> Vec<Series> {
+    style_keys(&[
+        ("FE", Style::Markers),
+        ("fitted Eq. 10", Style::Line),
+        ("paper Eq. 10, 11", Style::Dashed),
+    ])
+}
+
+/// The colour series `i` of `series` is drawn in.
+pub fn series_colour(series: &[Series], i: usize) -> RGBColor {
+    PALETTE[series[i].colour.unwrap_or(i) % PALETTE.len()]
+}
 
 impl LineChart {
     /// Render the chart to a PNG file of `width` × `height` pixels.
@@ -106,27 +205,53 @@ impl LineChart {
             .draw()
             .map_err(|e| fail(&e))?;
         for (i, s) in self.series.iter().enumerate() {
-            let colour = COLOURS[i % COLOURS.len()];
+            let colour = series_colour(&self.series, i);
             let pts: Vec<(f64, f64)> = s
                 .points
                 .iter()
                 .copied()
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
                 .collect();
-            let legend = match s.style {
-                Style::Line => chart.draw_series(LineSeries::new(pts, colour.stroke_width(2))),
-                Style::Dashed => {
-                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, colour.stroke_width(2)))
+            let label = s.label.clone();
+            let line = colour.stroke_width(2);
+            match s.style {
+                Style::Line => {
+                    let drawn = chart
+                        .draw_series(LineSeries::new(pts, line))
+                        .map_err(|e| fail(&e))?;
+                    if !label.is_empty() {
+                        drawn.label(label).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 24, y)], line)
+                        });
+                    }
                 }
-                Style::Markers => chart.draw_series(
-                    pts.into_iter()
-                        .map(move |p| Circle::new(p, 3, colour.stroke_width(1))),
-                ),
+                Style::Dashed => {
+                    let drawn = chart
+                        .draw_series(DashedLineSeries::new(pts, 8, 5, line))
+                        .map_err(|e| fail(&e))?;
+                    if !label.is_empty() {
+                        drawn.label(label).legend(move |(x, y)| {
+                            plotters::element::DashedPathElement::new(
+                                vec![(x, y), (x + 24, y)],
+                                8,
+                                5,
+                                line,
+                            )
+                        });
+                    }
+                }
+                Style::Markers => {
+                    let marker = colour.stroke_width(1);
+                    let drawn = chart
+                        .draw_series(pts.into_iter().map(move |p| Circle::new(p, 3, marker)))
+                        .map_err(|e| fail(&e))?;
+                    if !label.is_empty() {
+                        drawn
+                            .label(label)
+                            .legend(move |(x, y)| Circle::new((x + 12, y), 3, marker));
+                    }
+                }
             }
-            .map_err(|e| fail(&e))?;
-            legend.label(s.label.clone()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-            });
         }
         chart
             .configure_series_labels()
@@ -154,6 +279,40 @@ mod tests {
         let (lo, hi) = data_range(&s, |p| p.1);
         assert!((lo - 0.9).abs() < 1e-12 && (hi - 3.1).abs() < 1e-12);
         assert_eq!(data_range(&[], |p| p.0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn labels_round_values_near_round_numbers() {
+        assert_eq!(round_label(-3.181850910153754e-32), "0");
+        assert_eq!(round_label(0.1000000000000005), "0.1");
+        assert_eq!(round_label(0.24), "0.24");
+        assert_eq!(round_label(0.24000000000000007), "0.24");
+        assert_eq!(round_label(1.0), "1");
+        assert_eq!(round_label(-0.5), "-0.5");
+        assert_eq!(round_label(0.23641774829038945), "0.2364");
+        assert_eq!(round_label(13.226874), "13.226874");
+        assert_eq!(round_label(13.2268745), "13.23");
+        assert_eq!(round_label(12345.6789012), "1.235e4");
+        assert_eq!(round_label(1.0e-12), "0");
+        assert_eq!(round_label(f64::NAN), "NaN");
+    }
+
+    #[test]
+    fn colours_follow_position_or_group_and_skip_grey_for_groups() {
+        let s = vec![
+            Series::new("a", vec![], Style::Line),
+            Series::new("b", vec![], Style::Line).colour(0),
+            Series::new("c", vec![], Style::Line),
+        ];
+        assert_eq!(series_colour(&s, 0), series_colour(&s, 1));
+        assert_eq!(series_colour(&s, 2), PALETTE[2]);
+        let groups: Vec<RGBColor> = (0..9).map(|k| PALETTE[group_colour(k)]).collect();
+        for (i, a) in groups.iter().enumerate() {
+            assert_ne!(*a, PALETTE[GREY]);
+            for b in &groups[i + 1..] {
+                assert_ne!(a, b);
+            }
+        }
     }
 
     #[test]

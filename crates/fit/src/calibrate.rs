@@ -187,6 +187,17 @@ impl Calibration {
         self.correlation[2][3]
     }
 
+    /// Whether coefficient `i` is determined by the data: `None` when it was
+    /// held; `Some(false)` when its standard error exceeds half its value
+    /// (or there is none: singular JᵀJ), so the value itself means little.
+    pub fn determined(&self, i: usize) -> Option<bool> {
+        if !self.free[i] {
+            return None;
+        }
+        let value = self.coefficients.to_array()[i];
+        Some(self.std_errors[i].is_some_and(|se| se <= 0.5 * value.abs()))
+    }
+
     /// The pair of coefficients with the largest |correlation| (i < j), with
     /// that correlation; `None` without correlations.
     pub fn strongest_correlation(&self) -> Option<(usize, usize, f64)> {
@@ -1071,6 +1082,31 @@ pub(crate) mod tests {
         // The fitted law's bins recombine into its case RMS.
         let sum: f64 = b.iter().map(|b| b.rms_rel.powi(2) * b.points as f64).sum();
         assert!(((sum / 6.0).sqrt() - c.rms_rel).abs() < 1e-12);
+    }
+
+    /// A standard error above half the value marks a coefficient as not
+    /// determined; a held one is neither; no standard error is not determined.
+    #[test]
+    fn not_determined_when_the_standard_error_exceeds_half_the_value() {
+        let mut fit = calibrate(&all_cases(truth(), 0.01), &FitSettings::default()).unwrap();
+        assert!(
+            (0..5).all(|i| fit.determined(i) == Some(true)),
+            "{:?}",
+            fit.std_errors
+        );
+        fit.coefficients.alpha1 = 0.0014;
+        fit.std_errors[0] = Some(0.0038);
+        assert_eq!(fit.determined(0), Some(false));
+        fit.coefficients.beta1 = 12.7;
+        fit.std_errors[1] = Some(5.2); // 41 %: determined, if poorly
+        assert_eq!(fit.determined(1), Some(true));
+        fit.coefficients.gamma1 = -4.0;
+        fit.std_errors[2] = Some(2.01);
+        assert_eq!(fit.determined(2), Some(false));
+        fit.std_errors[4] = None;
+        assert_eq!(fit.determined(4), Some(false));
+        fit.free[3] = false;
+        assert_eq!(fit.determined(3), None);
     }
 
     #[test]

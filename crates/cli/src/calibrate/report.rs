@@ -10,8 +10,15 @@
 //!   onset by FE and by criterion (7), primary and face forces FE against the
 //!   law at ρ = 0.8 and 0.9)
 //! * `fit` {`coefficients`, `std_errors`, `paper` (Eq. 11 at n2): each keyed
-//!   `alpha1` … `alpha2`; `rms_rel`, `max_rel` keyed `simple`, `die`, `hydro`;
-//!   `gamma1_delta1_correlation`, `iterations`, `cost`}
+//!   `alpha1` … `alpha2`; `rms_rel`, `max_rel` keyed `simple`, `die`, `hydro`
+//!   (fitted law on the fitted FE points); `paper_law` {`rms_rel`, `max_rel`:
+//!   the same for Eq. 10 with Eq. 11 at n2, same points}; `rms_rel_by_bin`
+//!   {case: {`0-0.2`, `0.2-0.4`, …, `0.8-1`: fitted RMS over that h/R bin}};
+//!   `correlation` {`alpha1_beta1`, … one key per pair of fitted
+//!   coefficients}; `gamma1_delta1_correlation`, `iterations`, `cost`;
+//!   `delta1_held` {the fit with δ1 held at 8: `coefficients`, `std_errors`
+//!   (`delta1` null), `correlation`, `rms_rel`, `max_rel`, `iterations`,
+//!   `cost`}, absent when the main fit held δ1}
 //! * `dem` {`start_rho` {`mean`, `min`, `max`}, and per law (`fitted`,
 //!   `paper`, `storakers`): `rho_reached_min`, `capped`, `at.<ρ>` for ρ = 0.8,
 //!   0.85, 0.9: mean and standard deviation over the seeds of
@@ -21,8 +28,10 @@
 use super::config::DemCheck;
 use super::document::Block;
 use super::stages::{DemLaw, DemRun};
-use crate::plot::{LineChart, Series, Style};
-use densify_fit::{Calibration, Case, CurveRow};
+use crate::plot::{
+    group_colour, law_series, law_style_keys, round_label, LineChart, Series, Style, GREY,
+};
+use densify_fit::{Calibration, Case, CaseStats, CurveRow, RMS_TARGET};
 use densify_law::HarthongCoefficients;
 use serde_json::{json, Map, Value};
 use std::path::Path;
@@ -61,87 +70,105 @@ pub fn keyed(c: &HarthongCoefficients) -> Value {
     Value::Object(m)
 }
 
-/// The `fit` section of the summary.
+/// The `fit` section of the summary (module docs).
 pub fn fit_summary(cal: &Calibration) -> Value {
+    let mut m = fit_core(cal);
+    let per_case = |f: fn(&CaseStats) -> f64| case_map(cal, f);
+    m.insert("paper".into(), keyed(&HarthongCoefficients::paper(cal.n2)));
+    m.insert(
+        "paper_law".into(),
+        json!({"rms_rel": per_case(|c| c.paper_rms_rel), "max_rel": per_case(|c| c.paper_max_rel)}),
+    );
+    let bins: Map<String, Value> = cal
+        .cases
+        .iter()
+        .map(|c| {
+            let b: Map<String, Value> = c
+                .bins
+                .iter()
+                .map(|b| (b.label(), json!(b.rms_rel)))
+                .collect();
+            (c.case.name().to_string(), Value::Object(b))
+        })
+        .collect();
+    m.insert("rms_rel_by_bin".into(), Value::Object(bins));
+    m.insert(
+        "gamma1_delta1_correlation".into(),
+        json!(cal.correlation[2][3]),
+    );
+    if let Some(h) = cal.delta1_held.as_deref() {
+        m.insert("delta1_held".into(), Value::Object(fit_core(h)));
+    }
+    Value::Object(m)
+}
+
+/// A per-case number keyed by case name.
+fn case_map(cal: &Calibration, f: fn(&CaseStats) -> f64) -> Value {
+    Value::Object(
+        cal.cases
+            .iter()
+            .map(|c| (c.case.name().to_string(), json!(f(c))))
+            .collect(),
+    )
+}
+
+/// The keys a fit and its δ1-held twin share.
+fn fit_core(cal: &Calibration) -> Map<String, Value> {
+    let names = HarthongCoefficients::NAMES;
     let mut std = Map::new();
-    for (n, v) in HarthongCoefficients::NAMES.iter().zip(cal.std_errors) {
+    for (n, v) in names.iter().zip(cal.std_errors) {
         std.insert((*n).to_string(), json!(v));
     }
-    let per_case = |f: fn(&densify_fit::CaseStats) -> f64| {
-        Value::Object(
-            cal.cases
-                .iter()
-                .map(|c| (c.case.name().to_string(), json!(f(c))))
-                .collect(),
-        )
-    };
-    json!({
-        "coefficients": keyed(&cal.coefficients),
-        "std_errors": std,
-        "paper": keyed(&HarthongCoefficients::paper(cal.n2)),
-        "rms_rel": per_case(|c| c.rms_rel),
-        "max_rel": per_case(|c| c.max_rel),
-        "gamma1_delta1_correlation": cal.correlation[2][3],
-        "iterations": cal.iterations,
-        "cost": cal.cost,
-    })
+    let mut corr = Map::new();
+    for i in 0..5 {
+        for j in i + 1..5 {
+            if let Some(c) = cal.correlation[i][j] {
+                corr.insert(format!("{}_{}", names[i], names[j]), json!(c));
+            }
+        }
+    }
+    let mut m = Map::new();
+    m.insert("coefficients".into(), keyed(&cal.coefficients));
+    m.insert("std_errors".into(), Value::Object(std));
+    m.insert("correlation".into(), Value::Object(corr));
+    m.insert("rms_rel".into(), case_map(cal, |c| c.rms_rel));
+    m.insert("max_rel".into(), case_map(cal, |c| c.max_rel));
+    m.insert("iterations".into(), json!(cal.iterations));
+    m.insert("cost".into(), json!(cal.cost));
+    m
 }
 
-/// The plot of one SC case: FE, fitted law, paper law and Storåkers.
+/// The plot of one SC case: FE, fitted law, paper law in the case's colour,
+/// Storåkers in grey.
 pub fn case_chart(rows: &[CurveRow], case: Case, n2: f64) -> LineChart {
     let rows: Vec<&CurveRow> = rows.iter().filter(|r| r.case == case).collect();
-    let pick = |f: &dyn Fn(&CurveRow) -> Option<f64>| {
-        rows.iter()
-            .filter_map(|r| f(r).map(|y| (r.x, y)))
-            .collect::<Vec<_>>()
-    };
+    let colour = group_colour(Case::ALL.iter().position(|c| *c == case).unwrap_or(0));
+    let mut series = law_series(&rows, "fitted law (Eq. 10)", colour);
+    series[0].label = "FE".into();
+    series[2].label = "paper law (Eq. 10, 11)".into();
+    let storakers = rows.iter().map(|r| (r.x, r.storakers)).collect();
+    series.push(Series::new("Storåkers (Eq. 14)", storakers, Style::Dashed).colour(GREY));
     LineChart {
-        title: format!("SC {} (n2 = {n2:.3})", case.name()),
+        title: format!("SC {} (n2 = {})", case.name(), round_label(n2)),
         x_label: "h/R".into(),
         y_label: "F/(K2 R²)".into(),
-        series: vec![
-            Series::new("FE", pick(&|r| Some(r.fe)), Style::Markers),
-            Series::new("fitted law (Eq. 10)", pick(&|r| r.fitted), Style::Line),
-            Series::new("paper law (Eq. 10, 11)", pick(&|r| r.paper), Style::Dashed),
-            Series::new(
-                "Storåkers (Eq. 14)",
-                pick(&|r| Some(r.storakers)),
-                Style::Dashed,
-            ),
-        ],
+        series,
     }
 }
 
-/// All SC FE curves with the fitted law: the report's main plot.
+/// All SC FE curves with the fitted and the paper law, one colour per case:
+/// the report's main plot.
 pub fn main_chart(rows: &[CurveRow], name: &str) -> LineChart {
     let mut series = Vec::new();
-    for case in Case::ALL {
-        let fe: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.case == case)
-            .map(|r| (r.x, r.fe))
-            .collect();
-        if fe.is_empty() {
-            continue;
+    for (k, case) in Case::ALL.into_iter().enumerate() {
+        let of_case: Vec<&CurveRow> = rows.iter().filter(|r| r.case == case).collect();
+        if !of_case.is_empty() {
+            series.extend(law_series(&of_case, case.name(), group_colour(k)));
         }
-        let fitted = rows
-            .iter()
-            .filter(|r| r.case == case)
-            .filter_map(|r| r.fitted.map(|f| (r.x, f)))
-            .collect();
-        series.push(Series::new(
-            format!("FE {}", case.name()),
-            fe,
-            Style::Markers,
-        ));
-        series.push(Series::new(
-            format!("fitted {}", case.name()),
-            fitted,
-            Style::Line,
-        ));
     }
+    series.extend(law_style_keys());
     LineChart {
-        title: format!("{name}: FE unit cells and the fitted law"),
+        title: format!("{name}: FE unit cells, fitted and paper laws"),
         x_label: "h/R".into(),
         y_label: "F/(K2 R²)".into(),
         series,
@@ -161,10 +188,10 @@ pub fn bcc_blocks(run_dir: &Path, summary: &Value, out: &Path) -> Result<Vec<Blo
         x_label: "relative density ρ".into(),
         y_label: "F/(K2 R²)".into(),
         series: vec![
-            Series::new("FE primary", col(3), Style::Markers),
-            Series::new("FE secondary", col(4), Style::Markers),
-            Series::new("law primary (Eq. 10, 11)", col(5), Style::Line),
-            Series::new("law secondary (criterion 7)", col(6), Style::Dashed),
+            Series::new("FE primary", col(3), Style::Markers).colour(0),
+            Series::new("FE secondary", col(4), Style::Markers).colour(1),
+            Series::new("law primary (Eq. 10, 11)", col(5), Style::Line).colour(0),
+            Series::new("law secondary (criterion 7)", col(6), Style::Dashed).colour(1),
         ],
     };
     let face = LineChart {
@@ -172,8 +199,8 @@ pub fn bcc_blocks(run_dir: &Path, summary: &Value, out: &Path) -> Result<Vec<Blo
         x_label: "relative density ρ".into(),
         y_label: "F_face/(K2 R²)".into(),
         series: vec![
-            Series::new("FE", col(7), Style::Markers),
-            Series::new("law (Eq. 10, 11)", col(8), Style::Line),
+            Series::new("FE", col(7), Style::Markers).colour(0),
+            Series::new("law (Eq. 10, 11)", col(8), Style::Line).colour(0),
         ],
     };
     let onset = match summary["secondary_onset_fe"]["rho"].as_f64() {
@@ -375,64 +402,117 @@ pub fn num(v: f64) -> String {
     }
 }
 
-/// The coefficient table: fitted, standard error, paper (Eq. 11), ratio.
+/// The coefficient table: the free fit and the δ1-held fit (when there is
+/// one), each value with its standard error and its ratio to the paper's, or
+/// `not determined` where the standard error exceeds half the value
+/// ([`Calibration::determined`]); the paper's Eq. 11 value; and each fit's
+/// most correlated pair.
 pub fn coefficient_table(cal: &Calibration) -> Block {
     let paper = HarthongCoefficients::paper(cal.n2).to_array();
-    let rows = HarthongCoefficients::NAMES
+    let fits: Vec<&Calibration> = std::iter::once(cal)
+        .chain(cal.delta1_held.as_deref())
+        .collect();
+    let mut rows: Vec<Vec<String>> = HarthongCoefficients::NAMES
         .iter()
         .enumerate()
         .map(|(i, n)| {
-            let fitted = cal.coefficients.to_array()[i];
-            vec![
-                (*n).to_string(),
-                num(fitted),
-                cal.std_errors[i].map_or("held".into(), num),
-                num(paper[i]),
-                num(fitted / paper[i]),
-            ]
+            let mut row = vec![(*n).to_string()];
+            for fit in &fits {
+                let value = fit.coefficients.to_array()[i];
+                row.push(num(value));
+                row.push(fit.std_errors[i].map_or("–".into(), num));
+                row.push(match fit.determined(i) {
+                    None => "held".into(),
+                    Some(false) => "not determined".into(),
+                    Some(true) => num(value / paper[i]),
+                });
+            }
+            row.push(num(paper[i]));
+            row
         })
         .collect();
-    Block::Table(
-        [
-            "coefficient",
-            "fitted",
-            "std. error",
-            &format!("paper Eq. 11 (n2 = {:.3})", cal.n2),
-            "fitted / paper",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows,
-    )
+    let mut corr = vec!["strongest correlation".to_string()];
+    for fit in &fits {
+        corr.push(match fit.strongest_correlation() {
+            Some((i, j, c)) => format!(
+                "{}–{}: {c:.3}",
+                HarthongCoefficients::NAMES[i],
+                HarthongCoefficients::NAMES[j]
+            ),
+            None => "–".into(),
+        });
+        corr.extend([String::new(), String::new()]);
+    }
+    corr.push(String::new());
+    rows.push(corr);
+    let mut header = vec!["coefficient".to_string()];
+    for (k, fit) in fits.iter().enumerate() {
+        let name = if k == 0 {
+            "fitted".to_string()
+        } else {
+            format!("δ1 = {} held", round_label(fit.coefficients.delta1))
+        };
+        header.extend([name.clone(), "std. error".into(), format!("{name} / paper")]);
+    }
+    header.push(format!("paper Eq. 11 (n2 = {})", round_label(cal.n2)));
+    Block::Table(header, rows)
 }
 
-/// Per-case fit errors.
+/// Per-case errors of the fitted law, the δ1-held fit and the paper's law on
+/// the fitted FE points: a row for the whole curve, then one per h/R bin. A
+/// fitted RMS above [`RMS_TARGET`] is marked.
 pub fn error_table(cal: &Calibration) -> Block {
-    let rows = cal
-        .cases
-        .iter()
-        .map(|c| {
-            vec![
-                c.case.name().to_string(),
-                c.points.to_string(),
-                format!("{:.4}", c.x_max),
-                format!("{:.2} %", 100.0 * c.rms_rel),
-                format!("{:.2} %", 100.0 * c.max_rel),
-            ]
-        })
-        .collect();
-    Block::Table(
-        [
-            "case",
-            "points",
-            "max h/R",
-            "RMS rel. error",
-            "max rel. error",
-        ]
+    let pct = |v: f64| format!("{:.2} %", 100.0 * v);
+    let flagged = |v: f64| {
+        if v > RMS_TARGET {
+            format!("{} (> {:.0} %)", pct(v), 100.0 * RMS_TARGET)
+        } else {
+            pct(v)
+        }
+    };
+    let held = cal.delta1_held.as_deref();
+    let mut rows = Vec::new();
+    for c in &cal.cases {
+        let h = held.and_then(|h| h.cases.iter().find(|d| d.case == c.case));
+        let mut whole = vec![
+            c.case.name().to_string(),
+            format!("0–{:.3}", c.x_max),
+            c.points.to_string(),
+            flagged(c.rms_rel),
+            pct(c.max_rel),
+        ];
+        if held.is_some() {
+            whole.push(h.map_or("–".into(), |h| pct(h.rms_rel)));
+            whole.push(h.map_or("–".into(), |h| pct(h.max_rel)));
+        }
+        whole.extend([pct(c.paper_rms_rel), pct(c.paper_max_rel)]);
+        rows.push(whole);
+        for b in &c.bins {
+            let hb = h.and_then(|h| h.bins.iter().find(|x| x.label() == b.label()));
+            let mut row = vec![
+                String::new(),
+                format!("{}–{}", b.h_over_r_from, b.h_over_r_to),
+                b.points.to_string(),
+                flagged(b.rms_rel),
+                pct(b.max_rel),
+            ];
+            if held.is_some() {
+                row.push(hb.map_or("–".into(), |x| pct(x.rms_rel)));
+                row.push(hb.map_or("–".into(), |x| pct(x.max_rel)));
+            }
+            row.extend([pct(b.paper_rms_rel), pct(b.paper_max_rel)]);
+            rows.push(row);
+        }
+    }
+    let mut header: Vec<String> = ["case", "h/R", "points", "fitted RMS", "fitted max"]
         .map(String::from)
-        .to_vec(),
-        rows,
-    )
+        .to_vec();
+    if let Some(h) = held {
+        let d = round_label(h.coefficients.delta1);
+        header.extend([format!("δ1 = {d} RMS"), format!("δ1 = {d} max")]);
+    }
+    header.extend(["paper RMS".into(), "paper max".into()]);
+    Block::Table(header, rows)
 }
 
 /// Write a chart as PNG in `dir`, returning the image block for the report.
@@ -458,6 +538,183 @@ mod tests {
         let f = forces_at_targets(&pts);
         assert_eq!(f["0.1"], json!(0.5));
         assert!(f.get("0.5").is_none());
+    }
+
+    /// A calibration of the paper's law at n2 = 0.24 (all three SC paths to
+    /// ρ = 0.98) with a deterministic ±4 % wave on the forces, so both fits
+    /// and the paper law have errors.
+    fn calibration() -> (Calibration, Vec<CurveRow>) {
+        use densify_fit::{FeCurve, FePoint, RunMeta};
+        use densify_law::{integrate_path, Harthong, StiffnessCap};
+        let law = Harthong::new(HarthongCoefficients::paper(0.24), StiffnessCap::None);
+        let curves: Vec<FeCurve> = Case::ALL
+            .into_iter()
+            .map(|case| {
+                let path = case.path();
+                let x_max = path.x_at_rho(0.98).unwrap_or(0.6);
+                let xs: Vec<f64> = (1..=40).map(|i| x_max * i as f64 / 40.0).collect();
+                let curve = integrate_path(&law, path, &xs, 0.999).unwrap();
+                FeCurve {
+                    file: format!("t/{case}/curve.csv").into(),
+                    case,
+                    meta: RunMeta {
+                        cell: path.name().into(),
+                        material: None,
+                        k2: 20.5,
+                        n2: 0.24,
+                        radius: 5.0,
+                        mesh: None,
+                        stop_reason: None,
+                    },
+                    points: curve
+                        .points
+                        .iter()
+                        .enumerate()
+                        .map(|(i, p)| FePoint {
+                            line: i + 2,
+                            x: p.x,
+                            rho: p.rho,
+                            force: p.force * (1.0 + 0.04 * (17.0 * p.x).sin()),
+                        })
+                        .collect(),
+                }
+            })
+            .collect();
+        let cal = densify_fit::calibrate(&curves, &densify_fit::FitSettings::default()).unwrap();
+        let rows = densify_fit::report::curve_rows(&cal, &curves).unwrap();
+        (cal, rows)
+    }
+
+    /// The new summary keys: paper-law errors equal to the calibration's,
+    /// the δ1-held fit with δ1 = 8 and no δ1 standard error or correlation,
+    /// the bins; all reachable as dotted keys of the drift check.
+    #[test]
+    fn fit_summary_has_the_paper_law_the_held_fit_and_the_bins() {
+        let (cal, _) = calibration();
+        let v = fit_summary(&cal);
+        for c in &cal.cases {
+            let case = c.case.name();
+            assert_eq!(v["paper_law"]["rms_rel"][case], json!(c.paper_rms_rel));
+            assert_eq!(v["paper_law"]["max_rel"][case], json!(c.paper_max_rel));
+            assert!(
+                c.paper_rms_rel > c.rms_rel,
+                "{case}: the fit is better on its data"
+            );
+            assert_eq!(v["rms_rel_by_bin"][case]["0-0.2"], json!(c.bins[0].rms_rel));
+        }
+        let held = &v["delta1_held"];
+        assert_eq!(held["coefficients"]["delta1"], json!(8.0));
+        assert!(held["std_errors"]["delta1"].is_null());
+        assert!(held["cost"].as_f64().unwrap() >= cal.cost);
+        let corr = held["correlation"].as_object().unwrap();
+        assert_eq!(corr.len(), 6, "pairs of the four fitted: {corr:?}");
+        assert!(corr.keys().all(|k| !k.contains("delta1")));
+        assert_eq!(v["correlation"].as_object().unwrap().len(), 10);
+        let flat = super::super::check::flatten(&json!({ "fit": v }));
+        for key in [
+            "fit.paper_law.rms_rel.simple",
+            "fit.paper_law.max_rel.hydro",
+            "fit.delta1_held.coefficients.alpha1",
+            "fit.delta1_held.std_errors.beta1",
+            "fit.delta1_held.correlation.alpha1_beta1",
+            "fit.delta1_held.rms_rel.die",
+            "fit.delta1_held.max_rel.die",
+            "fit.rms_rel_by_bin.die.0.2-0.4",
+            "fit.coefficients.gamma1",
+            "fit.gamma1_delta1_correlation",
+        ] {
+            assert!(flat.contains_key(key), "{key}");
+        }
+    }
+
+    /// The ratio column says `not determined` where the standard error
+    /// exceeds half the value, `held` for δ1 of the held fit; the paper
+    /// column stays.
+    #[test]
+    fn coefficient_table_marks_undetermined_coefficients() {
+        let (mut cal, _) = calibration();
+        cal.std_errors[0] = Some(0.51 * cal.coefficients.alpha1.abs());
+        cal.std_errors[1] = Some(0.49 * cal.coefficients.beta1.abs());
+        let Block::Table(header, rows) = coefficient_table(&cal) else {
+            panic!("a table");
+        };
+        assert_eq!(
+            header,
+            [
+                "coefficient",
+                "fitted",
+                "std. error",
+                "fitted / paper",
+                "δ1 = 8 held",
+                "std. error",
+                "δ1 = 8 held / paper",
+                "paper Eq. 11 (n2 = 0.24)"
+            ]
+        );
+        assert_eq!(rows[0][3], "not determined");
+        assert_eq!(
+            rows[1][3],
+            num(cal.coefficients.beta1 / HarthongCoefficients::paper(0.24).beta1)
+        );
+        assert_eq!(rows[0][7], num(HarthongCoefficients::paper(0.24).alpha1));
+        assert_eq!(rows[3][4], num(8.0));
+        assert_eq!((rows[3][5].as_str(), rows[3][6].as_str()), ("–", "held"));
+        assert_eq!(rows[5][0], "strongest correlation");
+        assert!(rows.iter().all(|r| r.len() == header.len()));
+    }
+
+    /// A row per case and per bin; a fitted RMS above 3 % is marked.
+    #[test]
+    fn error_table_has_bins_and_marks_misses_of_the_target() {
+        let (mut cal, _) = calibration();
+        cal.cases[0].rms_rel = 0.05;
+        let Block::Table(header, rows) = error_table(&cal) else {
+            panic!("a table");
+        };
+        assert_eq!(header.len(), 9);
+        let bins: usize = cal.cases.iter().map(|c| c.bins.len()).sum();
+        assert_eq!(rows.len(), cal.cases.len() + bins);
+        assert_eq!(rows[0][0], "simple");
+        assert_eq!(rows[0][3], "5.00 % (> 3 %)");
+        assert_eq!(rows[1][1], "0–0.2");
+        assert_eq!(
+            rows[0][7],
+            format!("{:.2} %", 100.0 * cal.cases[0].paper_rms_rel)
+        );
+        assert!(rows.iter().all(|r| r.len() == header.len()));
+    }
+
+    /// Each case's FE points and its two law curves share one colour; cases
+    /// differ; Storåkers is grey.
+    #[test]
+    fn charts_colour_by_case() {
+        use crate::plot::series_colour;
+        let (_, rows) = calibration();
+        let main = main_chart(&rows, "lead");
+        let colours: Vec<_> = (0..9).map(|i| series_colour(&main.series, i)).collect();
+        for k in 0..3 {
+            assert!(colours[3 * k..3 * k + 3]
+                .iter()
+                .all(|c| *c == colours[3 * k]));
+        }
+        assert!(colours[0] != colours[3] && colours[3] != colours[6] && colours[0] != colours[6]);
+        let one = case_chart(&rows, Case::Die, 0.24000000000000007);
+        assert_eq!(one.title, "SC die (n2 = 0.24)");
+        assert_eq!(series_colour(&one.series, 0), colours[3]);
+        assert_eq!(series_colour(&one.series, 2), colours[3]);
+        assert_eq!(series_colour(&one.series, 3), crate::plot::PALETTE[GREY]);
+        assert_eq!(
+            one.series
+                .iter()
+                .map(|s| s.label.as_str())
+                .collect::<Vec<_>>(),
+            [
+                "FE",
+                "fitted law (Eq. 10)",
+                "paper law (Eq. 10, 11)",
+                "Storåkers (Eq. 14)"
+            ]
+        );
     }
 
     #[test]

@@ -2,7 +2,9 @@
 //! curves, for one material or as the n2 family (paper Fig. 6).
 
 use crate::fe_batch::{run_batch, FeJob};
-use crate::plot::{LineChart, Series, Style};
+use crate::plot::{
+    group_colour, law_series, law_style_keys, round_label, LineChart, Series, Style, GREY,
+};
 use crate::progress::Progress;
 use crate::CliError;
 use clap::{Args, Subcommand};
@@ -175,28 +177,62 @@ fn print_summary(cal: &Calibration) {
         cal.cost,
         cal.termination
     );
-    for (i, (name, v)) in HarthongCoefficients::NAMES
-        .iter()
-        .zip(cal.coefficients.to_array())
-        .enumerate()
-    {
-        let se = cal.std_errors[i].map_or("held".to_string(), |s| format!("± {s:.4}"));
-        println!("  {name:<7} = {v:>10.5} {se:<12} (Eq. 11: {:.5})", paper[i]);
-    }
-    for c in &cal.cases {
+    let held = cal.delta1_held.as_deref();
+    if let Some(h) = held {
         println!(
-            "  {:<7} {:>4} points  rms {:.3} %  max {:.3} %",
+            "  {:<7}   {:<31} {:<31} Eq. 11   (delta1 = {} held: cost {:.4e})",
+            "", "fitted", "delta1 held", h.coefficients.delta1, h.cost
+        );
+    }
+    let cell = |c: &Calibration, i: usize| {
+        let v = c.coefficients.to_array()[i];
+        let se = match (c.std_errors[i], c.determined(i)) {
+            (_, None) => "held".to_string(),
+            (Some(s), Some(true)) => format!("± {s:.4}"),
+            (Some(s), Some(false)) => format!("± {s:.4} (not det.)"),
+            (None, Some(_)) => "(not det.)".to_string(),
+        };
+        format!("{v:>10.5} {se:<20}")
+    };
+    for (i, name) in HarthongCoefficients::NAMES.iter().enumerate() {
+        let h = held.map_or(String::new(), |h| cell(h, i));
+        println!("  {name:<7} = {} {h} {:.5}", cell(cal, i), paper[i]);
+    }
+    let pct = |v: f64| format!("{:.2} %", 100.0 * v);
+    for c in &cal.cases {
+        let h = held
+            .and_then(|h| h.cases.iter().find(|d| d.case == c.case))
+            .map_or(String::new(), |d| {
+                format!(
+                    "  delta1 held rms {} max {}",
+                    pct(d.rms_rel),
+                    pct(d.max_rel)
+                )
+            });
+        println!(
+            "  {:<7} {:>4} points  fitted rms {} max {}{h}  Eq. 11 rms {} max {}",
             c.case.name(),
             c.points,
-            100.0 * c.rms_rel,
-            100.0 * c.max_rel
+            pct(c.rms_rel),
+            pct(c.max_rel),
+            pct(c.paper_rms_rel),
+            pct(c.paper_max_rel)
         );
+        let bins: Vec<String> = c
+            .bins
+            .iter()
+            .map(|b| format!("{} {}", b.label(), pct(b.rms_rel)))
+            .collect();
+        println!("          fitted rms by h/R bin: {}", bins.join(", "));
     }
     if let Some(r) = cal.gamma1_delta1_correlation() {
         println!("  gamma1-delta1 correlation {r:.4}");
     }
     for w in &cal.warnings {
         eprintln!("warning: {w}");
+    }
+    for w in held.map_or(&[][..], |h| &h.warnings[..]) {
+        eprintln!("warning (delta1 held): {w}");
     }
 }
 
@@ -206,50 +242,28 @@ fn print_written(paths: &[PathBuf]) {
     }
 }
 
-/// Fig. 7: FE points, fitted law, paper law per case, and Storåkers.
+/// Fig. 7: FE points, fitted law, paper law per case, and Storåkers. One
+/// colour per case, shared by its points and curves; grey style keys.
 fn fit_chart(rows: &[CurveRow], n2: f64) -> LineChart {
     let mut series = Vec::new();
-    for case in Case::ALL {
+    for (k, case) in Case::ALL.into_iter().enumerate() {
         let of_case: Vec<&CurveRow> = rows.iter().filter(|r| r.case == case).collect();
         if of_case.is_empty() {
             continue;
         }
-        let pick = |f: fn(&CurveRow) -> Option<f64>| -> Vec<(f64, f64)> {
-            of_case
-                .iter()
-                .filter_map(|r| f(r).map(|y| (r.x, y)))
-                .collect()
-        };
-        series.push(Series::new(
-            format!("FE {case}"),
-            pick(|r| Some(r.fe)),
-            Style::Markers,
-        ));
-        series.push(Series::new(
-            format!("fitted {case}"),
-            pick(|r| r.fitted),
-            Style::Line,
-        ));
-        series.push(Series::new(
-            format!("Eq. 11 {case}"),
-            pick(|r| r.paper),
-            Style::Dashed,
-        ));
+        series.extend(law_series(&of_case, case.name(), group_colour(k)));
     }
-    let simple_or_first = rows
-        .iter()
-        .filter(|r| r.case == rows[0].case)
-        .map(|r| (r.x, r.storakers))
-        .collect();
-    if !rows.is_empty() {
-        series.push(Series::new(
-            "Storåkers (Eq. 14)",
-            simple_or_first,
-            Style::Dashed,
-        ));
+    if let Some(first) = rows.first() {
+        let storakers = rows
+            .iter()
+            .filter(|r| r.case == first.case)
+            .map(|r| (r.x, r.storakers))
+            .collect();
+        series.push(Series::new("Storåkers (Eq. 14)", storakers, Style::Dashed).colour(GREY));
     }
+    series.extend(law_style_keys());
     LineChart {
-        title: format!("SC unit cell, n2 = {n2}"),
+        title: format!("SC unit cell, n2 = {}", round_label(n2)),
         x_label: "h/R".into(),
         y_label: "F/(K2 R²)".into(),
         series,
@@ -395,22 +409,18 @@ fn power_material(k2: f64, n2: f64) -> Material {
     }
 }
 
-/// Fig. 6: FE and fitted curves of one case for every n2.
+/// Fig. 6: FE, fitted and paper curves of one case for every n2, one colour
+/// per n2.
 fn fig6_chart(rows: &[(f64, Vec<CurveRow>)], case: Case) -> LineChart {
     let mut series = Vec::new();
-    for (n2, rows) in rows {
-        let of_case = rows.iter().filter(|r| r.case == case);
-        let fe = of_case.clone().map(|r| (r.x, r.fe)).collect();
-        let fitted = of_case.filter_map(|r| r.fitted.map(|y| (r.x, y))).collect();
-        series.push(Series::new(format!("FE n2 = {n2}"), fe, Style::Markers));
-        series.push(Series::new(
-            format!("fitted n2 = {n2}"),
-            fitted,
-            Style::Line,
-        ));
+    for (k, (n2, rows)) in rows.iter().enumerate() {
+        let of_case: Vec<&CurveRow> = rows.iter().filter(|r| r.case == case).collect();
+        let label = format!("n2 = {}", round_label(*n2));
+        series.extend(law_series(&of_case, &label, group_colour(k)));
     }
+    series.extend(law_style_keys());
     LineChart {
-        title: format!("{case}: FE and fitted Eq. 10 for each n2"),
+        title: format!("{case}: FE, fitted Eq. 10 and paper Eq. 11 for each n2"),
         x_label: "h/R".into(),
         y_label: "F/(K2 R²)".into(),
         series,
@@ -434,9 +444,9 @@ fn coefficient_chart(family: &densify_fit::Family, i: usize) -> LineChart {
         x_label: "n2".into(),
         y_label: name.into(),
         series: vec![
-            Series::new("per-n2 fit", fitted, Style::Markers),
-            Series::new("fitted form", form(&family.forms.constants), Style::Line),
-            Series::new("Eq. 11", form(&family.forms.paper), Style::Dashed),
+            Series::new("per-n2 fit", fitted, Style::Markers).colour(0),
+            Series::new("fitted form", form(&family.forms.constants), Style::Line).colour(0),
+            Series::new("Eq. 11", form(&family.forms.paper), Style::Dashed).colour(0),
         ],
     }
 }
@@ -455,9 +465,9 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
             .zip(paper)
             .map(|(f, p)| format!("{f:>9.4} [{p:.3}]"))
             .collect();
-        println!("  {:>5.3} {}", m.n2, cells.join(" "));
+        println!("  {:>5} {}", round_label(m.n2), cells.join(" "));
         for w in &m.calibration.warnings {
-            eprintln!("warning: n2 = {:.3}: {w}", m.n2);
+            eprintln!("warning: n2 = {}: {w}", round_label(m.n2));
         }
     }
     let f = family.forms.constants;
@@ -477,5 +487,103 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
             100.0 * s.rms_rel,
             100.0 * s.max_rel
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::series_colour;
+
+    /// Two rows of `case`: FE, fitted and paper values.
+    fn rows(case: Case) -> Vec<CurveRow> {
+        [0.1, 0.2]
+            .iter()
+            .map(|&x| CurveRow {
+                x,
+                case,
+                rho: 0.6,
+                fe: x,
+                fitted: Some(1.1 * x),
+                paper: Some(0.9 * x),
+                storakers: 2.0 * x,
+            })
+            .collect()
+    }
+
+    /// Six n2 values as the family's power-law fits give them: six distinct
+    /// colours, each shared by that n2's FE points, fitted and paper curves;
+    /// legend values rounded.
+    #[test]
+    fn fig6_has_one_distinct_colour_per_n2_and_rounded_labels() {
+        let n2s = [
+            -3.181850910153754e-32,
+            0.1000000000000005,
+            0.24000000000000007,
+            0.5,
+            0.7999999999999999,
+            1.0,
+        ];
+        let family: Vec<(f64, Vec<CurveRow>)> =
+            n2s.iter().map(|&n| (n, rows(Case::Hydro))).collect();
+        let chart = fig6_chart(&family, Case::Hydro);
+        let labels: Vec<&str> = chart
+            .series
+            .iter()
+            .map(|s| s.label.as_str())
+            .filter(|l| l.starts_with("n2"))
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                "n2 = 0",
+                "n2 = 0.1",
+                "n2 = 0.24",
+                "n2 = 0.5",
+                "n2 = 0.8",
+                "n2 = 1"
+            ]
+        );
+        let mut colours = Vec::new();
+        for k in 0..6 {
+            let group: Vec<_> = (3 * k..3 * k + 3)
+                .map(|i| series_colour(&chart.series, i))
+                .collect();
+            assert!(group.iter().all(|c| *c == group[0]), "n2 #{k}: {group:?}");
+            assert_eq!(chart.series[3 * k].style, Style::Markers);
+            assert_eq!(chart.series[3 * k + 1].style, Style::Line);
+            assert_eq!(chart.series[3 * k + 2].style, Style::Dashed);
+            colours.push(group[0]);
+        }
+        for (i, a) in colours.iter().enumerate() {
+            for b in &colours[i + 1..] {
+                assert_ne!(a, b);
+            }
+        }
+        // The style keys come last, grey and without points.
+        let keys = &chart.series[18..];
+        assert_eq!(keys.len(), 3);
+        assert!(keys
+            .iter()
+            .all(|s| s.points.is_empty() && s.colour == Some(GREY)));
+    }
+
+    #[test]
+    fn fit_chart_colours_by_case_and_rounds_the_title() {
+        let all: Vec<CurveRow> = Case::ALL.into_iter().flat_map(rows).collect();
+        let chart = fit_chart(&all, 0.24000000000000007);
+        assert_eq!(chart.title, "SC unit cell, n2 = 0.24");
+        let colour = |i| series_colour(&chart.series, i);
+        for k in 0..3 {
+            assert_eq!(colour(3 * k), colour(3 * k + 1));
+            assert_eq!(colour(3 * k), colour(3 * k + 2));
+            assert_ne!(colour(3 * k), colour((3 * k + 3) % 9));
+        }
+        assert_eq!(chart.series[1].label, "simple");
+        assert_eq!(
+            chart.series[1].points,
+            vec![(0.1, 1.1 * 0.1), (0.2, 1.1 * 0.2)]
+        );
+        assert_eq!(chart.series[9].label, "Storåkers (Eq. 14)");
     }
 }
