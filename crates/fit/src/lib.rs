@@ -3,7 +3,9 @@
 //! Calibration of the Harthong contact law (Eq. 10) to FE unit-cell curves:
 //! θ = (α1, β1, γ1, δ1, α2) fitted to the SC simple, die and hydrostatic curves
 //! of one material by Levenberg–Marquardt (an argmin `Solver`) after a
-//! Nelder–Mead multi-start, with standard errors and correlations; the n2
+//! Nelder–Mead multi-start, with standard errors and correlations, a second
+//! fit with δ1 held at the paper's 8, and the errors of both fits and of the
+//! paper's law (Eq. 11) per case and per h/R bin on the same points; the n2
 //! family of the paper's Fig. 6 and its functional forms (Eq. 11); the
 //! scale-independence check of Eq. 9.
 //!
