@@ -349,7 +349,13 @@ fn fe_summary(fe: &[stages::FeRun]) -> Result<Value, CliError> {
             let curve = densify_fit::FeCurve::read(&r.outcome.dir.join("curve.csv"))
                 .map_err(CliError::failed)?;
             let points: Vec<(f64, f64)> = curve.points.iter().map(|p| (p.x, p.force)).collect();
-            entry["F_over_K2R2"] = report::forces_at_targets(&points);
+            entry["F_over_K2R2"] = report::forces_at_targets(&points, &report::H_TARGETS);
+            if curve.points.iter().any(|p| p.rho > 0.0) {
+                let by_rho: Vec<(f64, f64)> =
+                    curve.points.iter().map(|p| (p.rho, p.force)).collect();
+                entry["F_over_K2R2_at_rho"] =
+                    report::forces_at_targets(&by_rho, &report::FE_RHO_TARGETS);
+            }
         }
         m.insert(r.cell.name().to_string(), entry);
     }
@@ -388,15 +394,17 @@ fn report_blocks(
         )?,
         Block::Heading(2, "Coefficients of Eq. 10".into()),
         report::coefficient_table(cal),
-        Block::Paragraph(match cal.correlation[2][3] {
-            Some(c) => format!("Correlation of γ1 and δ1: {c:.3}."),
-            None => "γ1 and δ1: no correlation available (a coefficient was held).".into(),
-        }),
         Block::Heading(2, "Fit errors".into()),
         report::error_table(cal),
-        Block::Heading(2, "Unit cells".into()),
-        fe_table(fe),
     ];
+    // Where the form of Eq. 10 misses (the fit's warnings: cases above 3 %
+    // RMS and their h/R bins, ill-conditioned statistics, a failed held fit).
+    b.extend(
+        cal.warnings
+            .iter()
+            .map(|w| Block::Paragraph(format!("Warning (fit): {w}"))),
+    );
+    b.extend([Block::Heading(2, "Unit cells".into()), fe_table(fe)]);
     for case in densify_fit::Case::ALL {
         if fit.rows.iter().any(|r| r.case == case) {
             let file = format!("fe_{}.png", case.name());

@@ -5,7 +5,10 @@
 //! * `power_fit` {`K2`, `n2`, `eps_min`, `eps_max`, `rms_log_residual`}
 //! * `mesh` {`level`, `origin` (`gmsh` | `committed`), `file`}
 //! * `fe.<cell>` {`completed`, `h_over_R_reached`, `steps`, `newton_iterations`,
-//!   `max_penetration_over_R`, `F_over_K2R2` {`0.1` … `0.6`: FE force at that h/R}}
+//!   `max_penetration_over_R`, `min_scaled_jacobian_end` (smallest scaled
+//!   Jacobian of the last converged state), `F_over_K2R2` {`0.1` … `1`: FE
+//!   force at that h/R, where the curve reaches it}, and for the die and
+//!   hydrostatic cells `F_over_K2R2_at_rho` {`0.7`, `0.8`, `0.9`, `0.95`}}
 //! * `fe.bcc-hydro.bcc`: `densify_fem::bcc::BccSummary` (secondary-contact
 //!   onset by FE and by criterion (7), primary and face forces FE against the
 //!   law at ρ = 0.8 and 0.9)
@@ -37,7 +40,11 @@ use serde_json::{json, Map, Value};
 use std::path::Path;
 
 /// h/R values at which FE forces are reported.
-pub const H_TARGETS: [f64; 6] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
+pub const H_TARGETS: [f64; 10] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0];
+
+/// Relative densities at which the FE forces of the bounded cells (die,
+/// hydrostatic) are reported as well.
+pub const FE_RHO_TARGETS: [f64; 4] = [0.7, 0.8, 0.9, 0.95];
 
 /// Linear interpolation of a curve (x ascending) at `x`; `None` outside it.
 pub fn interpolate(points: &[(f64, f64)], x: f64) -> Option<f64> {
@@ -50,10 +57,12 @@ pub fn interpolate(points: &[(f64, f64)], x: f64) -> Option<f64> {
     })
 }
 
-/// FE force at each target h/R, as a JSON object keyed by the h/R.
-pub fn forces_at_targets(points: &[(f64, f64)]) -> Value {
+/// The force of a curve `(x, F)` (x ascending) at each target x inside it,
+/// as a JSON object keyed by the target ([`H_TARGETS`] for x = h/R,
+/// [`FE_RHO_TARGETS`] for x = ρ).
+pub fn forces_at_targets(points: &[(f64, f64)], targets: &[f64]) -> Value {
     let mut m = Map::new();
-    for x in H_TARGETS {
+    for &x in targets {
         if let Some(f) = interpolate(points, x) {
             m.insert(format!("{x}"), json!(f));
         }
@@ -535,7 +544,7 @@ mod tests {
         assert!((interpolate(&pts, 0.3).unwrap() - 2.0).abs() < 1e-12);
         assert_eq!(interpolate(&pts, 0.4), Some(3.0));
         assert_eq!(interpolate(&pts, 0.5), None);
-        let f = forces_at_targets(&pts);
+        let f = forces_at_targets(&pts, &H_TARGETS);
         assert_eq!(f["0.1"], json!(0.5));
         assert!(f.get("0.5").is_none());
     }
