@@ -181,11 +181,22 @@ pub fn series_colour(series: &[Series], i: usize) -> RGBColor {
 
 impl LineChart {
     /// Render the chart to a PNG file of `width` × `height` pixels.
+    ///
+    /// The chart is drawn into an RGB buffer and encoded by the `png` crate
+    /// (plotters' own encoder would bring in the whole `image` crate).
     pub fn write_png(&self, path: &Path, width: u32, height: u32) -> Result<(), String> {
         register_font();
         crate::files::create_parent(path)?;
         let fail = |e: &dyn std::fmt::Display| format!("{}: cannot draw plot: {e}", path.display());
-        let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+        let mut rgb = vec![0u8; 3 * width as usize * height as usize];
+        self.draw(&mut rgb, width, height).map_err(|e| fail(&e))?;
+        encode_png(path, &rgb, width, height)
+    }
+
+    /// Draw the chart into `rgb` (3 bytes a pixel, rows top to bottom).
+    fn draw(&self, rgb: &mut [u8], width: u32, height: u32) -> Result<(), String> {
+        let fail = |e: &dyn std::fmt::Display| e.to_string();
+        let root = BitMapBackend::with_buffer(rgb, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(&e))?;
         let (x0, x1) = data_range(&self.series, |p| p.0);
         let (y0, y1) = data_range(&self.series, |p| p.1);
@@ -265,6 +276,20 @@ impl LineChart {
     }
 }
 
+/// An 8-bit RGB PNG of `rgb` at `path`.
+fn encode_png(path: &Path, rgb: &[u8], width: u32, height: u32) -> Result<(), String> {
+    let fail = |e: &dyn std::fmt::Display| format!("{}: cannot write PNG: {e}", path.display());
+    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Best);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = encoder.write_header().map_err(|e| fail(&e))?;
+    writer.write_image_data(rgb).map_err(|e| fail(&e))?;
+    writer.finish().map_err(|e| fail(&e))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,5 +362,19 @@ mod tests {
             "a chart with text and lines, {} bytes",
             bytes.len()
         );
+        // Decoded back: the size asked for, a white background, dark text
+        // and axes, and the series' colours.
+        let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        let mut reader = decoder.read_info().unwrap();
+        let mut rgb = vec![0u8; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut rgb).unwrap();
+        assert_eq!((info.width, info.height), (640, 480));
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        let pixels: Vec<&[u8]> = rgb.chunks(3).collect();
+        let count = |f: &dyn Fn(&[u8]) -> bool| pixels.iter().filter(|p| f(p)).count();
+        assert!(count(&|p| p == [255, 255, 255]) > pixels.len() / 2);
+        assert!(count(&|p| p.iter().all(|&c| c < 80)) > 500, "text and axes");
+        let spread = |p: &[u8]| p.iter().max().unwrap() - p.iter().min().unwrap();
+        assert!(count(&|p| spread(p) > 100) > 200, "coloured series");
     }
 }
