@@ -342,3 +342,77 @@ fn nested_study_all_three_levels() {
     println!("twice-refined results ({TWICE}):\n{text}");
     assert!(stale.is_empty(), "{TWICE} is stale: {stale:?}");
 }
+
+/// The models' whole paths (simple to h/R = 1, die to ρ = 0.95) with their
+/// production stepping on the committed coarse, default and fine meshes
+/// (opt-in: the fine runs take about 8 minutes each). Measured `F/(K2R²)`,
+/// coarse / default / fine: simple at h/R = 0.8 2.2909 / 2.2893 / 2.2875
+/// (default +0.08 % from fine), at 1.0 3.1555 / 3.1592 / 3.1530 (+0.20 %);
+/// die at h/R = 0.8 3.6023 / 3.5884 / 3.5746 (+0.39 %), at ρ = 0.9
+/// 4.2421 / 4.1827 / 4.1678 (+0.36 %), at ρ = 0.95 5.9002 / 5.8697 /
+/// 5.8419 (+0.48 %). At the end the smallest scaled Jacobian is 0.119 /
+/// 0.112 / 0.071 (simple) and 0.077 / 0.093 / 0.107 (die) against 0.215 /
+/// 0.183 / 0.257 undeformed; the volume change −1.98e-4 (simple) and
+/// −9.5e-4 (die), elastic only (`incompressibility.rs`); the largest
+/// penetration 3.6e-4 to 5.2e-4 R. Asserted: default within 1 % of fine.
+#[test]
+#[ignore = "opt-in: the whole paths on the fine mesh, about 17 minutes on 2 cores: cargo test --release -p densify-fem --test mesh_convergence -- --ignored"]
+fn extended_paths_default_mesh_is_within_1_percent_of_fine() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (model, at_x, at_rho) in [
+        ("sc_simple.toml", &[0.8, 1.0][..], &[][..]),
+        ("sc_die.toml", &[0.8][..], &[0.9, 0.95][..]),
+    ] {
+        let curves = [Level::Default, Level::Fine].map(|level| {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../fem_models")
+                .join(model);
+            let mut cell = UnitCell::read(&path, None, None).unwrap();
+            let mesh = committed_mesh(Model::EighthSphere, level).expect("committed level");
+            cell.mesh = read_msh(mesh).unwrap();
+            let opts = RunOptions {
+                out_dir: tmp.path().join(format!("{model}-{}-whole", level.name())),
+                snapshot_every: 0,
+            };
+            let r = run(&cell, &opts, &mut |_| {}).unwrap();
+            assert!(r.summary.completed, "{model}: {}", r.summary.stop_reason);
+            r.points
+        });
+        let by_x = |c: &[CurvePoint], x: f64| force_at(c, x);
+        let by_rho = |c: &[CurvePoint], rho: f64| {
+            let i = c
+                .windows(2)
+                .position(|w| w[0].rho <= rho && rho <= w[1].rho)
+                .expect("the curve reaches rho");
+            let (a, b) = (&c[i], &c[i + 1]);
+            a.force_scaled + (b.force_scaled - a.force_scaled) * (rho - a.rho) / (b.rho - a.rho)
+        };
+        let checks = at_x
+            .iter()
+            .map(|&x| {
+                (
+                    format!("h/R = {x}"),
+                    by_x(&curves[0], x),
+                    by_x(&curves[1], x),
+                )
+            })
+            .chain(at_rho.iter().map(|&r| {
+                (
+                    format!("rho = {r}"),
+                    by_rho(&curves[0], r),
+                    by_rho(&curves[1], r),
+                )
+            }));
+        for (at, default, fine) in checks {
+            let d = default / fine - 1.0;
+            println!(
+                "{model} at {at}: default {default:.4}, fine {fine:.4} ({:+.2} %)",
+                100.0 * d
+            );
+            assert!(
+                d.abs() < 0.01,
+                "{model} at {at}: default {default} vs fine {fine}"
+            );
+        }
+    }
+}
