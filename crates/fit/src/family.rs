@@ -17,7 +17,10 @@
 //!    calibration per n2), the others kept for the scale check.
 //! 2. Calibrate each n2 group ([`calibrate`]).
 //! 3. Fit the five forms to the per-n2 values (needs as many n2 values as the
-//!    form has constants).
+//!    form has constants); fit them again to the per-n2 fits with δ1 held at
+//!    8, as the paper chose (`FitSettings::delta1_held_fit`), when every
+//!    member has one: those forms compare with Eq. 11 like for like (the
+//!    free δ1 is poorly determined and pulls the other coefficients along).
 //! 4. Scale check: every other run is compared with the reference run of the
 //!    same n2 and case: its F/(K2R²) interpolated linearly at the reference
 //!    h/R values inside both ranges, relative difference as in the fit
@@ -329,6 +332,9 @@ pub struct Family {
     /// Members sorted by n2.
     pub members: Vec<Member>,
     pub forms: FormFit,
+    /// The forms fitted to the members' δ1-held fits (step 3), `None` when
+    /// a member has none.
+    pub forms_delta1_held: Option<FormFit>,
     pub scale: Vec<ScaleComparison>,
 }
 
@@ -401,6 +407,11 @@ pub fn fit_family(
         .map(|m| (m.n2, m.calibration.coefficients))
         .collect();
     let forms = fit_forms(&pairs)?;
+    let held_pairs: Option<Vec<(f64, HarthongCoefficients)>> = members
+        .iter()
+        .map(|m| Some((m.n2, m.calibration.delta1_held.as_ref()?.coefficients)))
+        .collect();
+    let forms_delta1_held = held_pairs.map(|p| fit_forms(&p)).transpose()?;
     let scale = others
         .iter()
         .filter_map(|o| {
@@ -411,6 +422,7 @@ pub fn fit_family(
     Ok(Family {
         members,
         forms,
+        forms_delta1_held,
         scale,
     })
 }
@@ -502,6 +514,20 @@ mod tests {
             (f.e - 15.0).abs() < 1e-4 && (f.delta1 - 8.0).abs() < 1e-6,
             "{f:?}"
         );
+        // Curves of Eq. 11 (δ1 = 8): the δ1-held fits are the free ones, and
+        // so are their forms; δ1 of every held fit is 8 to the bit.
+        let held = family
+            .forms_delta1_held
+            .as_ref()
+            .expect("every member has a held fit");
+        assert_eq!(held.constants.delta1, 8.0);
+        for (a, b) in [
+            (held.constants.a, 0.97),
+            (held.constants.e, 15.0),
+            (held.constants.k, 15.0),
+        ] {
+            assert!((a - b).abs() < 1e-4, "{:?}", held.constants);
+        }
         assert_eq!(family.scale.len(), 1);
         assert!(family.scale[0].max_rel < 1e-12, "{:?}", family.scale[0]);
     }

@@ -339,6 +339,8 @@ pub struct FamilyJson<'a> {
     pub max_rel: BTreeMap<&'static str, f64>,
     pub table: Vec<FamilyRow<'a>>,
     pub forms: &'a FormFit,
+    /// The forms of the δ1 = 8 held fits (`Family::forms_delta1_held`).
+    pub forms_delta1_held: Option<&'a FormFit>,
     pub scale: &'a [ScaleComparison],
     pub reference: Reference,
     pub wall_time_s: f64,
@@ -379,6 +381,7 @@ impl<'a> FamilyJson<'a> {
             max_rel: lead.max_rel.clone(),
             table,
             forms: &family.forms,
+            forms_delta1_held: family.forms_delta1_held.as_ref(),
             scale: &family.scale,
             reference,
             wall_time_s,

@@ -470,11 +470,17 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
             eprintln!("warning: n2 = {}: {w}", round_label(m.n2));
         }
     }
-    let f = family.forms.constants;
-    println!(
-        "  forms: alpha1 = {:.4} + {:.4} n2; beta1 = {:.4} (1 + {:.4} n2); gamma1 = {:.4}/(1 + {:.4} n2) - {:.4}; delta1 = {:.4}; alpha2 = {:.4} (1 - {:.4} n2)",
-        f.a, f.b, f.c, f.d, f.e, f.f, f.g, f.delta1, f.k, f.m
-    );
+    let print_forms = |what: &str, f: &densify_fit::FunctionalForms| {
+        println!(
+            "  {what}: alpha1 = {:.4} + {:.4} n2; beta1 = {:.4} (1 + {:.4} n2); gamma1 = {:.4}/(1 + {:.4} n2) - {:.4}; delta1 = {:.4}; alpha2 = {:.4} (1 - {:.4} n2)",
+            f.a, f.b, f.c, f.d, f.e, f.f, f.g, f.delta1, f.k, f.m
+        );
+    };
+    print_forms("forms", &family.forms.constants);
+    if let Some(held) = &family.forms_delta1_held {
+        print_forms("forms (delta1 = 8 held)", &held.constants);
+    }
+    print_forms("Eq. 11", &family.forms.paper);
     for s in &family.scale {
         println!(
             "  scale {} n2 = {:.3}: K2 {:.2} vs {:.2} MPa, R {} vs {} mm: rms {:.3} %, max {:.3} %",
