@@ -5,7 +5,7 @@
 //! # Equation order and pattern
 //! The equations are numbered once, in [`Problem::new`], in the approximate
 //! minimum degree order (faer's AMD) of the element-coupling graph, so the
-//! `LDLᵀ` factorisation of [`crate::newton`] runs with the identity
+//! `LDLᵀ` factorisation of [`crate::solve::linear`] runs with the identity
 //! ordering and never permutes the matrix. Only the lower triangle
 //! (row ≥ column) of the symmetric tangent is stored.
 //!

@@ -32,16 +32,19 @@
 //! `K [a W] = [−R_u  G]`; then
 //! `(H − Gᵀ W) Δc = −R_c − Gᵀ a` (3×3, pseudo-inverse for the directions
 //! no contact holds yet) and `Δu = a − W Δc`. Stepping, line search,
-//! convergence and cut-backs are those of [`crate::newton`], with `R_c`
+//! convergence and cut-backs are those of [`crate::solve`], with `R_c`
 //! part of the residual and the energy norm.
 
 use crate::assembly::{dot, norm, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
-use crate::newton::{
-    attempt_precision, path_start, starting_states, LinearSolver, PathOutcome, SolverSettings,
-    State, StepControl, StepRecord, Stop, Timings,
-};
 use crate::return_map::PlasticState;
+use crate::solve::linear::LinearSolver;
+use crate::solve::newton::Timings;
+use crate::solve::path::{
+    attempt_precision, path_start, starting_states, PathOutcome, State, StepRecord,
+};
+use crate::solve::settings::SolverSettings;
+use crate::solve::stepping::{StepControl, Stop};
 use nalgebra::{Matrix3, Vector3};
 use std::time::Instant;
 
@@ -312,7 +315,7 @@ impl Newton<'_> {
     }
 }
 
-/// Follow the load from 0 to `t_end` like [`crate::newton::solve_path`],
+/// Follow the load from 0 to `t_end` like [`crate::solve::path::solve_path`],
 /// with the translation of the sphere as 3 more unknowns (module docs).
 /// `problem` must have the [`Pins`] eliminated. `observer` sees every
 /// converged step with the state in the fixed frame (`u + c`).

@@ -11,12 +11,14 @@
 //! integrated over the reference area of the boundary TRI6 faces
 //! ([`contact`]). Everything derives from one incremental potential, so the
 //! tangent is symmetric and is factorised by a sparse `LDLᵀ` ([`assembly`],
-//! [`newton`]).
+//! [`solve`]).
 //!
 //! Modules, in the order the algorithm uses them: [`return_map`] (material
-//! point, with [`sym_eigen`] for its spectral decompositions), [`tet10`] (element), [`contact`] (planes), [`assembly`] (global
-//! system), [`newton`] (load stepping), [`unit_cell`] (models from TOML),
-//! [`output`] (files).
+//! point, with [`sym_eigen`] for its spectral decompositions), [`tet10`]
+//! (element), [`contact`] (planes), [`assembly`] (global system), [`solve`]
+//! (load path, Newton, factorisation), [`unit_cell`] (models from TOML),
+//! [`free_sphere`] (a whole sphere with its rigid-body modes), [`output`]
+//! (files).
 
 pub mod assembly;
 pub mod bcc;
@@ -25,14 +27,24 @@ pub mod elastic_sphere;
 pub mod export;
 pub mod free_sphere;
 pub mod lattice;
-pub mod newton;
 pub mod output;
 pub mod random_planes;
 pub mod return_map;
 pub mod run;
+pub mod solve;
 pub mod sym_eigen;
 pub mod tet10;
 pub mod unit_cell;
+
+/// The solver's names at their path before [`solve`] was split by concept
+/// (`densify_fem::newton::solve_path`, `…::Stop`, …), for callers outside
+/// the crate.
+pub mod newton {
+    pub use crate::solve::{
+        solve_path, FactorPrecision, LinearSolver, PathOutcome, SolverSettings, State, StepRecord,
+        Stop, Timings,
+    };
+}
 
 #[cfg(test)]
 pub(crate) mod testing {

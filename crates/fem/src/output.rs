@@ -14,8 +14,8 @@
 //! * `snapshots/step_NNNN.vtu` and `snapshots.pvd`: displacement (point data),
 //!   εp, von Mises stress and pressure (cell averages over the Gauss points).
 
-use crate::newton::{State, StepRecord};
 use crate::return_map::{von_mises, J2Hencky};
+use crate::solve::path::{State, StepRecord};
 use crate::tet10::Tet10;
 use densify_mesh::vtu::{write_pvd, write_vtu, DataArray};
 use densify_mesh::Mesh;

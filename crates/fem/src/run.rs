@@ -5,7 +5,7 @@
 //! 1. Fit σ = K2 ε^n2 to the material (`densify_law::fit_power_law`) for the
 //!    scaling `F/(K2 R²)` and the paper-law column.
 //! 2. Build the discrete problem and follow `x = h/R` from 0 to the stopping
-//!    rule ([`crate::newton::solve_path`]); at every converged increment turn
+//!    rule ([`crate::solve::path::solve_path`]); at every converged increment turn
 //!    the plane reactions into whole-contact forces (`F = reaction / share`),
 //!    report progress and write a snapshot every `snapshot_every` steps.
 //! 3. Integrate the paper law (Eq. 10, Eq. 11 coefficients at n2) along the
@@ -19,10 +19,9 @@ use crate::assembly::ProblemError;
 use crate::bcc;
 use crate::free_sphere;
 use crate::lattice;
-use crate::newton::State;
-use crate::newton::{solve_path, StepRecord};
 use crate::output::{self, CurvePoint, OutputError, RunSummary, Snapshots};
 use crate::random_planes;
+use crate::solve::path::{solve_path, State, StepRecord};
 use crate::unit_cell::{CellKind, UnitCell};
 use densify_law::{
     fit_power_law, integrate_path, CellPath, Harthong, HarthongCoefficients, PowerFit,
@@ -134,7 +133,7 @@ pub fn run(
         equations: problem.dofs.free(),
         stop_rule: cell.stop_rule.clone(),
         stop_reason: outcome.stop.to_string(),
-        completed: outcome.stop == crate::newton::Stop::Completed,
+        completed: outcome.stop == crate::solve::stepping::Stop::Completed,
         h_over_r_reached: points.last().map_or(0.0, |p| p.x),
         steps: points.len(),
         newton_iterations: outcome.total_iterations,

@@ -28,11 +28,11 @@
 //! h_over_r = 0.6                    # stop at this h/R
 //! # rho = 0.95                      # stop at this relative density (CellPath::rho)
 //!
-//! [solver]                          # optional, see newton::SolverSettings
+//! [solver]                          # optional, see solve::settings::SolverSettings
 //! max_step = 0.02
 //! # flow_continuation = false       # plain backward Euler (return_map docs)
 //! # substep_strain = 0.002          # sub-stepped plastic updates (return_map docs)
-//! # factor_precision = "single"     # f32 factor, f64 residual (newton::FactorPrecision)
+//! # factor_precision = "single"     # f32 factor, f64 residual (solve::linear::FactorPrecision)
 //! ```
 //! The load parameter is `x = h/R`; a plane that approaches the centre by
 //! `u = h/2` is the mirror plane between two spheres whose centres approach
@@ -56,8 +56,8 @@
 use crate::assembly::{Problem, ProblemError, ProblemSpec};
 use crate::contact::{Penalty, RigidPlane};
 use crate::free_sphere::Pins;
-use crate::newton::SolverSettings;
 use crate::return_map::J2Hencky;
+use crate::solve::settings::SolverSettings;
 use densify_law::{CellPath, Material};
 use densify_mesh::Mesh;
 use nalgebra::Vector3;

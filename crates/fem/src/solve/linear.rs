@@ -1,0 +1,278 @@
+//! The linear solves of the corrections: `K x = b` for the symmetric tangent
+//! `K` of [`crate::assembly::Problem`] by a sparse `LDLᵀ` factorisation.
+//!
+//! # Method
+//! The equations arrive numbered in a fill-reducing order
+//! ([`crate::assembly`], "Equation order and pattern"), so the symbolic
+//! analysis runs once, with the identity ordering, and the numeric
+//! factorisations reuse it and their buffers. `LDLᵀ` without pivoting costs
+//! what Cholesky costs and also takes the indefinite tangents that high
+//! pressures give through the geometric stiffness; a zero pivot falls back
+//! to LU. The factor is `f64` or, with `factor_precision = "single"`, `f32`
+//! ([`FactorPrecision`]): the corrections are then inexact to ~1e-5, the
+//! converged state is not, since Newton's test is on the `f64` residual.
+//!
+//! # Algorithm
+//! 1. [`LinearSolver::new`]: supernodal symbolic analysis of the transposed
+//!    pattern (with the identity ordering faer reads the upper triangle; the
+//!    numeric factorisation then reads the stored lower triangle as it is,
+//!    without a copy).
+//! 2. [`LinearSolver::factorize`]: in `f32` when asked (the values rounded),
+//!    kept if it succeeds with a finite factor; else in `f64`; else LU of
+//!    the full matrix, which the caller is told about.
+//! 3. [`LinearSolver::solve_columns`]: the held factor solves in place,
+//!    rounding the right-hand sides to `f32` and back for an `f32` factor.
+
+use crate::assembly::Problem;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+use serde::{Deserialize, Serialize};
+
+/// The floating-point type the tangent is factorised in. The residual, the
+/// tangent and the iterates stay `f64`; the factor only proposes
+/// corrections, so its precision sets how fast Newton converges, never what
+/// it converges to (the convergence test is on the `f64` residual).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FactorPrecision {
+    /// `f64`: Newton converges quadratically to round-off.
+    #[default]
+    Double,
+    /// `f32` (mixed precision): a factorisation costs about two thirds and a
+    /// solve about half of the `f64` one (wider SIMD lanes, half the
+    /// memory traffic). A solve is then exact to `~ε₃₂ κ(K)` (measured on
+    /// the hydrostatic cell's tangents: median 1.5e-5, at most 1e-3), which
+    /// turns Newton's last iterations from quadratic into linear with that
+    /// ratio, far below what L-BFGS on a held factor gives up anyway. An
+    /// increment that fails is retried in `f64` ([`solve_path`], step 4).
+    Single,
+}
+
+/// The factorisation a [`LinearSolver`] holds.
+enum Factor {
+    None,
+    /// The `LDLᵀ` factor is in `LinearSolver::l_values`.
+    Ldlt,
+    /// The `f32` `LDLᵀ` factor is in `LinearSolver::single.l_values`.
+    LdltSingle,
+    Lu(Box<Lu<usize, f64>>),
+}
+
+/// The buffers of an `f32` factorisation: the factor, the tangent's values
+/// and the right-hand sides rounded to `f32`.
+#[derive(Default)]
+struct SingleBuffers {
+    l_values: Vec<f32>,
+    values: Vec<f32>,
+    rhs: Vec<f32>,
+}
+
+/// Sparse `LDLᵀ` (no pivoting) with the symbolic analysis done once and the
+/// numeric buffers reused, in the precision asked for ([`FactorPrecision`]);
+/// if a single-precision factorisation fails, the double one, and LU of the
+/// full matrix as the last fallback.
+pub struct LinearSolver {
+    symbolic: SymbolicCholesky<usize>,
+    /// The precision [`Self::factorize`] tries first.
+    pub precision: FactorPrecision,
+    l_values: Vec<f64>,
+    single: SingleBuffers,
+    mem: MemBuffer,
+    mem_par: Par,
+    /// Right-hand sides the scratch holds room for.
+    mem_cols: usize,
+    factor: Factor,
+}
+
+impl LinearSolver {
+    /// Symbolic analysis of the problem's pattern (lower triangle, already
+    /// in a fill-reducing order).
+    pub fn new(problem: &Problem) -> Result<Self, String> {
+        // With the identity ordering faer's symbolic analysis reads the
+        // upper triangle: give it the transposed pattern. The numeric
+        // supernodal factorisation then reads the stored lower triangle
+        // as it is, without a copy.
+        let upper = transpose_pattern(problem.pattern());
+        let symbolic = factorize_symbolic_cholesky(
+            upper.as_ref(),
+            Side::Upper,
+            SymmetricOrdering::Identity,
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            },
+        )
+        .map_err(|e| format!("symbolic LDLT analysis failed: {e:?}"))?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        Ok(Self {
+            symbolic,
+            precision: FactorPrecision::Double,
+            l_values,
+            single: SingleBuffers::default(),
+            mem: MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
+            mem_par: Par::Seq,
+            mem_cols: 0,
+            factor: Factor::None,
+        })
+    }
+
+    /// Stored entries of the `LDLᵀ` factor.
+    pub fn factor_len(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// Whether a factorisation is held.
+    pub fn has_factor(&self) -> bool {
+        !matches!(self.factor, Factor::None)
+    }
+
+    /// Forget the factorisation.
+    pub fn invalidate(&mut self) {
+        self.factor = Factor::None;
+    }
+
+    /// Scratch for `par` and `cols` right-hand sides, reallocated when the
+    /// parallelism changes or more columns are asked for.
+    fn scratch(&mut self, par: Par, cols: usize) -> Result<(), String> {
+        if self.mem_par != par || self.mem_cols < cols || self.mem.is_empty() {
+            let cols = cols.max(self.mem_cols).max(1);
+            // f64 needs the most: it also serves f32.
+            let req = self
+                .symbolic
+                .factorize_numeric_ldlt_scratch::<f64>(par, Default::default())
+                .or(self.symbolic.solve_in_place_scratch::<f64>(cols, par));
+            self.mem =
+                MemBuffer::try_new(req).map_err(|e| format!("factorisation workspace: {e:?}"))?;
+            self.mem_par = par;
+            self.mem_cols = cols;
+        }
+        Ok(())
+    }
+
+    /// Factorise `K` (lower-triangle `values` of the problem's pattern) in
+    /// [`Self::precision`]; returns whether LU was needed.
+    pub fn factorize(&mut self, problem: &Problem, values: &[f64]) -> Result<bool, String> {
+        let par = faer::get_global_parallelism();
+        self.scratch(par, 1)?;
+        self.factor = Factor::None;
+        if self.precision == FactorPrecision::Single && self.factorize_single(problem, values, par)
+        {
+            self.factor = Factor::LdltSingle;
+            return Ok(false);
+        }
+        let k = SparseColMatRef::new(problem.pattern(), values);
+        let ldlt = self.symbolic.factorize_numeric_ldlt::<f64>(
+            &mut self.l_values,
+            k,
+            Side::Lower,
+            LdltRegularization::default(),
+            par,
+            MemStack::new(&mut self.mem),
+            Default::default(),
+        );
+        if ldlt.is_ok() {
+            self.factor = Factor::Ldlt;
+            return Ok(false);
+        }
+        let full = problem.full_matrix(values)?;
+        let symbolic = SymbolicLu::try_new(full.symbolic())
+            .map_err(|e| format!("symbolic LU failed: {e:?}"))?;
+        let lu = Lu::try_new_with_symbolic(symbolic, full.as_ref())
+            .map_err(|e| format!("tangent is singular (LDLT and LU failed: {e:?})"))?;
+        self.factor = Factor::Lu(Box::new(lu));
+        Ok(true)
+    }
+
+    /// The `f32` `LDLᵀ` of `values` into `self.single`; whether it succeeded
+    /// with a finite factor.
+    fn factorize_single(&mut self, problem: &Problem, values: &[f64], par: Par) -> bool {
+        let single = &mut self.single;
+        single.values.clear();
+        single.values.extend(values.iter().map(|&v| v as f32));
+        single.l_values.resize(self.symbolic.len_val(), 0.0);
+        let k = SparseColMatRef::new(problem.pattern(), single.values.as_slice());
+        self.symbolic
+            .factorize_numeric_ldlt::<f32>(
+                &mut single.l_values,
+                k,
+                Side::Lower,
+                LdltRegularization::default(),
+                par,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .is_ok()
+            && single.l_values.iter().all(|v| v.is_finite())
+    }
+
+    /// Solve `K x = b` in place with the held factorisation.
+    pub fn solve(&mut self, b: &mut [f64]) -> Result<(), String> {
+        self.solve_columns(b, 1)
+    }
+
+    /// Solve `K X = B` in place for the `cols` columns of `b` (column-major).
+    pub fn solve_columns(&mut self, b: &mut [f64], cols: usize) -> Result<(), String> {
+        let n = b.len() / cols.max(1);
+        match &self.factor {
+            Factor::None => Err("no factorisation to solve with".into()),
+            Factor::Ldlt => {
+                let par = self.mem_par;
+                self.scratch(par, cols)?;
+                LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(b, n, cols),
+                    par,
+                    MemStack::new(&mut self.mem),
+                );
+                Ok(())
+            }
+            Factor::LdltSingle => {
+                let par = self.mem_par;
+                self.scratch(par, cols)?;
+                let x = &mut self.single.rhs;
+                x.clear();
+                x.extend(b.iter().map(|&v| v as f32));
+                LdltRef::new(&self.symbolic, &self.single.l_values).solve_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(x, n, cols),
+                    par,
+                    MemStack::new(&mut self.mem),
+                );
+                for (b, x) in b.iter_mut().zip(x.iter()) {
+                    *b = f64::from(*x);
+                }
+                Ok(())
+            }
+            Factor::Lu(lu) => {
+                lu.solve_in_place(MatMut::from_column_major_slice_mut(b, n, cols));
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The transposed pattern (rows sorted).
+fn transpose_pattern(p: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseColMat<usize> {
+    let mut cols: Vec<Vec<usize>> = vec![Vec::new(); p.nrows()];
+    for c in 0..p.ncols() {
+        for &r in &p.row_idx()[p.col_ptr()[c]..p.col_ptr()[c + 1]] {
+            cols[r].push(c);
+        }
+    }
+    let mut col_ptr = vec![0];
+    let mut row_idx = Vec::new();
+    for c in cols {
+        row_idx.extend(c);
+        col_ptr.push(row_idx.len());
+    }
+    SymbolicSparseColMat::new_checked(p.ncols(), p.nrows(), col_ptr, None, row_idx)
+}

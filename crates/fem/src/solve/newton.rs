@@ -1,0 +1,358 @@
+//! Newton–Raphson at one load level: corrections by the tangent (or L-BFGS
+//! on a held factorisation), a backtracking line search, and convergence on
+//! residual and energy.
+//!
+//! # Convergence (both must hold)
+//! * force: `‖R‖ ≤ tol_r · F`, `F = max(‖f_int‖, max plane reaction,
+//!   f_floor)`, `f_floor = 1e-10 E L²` with `L` the size of the body: the
+//!   out-of-balance force is at most `tol_r` of the reaction the curve
+//!   reports (whose error it bounds);
+//! * energy: `|α Δu·R|` of the last correction `≤ tol_e ·` that of the first
+//!   correction of the increment.
+//!
+//! # Algorithm (`Newton::solve`, from the predictor `u`)
+//! 1. Assemble `R` (and `K`) at `u`; stop if converged; fail after
+//!    `max_iterations` corrections.
+//! 2. Correction: Newton solves `K Δu = −R` with the factorisation of
+//!    [`super::linear`], refactorising `K` at `u` unless the last correction
+//!    reduced `‖R‖` by at least the factor `reuse_ratio` (the tangent is then
+//!    accurate: its change is of the order of the correction) or, for the
+//!    first correction of an increment, `reuse_first` holds (modified
+//!    Newton). With `quasi_newton = m > 0` the corrections are L-BFGS instead
+//!    (Matthies & Strang 1979; Nocedal & Wright 2006, Alg. 7.4): the two-loop
+//!    recursion over the last `m` secant pairs `(Δu, ΔR)` with `H₀ = K⁻¹` of
+//!    the held factorisation, residual-only evaluations (no element
+//!    tangents), and a refactorisation at the start of an increment
+//!    (`refactor_each_increment`), when an iteration reduced `‖R‖` by less
+//!    than `refactor_ratio`, or after `refactor_every` iterations.
+//! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|`, else
+//!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
+//!
+//! A non-finite residual, an inverted element or a singular tangent fails
+//! the solve with its reason, which the path driver turns into a cut-back.
+
+use super::linear::LinearSolver;
+use super::settings::SolverSettings;
+use crate::assembly::{dot, norm, Evaluation, Problem};
+use crate::return_map::PlasticState;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Time spent per phase, s, and the work counters.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Timings {
+    /// Tangent factorisations over all attempts.
+    pub factorizations: usize,
+    /// Residual (and tangent) evaluations over all attempts.
+    pub evaluations: usize,
+    /// Residual and tangent evaluations (elements and contact).
+    pub assembly: f64,
+    /// Numeric `LDLᵀ` (or LU) factorisations.
+    pub factorization: f64,
+    /// Triangular solves.
+    pub solve: f64,
+    pub total: f64,
+}
+
+/// Everything a Newton solve needs besides the problem.
+pub(crate) struct Newton<'a> {
+    pub settings: &'a SolverSettings,
+    pub solver: LinearSolver,
+    pub force_floor: f64,
+    pub timings: Timings,
+    pub iterations: usize,
+    pub factorizations: usize,
+}
+
+/// A converged Newton solve.
+pub(crate) struct Converged {
+    pub u: Vec<f64>,
+    pub eval: Evaluation,
+    pub residuals: Vec<f64>,
+    pub lu_fallbacks: usize,
+    pub factorizations: usize,
+}
+
+/// A secant pair `(sₖ, yₖ, 1/(sₖ·yₖ))` of L-BFGS.
+type SecantPair = (Vec<f64>, Vec<f64>, f64);
+
+/// How step 2 turns a residual into a correction (module docs).
+enum Corrector {
+    /// Newton on the tangent, refactorised unless the last correction
+    /// reduced `‖R‖` by the factor `reuse_ratio` (`reuse`).
+    Newton { reuse: bool },
+    /// L-BFGS over the last secant pairs with `H₀ = K⁻¹` of the held
+    /// factorisation, refactorised when `refactor`.
+    Lbfgs {
+        pairs: Vec<SecantPair>,
+        since_refactor: usize,
+        refactor: bool,
+    },
+}
+
+impl Corrector {
+    /// The corrector of `settings` at the start of an increment.
+    fn new(settings: &SolverSettings, has_factor: bool) -> Self {
+        if settings.quasi_newton == 0 {
+            Corrector::Newton {
+                reuse: settings.reuse_first,
+            }
+        } else {
+            Corrector::Lbfgs {
+                pairs: Vec::new(),
+                since_refactor: 0,
+                refactor: settings.refactor_each_increment || !has_factor,
+            }
+        }
+    }
+
+    /// Whether the first evaluation of the increment needs the tangent.
+    fn tangent_first(&self) -> bool {
+        match self {
+            Corrector::Newton { .. } => true,
+            Corrector::Lbfgs { refactor, .. } => *refactor,
+        }
+    }
+
+    /// Whether line-search evaluations need the tangent (Newton may
+    /// factorise at the next iterate; L-BFGS only at a refactorisation).
+    fn tangents(&self) -> bool {
+        matches!(self, Corrector::Newton { .. })
+    }
+
+    /// Whether to factorise the tangent before this correction (and, for
+    /// L-BFGS, start the secant pairs afresh).
+    fn refactor(&mut self, has_factor: bool) -> bool {
+        match self {
+            Corrector::Newton { reuse } => !(*reuse && has_factor),
+            Corrector::Lbfgs {
+                pairs,
+                since_refactor,
+                refactor,
+            } => {
+                if *refactor {
+                    pairs.clear();
+                    *since_refactor = 0;
+                }
+                *refactor
+            }
+        }
+    }
+
+    /// The correction `Δu = −H R` (`H = K⁻¹` for Newton, the two-loop
+    /// recursion for L-BFGS), with `solve` applying `K⁻¹` in place.
+    fn direction(
+        &self,
+        residual: &[f64],
+        mut solve: impl FnMut(&mut [f64]) -> Result<(), String>,
+    ) -> Result<Vec<f64>, String> {
+        let mut q: Vec<f64> = residual.iter().map(|r| -r).collect();
+        let Corrector::Lbfgs { pairs, .. } = self else {
+            solve(&mut q)?;
+            return Ok(q);
+        };
+        let mut a = vec![0.0; pairs.len()];
+        for (k, (sk, yk, rho)) in pairs.iter().enumerate().rev() {
+            a[k] = rho * dot(sk, &q);
+            axpy(&mut q, -a[k], yk);
+        }
+        solve(&mut q)?;
+        for (k, (sk, yk, rho)) in pairs.iter().enumerate() {
+            let b = rho * dot(yk, &q);
+            axpy(&mut q, a[k] - b, sk);
+        }
+        Ok(q)
+    }
+
+    /// After the step `α Δu` from residual `r0` to `r1`: Newton decides on
+    /// reuse, L-BFGS stores the secant pair and decides on refactorising.
+    fn learn(&mut self, s: &SolverSettings, du: &[f64], alpha: f64, r0: &[f64], r1: &[f64]) {
+        let (n0, n1) = (norm(r0), norm(r1));
+        match self {
+            Corrector::Newton { reuse } => *reuse = n1 <= s.reuse_ratio * n0,
+            Corrector::Lbfgs {
+                pairs,
+                since_refactor,
+                refactor,
+            } => {
+                let sk: Vec<f64> = du.iter().map(|d| alpha * d).collect();
+                let yk: Vec<f64> = r1.iter().zip(r0).map(|(a, b)| a - b).collect();
+                let sy = dot(&sk, &yk);
+                if sy > 1e-12 * norm(&sk) * norm(&yk) {
+                    if pairs.len() == s.quasi_newton {
+                        pairs.remove(0);
+                    }
+                    pairs.push((sk, yk, 1.0 / sy));
+                }
+                *since_refactor += 1;
+                *refactor = n1 > s.refactor_ratio * n0 || *since_refactor >= s.refactor_every;
+            }
+        }
+    }
+}
+
+impl Newton<'_> {
+    fn evaluate(
+        &mut self,
+        p: &Problem,
+        u: &[f64],
+        old: &[[PlasticState; 4]],
+        tangent: bool,
+    ) -> Result<Evaluation, String> {
+        let t0 = Instant::now();
+        let e = p.evaluate(u, old, tangent).map_err(|e| e.to_string());
+        self.timings.assembly += t0.elapsed().as_secs_f64();
+        self.timings.evaluations += 1;
+        let e = e?;
+        if e.residual.iter().all(|r| r.is_finite()) {
+            Ok(e)
+        } else {
+            Err("non-finite residual".into())
+        }
+    }
+
+    /// The convergence test of step 2: residual below `residual_tol` of the
+    /// force scale, and the last correction's energy below `energy_tol` of the
+    /// first one's (`energy0` is `None` before the first correction).
+    fn converged(&self, eval: &Evaluation, r: f64, energy0: Option<f64>, energy: f64) -> bool {
+        let s = self.settings;
+        let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
+        r <= s.residual_tol * self.force_scale(eval) && energy_ok
+    }
+
+    /// The force scale `F` of the convergence test (module docs).
+    fn force_scale(&self, e: &Evaluation) -> f64 {
+        e.planes
+            .iter()
+            .map(|c| c.reaction.abs())
+            .fold(e.internal_norm.max(self.force_floor), f64::max)
+    }
+
+    /// Step 2 of the module docs from the predictor `u`: corrections by
+    /// Newton or L-BFGS ([`Corrector`]), each followed by the line search,
+    /// until the convergence test holds.
+    pub(crate) fn solve(
+        &mut self,
+        p: &Problem,
+        mut u: Vec<f64>,
+        old: &[[PlasticState; 4]],
+    ) -> Result<Converged, String> {
+        let s = self.settings;
+        let mut corrector = Corrector::new(s, self.solver.has_factor());
+        let mut eval = self.evaluate(p, &u, old, corrector.tangent_first())?;
+        let mut residuals = Vec::new();
+        let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
+        let (mut lu_fallbacks, mut factorizations) = (0, 0);
+        for it in 0..=s.max_iterations {
+            let r = norm(&eval.residual);
+            residuals.push(r);
+            if self.converged(&eval, r, energy0, energy) {
+                return Ok(Converged {
+                    u,
+                    eval,
+                    residuals,
+                    lu_fallbacks,
+                    factorizations,
+                });
+            }
+            if it == s.max_iterations {
+                break;
+            }
+            self.iterations += 1;
+            if corrector.refactor(self.solver.has_factor()) {
+                lu_fallbacks += usize::from(self.refactor(p, &u, old, &mut eval)?);
+                factorizations += 1;
+            }
+            let du = corrector.direction(&eval.residual, |b| self.solve_held(b))?;
+            let s0 = dot(&du, &eval.residual);
+            let (alpha, next) = self.line_search(p, &u, &du, s0, old, corrector.tangents())?;
+            p.dofs.add_scaled(&mut u, &du, alpha);
+            energy = (alpha * s0).abs();
+            energy0.get_or_insert(energy);
+            corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
+            eval = next;
+        }
+        Err(format!(
+            "{} iterations without convergence (residual {:.3e} N)",
+            s.max_iterations,
+            residuals.last().copied().unwrap_or(f64::NAN)
+        ))
+    }
+
+    /// `K x = b` in place with the held factorisation, timed.
+    fn solve_held(&mut self, b: &mut [f64]) -> Result<(), String> {
+        let t0 = Instant::now();
+        let solved = self.solver.solve(b);
+        self.timings.solve += t0.elapsed().as_secs_f64();
+        solved
+    }
+
+    /// Factorise the tangent at `u` (evaluating it when `eval` lacks it).
+    fn refactor(
+        &mut self,
+        p: &Problem,
+        u: &[f64],
+        old: &[[PlasticState; 4]],
+        eval: &mut Evaluation,
+    ) -> Result<bool, String> {
+        if eval.matrix.is_none() {
+            *eval = self.evaluate(p, u, old, true)?;
+        }
+        let t0 = Instant::now();
+        let used_lu = self
+            .solver
+            .factorize(p, eval.matrix.as_deref().expect("tangent evaluated"));
+        self.timings.factorization += t0.elapsed().as_secs_f64();
+        self.factorizations += 1;
+        used_lu
+    }
+
+    /// The backtracking line search of step 2.
+    fn line_search(
+        &mut self,
+        p: &Problem,
+        u: &[f64],
+        du: &[f64],
+        s0: f64,
+        old: &[[PlasticState; 4]],
+        tangent: bool,
+    ) -> Result<(f64, Evaluation), String> {
+        let mut alpha = 1.0;
+        let mut last_err = String::new();
+        for ls in 0..=self.settings.line_search {
+            let mut trial = u.to_vec();
+            p.dofs.add_scaled(&mut trial, du, alpha);
+            match self.evaluate(p, &trial, old, tangent) {
+                Ok(e) => {
+                    let s = dot(du, &e.residual);
+                    if s.abs() <= 0.8 * s0.abs() || ls == self.settings.line_search {
+                        return Ok((alpha, e));
+                    }
+                }
+                Err(e) => last_err = e,
+            }
+            alpha *= 0.5;
+        }
+        Err(format!("line search failed: {last_err}"))
+    }
+}
+
+/// `y += a x`.
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += a * x;
+    }
+}
+
+/// Size of the body: diagonal of the bounding box of the nodes.
+pub(crate) fn body_size(p: &Problem) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for x in &p.nodes {
+        for i in 0..3 {
+            lo[i] = lo[i].min(x[i]);
+            hi[i] = hi[i].max(x[i]);
+        }
+    }
+    (0..3).map(|i| (hi[i] - lo[i]).powi(2)).sum::<f64>().sqrt()
+}

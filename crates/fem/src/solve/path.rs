@@ -1,0 +1,267 @@
+//! The load path: follow `t` from 0 to `t_end` in increments, each solved by
+//! [`super::newton`], and record every converged state.
+//!
+//! The load parameter `t` (for the unit cells `t = h/R`) sets the plane
+//! offsets through a user closure.
+//!
+//! # Algorithm ([`solve_path`])
+//! 1. Propose `t_{n+1}` ([`super::stepping`]), move the planes, predict `u`
+//!    by the Lagrange polynomial of degree `predictor_order` through the
+//!    last converged states (1: `u = u_n + (Δt/Δt_prev)(u_n − u_{n−1})`,
+//!    linear extrapolation), and continue each Gauss point's plastic flow
+//!    along the previous increment (`flow_continuation`;
+//!    [`crate::return_map`], "Flow continuation"), which makes the return
+//!    second order on turning strain paths.
+//! 2. Newton from the predictor ([`super::newton`]), its factorisations in
+//!    `factor_precision` on the first attempt at an increment and in `f64`
+//!    on every retry.
+//! 3. On convergence commit `u`, the Gauss-point states and the step record,
+//!    show them to the observer, and let [`super::stepping`] grow the next
+//!    increment.
+//! 4. On failure (too many iterations, a non-finite residual, an inverted
+//!    element, a singular tangent) drop the factorisation, halve the
+//!    increment and retry from step 1; below `min_step` stop, keeping every
+//!    converged step, and report why.
+
+use super::linear::FactorPrecision;
+use super::linear::LinearSolver;
+use super::newton::{body_size, Newton, Timings};
+use super::settings::SolverSettings;
+use super::stepping::{StepControl, Stop};
+use crate::assembly::Problem;
+use crate::contact::PlaneContact;
+use crate::return_map::PlasticState;
+use std::borrow::Cow;
+use std::time::Instant;
+
+/// Converged displacement and Gauss-point states.
+#[derive(Debug, Clone)]
+pub struct State {
+    /// Global displacement, 3 per node (zero on eliminated DOFs), mm.
+    pub u: Vec<f64>,
+    pub states: Vec<[PlasticState; 4]>,
+}
+
+impl State {
+    /// The undeformed state of `problem`: no displacement, virgin Gauss points.
+    pub fn at_rest(problem: &Problem) -> Self {
+        Self {
+            u: vec![0.0; 3 * problem.nodes.len()],
+            states: vec![[PlasticState::default(); 4]; problem.elements.len()],
+        }
+    }
+}
+
+/// One converged increment.
+#[derive(Debug, Clone)]
+pub struct StepRecord {
+    /// Load parameter at the end of the increment.
+    pub t: f64,
+    /// Newton iterations of the converged attempt.
+    pub iterations: usize,
+    /// `‖R‖` at each iteration of the converged attempt.
+    pub residuals: Vec<f64>,
+    /// Failed attempts before this one (cut-backs).
+    pub cutbacks: usize,
+    /// Factorizations that fell back from `LDLᵀ` to LU (a zero pivot).
+    pub lu_fallbacks: usize,
+    /// Per plane: reaction, max penetration, active points.
+    pub planes: Vec<PlaneContact>,
+    /// Largest equivalent plastic strain at a Gauss point.
+    pub max_eps_p: f64,
+    /// Current volume of the body, mm³.
+    pub volume: f64,
+}
+
+/// Result of [`solve_path`].
+#[derive(Debug, Clone)]
+pub struct PathOutcome {
+    pub steps: Vec<StepRecord>,
+    pub stop: Stop,
+    pub state: State,
+    /// Newton iterations over all attempts, including failed ones.
+    pub total_iterations: usize,
+    pub timings: Timings,
+}
+
+impl PathOutcome {
+    /// A path that could not start, for `reason`.
+    pub(crate) fn not_started(state: State, reason: String) -> Self {
+        Self {
+            steps: Vec::new(),
+            stop: Stop::Failed { t: 0.0, reason },
+            state,
+            total_iterations: 0,
+            timings: Timings::default(),
+        }
+    }
+}
+
+/// What a path starts from: the body at rest, the linear solver with its
+/// symbolic analysis, and the force floor `f_floor = 1e-10 E L²` of the
+/// convergence test (module docs); the outcome to return when the analysis
+/// fails.
+pub(crate) fn path_start(
+    problem: &Problem,
+) -> Result<(State, LinearSolver, f64), Box<PathOutcome>> {
+    let size = body_size(problem);
+    let state = State::at_rest(problem);
+    match LinearSolver::new(problem) {
+        Ok(solver) => Ok((
+            state,
+            solver,
+            1e-10 * problem.model.material.elastic.young * size * size,
+        )),
+        Err(reason) => Err(Box::new(PathOutcome::not_started(state, reason))),
+    }
+}
+
+/// Follow the load from 0 to `t_end` (module docs). `offsets(t)` gives the
+/// plane offsets at `t`; `observer` sees every converged step.
+pub fn solve_path(
+    problem: &mut Problem,
+    offsets: &dyn Fn(f64) -> Vec<f64>,
+    t_end: f64,
+    settings: &SolverSettings,
+    observer: &mut dyn FnMut(&StepRecord, &Problem, &State),
+) -> PathOutcome {
+    let started = Instant::now();
+    let (mut state, solver, force_floor) = match path_start(problem) {
+        Ok(start) => start,
+        Err(outcome) => return *outcome,
+    };
+    let mut newton = Newton {
+        settings,
+        solver,
+        force_floor,
+        timings: Timings::default(),
+        iterations: 0,
+        factorizations: 0,
+    };
+    let mut steps = Vec::new();
+    let mut control = StepControl::new(settings, t_end);
+    let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
+    let stop = loop {
+        let Some(t_next) = control.propose() else {
+            break Stop::Completed;
+        };
+        let t = control.t;
+        let step = t_next - t;
+        set_offsets(problem, &offsets(t_next));
+        newton.solver.precision = attempt_precision(settings, control.cutbacks);
+        let predictor = extrapolate(&history, &state.u, t, t_next, settings.predictor_order);
+        let ratio = history.last().map(|(t_prev, _)| (t - t_prev) / step);
+        let start = starting_states(problem, &state.states, settings, ratio);
+        match start.and_then(|start| newton.solve(problem, predictor, &start)) {
+            Ok(c) => {
+                let factorizations = c.factorizations;
+                let record = StepRecord {
+                    t: t_next,
+                    iterations: c.residuals.len() - 1,
+                    residuals: c.residuals,
+                    cutbacks: control.cutbacks,
+                    lu_fallbacks: c.lu_fallbacks,
+                    max_eps_p: c.eval.max_eps_p(),
+                    planes: c.eval.planes,
+                    volume: c.eval.volume,
+                };
+                history.push((t, std::mem::replace(&mut state.u, c.u)));
+                if history.len() > 2 {
+                    history.remove(0);
+                }
+                state.states = c.eval.states;
+                observer(&record, problem, &state);
+                control.accept(
+                    t_next,
+                    record.iterations <= settings.easy_iterations
+                        || factorizations <= settings.easy_factorizations,
+                );
+                steps.push(record);
+            }
+            Err(reason) => {
+                newton.solver.invalidate();
+                if let Err(stop) = control.reject(t_next, &reason) {
+                    set_offsets(problem, &offsets(t));
+                    break stop;
+                }
+            }
+        }
+    };
+    newton.timings.total = started.elapsed().as_secs_f64();
+    PathOutcome {
+        steps,
+        stop,
+        state,
+        total_iterations: newton.iterations,
+        timings: Timings {
+            factorizations: newton.factorizations,
+            ..newton.timings
+        },
+    }
+}
+
+/// The factor precision of an attempt at an increment: the settings' on the
+/// first attempt, `f64` on every retry after a cut-back (step 4), so that
+/// an increment `f32` corrections fail to converge is retried, halved, as
+/// with `f64` throughout.
+pub(crate) fn attempt_precision(settings: &SolverSettings, cutbacks: usize) -> FactorPrecision {
+    if cutbacks == 0 {
+        settings.factor_precision
+    } else {
+        FactorPrecision::Double
+    }
+}
+
+/// Step 1's flow continuation: the Gauss-point states an increment starts
+/// from, given `ratio = Δtₙ/Δtₙ₊₁` of the previous increment to this one
+/// (`None` for the first): [`Problem::continued_states`] by
+/// `c = 1/(r (r + 2))` ([`crate::return_map`], "Flow continuation").
+pub(crate) fn starting_states<'a>(
+    problem: &Problem,
+    states: &'a [[PlasticState; 4]],
+    settings: &SolverSettings,
+    ratio: Option<f64>,
+) -> Result<Cow<'a, [[PlasticState; 4]]>, String> {
+    match ratio {
+        Some(r) if settings.flow_continuation => problem
+            .continued_states(states, 1.0 / (r * (r + 2.0)))
+            .map(Cow::Owned)
+            .map_err(|e| format!("flow continuation: {e}")),
+        _ => Ok(Cow::Borrowed(states)),
+    }
+}
+
+/// Step 1: the Lagrange polynomial through the last converged states
+/// (`history`, oldest first, then `(t, u)`), of degree at most `order`,
+/// evaluated at `t_next`.
+fn extrapolate(
+    history: &[(f64, Vec<f64>)],
+    u: &[f64],
+    t: f64,
+    t_next: f64,
+    order: usize,
+) -> Vec<f64> {
+    let k = order.min(history.len());
+    let pts: Vec<(f64, &[f64])> = history[history.len() - k..]
+        .iter()
+        .map(|(t, u)| (*t, u.as_slice()))
+        .chain(std::iter::once((t, u)))
+        .collect();
+    let weights: Vec<f64> = (0..pts.len())
+        .map(|i| {
+            (0..pts.len())
+                .filter(|&j| j != i)
+                .map(|j| (t_next - pts[j].0) / (pts[i].0 - pts[j].0))
+                .product()
+        })
+        .collect();
+    (0..u.len())
+        .map(|g| pts.iter().zip(&weights).map(|((_, v), w)| w * v[g]).sum())
+        .collect()
+}
+
+fn set_offsets(problem: &mut Problem, offsets: &[f64]) {
+    for (plane, &d) in problem.planes.iter_mut().zip(offsets) {
+        plane.offset = d;
+    }
+}

@@ -1,0 +1,94 @@
+//! The solver settings of a model file's `[solver]` table: increments
+//! ([`super::stepping`]), Newton and its convergence test
+//! ([`super::newton`]), the factorisation ([`super::linear`]) and the
+//! predictor and plastic start of an increment ([`super::path`]).
+//!
+//! Every field is optional; [`SolverSettings::default`] gives the values
+//! used when a field is absent. Unknown fields are an error (the model
+//! reader names the file and the field).
+
+use super::linear::FactorPrecision;
+use serde::{Deserialize, Serialize};
+
+/// Newton and stepping settings (all optional in a model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSettings {
+    /// First increment of `t`.
+    pub initial_step: f64,
+    /// Largest increment of `t`.
+    pub max_step: f64,
+    /// Smallest increment before giving up.
+    pub min_step: f64,
+    /// Newton iterations allowed per increment.
+    pub max_iterations: usize,
+    /// At most this many iterations grows the next increment.
+    pub easy_iterations: usize,
+    /// At most this many factorisations also grows it (with reuse, cheap
+    /// iterations are many and factorisations are the cost).
+    pub easy_factorizations: usize,
+    /// Relative force tolerance `tol_r`.
+    pub residual_tol: f64,
+    /// Relative energy tolerance `tol_e`.
+    pub energy_tol: f64,
+    /// Maximum halvings in the line search.
+    pub line_search: usize,
+    /// Reuse the factorisation for the next correction when the last one
+    /// reduced `‖R‖` by at least this factor (0: full Newton).
+    pub reuse_ratio: f64,
+    /// Start each increment with the last factorisation of the previous one.
+    pub reuse_first: bool,
+    /// L-BFGS memory (secant pairs) on top of the last factorisation;
+    /// 0: Newton.
+    pub quasi_newton: usize,
+    /// L-BFGS: factorise the tangent at the start of every increment.
+    pub refactor_each_increment: bool,
+    /// L-BFGS: refactorise when an iteration reduced `‖R‖` by less than
+    /// this factor…
+    pub refactor_ratio: f64,
+    /// …or after this many iterations on one factorisation.
+    pub refactor_every: usize,
+    /// Increments end exactly on the multiples of this `t` spacing (0: no
+    /// landmarks), so a curve read there needs no interpolation.
+    pub landmark_spacing: f64,
+    /// Degree of the predictor's extrapolation from the last converged
+    /// states (0: the last state, 1: linear, 2: quadratic).
+    pub predictor_order: usize,
+    /// Largest incremental strain of one sub-step of the plastic update
+    /// ([`crate::return_map`], "Sub-steps"); 0: one step per increment.
+    pub substep_strain: f64,
+    /// Continue each Gauss point's plastic flow along the previous increment
+    /// before an increment (step 1; [`crate::return_map`], "Flow
+    /// continuation"): second order instead of first on turning paths, for
+    /// loading that does not reverse.
+    pub flow_continuation: bool,
+    /// Precision of the tangent's `LDLᵀ` factor ([`FactorPrecision`]).
+    pub factor_precision: FactorPrecision,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            initial_step: 0.002,
+            max_step: 0.02,
+            min_step: 1e-6,
+            max_iterations: 15,
+            easy_iterations: 5,
+            easy_factorizations: 0,
+            residual_tol: 1e-6,
+            energy_tol: 1e-10,
+            line_search: 4,
+            reuse_ratio: 0.0,
+            reuse_first: false,
+            predictor_order: 1,
+            landmark_spacing: 0.0,
+            quasi_newton: 0,
+            refactor_each_increment: false,
+            refactor_ratio: 0.9,
+            refactor_every: 20,
+            substep_strain: 0.0,
+            flow_continuation: true,
+            factor_precision: FactorPrecision::Double,
+        }
+    }
+}
