@@ -54,20 +54,94 @@ pub struct Timings {
     pub total: f64,
 }
 
-/// Everything a Newton solve needs besides the problem.
+/// The equations Newton solves at one load level: the displacement
+/// equations of a [`Problem`] and, after them, the model's own unknowns
+/// (`extra`, e.g. the free sphere's translation). Every vector Newton
+/// handles (residual, correction, right-hand side) is on these
+/// `free + extra` unknowns; the displacement `u` is global (3 per node,
+/// zero on eliminated DOFs).
+///
+/// The defaults are those of a model without extra unknowns: the problem's
+/// residual and tangent as they are, its tangent factorised and solved by
+/// the [`LinearSolver`], the force scale of the module docs. A model with
+/// extra unknowns overrides [`Self::evaluate`], [`Self::factorize`] and
+/// [`Self::solve`] together.
+pub trait Equations {
+    /// The discrete body.
+    fn problem(&self) -> &Problem;
+
+    /// Unknowns after the problem's equations.
+    fn extra_unknowns(&self) -> usize {
+        0
+    }
+
+    /// The residual on the `free + extra` unknowns (and, when `tangent`,
+    /// the problem's tangent) at `(u, extra)` from the converged
+    /// Gauss-point states `old`.
+    fn evaluate(
+        &mut self,
+        u: &[f64],
+        extra: &[f64],
+        old: &[[PlasticState; 4]],
+        tangent: bool,
+    ) -> Result<Evaluation, String> {
+        let _ = extra;
+        self.problem()
+            .evaluate(u, old, tangent)
+            .map_err(|e| e.to_string())
+    }
+
+    /// Factorise the tangent of the equations at `(u, extra)`, whose
+    /// evaluation `eval` holds the problem's tangent, into `solver` (and
+    /// whatever the model keeps beside it); whether LU was needed.
+    fn factorize(
+        &mut self,
+        solver: &mut LinearSolver,
+        u: &[f64],
+        extra: &[f64],
+        eval: &Evaluation,
+    ) -> Result<bool, String> {
+        let _ = (u, extra);
+        let matrix = eval.matrix.as_deref().ok_or("no tangent to factorise")?;
+        solver.factorize(self.problem(), matrix)
+    }
+
+    /// Solve the factorised system in place for `b` on the `free + extra`
+    /// unknowns.
+    fn solve(&mut self, solver: &mut LinearSolver, b: &mut [f64]) -> Result<(), String> {
+        solver.solve(b)
+    }
+
+    /// The force scale `F` of the convergence test before the floor
+    /// (module docs): `max(‖f_int‖, max plane reaction)`.
+    fn force_scale(&self, e: &Evaluation) -> f64 {
+        e.planes
+            .iter()
+            .map(|c| c.reaction.abs())
+            .fold(e.internal_norm, f64::max)
+    }
+}
+
+/// Everything a Newton solve needs besides the equations, kept over the
+/// increments of a path: the factorisation, the force floor, the counters.
 pub(crate) struct Newton<'a> {
     pub settings: &'a SolverSettings,
     pub solver: LinearSolver,
+    /// `f_floor = 1e-10 E L²` (module docs).
     pub force_floor: f64,
     pub timings: Timings,
+    /// Iterations over all solves, failed ones included.
     pub iterations: usize,
+    /// Factorisations over all solves.
     pub factorizations: usize,
 }
 
 /// A converged Newton solve.
 pub(crate) struct Converged {
     pub u: Vec<f64>,
+    pub extra: Vec<f64>,
     pub eval: Evaluation,
+    /// `‖R‖` at each iteration.
     pub residuals: Vec<f64>,
     pub lu_fallbacks: usize,
     pub factorizations: usize,
@@ -191,16 +265,32 @@ impl Corrector {
     }
 }
 
-impl Newton<'_> {
-    fn evaluate(
+impl<'a> Newton<'a> {
+    /// Newton for a body `problem` with the solver `settings` and the
+    /// symbolic analysis of its tangent in `solver`.
+    pub fn new(settings: &'a SolverSettings, solver: LinearSolver, problem: &Problem) -> Self {
+        let size = body_size(problem);
+        Self {
+            settings,
+            solver,
+            force_floor: 1e-10 * problem.model.material.elastic.young * size * size,
+            timings: Timings::default(),
+            iterations: 0,
+            factorizations: 0,
+        }
+    }
+
+    /// [`Equations::evaluate`], timed, failing on a non-finite residual.
+    fn evaluate<M: Equations + ?Sized>(
         &mut self,
-        p: &Problem,
+        m: &mut M,
         u: &[f64],
+        extra: &[f64],
         old: &[[PlasticState; 4]],
         tangent: bool,
     ) -> Result<Evaluation, String> {
         let t0 = Instant::now();
-        let e = p.evaluate(u, old, tangent).map_err(|e| e.to_string());
+        let e = m.evaluate(u, extra, old, tangent);
         self.timings.assembly += t0.elapsed().as_secs_f64();
         self.timings.evaluations += 1;
         let e = e?;
@@ -211,44 +301,38 @@ impl Newton<'_> {
         }
     }
 
-    /// The convergence test of step 2: residual below `residual_tol` of the
+    /// The convergence test of step 1: residual below `residual_tol` of the
     /// force scale, and the last correction's energy below `energy_tol` of the
     /// first one's (`energy0` is `None` before the first correction).
-    fn converged(&self, eval: &Evaluation, r: f64, energy0: Option<f64>, energy: f64) -> bool {
+    fn converged(&self, scale: f64, r: f64, energy0: Option<f64>, energy: f64) -> bool {
         let s = self.settings;
         let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
-        r <= s.residual_tol * self.force_scale(eval) && energy_ok
+        r <= s.residual_tol * scale.max(self.force_floor) && energy_ok
     }
 
-    /// The force scale `F` of the convergence test (module docs).
-    fn force_scale(&self, e: &Evaluation) -> f64 {
-        e.planes
-            .iter()
-            .map(|c| c.reaction.abs())
-            .fold(e.internal_norm.max(self.force_floor), f64::max)
-    }
-
-    /// Step 2 of the module docs from the predictor `u`: corrections by
-    /// Newton or L-BFGS ([`Corrector`]), each followed by the line search,
-    /// until the convergence test holds.
-    pub(crate) fn solve(
+    /// Steps 1–3 of the module docs from the predictor `(u, extra)`:
+    /// corrections by Newton or L-BFGS ([`Corrector`]), each followed by the
+    /// line search, until the convergence test holds.
+    pub fn solve<M: Equations + ?Sized>(
         &mut self,
-        p: &Problem,
+        m: &mut M,
         mut u: Vec<f64>,
+        mut extra: Vec<f64>,
         old: &[[PlasticState; 4]],
     ) -> Result<Converged, String> {
         let s = self.settings;
         let mut corrector = Corrector::new(s, self.solver.has_factor());
-        let mut eval = self.evaluate(p, &u, old, corrector.tangent_first())?;
+        let mut eval = self.evaluate(m, &u, &extra, old, corrector.tangent_first())?;
         let mut residuals = Vec::new();
         let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
         let (mut lu_fallbacks, mut factorizations) = (0, 0);
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
-            if self.converged(&eval, r, energy0, energy) {
+            if self.converged(m.force_scale(&eval), r, energy0, energy) {
                 return Ok(Converged {
                     u,
+                    extra,
                     eval,
                     residuals,
                     lu_fallbacks,
@@ -260,13 +344,14 @@ impl Newton<'_> {
             }
             self.iterations += 1;
             if corrector.refactor(self.solver.has_factor()) {
-                lu_fallbacks += usize::from(self.refactor(p, &u, old, &mut eval)?);
+                lu_fallbacks += usize::from(self.refactor(m, &u, &extra, old, &mut eval)?);
                 factorizations += 1;
             }
-            let du = corrector.direction(&eval.residual, |b| self.solve_held(b))?;
+            let du = corrector.direction(&eval.residual, |b| self.solve_held(m, b))?;
             let s0 = dot(&du, &eval.residual);
-            let (alpha, next) = self.line_search(p, &u, &du, s0, old, corrector.tangents())?;
-            p.dofs.add_scaled(&mut u, &du, alpha);
+            let (alpha, next) =
+                self.line_search(m, (&u, &extra), &du, s0, old, corrector.tangents())?;
+            advance(m.problem(), (&mut u, &mut extra), &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
             corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
@@ -279,39 +364,44 @@ impl Newton<'_> {
         ))
     }
 
-    /// `K x = b` in place with the held factorisation, timed.
-    fn solve_held(&mut self, b: &mut [f64]) -> Result<(), String> {
+    /// [`Equations::solve`] in place with the held factorisation, timed.
+    fn solve_held<M: Equations + ?Sized>(
+        &mut self,
+        m: &mut M,
+        b: &mut [f64],
+    ) -> Result<(), String> {
         let t0 = Instant::now();
-        let solved = self.solver.solve(b);
+        let solved = m.solve(&mut self.solver, b);
         self.timings.solve += t0.elapsed().as_secs_f64();
         solved
     }
 
-    /// Factorise the tangent at `u` (evaluating it when `eval` lacks it).
-    fn refactor(
+    /// Factorise the tangent at `(u, extra)` (evaluating it when `eval`
+    /// lacks it), timed.
+    fn refactor<M: Equations + ?Sized>(
         &mut self,
-        p: &Problem,
+        m: &mut M,
         u: &[f64],
+        extra: &[f64],
         old: &[[PlasticState; 4]],
         eval: &mut Evaluation,
     ) -> Result<bool, String> {
         if eval.matrix.is_none() {
-            *eval = self.evaluate(p, u, old, true)?;
+            *eval = self.evaluate(m, u, extra, old, true)?;
         }
         let t0 = Instant::now();
-        let used_lu = self
-            .solver
-            .factorize(p, eval.matrix.as_deref().expect("tangent evaluated"));
+        let used_lu = m.factorize(&mut self.solver, u, extra, eval);
         self.timings.factorization += t0.elapsed().as_secs_f64();
         self.factorizations += 1;
         used_lu
     }
 
-    /// The backtracking line search of step 2.
-    fn line_search(
+    /// The backtracking line search of step 3 from `at = (u, extra)` along
+    /// `du`, with `s0 = Δu·R(u)`.
+    fn line_search<M: Equations + ?Sized>(
         &mut self,
-        p: &Problem,
-        u: &[f64],
+        m: &mut M,
+        at: (&[f64], &[f64]),
         du: &[f64],
         s0: f64,
         old: &[[PlasticState; 4]],
@@ -320,9 +410,9 @@ impl Newton<'_> {
         let mut alpha = 1.0;
         let mut last_err = String::new();
         for ls in 0..=self.settings.line_search {
-            let mut trial = u.to_vec();
-            p.dofs.add_scaled(&mut trial, du, alpha);
-            match self.evaluate(p, &trial, old, tangent) {
+            let (mut trial, mut trial_extra) = (at.0.to_vec(), at.1.to_vec());
+            advance(m.problem(), (&mut trial, &mut trial_extra), du, alpha);
+            match self.evaluate(m, &trial, &trial_extra, old, tangent) {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
                     if s.abs() <= 0.8 * s0.abs() || ls == self.settings.line_search {
@@ -334,6 +424,15 @@ impl Newton<'_> {
             alpha *= 0.5;
         }
         Err(format!("line search failed: {last_err}"))
+    }
+}
+
+/// `(u, extra) += α Δx` for `Δx` on the `free + extra` unknowns.
+fn advance(p: &Problem, (u, extra): (&mut [f64], &mut [f64]), dx: &[f64], alpha: f64) {
+    let (du, dextra) = dx.split_at(p.dofs.free());
+    p.dofs.add_scaled(u, du, alpha);
+    for (x, d) in extra.iter_mut().zip(dextra) {
+        *x += alpha * d;
     }
 }
 

@@ -25,10 +25,10 @@
 
 use super::linear::FactorPrecision;
 use super::linear::LinearSolver;
-use super::newton::{body_size, Newton, Timings};
+use super::newton::{body_size, Equations, Newton, Timings};
 use super::settings::SolverSettings;
 use super::stepping::{StepControl, Stop};
-use crate::assembly::Problem;
+use crate::assembly::{Evaluation, Problem};
 use crate::contact::PlaneContact;
 use crate::return_map::PlasticState;
 use std::borrow::Cow;
@@ -116,45 +116,85 @@ pub(crate) fn path_start(
     }
 }
 
-/// Follow the load from 0 to `t_end` (module docs). `offsets(t)` gives the
-/// plane offsets at `t`; `observer` sees every converged step.
-pub fn solve_path(
-    problem: &mut Problem,
-    offsets: &dyn Fn(f64) -> Vec<f64>,
+/// A model the path driver follows: the equations at every load level
+/// ([`Equations`]: the residual, the tangent and its solves, the extra
+/// unknowns), how the load sets them, and what a converged state records.
+pub trait PathModel: Equations {
+    /// What a converged step records besides its [`StepRecord`].
+    type Record;
+
+    /// Put the load at level `t` (the planes' offsets) with the extra
+    /// unknowns `extra`.
+    fn set_load(&mut self, t: f64, extra: &[f64]);
+
+    /// The record of the converged iterate `(u, extra)` whose evaluation is
+    /// `eval`.
+    fn record(&mut self, u: &[f64], extra: &[f64], eval: &Evaluation) -> Self::Record;
+
+    /// The displacement an observer sees and the path returns for the
+    /// converged `(u, extra)`, when it is not `u` itself.
+    fn displacement(&self, u: &[f64], extra: &[f64]) -> Option<Vec<f64>> {
+        let _ = (u, extra);
+        None
+    }
+}
+
+/// What sees every converged step: its record, the model's record `R`, the
+/// problem and the state.
+pub type Observer<'o, R> = dyn FnMut(&StepRecord, &R, &Problem, &State) + 'o;
+
+/// Follow the load of `model` from 0 to `t_end` (module docs); `observer`
+/// sees every converged step with the model's record.
+pub fn follow_path<M: PathModel + ?Sized>(
+    model: &mut M,
     t_end: f64,
     settings: &SolverSettings,
-    observer: &mut dyn FnMut(&StepRecord, &Problem, &State),
+    observer: &mut Observer<'_, M::Record>,
 ) -> PathOutcome {
     let started = Instant::now();
-    let (mut state, solver, force_floor) = match path_start(problem) {
+    let (mut state, solver, _) = match path_start(model.problem()) {
         Ok(start) => start,
         Err(outcome) => return *outcome,
     };
-    let mut newton = Newton {
-        settings,
-        solver,
-        force_floor,
-        timings: Timings::default(),
-        iterations: 0,
-        factorizations: 0,
-    };
+    let mut newton = Newton::new(settings, solver, model.problem());
+    let mut extra = vec![0.0; model.extra_unknowns()];
     let mut steps = Vec::new();
     let mut control = StepControl::new(settings, t_end);
-    let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
+    // The last converged states before the current one: (t, u, extra).
+    let mut history: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
     let stop = loop {
         let Some(t_next) = control.propose() else {
             break Stop::Completed;
         };
         let t = control.t;
         let step = t_next - t;
-        set_offsets(problem, &offsets(t_next));
+        let order = settings.predictor_order;
+        let u_pred = extrapolate(
+            &history
+                .iter()
+                .map(|(t, u, _)| (*t, &u[..]))
+                .collect::<Vec<_>>(),
+            (t, &state.u),
+            t_next,
+            order,
+        );
+        let extra_pred = extrapolate(
+            &history
+                .iter()
+                .map(|(t, _, x)| (*t, &x[..]))
+                .collect::<Vec<_>>(),
+            (t, &extra),
+            t_next,
+            order,
+        );
+        model.set_load(t_next, &extra_pred);
         newton.solver.precision = attempt_precision(settings, control.cutbacks);
-        let predictor = extrapolate(&history, &state.u, t, t_next, settings.predictor_order);
-        let ratio = history.last().map(|(t_prev, _)| (t - t_prev) / step);
-        let start = starting_states(problem, &state.states, settings, ratio);
-        match start.and_then(|start| newton.solve(problem, predictor, &start)) {
+        let ratio = history.last().map(|(t_prev, _, _)| (t - t_prev) / step);
+        let start = starting_states(model.problem(), &state.states, settings, ratio);
+        match start.and_then(|start| newton.solve(model, u_pred, extra_pred, &start)) {
             Ok(c) => {
                 let factorizations = c.factorizations;
+                let model_record = model.record(&c.u, &c.extra, &c.eval);
                 let record = StepRecord {
                     t: t_next,
                     iterations: c.residuals.len() - 1,
@@ -165,12 +205,25 @@ pub fn solve_path(
                     planes: c.eval.planes,
                     volume: c.eval.volume,
                 };
-                history.push((t, std::mem::replace(&mut state.u, c.u)));
+                history.push((
+                    t,
+                    std::mem::replace(&mut state.u, c.u),
+                    std::mem::replace(&mut extra, c.extra),
+                ));
                 if history.len() > 2 {
                     history.remove(0);
                 }
                 state.states = c.eval.states;
-                observer(&record, problem, &state);
+                match model.displacement(&state.u, &extra) {
+                    None => observer(&record, &model_record, model.problem(), &state),
+                    Some(u) => {
+                        let shown = State {
+                            u,
+                            states: state.states.clone(),
+                        };
+                        observer(&record, &model_record, model.problem(), &shown);
+                    }
+                }
                 control.accept(
                     t_next,
                     record.iterations <= settings.easy_iterations
@@ -181,12 +234,15 @@ pub fn solve_path(
             Err(reason) => {
                 newton.solver.invalidate();
                 if let Err(stop) = control.reject(t_next, &reason) {
-                    set_offsets(problem, &offsets(t));
+                    model.set_load(t, &extra);
                     break stop;
                 }
             }
         }
     };
+    if let Some(u) = model.displacement(&state.u, &extra) {
+        state.u = u;
+    }
     newton.timings.total = started.elapsed().as_secs_f64();
     PathOutcome {
         steps,
@@ -198,6 +254,48 @@ pub fn solve_path(
             ..newton.timings
         },
     }
+}
+
+/// The model of a body between planes that move with the load and nothing
+/// else (every unit cell whose rigid modes the symmetry planes remove; a
+/// test's cube): the plane offsets at `t` are `offsets(t)`, no extra
+/// unknowns, nothing recorded besides the [`StepRecord`].
+pub struct MovingPlanes<'a> {
+    pub problem: &'a mut Problem,
+    pub offsets: &'a dyn Fn(f64) -> Vec<f64>,
+}
+
+impl Equations for MovingPlanes<'_> {
+    fn problem(&self) -> &Problem {
+        self.problem
+    }
+}
+
+impl PathModel for MovingPlanes<'_> {
+    type Record = ();
+
+    fn set_load(&mut self, t: f64, _extra: &[f64]) {
+        set_offsets(self.problem, &(self.offsets)(t));
+    }
+
+    fn record(&mut self, _u: &[f64], _extra: &[f64], _eval: &Evaluation) {}
+}
+
+/// [`follow_path`] for [`MovingPlanes`]: `offsets(t)` gives the plane
+/// offsets at `t`; `observer` sees every converged step.
+pub fn solve_path(
+    problem: &mut Problem,
+    offsets: &dyn Fn(f64) -> Vec<f64>,
+    t_end: f64,
+    settings: &SolverSettings,
+    observer: &mut dyn FnMut(&StepRecord, &Problem, &State),
+) -> PathOutcome {
+    follow_path(
+        &mut MovingPlanes { problem, offsets },
+        t_end,
+        settings,
+        &mut |record, (), problem, state| observer(record, problem, state),
+    )
 }
 
 /// The factor precision of an attempt at an increment: the settings' on the
@@ -232,20 +330,19 @@ pub(crate) fn starting_states<'a>(
 }
 
 /// Step 1: the Lagrange polynomial through the last converged states
-/// (`history`, oldest first, then `(t, u)`), of degree at most `order`,
-/// evaluated at `t_next`.
+/// (`history`, oldest first, then the current `(t, u)`), of degree at most
+/// `order`, evaluated at `t_next`.
 fn extrapolate(
-    history: &[(f64, Vec<f64>)],
-    u: &[f64],
-    t: f64,
+    history: &[(f64, &[f64])],
+    current: (f64, &[f64]),
     t_next: f64,
     order: usize,
 ) -> Vec<f64> {
     let k = order.min(history.len());
     let pts: Vec<(f64, &[f64])> = history[history.len() - k..]
         .iter()
-        .map(|(t, u)| (*t, u.as_slice()))
-        .chain(std::iter::once((t, u)))
+        .copied()
+        .chain(std::iter::once(current))
         .collect();
     let weights: Vec<f64> = (0..pts.len())
         .map(|i| {
@@ -255,7 +352,7 @@ fn extrapolate(
                 .product()
         })
         .collect();
-    (0..u.len())
+    (0..current.1.len())
         .map(|g| pts.iter().zip(&weights).map(|((_, v), w)| w * v[g]).sum())
         .collect()
 }
