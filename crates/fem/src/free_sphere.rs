@@ -28,25 +28,32 @@
 //! ```
 //!
 //! `K_c` the contact tangent and `T` the rigid translation of every node
-//! (`K_int T = 0`). One factorisation of `K` ([`LinearSolver`]) solves
-//! `K [a W] = [−R_u  G]`; then
-//! `(H − Gᵀ W) Δc = −R_c − Gᵀ a` (3×3, pseudo-inverse for the directions
-//! no contact holds yet) and `Δu = a − W Δc`. Stepping, line search,
-//! convergence and cut-backs are those of [`crate::solve`], with `R_c`
-//! part of the residual and the energy norm.
+//! (`K_int T = 0`). The model ([`FreeSphere`]) gives the shared Newton loop
+//! and path driver of [`crate::solve`] these equations with `c` as 3 extra
+//! unknowns ([`Equations`], [`PathModel`]), so stepping, predictor, line
+//! search, Newton or L-BFGS, factorisation reuse, precision, convergence
+//! and cut-backs are those of the unit cells, with `R_c` part of the
+//! residual and of the energy norm. The force scale of the convergence
+//! test is `‖f_int‖` (with the floor), not the plane reactions.
+//!
+//! # Algorithm (the bordered solve)
+//! 1. At a factorisation ([`Equations::factorize`]): factorise `K`
+//!    ([`LinearSolver`]), assemble `G`, `H` at the iterate, solve
+//!    `W = K⁻¹G` (3 columns) and form `S = H − GᵀW` (3×3).
+//! 2. At every solve of `[b_u, b_c]` with that factorisation
+//!    ([`Equations::solve`]; Newton's `b = −R`, or the L-BFGS recursion's
+//!    vector, for which this is `H₀`): `a = K⁻¹ b_u`,
+//!    `Δc = S⁺(b_c − Gᵀa)` (pseudo-inverse for the directions no contact
+//!    holds yet) and `Δu = a − W Δc`.
 
-use crate::assembly::{dot, norm, Evaluation, Problem};
+use crate::assembly::{dot, Evaluation, Problem};
 use crate::contact::{FaceMatrix, FaceVector};
 use crate::return_map::PlasticState;
 use crate::solve::linear::LinearSolver;
-use crate::solve::newton::Timings;
-use crate::solve::path::{
-    attempt_precision, path_start, starting_states, PathOutcome, State, StepRecord,
-};
+use crate::solve::newton::Equations;
+use crate::solve::path::{follow_path, PathModel, PathOutcome, State, StepRecord};
 use crate::solve::settings::SolverSettings;
-use crate::solve::stepping::{StepControl, Stop};
 use nalgebra::{Matrix3, Vector3};
-use std::time::Instant;
 
 /// The 3-2-1 support (module docs): node indices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -174,151 +181,179 @@ fn solve3(s: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
     out
 }
 
-struct Newton<'a> {
-    settings: &'a SolverSettings,
-    solver: LinearSolver,
-    force_floor: f64,
-    timings: Timings,
-    iterations: usize,
+/// What the held factorisation's bordering keeps (module docs): `G`, `W =
+/// K⁻¹G` and the Schur complement `S = H − GᵀW` at the factorised iterate.
+struct Bordering {
+    g: [Vec<f64>; 3],
+    /// The 3 columns of `W`, column-major.
+    w: Vec<f64>,
+    schur: Matrix3<f64>,
 }
 
-struct Converged {
-    u: Vec<f64>,
-    shift: Vector3<f64>,
-    eval: Evaluation,
-    residuals: Vec<f64>,
-    lu_fallbacks: usize,
+/// The free sphere as a [`PathModel`]: the problem with the [`Pins`]
+/// eliminated, its planes at the load's offsets moved by `−c`, the
+/// translation `c` as the 3 extra unknowns, a [`FreeStep`] per converged
+/// step and the displacement reported in the fixed frame (`u + c`).
+pub struct FreeSphere<'a> {
+    problem: &'a mut Problem,
+    offsets: &'a dyn Fn(f64) -> Vec<f64>,
+    /// The plane offsets of the current load level before the translation.
+    base: Vec<f64>,
+    /// The pin `A`, about which the moment is taken.
+    origin: Vector3<f64>,
+    bordering: Option<Bordering>,
 }
 
+impl<'a> FreeSphere<'a> {
+    /// The model of `problem` (with `pins` eliminated) under `offsets(t)`.
+    pub fn new(problem: &'a mut Problem, pins: Pins, offsets: &'a dyn Fn(f64) -> Vec<f64>) -> Self {
+        let origin = Vector3::from(problem.nodes[pins.a]);
+        let base = offsets(0.0);
+        Self {
+            problem,
+            offsets,
+            base,
+            origin,
+            bordering: None,
+        }
+    }
+
+    /// The planes at the base offsets translated by `−c`.
+    fn place_planes(&mut self, extra: &[f64]) {
+        set_planes(self.problem, &self.base, &translation(extra));
+    }
+}
+
+/// Plane offsets `d_i − n_i·c`: translating the body by `c` is translating
+/// every plane by `−c` (module docs).
 fn set_planes(p: &mut Problem, base: &[f64], shift: &Vector3<f64>) {
     for (plane, &d) in p.planes.iter_mut().zip(base) {
         plane.offset = d - plane.normal.dot(shift);
     }
 }
 
-impl Newton<'_> {
-    fn evaluate(
-        &mut self,
-        p: &mut Problem,
-        base: &[f64],
-        u: &[f64],
-        shift: &Vector3<f64>,
-        old: &[[PlasticState; 4]],
-    ) -> Result<(Evaluation, Vector3<f64>), String> {
-        let t0 = Instant::now();
-        set_planes(p, base, shift);
-        let e = p.evaluate(u, old, true).map_err(|e| e.to_string());
-        self.timings.assembly += t0.elapsed().as_secs_f64();
-        self.timings.evaluations += 1;
-        let e = e?;
-        if !e.residual.iter().all(|r| r.is_finite()) {
-            return Err("non-finite residual".into());
-        }
-        let rc = net_force(&e, p);
-        Ok((e, rc))
+/// The translation `c` among the extra unknowns.
+fn translation(extra: &[f64]) -> Vector3<f64> {
+    Vector3::new(extra[0], extra[1], extra[2])
+}
+
+impl Equations for FreeSphere<'_> {
+    fn problem(&self) -> &Problem {
+        self.problem
     }
 
-    fn solve(
+    fn extra_unknowns(&self) -> usize {
+        3
+    }
+
+    /// `[R_u, R_c]` with `R_c = Σ_i F_i n_i` (module docs).
+    fn evaluate(
         &mut self,
-        p: &mut Problem,
-        base: &[f64],
-        mut u: Vec<f64>,
-        mut shift: Vector3<f64>,
+        u: &[f64],
+        extra: &[f64],
         old: &[[PlasticState; 4]],
-    ) -> Result<Converged, String> {
-        let s = self.settings;
-        let (mut eval, mut rc) = self.evaluate(p, base, &u, &shift, old)?;
-        let mut residuals = Vec::new();
-        let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
-        let mut lu_fallbacks = 0;
-        let n = p.dofs.free();
-        for it in 0..=s.max_iterations {
-            let r = (norm(&eval.residual).powi(2) + rc.norm_squared()).sqrt();
-            residuals.push(r);
-            let scale = eval.internal_norm.max(self.force_floor);
-            let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
-            if r <= s.residual_tol * scale && energy_ok {
-                return Ok(Converged {
-                    u,
-                    shift,
-                    eval,
-                    residuals,
-                    lu_fallbacks,
-                });
-            }
-            if it == s.max_iterations {
-                break;
-            }
-            self.iterations += 1;
-            let cp = coupling(p, &u);
-            let mut rhs = Vec::with_capacity(4 * n);
-            rhs.extend(eval.residual.iter().map(|r| -r));
-            for col in &cp.g {
-                rhs.extend_from_slice(col);
-            }
-            let t0 = Instant::now();
-            let used_lu = self
-                .solver
-                .factorize(p, eval.matrix.as_deref().expect("tangent requested"));
-            self.timings.factorization += t0.elapsed().as_secs_f64();
-            lu_fallbacks += usize::from(used_lu?);
-            self.timings.factorizations += 1;
-            let t0 = Instant::now();
-            let solved = self.solver.solve_columns(&mut rhs, 4);
-            self.timings.solve += t0.elapsed().as_secs_f64();
-            solved?;
-            let (a, w) = rhs.split_at(n);
-            let mut schur = cp.h;
-            let mut r3 = -rc;
-            for i in 0..3 {
-                r3[i] -= dot(&cp.g[i], a);
-                for j in 0..3 {
-                    schur[(i, j)] -= dot(&cp.g[i], &w[j * n..(j + 1) * n]);
-                }
-            }
-            let dc = solve3(&schur, &r3);
-            let du: Vec<f64> = (0..n)
-                .map(|k| a[k] - (0..3).map(|j| w[j * n + k] * dc[j]).sum::<f64>())
-                .collect();
-            let s0 = dot(&du, &eval.residual) + dc.dot(&rc);
-            let mut alpha = 1.0;
-            let mut accepted = None;
-            let mut last_err = String::new();
-            for ls in 0..=s.line_search {
-                let mut trial = u.clone();
-                p.dofs.add_scaled(&mut trial, &du, alpha);
-                let tshift = shift + dc * alpha;
-                match self.evaluate(p, base, &trial, &tshift, old) {
-                    Ok((e, trc)) => {
-                        let st = dot(&du, &e.residual) + dc.dot(&trc);
-                        if st.abs() <= 0.8 * s0.abs() || ls == s.line_search {
-                            accepted = Some((trial, tshift, e, trc));
-                            break;
-                        }
-                    }
-                    Err(e) => last_err = e,
-                }
-                alpha *= 0.5;
-            }
-            let Some((nu, nshift, ne, nrc)) = accepted else {
-                return Err(format!("line search failed: {last_err}"));
-            };
-            (u, shift, eval, rc) = (nu, nshift, ne, nrc);
-            energy = (alpha * s0).abs();
-            energy0.get_or_insert(energy);
+        tangent: bool,
+    ) -> Result<Evaluation, String> {
+        self.place_planes(extra);
+        let mut e = self
+            .problem
+            .evaluate(u, old, tangent)
+            .map_err(|e| e.to_string())?;
+        let rc = net_force(&e, self.problem);
+        e.residual.extend(rc.iter());
+        Ok(e)
+    }
+
+    /// `K` by the [`LinearSolver`], then `W = K⁻¹G` and `S = H − GᵀW`
+    /// (module docs).
+    fn factorize(
+        &mut self,
+        solver: &mut LinearSolver,
+        u: &[f64],
+        extra: &[f64],
+        eval: &Evaluation,
+    ) -> Result<bool, String> {
+        self.bordering = None;
+        let matrix = eval.matrix.as_deref().ok_or("no tangent to factorise")?;
+        let used_lu = solver.factorize(self.problem, matrix)?;
+        self.place_planes(extra);
+        let cp = coupling(self.problem, u);
+        let n = self.problem.dofs.free();
+        let mut w = Vec::with_capacity(3 * n);
+        for col in &cp.g {
+            w.extend_from_slice(col);
         }
-        Err(format!(
-            "{} Newton iterations without convergence (residual {:.3e} N)",
-            s.max_iterations,
-            residuals.last().copied().unwrap_or(f64::NAN)
-        ))
+        solver.solve_columns(&mut w, 3)?;
+        let mut schur = cp.h;
+        for i in 0..3 {
+            for j in 0..3 {
+                schur[(i, j)] -= dot(&cp.g[i], &w[j * n..(j + 1) * n]);
+            }
+        }
+        self.bordering = Some(Bordering { g: cp.g, w, schur });
+        Ok(used_lu)
+    }
+
+    /// `a = K⁻¹ b_u`, `Δc = S⁺(b_c − Gᵀa)`, `Δu = a − W Δc` (module docs).
+    fn solve(&mut self, solver: &mut LinearSolver, b: &mut [f64]) -> Result<(), String> {
+        let bd = self
+            .bordering
+            .as_ref()
+            .ok_or("no bordered factorisation to solve with")?;
+        let n = self.problem.dofs.free();
+        let (a, bc) = b.split_at_mut(n);
+        solver.solve(a)?;
+        let mut r3 = translation(bc);
+        for i in 0..3 {
+            r3[i] -= dot(&bd.g[i], a);
+        }
+        let dc = solve3(&bd.schur, &r3);
+        for (k, ak) in a.iter_mut().enumerate() {
+            *ak -= (0..3).map(|j| bd.w[j * n + k] * dc[j]).sum::<f64>();
+        }
+        bc.copy_from_slice(dc.as_slice());
+        Ok(())
+    }
+
+    /// `‖f_int‖` alone: the scale the free sphere's test had before it ran
+    /// on the shared Newton loop (the plane reactions are not in it).
+    fn force_scale(&self, e: &Evaluation) -> f64 {
+        e.internal_norm
     }
 }
 
-/// Follow the load from 0 to `t_end` like [`crate::solve::path::solve_path`],
-/// with the translation of the sphere as 3 more unknowns (module docs).
-/// `problem` must have the [`Pins`] eliminated. `observer` sees every
-/// converged step with the state in the fixed frame (`u + c`).
+impl PathModel for FreeSphere<'_> {
+    type Record = FreeStep;
+
+    fn set_load(&mut self, t: f64, extra: &[f64]) {
+        self.base = (self.offsets)(t);
+        self.place_planes(extra);
+    }
+
+    fn record(&mut self, u: &[f64], extra: &[f64], eval: &Evaluation) -> FreeStep {
+        self.place_planes(extra);
+        FreeStep {
+            shift: translation(extra),
+            net_force: net_force(eval, self.problem),
+            moment: contact_moment(self.problem, u, self.origin),
+        }
+    }
+
+    /// `u + c` on every node.
+    fn displacement(&self, u: &[f64], extra: &[f64]) -> Option<Vec<f64>> {
+        Some(
+            u.chunks(3)
+                .flat_map(|d| [d[0] + extra[0], d[1] + extra[1], d[2] + extra[2]])
+                .collect(),
+        )
+    }
+}
+
+/// Follow the load from 0 to `t_end` with the shared path driver
+/// ([`follow_path`]) on the [`FreeSphere`] model: the translation of the
+/// sphere is 3 more unknowns (module docs). `problem` must have the
+/// [`Pins`] eliminated. `observer` sees every converged step with the state
+/// in the fixed frame (`u + c`).
 pub fn solve_path(
     problem: &mut Problem,
     pins: Pins,
@@ -327,101 +362,55 @@ pub fn solve_path(
     settings: &SolverSettings,
     observer: &mut dyn FnMut(&StepRecord, &FreeStep, &Problem, &State),
 ) -> PathOutcome {
-    let started = Instant::now();
-    let (mut state, solver, force_floor) = match path_start(problem) {
-        Ok(start) => start,
-        Err(outcome) => return *outcome,
-    };
-    let mut newton = Newton {
+    follow_path(
+        &mut FreeSphere::new(problem, pins, offsets),
+        t_end,
         settings,
-        solver,
-        force_floor,
-        timings: Timings::default(),
-        iterations: 0,
-    };
-    let origin = Vector3::from(problem.nodes[pins.a]);
-    let mut steps = Vec::new();
-    let mut control = StepControl::new(settings, t_end);
-    let mut dt_prev = 0.0;
-    let mut u_prev = state.u.clone();
-    let (mut shift, mut shift_prev) = (Vector3::zeros(), Vector3::zeros());
-    let stop = loop {
-        let Some(t_next) = control.propose() else {
-            break Stop::Completed;
-        };
-        let t = control.t;
-        let step = t_next - t;
-        let base = offsets(t_next);
-        newton.solver.precision = attempt_precision(settings, control.cutbacks);
-        let ratio = if dt_prev > 0.0 { step / dt_prev } else { 0.0 };
-        let predictor: Vec<f64> = state
-            .u
-            .iter()
-            .zip(&u_prev)
-            .map(|(u, up)| u + ratio * (u - up))
-            .collect();
-        let shift_pred = shift + (shift - shift_prev) * ratio;
-        let previous = (dt_prev > 0.0).then(|| dt_prev / step);
-        let start = starting_states(problem, &state.states, settings, previous);
-        match start.and_then(|start| newton.solve(problem, &base, predictor, shift_pred, &start)) {
-            Ok(c) => {
-                let record = StepRecord {
-                    t: t_next,
-                    iterations: c.residuals.len() - 1,
-                    residuals: c.residuals,
-                    cutbacks: control.cutbacks,
-                    lu_fallbacks: c.lu_fallbacks,
-                    max_eps_p: c.eval.max_eps_p(),
-                    planes: c.eval.planes.clone(),
-                    volume: c.eval.volume,
-                };
-                let free = FreeStep {
-                    shift: c.shift,
-                    net_force: net_force(&c.eval, problem),
-                    moment: contact_moment(problem, &c.u, origin),
-                };
-                u_prev = std::mem::replace(&mut state.u, c.u);
-                state.states = c.eval.states;
-                shift_prev = std::mem::replace(&mut shift, c.shift);
-                let fixed_frame = State {
-                    u: state
-                        .u
-                        .chunks(3)
-                        .flat_map(|d| [d[0] + shift[0], d[1] + shift[1], d[2] + shift[2]])
-                        .collect(),
-                    states: state.states.clone(),
-                };
-                observer(&record, &free, problem, &fixed_frame);
-                control.accept(t_next, record.iterations <= settings.easy_iterations);
-                steps.push(record);
-                dt_prev = step;
-            }
-            Err(reason) => {
-                if let Err(stop) = control.reject(t_next, &reason) {
-                    set_planes(problem, &offsets(t), &shift);
-                    break stop;
-                }
-            }
-        }
-    };
-    newton.timings.total = started.elapsed().as_secs_f64();
-    state.u = state
-        .u
-        .chunks(3)
-        .flat_map(|d| [d[0] + shift[0], d[1] + shift[1], d[2] + shift[2]])
-        .collect();
-    PathOutcome {
-        steps,
-        stop,
-        state,
-        total_iterations: newton.iterations,
-        timings: newton.timings,
-    }
+        observer,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::free_box;
+
+    #[test]
+    fn bordered_solve_inverts_the_finite_difference_jacobian_of_the_residual() {
+        // Independent reference: central differences of [R_u, R_c] along the
+        // solution x of J x = b must give b back (tests G, H, the Schur
+        // complement and R_c together). Elastic throughout: at u = 0 the
+        // Gauss points are virgin and the perturbation strains by ~1e-7.
+        let (mut problem, pins) = free_box();
+        let offsets = |_: f64| vec![0.49; 6];
+        let mut m = FreeSphere::new(&mut problem, pins, &offsets);
+        m.set_load(0.0, &[0.0; 3]);
+        let n = m.problem.dofs.free();
+        let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
+        let u = vec![0.0; 3 * m.problem.nodes.len()];
+        let extra = [0.003, -0.002, 0.001];
+        let e = m.evaluate(&u, &extra, &old, true).unwrap();
+        assert_eq!(e.residual.len(), n + 3);
+        let mut solver = LinearSolver::new(m.problem).unwrap();
+        assert!(!m.factorize(&mut solver, &u, &extra, &e).unwrap());
+        let b: Vec<f64> = (0..n + 3)
+            .map(|k| (k * 7919 % 101) as f64 / 101.0 - 0.5)
+            .collect();
+        let mut x = b.clone();
+        m.solve(&mut solver, &mut x).unwrap();
+        let h = 1e-7 / x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let residual_at = |m: &mut FreeSphere, s: f64| {
+            let mut up = u.clone();
+            m.problem.dofs.add_scaled(&mut up, &x[..n], s);
+            let xp: Vec<f64> = extra.iter().zip(&x[n..]).map(|(c, d)| c + s * d).collect();
+            m.evaluate(&up, &xp, &old, false).unwrap().residual
+        };
+        let (rp, rm) = (residual_at(&mut m, h), residual_at(&mut m, -h));
+        let worst = (0..n + 3)
+            .map(|k| ((rp[k] - rm[k]) / (2.0 * h) - b[k]).abs())
+            .fold(0.0f64, f64::max);
+        assert!(worst < 1e-6, "|J x − b|∞ = {worst:.3e} (|b|∞ = 0.5)");
+    }
 
     #[test]
     fn pseudo_inverse_drops_the_directions_nothing_holds() {

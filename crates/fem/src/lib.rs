@@ -50,6 +50,60 @@ pub mod newton {
 pub(crate) mod testing {
     use densify_law::{Elastic, Hardening, Material};
 
+    /// The cube `[−½, ½]³` (2 × 2 × 2 hexahedra of 6 TET10) held by the
+    /// 3-2-1 [`crate::free_sphere::Pins`], its 6 faces pressed by the 6
+    /// axis planes at offset 0.49 (penetration 0.01 mm), plain penalty
+    /// 1e4 N/mm³, lead: a small free body in contact on every side.
+    pub fn free_box() -> (crate::assembly::Problem, crate::free_sphere::Pins) {
+        use crate::assembly::{Problem, ProblemSpec};
+        use crate::contact::{Penalty, RigidPlane};
+        let mesh = densify_mesh::structured::box_tet10([1.0; 3], [2, 2, 2]);
+        let nodes: Vec<[f64; 3]> = mesh.nodes.iter().map(|x| x.map(|v| v - 0.5)).collect();
+        let pins = crate::free_sphere::Pins::choose(&nodes);
+        let mut faces = Vec::new();
+        for name in ["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"] {
+            faces.extend(mesh.surface_faces(name).unwrap());
+        }
+        let planes = (0..6)
+            .map(|k| {
+                let mut normal = nalgebra::Vector3::zeros();
+                normal[k / 2] = if k % 2 == 0 { -1.0 } else { 1.0 };
+                RigidPlane {
+                    normal,
+                    offset: 0.49,
+                }
+            })
+            .collect();
+        let problem = Problem::new(ProblemSpec {
+            nodes,
+            connectivity: mesh.tets.clone(),
+            faces,
+            planes,
+            penalty: Penalty::plain(1e4),
+            model: crate::return_map::J2Hencky::new(&lead()),
+            constrained: pins.constrained(),
+        })
+        .unwrap();
+        (problem, pins)
+    }
+
+    /// `K x` for the symmetric `K` stored as the lower-triangle `values` of
+    /// `problem`'s pattern.
+    pub fn sym_matvec(problem: &crate::assembly::Problem, values: &[f64], x: &[f64]) -> Vec<f64> {
+        let pat = problem.pattern();
+        let mut y = vec![0.0; x.len()];
+        for c in 0..pat.ncols() {
+            let range = pat.col_ptr()[c]..pat.col_ptr()[c + 1];
+            for (&r, &v) in pat.row_idx()[range.clone()].iter().zip(&values[range]) {
+                y[r] += v * x[c];
+                if r != c {
+                    y[c] += v * x[r];
+                }
+            }
+        }
+        y
+    }
+
     /// Lead, Harthong et al. 2009 §2 (the Ludwik law of their MDEM runs).
     pub fn lead() -> Material {
         Material {

@@ -142,3 +142,58 @@ fn free_sphere_is_in_equilibrium_at_every_step() {
         r.summary.wall_time_s, r.summary.steps
     );
 }
+
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "release only (cargo test --release): two short whole-sphere runs"
+)]
+fn free_sphere_honours_the_quasi_newton_settings() {
+    // The free sphere runs on the unit cells' Newton loop: L-BFGS on a held
+    // factorisation (`quasi_newton`, `refactor_each_increment`) must take
+    // fewer factorisations than iterations, where Newton factorises at every
+    // iteration, and reach the same equilibria (independent reference: the
+    // Newton run). Same fixed increments for both, since the plastic update
+    // depends on them.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut runs = Vec::new();
+    for (name, qn) in [("newton", 0), ("lbfgs", 10)] {
+        let mut c = cell();
+        c.x_end = 0.02;
+        c.solver.initial_step = 0.005;
+        c.solver.max_step = 0.005;
+        c.solver.max_iterations = 60;
+        c.solver.quasi_newton = qn;
+        c.solver.refactor_each_increment = true;
+        let opts = RunOptions {
+            out_dir: tmp.path().join(name),
+            snapshot_every: 0,
+        };
+        let r = run(&c, &opts, &mut |_| {}).unwrap();
+        assert!(r.summary.completed, "{name}: {}", r.summary.stop_reason);
+        println!(
+            "{name}: {} steps, {} iterations, {} factorisations",
+            r.summary.steps, r.summary.newton_iterations, r.summary.factorizations
+        );
+        runs.push(r);
+    }
+    let (newton, lbfgs) = (&runs[0].summary, &runs[1].summary);
+    assert_eq!((newton.steps, lbfgs.steps), (4, 4), "no cut-back");
+    assert_eq!(newton.factorizations, newton.newton_iterations);
+    assert!(lbfgs.factorizations < lbfgs.newton_iterations);
+    let (a, b) = (
+        runs[0].points.last().unwrap(),
+        runs[1].points.last().unwrap(),
+    );
+    assert_eq!(a.x, b.x);
+    let max = a.plane_forces.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    let spread = a
+        .plane_forces
+        .iter()
+        .zip(&b.plane_forces)
+        .fold(0.0f64, |m, (fa, fb)| m.max((fa - fb).abs()));
+    println!("largest plane-force difference {spread:.3e} N of {max:.3} N");
+    for (fa, fb) in a.plane_forces.iter().zip(&b.plane_forces) {
+        assert!((fa - fb).abs() < 1e-5 * max, "{fa} vs {fb} N (max {max})");
+    }
+}

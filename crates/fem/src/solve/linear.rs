@@ -276,3 +276,45 @@ fn transpose_pattern(p: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseCol
     }
     SymbolicSparseColMat::new_checked(p.ncols(), p.nrows(), col_ptr, None, row_idx)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::return_map::PlasticState;
+    use crate::testing::{free_box, sym_matvec};
+
+    #[test]
+    fn factor_solves_the_tangent_in_double_and_to_single_precision_in_single() {
+        // Reference: the product of the stored tangent with the solution.
+        let (p, _) = free_box();
+        let old = vec![[PlasticState::default(); 4]; p.elements.len()];
+        let u = vec![0.0; 3 * p.nodes.len()];
+        let k = p.evaluate(&u, &old, true).unwrap().matrix.unwrap();
+        let n = p.dofs.free();
+        let b: Vec<f64> = (0..n).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
+        let mut solver = LinearSolver::new(&p).unwrap();
+        assert!(!solver.has_factor());
+        let mut errors = Vec::new();
+        for precision in [FactorPrecision::Double, FactorPrecision::Single] {
+            solver.precision = precision;
+            assert!(!solver.factorize(&p, &k).unwrap(), "no LU fallback");
+            let mut x = b.clone();
+            solver.solve(&mut x).unwrap();
+            let kx = sym_matvec(&p, &k, &x);
+            let err = kx
+                .iter()
+                .zip(&b)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            errors.push(err / 8.0);
+        }
+        assert!(errors[0] < 1e-10, "f64: {:.3e}", errors[0]);
+        assert!(
+            errors[1] < 1e-3 && errors[1] > 1e-9,
+            "f32: {:.3e}",
+            errors[1]
+        );
+        solver.invalidate();
+        assert!(solver.solve(&mut b.clone()).is_err());
+    }
+}

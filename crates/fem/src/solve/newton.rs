@@ -2,10 +2,15 @@
 //! on a held factorisation), a backtracking line search, and convergence on
 //! residual and energy.
 //!
+//! The unknowns are the displacement equations of the model's
+//! [`Problem`] followed by the model's own ([`Equations`]); residual `R`,
+//! correction `Δu` and the products below run over all of them.
+//!
 //! # Convergence (both must hold)
-//! * force: `‖R‖ ≤ tol_r · F`, `F = max(‖f_int‖, max plane reaction,
-//!   f_floor)`, `f_floor = 1e-10 E L²` with `L` the size of the body: the
-//!   out-of-balance force is at most `tol_r` of the reaction the curve
+//! * force: `‖R‖ ≤ tol_r · F`, `F = max(F_model, f_floor)`,
+//!   `f_floor = 1e-10 E L²` with `L` the size of the body; `F_model =
+//!   max(‖f_int‖, max plane reaction)` by default ([`Equations::force_scale`]):
+//!   the out-of-balance force is at most `tol_r` of the reaction the curve
 //!   reports (whose error it bounds);
 //! * energy: `|α Δu·R|` of the last correction `≤ tol_e ·` that of the first
 //!   correction of the increment.
@@ -444,7 +449,7 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 }
 
 /// Size of the body: diagonal of the bounding box of the nodes.
-pub(crate) fn body_size(p: &Problem) -> f64 {
+fn body_size(p: &Problem) -> f64 {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for x in &p.nodes {

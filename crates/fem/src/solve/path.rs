@@ -2,30 +2,36 @@
 //! [`super::newton`], and record every converged state.
 //!
 //! The load parameter `t` (for the unit cells `t = h/R`) sets the plane
-//! offsets through a user closure.
+//! offsets; what else a model does at a load level and records per step is
+//! its [`PathModel`] ([`MovingPlanes`]: planes at `offsets(t)`, nothing
+//! else).
 //!
-//! # Algorithm ([`solve_path`])
-//! 1. Propose `t_{n+1}` ([`super::stepping`]), move the planes, predict `u`
-//!    by the Lagrange polynomial of degree `predictor_order` through the
-//!    last converged states (1: `u = u_n + (Δt/Δt_prev)(u_n − u_{n−1})`,
-//!    linear extrapolation), and continue each Gauss point's plastic flow
+//! # Algorithm ([`follow_path`])
+//! 1. Propose `t_{n+1}` ([`super::stepping`]), predict `u` and the model's
+//!    extra unknowns by the Lagrange polynomial of degree `predictor_order`
+//!    through the last converged states (1: `u = u_n + (Δt/Δt_prev)(u_n −
+//!    u_{n−1})`, linear extrapolation), set the load
+//!    ([`PathModel::set_load`]), and continue each Gauss point's plastic flow
 //!    along the previous increment (`flow_continuation`;
 //!    [`crate::return_map`], "Flow continuation"), which makes the return
 //!    second order on turning strain paths.
 //! 2. Newton from the predictor ([`super::newton`]), its factorisations in
 //!    `factor_precision` on the first attempt at an increment and in `f64`
 //!    on every retry.
-//! 3. On convergence commit `u`, the Gauss-point states and the step record,
-//!    show them to the observer, and let [`super::stepping`] grow the next
+//! 3. On convergence commit `u`, the extra unknowns, the Gauss-point states,
+//!    the step record and the model's ([`PathModel::record`]), show them to
+//!    the observer (with the model's displacement,
+//!    [`PathModel::displacement`]), and let [`super::stepping`] grow the next
 //!    increment.
 //! 4. On failure (too many iterations, a non-finite residual, an inverted
 //!    element, a singular tangent) drop the factorisation, halve the
-//!    increment and retry from step 1; below `min_step` stop, keeping every
-//!    converged step, and report why.
+//!    increment and retry from step 1; below `min_step` stop with the load
+//!    back at the last converged level, keeping every converged step, and
+//!    report why.
 
 use super::linear::FactorPrecision;
 use super::linear::LinearSolver;
-use super::newton::{body_size, Equations, Newton, Timings};
+use super::newton::{Equations, Newton, Timings};
 use super::settings::SolverSettings;
 use super::stepping::{StepControl, Stop};
 use crate::assembly::{Evaluation, Problem};
@@ -86,7 +92,7 @@ pub struct PathOutcome {
 
 impl PathOutcome {
     /// A path that could not start, for `reason`.
-    pub(crate) fn not_started(state: State, reason: String) -> Self {
+    fn not_started(state: State, reason: String) -> Self {
         Self {
             steps: Vec::new(),
             stop: Stop::Failed { t: 0.0, reason },
@@ -97,21 +103,12 @@ impl PathOutcome {
     }
 }
 
-/// What a path starts from: the body at rest, the linear solver with its
-/// symbolic analysis, and the force floor `f_floor = 1e-10 E L²` of the
-/// convergence test (module docs); the outcome to return when the analysis
-/// fails.
-pub(crate) fn path_start(
-    problem: &Problem,
-) -> Result<(State, LinearSolver, f64), Box<PathOutcome>> {
-    let size = body_size(problem);
+/// What a path starts from: the body at rest and the linear solver with its
+/// symbolic analysis; the outcome to return when the analysis fails.
+fn path_start(problem: &Problem) -> Result<(State, LinearSolver), Box<PathOutcome>> {
     let state = State::at_rest(problem);
     match LinearSolver::new(problem) {
-        Ok(solver) => Ok((
-            state,
-            solver,
-            1e-10 * problem.model.material.elastic.young * size * size,
-        )),
+        Ok(solver) => Ok((state, solver)),
         Err(reason) => Err(Box::new(PathOutcome::not_started(state, reason))),
     }
 }
@@ -152,7 +149,7 @@ pub fn follow_path<M: PathModel + ?Sized>(
     observer: &mut Observer<'_, M::Record>,
 ) -> PathOutcome {
     let started = Instant::now();
-    let (mut state, solver, _) = match path_start(model.problem()) {
+    let (mut state, solver) = match path_start(model.problem()) {
         Ok(start) => start,
         Err(outcome) => return *outcome,
     };
@@ -302,7 +299,7 @@ pub fn solve_path(
 /// first attempt, `f64` on every retry after a cut-back (step 4), so that
 /// an increment `f32` corrections fail to converge is retried, halved, as
 /// with `f64` throughout.
-pub(crate) fn attempt_precision(settings: &SolverSettings, cutbacks: usize) -> FactorPrecision {
+fn attempt_precision(settings: &SolverSettings, cutbacks: usize) -> FactorPrecision {
     if cutbacks == 0 {
         settings.factor_precision
     } else {
@@ -314,7 +311,7 @@ pub(crate) fn attempt_precision(settings: &SolverSettings, cutbacks: usize) -> F
 /// from, given `ratio = Δtₙ/Δtₙ₊₁` of the previous increment to this one
 /// (`None` for the first): [`Problem::continued_states`] by
 /// `c = 1/(r (r + 2))` ([`crate::return_map`], "Flow continuation").
-pub(crate) fn starting_states<'a>(
+fn starting_states<'a>(
     problem: &Problem,
     states: &'a [[PlasticState; 4]],
     settings: &SolverSettings,
@@ -360,5 +357,25 @@ fn extrapolate(
 fn set_offsets(problem: &mut Problem, offsets: &[f64]) {
     for (plane, &d) in problem.planes.iter_mut().zip(offsets) {
         plane.offset = d;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extrapolation_is_exact_for_polynomials_of_its_order() {
+        // f(t) = 2 − 3t + 5t² sampled at t = 0, 0.1, 0.3; extrapolated to 0.45.
+        let f = |t: f64| 2.0 - 3.0 * t + 5.0 * t * t;
+        let (f0, f1, f3) = ([f(0.0)], [f(0.1)], [f(0.3)]);
+        let history: [(f64, &[f64]); 2] = [(0.0, &f0), (0.1, &f1)];
+        let at = |order| extrapolate(&history, (0.3, &f3), 0.45, order)[0];
+        assert!((at(2) - f(0.45)).abs() < 1e-12, "quadratic");
+        let linear = f3[0] + (0.15 / 0.2) * (f3[0] - f1[0]);
+        assert!((at(1) - linear).abs() < 1e-12, "through the last two");
+        assert_eq!(at(0), f3[0]);
+        // Degree capped by the history: none yet gives the current state.
+        assert_eq!(extrapolate(&[], (0.3, &f3), 0.45, 2)[0], f3[0]);
     }
 }

@@ -39,7 +39,7 @@ impl std::fmt::Display for Stop {
 /// [`crate::free_sphere::solve_path`]: the load level of the next attempt,
 /// `Δt ← min(1.5 Δt, Δt_max)` after an easy increment, halving after a
 /// failed attempt and the stop below `Δt_min`.
-pub(crate) struct StepControl<'s> {
+pub struct StepControl<'s> {
     settings: &'s SolverSettings,
     t_end: f64,
     /// The last converged load level.
