@@ -53,7 +53,7 @@ pub enum FactorPrecision {
     /// the hydrostatic cell's tangents: median 1.5e-5, at most 1e-3), which
     /// turns Newton's last iterations from quadratic into linear with that
     /// ratio, far below what L-BFGS on a held factor gives up anyway. An
-    /// increment that fails is retried in `f64` ([`solve_path`], step 4).
+    /// increment that fails is retried in `f64` ([`super::path`], step 4).
     Single,
 }
 
