@@ -33,8 +33,7 @@
 //! unknowns ([`Equations`], [`PathModel`]), so stepping, predictor, line
 //! search, Newton or L-BFGS, factorisation reuse, precision, convergence
 //! and cut-backs are those of the unit cells, with `R_c` part of the
-//! residual and of the energy norm. The force scale of the convergence
-//! test is `‖f_int‖` (with the floor), not the plane reactions.
+//! residual and of the energy norm.
 //!
 //! # Algorithm (the bordered solve)
 //! 1. At a factorisation ([`Equations::factorize`]): factorise `K`
@@ -313,12 +312,6 @@ impl Equations for FreeSphere<'_> {
         }
         bc.copy_from_slice(dc.as_slice());
         Ok(())
-    }
-
-    /// `‖f_int‖` alone: the scale the free sphere's test had before it ran
-    /// on the shared Newton loop (the plane reactions are not in it).
-    fn force_scale(&self, e: &Evaluation) -> f64 {
-        e.internal_norm
     }
 }
 
