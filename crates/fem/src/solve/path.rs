@@ -1,0 +1,381 @@
+//! The load path: follow `t` from 0 to `t_end` in increments, each solved by
+//! [`super::newton`], and record every converged state.
+//!
+//! The load parameter `t` (for the unit cells `t = h/R`) sets the plane
+//! offsets; what else a model does at a load level and records per step is
+//! its [`PathModel`] ([`MovingPlanes`]: planes at `offsets(t)`, nothing
+//! else).
+//!
+//! # Algorithm ([`follow_path`])
+//! 1. Propose `t_{n+1}` ([`super::stepping`]), predict `u` and the model's
+//!    extra unknowns by the Lagrange polynomial of degree `predictor_order`
+//!    through the last converged states (1: `u = u_n + (Δt/Δt_prev)(u_n −
+//!    u_{n−1})`, linear extrapolation), set the load
+//!    ([`PathModel::set_load`]), and continue each Gauss point's plastic flow
+//!    along the previous increment (`flow_continuation`;
+//!    [`crate::return_map`], "Flow continuation"), which makes the return
+//!    second order on turning strain paths.
+//! 2. Newton from the predictor ([`super::newton`]), its factorisations in
+//!    `factor_precision` on the first attempt at an increment and in `f64`
+//!    on every retry.
+//! 3. On convergence commit `u`, the extra unknowns, the Gauss-point states,
+//!    the step record and the model's ([`PathModel::record`]), show them to
+//!    the observer (with the model's displacement,
+//!    [`PathModel::displacement`]), and let [`super::stepping`] grow the next
+//!    increment.
+//! 4. On failure (too many iterations, a non-finite residual, an inverted
+//!    element, a singular tangent) drop the factorisation, halve the
+//!    increment and retry from step 1; below `min_step` stop with the load
+//!    back at the last converged level, keeping every converged step, and
+//!    report why.
+
+use super::linear::FactorPrecision;
+use super::linear::LinearSolver;
+use super::newton::{Equations, Newton, Timings};
+use super::settings::SolverSettings;
+use super::stepping::{StepControl, Stop};
+use crate::assembly::{Evaluation, Problem};
+use crate::contact::PlaneContact;
+use crate::return_map::PlasticState;
+use std::borrow::Cow;
+use std::time::Instant;
+
+/// Converged displacement and Gauss-point states.
+#[derive(Debug, Clone)]
+pub struct State {
+    /// Global displacement, 3 per node (zero on eliminated DOFs), mm.
+    pub u: Vec<f64>,
+    pub states: Vec<[PlasticState; 4]>,
+}
+
+impl State {
+    /// The undeformed state of `problem`: no displacement, virgin Gauss points.
+    pub fn at_rest(problem: &Problem) -> Self {
+        Self {
+            u: vec![0.0; 3 * problem.nodes.len()],
+            states: vec![[PlasticState::default(); 4]; problem.elements.len()],
+        }
+    }
+}
+
+/// One converged increment.
+#[derive(Debug, Clone)]
+pub struct StepRecord {
+    /// Load parameter at the end of the increment.
+    pub t: f64,
+    /// Newton iterations of the converged attempt.
+    pub iterations: usize,
+    /// `‖R‖` at each iteration of the converged attempt.
+    pub residuals: Vec<f64>,
+    /// Failed attempts before this one (cut-backs).
+    pub cutbacks: usize,
+    /// Factorizations that fell back from `LDLᵀ` to LU (a zero pivot).
+    pub lu_fallbacks: usize,
+    /// Per plane: reaction, max penetration, active points.
+    pub planes: Vec<PlaneContact>,
+    /// Largest equivalent plastic strain at a Gauss point.
+    pub max_eps_p: f64,
+    /// Current volume of the body, mm³.
+    pub volume: f64,
+}
+
+/// Result of [`solve_path`].
+#[derive(Debug, Clone)]
+pub struct PathOutcome {
+    pub steps: Vec<StepRecord>,
+    pub stop: Stop,
+    pub state: State,
+    /// Newton iterations over all attempts, including failed ones.
+    pub total_iterations: usize,
+    pub timings: Timings,
+}
+
+impl PathOutcome {
+    /// A path that could not start, for `reason`.
+    fn not_started(state: State, reason: String) -> Self {
+        Self {
+            steps: Vec::new(),
+            stop: Stop::Failed { t: 0.0, reason },
+            state,
+            total_iterations: 0,
+            timings: Timings::default(),
+        }
+    }
+}
+
+/// What a path starts from: the body at rest and the linear solver with its
+/// symbolic analysis; the outcome to return when the analysis fails.
+fn path_start(problem: &Problem) -> Result<(State, LinearSolver), Box<PathOutcome>> {
+    let state = State::at_rest(problem);
+    match LinearSolver::new(problem) {
+        Ok(solver) => Ok((state, solver)),
+        Err(reason) => Err(Box::new(PathOutcome::not_started(state, reason))),
+    }
+}
+
+/// A model the path driver follows: the equations at every load level
+/// ([`Equations`]: the residual, the tangent and its solves, the extra
+/// unknowns), how the load sets them, and what a converged state records.
+pub trait PathModel: Equations {
+    /// What a converged step records besides its [`StepRecord`].
+    type Record;
+
+    /// Put the load at level `t` (the planes' offsets) with the extra
+    /// unknowns `extra`.
+    fn set_load(&mut self, t: f64, extra: &[f64]);
+
+    /// The record of the converged iterate `(u, extra)` whose evaluation is
+    /// `eval`.
+    fn record(&mut self, u: &[f64], extra: &[f64], eval: &Evaluation) -> Self::Record;
+
+    /// The displacement an observer sees and the path returns for the
+    /// converged `(u, extra)`, when it is not `u` itself.
+    fn displacement(&self, u: &[f64], extra: &[f64]) -> Option<Vec<f64>> {
+        let _ = (u, extra);
+        None
+    }
+}
+
+/// What sees every converged step: its record, the model's record `R`, the
+/// problem and the state.
+pub type Observer<'o, R> = dyn FnMut(&StepRecord, &R, &Problem, &State) + 'o;
+
+/// Follow the load of `model` from 0 to `t_end` (module docs); `observer`
+/// sees every converged step with the model's record.
+pub fn follow_path<M: PathModel + ?Sized>(
+    model: &mut M,
+    t_end: f64,
+    settings: &SolverSettings,
+    observer: &mut Observer<'_, M::Record>,
+) -> PathOutcome {
+    let started = Instant::now();
+    let (mut state, solver) = match path_start(model.problem()) {
+        Ok(start) => start,
+        Err(outcome) => return *outcome,
+    };
+    let mut newton = Newton::new(settings, solver, model.problem());
+    let mut extra = vec![0.0; model.extra_unknowns()];
+    let mut steps = Vec::new();
+    let mut control = StepControl::new(settings, t_end);
+    // The last converged states before the current one: (t, u, extra).
+    let mut history: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
+    let stop = loop {
+        let Some(t_next) = control.propose() else {
+            break Stop::Completed;
+        };
+        let t = control.t;
+        let step = t_next - t;
+        let order = settings.predictor_order;
+        let u_pred = extrapolate(
+            &history
+                .iter()
+                .map(|(t, u, _)| (*t, &u[..]))
+                .collect::<Vec<_>>(),
+            (t, &state.u),
+            t_next,
+            order,
+        );
+        let extra_pred = extrapolate(
+            &history
+                .iter()
+                .map(|(t, _, x)| (*t, &x[..]))
+                .collect::<Vec<_>>(),
+            (t, &extra),
+            t_next,
+            order,
+        );
+        model.set_load(t_next, &extra_pred);
+        newton.solver.precision = attempt_precision(settings, control.cutbacks);
+        let ratio = history.last().map(|(t_prev, _, _)| (t - t_prev) / step);
+        let start = starting_states(model.problem(), &state.states, settings, ratio);
+        match start.and_then(|start| newton.solve(model, u_pred, extra_pred, &start)) {
+            Ok(c) => {
+                let factorizations = c.factorizations;
+                let model_record = model.record(&c.u, &c.extra, &c.eval);
+                let record = StepRecord {
+                    t: t_next,
+                    iterations: c.residuals.len() - 1,
+                    residuals: c.residuals,
+                    cutbacks: control.cutbacks,
+                    lu_fallbacks: c.lu_fallbacks,
+                    max_eps_p: c.eval.max_eps_p(),
+                    planes: c.eval.planes,
+                    volume: c.eval.volume,
+                };
+                history.push((
+                    t,
+                    std::mem::replace(&mut state.u, c.u),
+                    std::mem::replace(&mut extra, c.extra),
+                ));
+                if history.len() > 2 {
+                    history.remove(0);
+                }
+                state.states = c.eval.states;
+                match model.displacement(&state.u, &extra) {
+                    None => observer(&record, &model_record, model.problem(), &state),
+                    Some(u) => {
+                        let shown = State {
+                            u,
+                            states: state.states.clone(),
+                        };
+                        observer(&record, &model_record, model.problem(), &shown);
+                    }
+                }
+                control.accept(
+                    t_next,
+                    record.iterations <= settings.easy_iterations
+                        || factorizations <= settings.easy_factorizations,
+                );
+                steps.push(record);
+            }
+            Err(reason) => {
+                newton.solver.invalidate();
+                if let Err(stop) = control.reject(t_next, &reason) {
+                    model.set_load(t, &extra);
+                    break stop;
+                }
+            }
+        }
+    };
+    if let Some(u) = model.displacement(&state.u, &extra) {
+        state.u = u;
+    }
+    newton.timings.total = started.elapsed().as_secs_f64();
+    PathOutcome {
+        steps,
+        stop,
+        state,
+        total_iterations: newton.iterations,
+        timings: Timings {
+            factorizations: newton.factorizations,
+            ..newton.timings
+        },
+    }
+}
+
+/// The model of a body between planes that move with the load and nothing
+/// else (every unit cell whose rigid modes the symmetry planes remove; a
+/// test's cube): the plane offsets at `t` are `offsets(t)`, no extra
+/// unknowns, nothing recorded besides the [`StepRecord`].
+pub struct MovingPlanes<'a> {
+    pub problem: &'a mut Problem,
+    pub offsets: &'a dyn Fn(f64) -> Vec<f64>,
+}
+
+impl Equations for MovingPlanes<'_> {
+    fn problem(&self) -> &Problem {
+        self.problem
+    }
+}
+
+impl PathModel for MovingPlanes<'_> {
+    type Record = ();
+
+    fn set_load(&mut self, t: f64, _extra: &[f64]) {
+        set_offsets(self.problem, &(self.offsets)(t));
+    }
+
+    fn record(&mut self, _u: &[f64], _extra: &[f64], _eval: &Evaluation) {}
+}
+
+/// [`follow_path`] for [`MovingPlanes`]: `offsets(t)` gives the plane
+/// offsets at `t`; `observer` sees every converged step.
+pub fn solve_path(
+    problem: &mut Problem,
+    offsets: &dyn Fn(f64) -> Vec<f64>,
+    t_end: f64,
+    settings: &SolverSettings,
+    observer: &mut dyn FnMut(&StepRecord, &Problem, &State),
+) -> PathOutcome {
+    follow_path(
+        &mut MovingPlanes { problem, offsets },
+        t_end,
+        settings,
+        &mut |record, (), problem, state| observer(record, problem, state),
+    )
+}
+
+/// The factor precision of an attempt at an increment: the settings' on the
+/// first attempt, `f64` on every retry after a cut-back (step 4), so that
+/// an increment `f32` corrections fail to converge is retried, halved, as
+/// with `f64` throughout.
+fn attempt_precision(settings: &SolverSettings, cutbacks: usize) -> FactorPrecision {
+    if cutbacks == 0 {
+        settings.factor_precision
+    } else {
+        FactorPrecision::Double
+    }
+}
+
+/// Step 1's flow continuation: the Gauss-point states an increment starts
+/// from, given `ratio = Δtₙ/Δtₙ₊₁` of the previous increment to this one
+/// (`None` for the first): [`Problem::continued_states`] by
+/// `c = 1/(r (r + 2))` ([`crate::return_map`], "Flow continuation").
+fn starting_states<'a>(
+    problem: &Problem,
+    states: &'a [[PlasticState; 4]],
+    settings: &SolverSettings,
+    ratio: Option<f64>,
+) -> Result<Cow<'a, [[PlasticState; 4]]>, String> {
+    match ratio {
+        Some(r) if settings.flow_continuation => problem
+            .continued_states(states, 1.0 / (r * (r + 2.0)))
+            .map(Cow::Owned)
+            .map_err(|e| format!("flow continuation: {e}")),
+        _ => Ok(Cow::Borrowed(states)),
+    }
+}
+
+/// Step 1: the Lagrange polynomial through the last converged states
+/// (`history`, oldest first, then the current `(t, u)`), of degree at most
+/// `order`, evaluated at `t_next`.
+fn extrapolate(
+    history: &[(f64, &[f64])],
+    current: (f64, &[f64]),
+    t_next: f64,
+    order: usize,
+) -> Vec<f64> {
+    let k = order.min(history.len());
+    let pts: Vec<(f64, &[f64])> = history[history.len() - k..]
+        .iter()
+        .copied()
+        .chain(std::iter::once(current))
+        .collect();
+    let weights: Vec<f64> = (0..pts.len())
+        .map(|i| {
+            (0..pts.len())
+                .filter(|&j| j != i)
+                .map(|j| (t_next - pts[j].0) / (pts[i].0 - pts[j].0))
+                .product()
+        })
+        .collect();
+    (0..current.1.len())
+        .map(|g| pts.iter().zip(&weights).map(|((_, v), w)| w * v[g]).sum())
+        .collect()
+}
+
+fn set_offsets(problem: &mut Problem, offsets: &[f64]) {
+    for (plane, &d) in problem.planes.iter_mut().zip(offsets) {
+        plane.offset = d;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extrapolation_is_exact_for_polynomials_of_its_order() {
+        // f(t) = 2 − 3t + 5t² sampled at t = 0, 0.1, 0.3; extrapolated to 0.45.
+        let f = |t: f64| 2.0 - 3.0 * t + 5.0 * t * t;
+        let (f0, f1, f3) = ([f(0.0)], [f(0.1)], [f(0.3)]);
+        let history: [(f64, &[f64]); 2] = [(0.0, &f0), (0.1, &f1)];
+        let at = |order| extrapolate(&history, (0.3, &f3), 0.45, order)[0];
+        assert!((at(2) - f(0.45)).abs() < 1e-12, "quadratic");
+        let linear = f3[0] + (0.15 / 0.2) * (f3[0] - f1[0]);
+        assert!((at(1) - linear).abs() < 1e-12, "through the last two");
+        assert_eq!(at(0), f3[0]);
+        // Degree capped by the history: none yet gives the current state.
+        assert_eq!(extrapolate(&[], (0.3, &f3), 0.45, 2)[0], f3[0]);
+    }
+}
