@@ -30,6 +30,7 @@ pub mod output;
 pub mod random_planes;
 pub mod return_map;
 pub mod run;
+pub mod surface_contact;
 pub mod sym_eigen;
 pub mod tet10;
 pub mod unit_cell;
