@@ -428,6 +428,21 @@ impl ContactSurface {
             .sum()
     }
 
+    /// The master face and closest point of `p` on this surface at the
+    /// current positions `x` (steps 2–4 of the module docs; the grid is built
+    /// for the call, so this is for queries, not loops).
+    pub fn closest_point(
+        &self,
+        x: &[Vector3<f64>],
+        p: &Vector3<f64>,
+        margin: f64,
+    ) -> Option<(usize, Projection)> {
+        if self.faces.is_empty() {
+            return None;
+        }
+        select_master(self, &FaceGrid::new(self, x, margin), x, p)
+    }
+
     /// Box of the current nodes `x` of the surface.
     pub fn bounding_box(&self, x: &[Vector3<f64>]) -> Aabb {
         let mut b = Aabb::empty();
@@ -584,6 +599,50 @@ impl FaceGrid {
     }
 }
 
+/// Step 4 of the module docs: the master face of the point `xs` and its
+/// projection, or `None`.
+fn select_master(
+    master: &ContactSurface,
+    grid: &FaceGrid,
+    x: &[Vector3<f64>],
+    xs: &Vector3<f64>,
+) -> Option<(usize, Projection)> {
+    let mut best: Option<(usize, Projection)> = None;
+    for fm in grid.candidates(xs) {
+        let y = master.faces[fm].nodes.map(|n| x[n]);
+        // Faces whose corner plane puts the point far outside are
+        // not tried (the curved face's projection is close to it).
+        let Some(start) = linear_start(&y, xs).filter(|&z| violation(z) < LINEAR_FILTER) else {
+            continue;
+        };
+        let Some(pr) = newton_projection(&y, xs, start) else {
+            continue;
+        };
+        if pr.violation > MAX_VIOLATION {
+            continue;
+        }
+        let better = match &best {
+            None => true,
+            Some((_, b)) => {
+                let (inside, b_inside) = (
+                    pr.violation <= INSIDE_TOLERANCE,
+                    b.violation <= INSIDE_TOLERANCE,
+                );
+                match (inside, b_inside) {
+                    (true, false) => true,
+                    (false, true) => false,
+                    (true, true) => pr.distance < b.distance,
+                    (false, false) => pr.violation < b.violation,
+                }
+            }
+        };
+        if better {
+            best = Some((fm, pr));
+        }
+    }
+    best
+}
+
 /// One contact element: a slave face and a master face with active points.
 #[derive(Debug, Clone)]
 pub struct ContactElement {
@@ -595,6 +654,14 @@ pub struct ContactElement {
     pub residual: PairVector,
     /// Its symmetric tangent (zero when not requested), N/mm.
     pub tangent: PairMatrix,
+}
+
+impl ContactElement {
+    /// Global DOFs `3 n + i` of the residual's and tangent's rows, the
+    /// numbering of [`crate::assembly::Dofs`] before constraints.
+    pub fn dofs(&self) -> [usize; 36] {
+        std::array::from_fn(|k| 3 * self.nodes[k / 3] + k % 3)
+    }
 }
 
 /// What one pass (or one pair) contributes at the current configuration.
@@ -661,41 +728,7 @@ fn pass(
         for qp in &sf.points {
             let xs: Vector3<f64> = (0..6).map(|a| xs_nodes[a] * qp.shape[a]).sum();
             // Step 4: the master face.
-            let mut best: Option<(usize, Projection)> = None;
-            for fm in grid.candidates(&xs) {
-                let y = master.faces[fm].nodes.map(|n| x[n]);
-                // Faces whose corner plane puts the point far outside are
-                // not tried (the curved face's projection is close to it).
-                let Some(start) = linear_start(&y, &xs).filter(|&z| violation(z) < LINEAR_FILTER)
-                else {
-                    continue;
-                };
-                let Some(pr) = newton_projection(&y, &xs, start) else {
-                    continue;
-                };
-                if pr.violation > MAX_VIOLATION {
-                    continue;
-                }
-                let better = match &best {
-                    None => true,
-                    Some((_, b)) => {
-                        let (inside, b_inside) = (
-                            pr.violation <= INSIDE_TOLERANCE,
-                            b.violation <= INSIDE_TOLERANCE,
-                        );
-                        match (inside, b_inside) {
-                            (true, false) => true,
-                            (false, true) => false,
-                            (true, true) => pr.distance < b.distance,
-                            (false, false) => pr.violation < b.violation,
-                        }
-                    }
-                };
-                if better {
-                    best = Some((fm, pr));
-                }
-            }
-            let Some((fm, pr)) = best else {
+            let Some((fm, pr)) = select_master(master, &grid, x, &xs) else {
                 continue;
             };
             let g = pr.gap;
@@ -1382,5 +1415,132 @@ mod tests {
             e.to_string().contains("face 0") && e.to_string().contains("area"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_point_over_a_convex_ridge_takes_the_face_it_is_least_outside() {
+        // Roof z = −k|x| of two flat faces sharing the edge x = 0.
+        let k = 0.1;
+        let c = [
+            [0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, -k],
+            [-1.0, 0.0, -k],
+        ];
+        let mid = |a: usize, b: usize| std::array::from_fn(|i| 0.5 * (c[a][i] + c[b][i]));
+        let nodes = vec![
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            mid(0, 2),
+            mid(2, 1),
+            mid(1, 0),
+            mid(1, 3),
+            mid(3, 0),
+        ];
+        let roof = ContactSurface::new(&[[0, 2, 1, 4, 5, 6], [0, 1, 3, 6, 7, 8]], &nodes).unwrap();
+        let x = positions(&nodes);
+        // Slightly right of the ridge: outside both faces, nearer the right one's edge.
+        let p = V::new(0.001, 0.3, 0.05);
+        let (f, pr) = roof.closest_point(&x, &p, 0.1).unwrap();
+        let n = V::new(k, 0.0, 1.0).normalize();
+        assert_eq!(f, 0);
+        assert!(pr.violation > 0.0 && pr.violation < MAX_VIOLATION);
+        assert!((pr.gap - n.dot(&p)).abs() < 1e-14 && (pr.normal - n).norm() < 1e-14);
+        // Inside the right face: its own plane projection.
+        let (f, pr) = roof
+            .closest_point(&x, &V::new(0.3, 0.3, 0.02), 0.1)
+            .unwrap();
+        assert_eq!((f, pr.violation), (0, 0.0));
+        let (f, pr) = roof
+            .closest_point(&x, &V::new(-0.3, 0.3, -0.2), 0.1)
+            .unwrap();
+        assert_eq!((f, pr.violation), (1, 0.0));
+        assert!(pr.gap < 0.0);
+        // Beyond the surface's outer edge: no master.
+        assert!(roof
+            .closest_point(&x, &V::new(1.2, 0.3, -0.1), 0.1)
+            .is_none());
+        assert!(roof
+            .closest_point(&x, &V::new(3.0, 0.3, 0.0), 0.1)
+            .is_none());
+        // The elements' DOFs follow the nodes, 3 n + i.
+        let e = ContactElement {
+            slave_face: 1,
+            master_face: 0,
+            nodes: [0, 1, 3, 6, 7, 8, 0, 2, 1, 4, 5, 6],
+            residual: PairVector::zeros(),
+            tangent: PairMatrix::zeros(),
+        };
+        assert_eq!(&e.dofs()[..6], &[0, 1, 2, 3, 4, 5]);
+        assert_eq!(&e.dofs()[6..9], &[9, 10, 11]);
+        assert_eq!(&e.dofs()[33..], &[18, 19, 20]);
+    }
+
+    #[test]
+    fn assembled_pair_of_caps_matches_finite_differences() {
+        // Two coarse caps, b shifted sideways and tilted: the slave points spread
+        // over several master faces, both passes, assembled through dofs().
+        let (a, b, nodes, split) = caps(3, 4, 0.03);
+        let rot = nalgebra::Rotation3::from_scaled_axis(V::new(0.05, 0.03, 0.2));
+        let pivot = V::new(0.0, 0.0, 2.0);
+        let x: Vec<V> = positions(&nodes)
+            .into_iter()
+            .enumerate()
+            .map(|(n, p)| {
+                if n >= split {
+                    rot * (p - pivot) + pivot + V::new(0.02, -0.03, 0.0)
+                } else {
+                    p
+                }
+            })
+            .collect();
+        let law = Penalty {
+            stiffness: 1000.0,
+            smoothing: 0.02,
+        };
+        let search = SearchOptions { margin: 0.1 };
+        let ndof = 3 * x.len();
+        let assemble = |x: &[V], k: bool| {
+            let c = pair_contact(&a, &b, x, &law, &search, k);
+            let mut r = nalgebra::DVector::<f64>::zeros(ndof);
+            let mut m = nalgebra::DMatrix::<f64>::zeros(ndof, ndof);
+            for e in &c.elements {
+                let d = e.dofs();
+                for i in 0..36 {
+                    r[d[i]] += e.residual[i];
+                    for j in 0..36 {
+                        m[(d[i], d[j])] += e.tangent[(i, j)];
+                    }
+                }
+            }
+            (c, r, m)
+        };
+        let (c, r, m) = assemble(&x, true);
+        let masters: std::collections::BTreeSet<usize> =
+            c.elements.iter().map(|e| e.master_face).collect();
+        assert!(
+            c.elements.len() > 4 && masters.len() > 2,
+            "{} {}",
+            c.elements.len(),
+            masters.len()
+        );
+        let h = 1e-6;
+        let (mut er, mut ek): (f64, f64) = (0.0, 0.0);
+        for dof in (0..ndof).filter(|&d| r[d] != 0.0) {
+            let mut xp = x.clone();
+            xp[dof / 3][dof % 3] += h;
+            let mut xm = x.clone();
+            xm[dof / 3][dof % 3] -= h;
+            let (cp, rp, _) = assemble(&xp, false);
+            let (cm, rm, _) = assemble(&xm, false);
+            er = er.max(((cp.energy - cm.energy) / (2.0 * h) - r[dof]).abs());
+            ek = ek.max(((rp - rm) / (2.0 * h) - m.column(dof)).amax());
+        }
+        let (er, ek) = (er / r.amax(), ek / m.amax());
+        println!("assembled caps: {} elements on {} master faces, residual vs energy {er:.2e}, tangent vs residual {ek:.2e}", c.elements.len(), masters.len());
+        assert!(er < 1e-6 && ek < 1e-5, "{er:e} {ek:e}");
+        assert!((&m - m.transpose()).amax() < 1e-12 * m.amax());
     }
 }
