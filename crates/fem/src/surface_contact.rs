@@ -1543,4 +1543,74 @@ mod tests {
         assert!(er < 1e-6 && ek < 1e-5, "{er:e} {ek:e}");
         assert!((&m - m.transpose()).amax() < 1e-12 * m.amax());
     }
+
+    /// A whole sphere of 6 × 2 n² TRI6 (a cube's faces mapped radially; the
+    /// nodes on the cube's edges are duplicated, coincident).
+    fn sphere(n: usize, c: [f64; 3], r: f64, nodes: &mut Vec<[f64; 3]>) -> Vec<[usize; 6]> {
+        let e = [V::x(), V::y(), V::z()];
+        let mut faces = Vec::new();
+        // (normal axis, sign, in-plane axes) with e_i × e_j = sign e_k.
+        for (k, sign, i, j) in [
+            (2, 1.0, 0, 1),
+            (2, -1.0, 1, 0),
+            (0, 1.0, 1, 2),
+            (0, -1.0, 2, 1),
+            (1, 1.0, 2, 0),
+            (1, -1.0, 0, 2),
+        ] {
+            let map = |u: f64, v: f64| {
+                let d = (e[k] * sign + e[i] * u + e[j] * v).normalize() * r;
+                [c[0] + d[0], c[1] + d[1], c[2] + d[2]]
+            };
+            faces.extend(grid_patch(n, 1.0, map, false, nodes));
+        }
+        faces
+    }
+
+    #[test]
+    fn two_whole_spheres_of_about_a_thousand_faces() {
+        // Contact radius √δ = 0.14 and 0.22 against faces of about 0.2 mm:
+        // the TRI6 sphere's geometric error (~1e-4 mm) shows at the smaller δ.
+        for (delta, pair_tol, pass_tol) in [(0.02, 2e-2, 5e-3), (0.05, 5e-3, 3e-2)] {
+            let eps = 1000.0;
+            let mut nodes = Vec::new();
+            let fa = sphere(9, [0.0, 0.0, 0.0], 1.0, &mut nodes);
+            // b's centre off the axes, at 2 − δ from a's.
+            let axis = V::new(0.3, 0.2, 1.9).normalize();
+            let cb = axis * (2.0 - delta);
+            let fb = sphere(10, [cb.x, cb.y, cb.z], 1.0, &mut nodes);
+            let a = ContactSurface::new(&fa, &nodes).unwrap();
+            let b = ContactSurface::new(&fb, &nodes).unwrap();
+            assert!((a.area() / (4.0 * std::f64::consts::PI) - 1.0).abs() < 1e-4);
+            let x = positions(&nodes);
+            let search = SearchOptions { margin: 0.05 };
+            let law = Penalty::plain(eps);
+            assert_eq!(broad_phase(&[a.clone(), b.clone()], &x, 0.05), vec![(0, 1)]);
+            let clock = std::time::Instant::now();
+            let c = pair_contact(&a, &b, &x, &law, &search, true);
+            let ms = clock.elapsed().as_secs_f64() * 1e3;
+            let exact = exact_sphere_force(eps, delta);
+            let ab = contact_pass(&a, &b, &x, &law, &search, false).normal_force;
+            let ba = contact_pass(&b, &a, &x, &law, &search, false).normal_force;
+            let (pair_err, pass_diff) = (
+                c.normal_force / exact - 1.0,
+                ((ab - ba) / c.normal_force).abs(),
+            );
+            println!(
+                "spheres, delta {delta}: {} + {} faces, {} elements; pair with tangent {ms:.1} ms; F = {:.6} vs exact {exact:.6} ({:+.3} %), passes {ab:.6} / {ba:.6} differ by {:.3} %",
+                a.faces.len(),
+                b.faces.len(),
+                c.elements.len(),
+                c.normal_force,
+                100.0 * pair_err,
+                100.0 * pass_diff
+            );
+            assert!(pass_diff < pass_tol && pair_err.abs() < pair_tol);
+            // The force on a points from b's centre to a's (to the mesh's
+            // asymmetry: 2.5e-3 rad measured at δ = 0.02).
+            let tilt = (c.force_on_slave.normalize() + axis).norm();
+            println!("force on a {:.3e} off the axis", tilt);
+            assert!(tilt < 1e-2, "{}", c.force_on_slave);
+        }
+    }
 }
