@@ -15,7 +15,7 @@
 //!
 //! Modules, in the order the algorithm uses them: [`return_map`] (material
 //! point, with [`sym_eigen`] for its spectral decompositions), [`tet10`]
-//! (element), [`contact`] (planes), [`assembly`] (global system), [`solve`]
+//! (element), [`contact`] (rigid planes; deformable surfaces), [`assembly`] (global system), [`solve`]
 //! (load path, Newton, factorisation), [`unit_cell`] (models from TOML),
 //! [`free_sphere`] (a whole sphere with its rigid-body modes), [`output`]
 //! (files).

@@ -6,9 +6,12 @@
 //!   planes, the free sphere's neighbours), a smoothed penalty on the gap
 //!   of the boundary TRI6 faces' quadrature points.
 //!
-//! Deformable sphere–sphere contact (packings of many spheres) is to come as
-//! a sibling `surface` module with the same role.
+//! * [`surface`]: frictionless contact between two deformable TRI6
+//!   surfaces (sphere–sphere in packings): closest-point projection on the
+//!   curved master face, symmetric two-pass smoothed penalty, consistent
+//!   tangent. Not yet assembled into a model (the packing model is to come).
 
 pub mod plane;
+pub mod surface;
 
 pub use plane::{ContactFace, FaceMatrix, FaceVector, Penalty, PlaneContact, RigidPlane};
