@@ -154,6 +154,20 @@ struct PatchPoint {
     aa: [[Vector3<f64>; 2]; 2],
 }
 
+impl PatchPoint {
+    /// The metric `m_αβ = a_α · a_β`.
+    fn metric(&self) -> Matrix2<f64> {
+        let d = |i: usize, j: usize| self.a[i].dot(&self.a[j]);
+        Matrix2::new(d(0, 0), d(0, 1), d(0, 1), d(1, 1))
+    }
+
+    /// The second derivatives projected on `v`: `v · ∂²x/∂ζ_α∂ζ_β`.
+    fn second(&self, v: &Vector3<f64>) -> Matrix2<f64> {
+        let d = |i: usize, j: usize| v.dot(&self.aa[i][j]);
+        Matrix2::new(d(0, 0), d(0, 1), d(1, 0), d(1, 1))
+    }
+}
+
 fn patch_point(y: &[Vector3<f64>; 6], z: [f64; 2], hess: &[[[f64; 2]; 2]; 6]) -> PatchPoint {
     let shape = tri6_values(z[0], z[1]);
     let dshape = tri6_grad(z[0], z[1]);
@@ -240,18 +254,8 @@ fn newton_projection(
         let g = patch_point(y, z, &hess);
         let r = p - g.x;
         let f = Vector2::new(r.dot(&g.a[0]), r.dot(&g.a[1]));
-        let m = Matrix2::new(
-            g.a[0].dot(&g.a[0]),
-            g.a[0].dot(&g.a[1]),
-            g.a[0].dot(&g.a[1]),
-            g.a[1].dot(&g.a[1]),
-        );
-        let curv = Matrix2::new(
-            r.dot(&g.aa[0][0]),
-            r.dot(&g.aa[0][1]),
-            r.dot(&g.aa[1][0]),
-            r.dot(&g.aa[1][1]),
-        );
+        let m = g.metric();
+        let curv = g.second(&r);
         let a = m - curv;
         let h = if a[(0, 0)] > 0.0 && a.determinant() > 0.0 {
             a
@@ -788,18 +792,8 @@ fn pass(
                     }
                 }
             }
-            let m = Matrix2::new(
-                geo.a[0].dot(&geo.a[0]),
-                geo.a[0].dot(&geo.a[1]),
-                geo.a[0].dot(&geo.a[1]),
-                geo.a[1].dot(&geo.a[1]),
-            );
-            let h = Matrix2::new(
-                n.dot(&geo.aa[0][0]),
-                n.dot(&geo.aa[0][1]),
-                n.dot(&geo.aa[1][0]),
-                n.dot(&geo.aa[1][1]),
-            );
+            let m = geo.metric();
+            let h = geo.second(&n);
             let amat = m - h * g;
             let (Some(minv), Some(ainv)) = (m.try_inverse(), amat.try_inverse()) else {
                 continue;
