@@ -145,14 +145,13 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         "images are embedded"
     );
 
-    let o = densify(&[
-        "calibrate",
-        &cfg,
-        "--out",
-        out.to_str().unwrap(),
-        "--check",
-        expected.to_str().unwrap(),
-    ]);
+    // `densify calibrate CFG --out OUT` with more arguments.
+    let calibrate = |more: &[&str]| {
+        let mut args = vec!["calibrate", &cfg, "--out", out.to_str().unwrap()];
+        args.extend_from_slice(more);
+        densify(&args)
+    };
+    let o = calibrate(&["--check", expected.to_str().unwrap()]);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -166,15 +165,7 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
     // tolerances); a summary copied elsewhere so this run cannot overwrite it.
     let earlier = dir.path().join("earlier_summary.json");
     std::fs::copy(out.join("summary.json"), &earlier).unwrap();
-    let o = densify(&[
-        "calibrate",
-        &cfg,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--check",
-        earlier.to_str().unwrap(),
-    ]);
+    let o = calibrate(&["--quiet", "--check", earlier.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "summary check: {}", stderr(&o));
     assert!(
         String::from_utf8_lossy(&o.stdout).contains("keys within tolerance"),
@@ -207,15 +198,7 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
     e["keys"][key]["value"] = (v * 1.5).into();
     let perturbed = dir.path().join("perturbed.json");
     std::fs::write(&perturbed, e.to_string()).unwrap();
-    let o = densify(&[
-        "calibrate",
-        &cfg,
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--check",
-        perturbed.to_str().unwrap(),
-    ]);
+    let o = calibrate(&["--quiet", "--check", perturbed.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains(key), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("DRIFT"));

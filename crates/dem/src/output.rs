@@ -406,17 +406,6 @@ mod tests {
             .collect()
     }
 
-    fn harthong() -> ContactLaw {
-        use densify_law::{Harthong, HarthongCoefficients, StiffnessCap};
-        ContactLaw::Harthong {
-            law: Harthong::new(
-                HarthongCoefficients::paper(0.24),
-                StiffnessCap::bulk_modulus(10_000.0, 0.435, 20.5),
-            ),
-            k2: 20.5,
-        }
-    }
-
     /// Rebuild the radical cells of a state from its `.vtp` text alone
     /// (centres, radii, `box`, `periodic`) and return the largest relative
     /// difference of ρ_i = V_sphere/V_cell from the `rho` it records, after
@@ -487,7 +476,8 @@ mod tests {
                 mode: LoadMode::Hydrostatic,
                 rho_max: start.density() + 0.02,
             };
-            let mut sim = Simulation::new(start, harthong(), SolverOptions::default()).unwrap();
+            let mut sim =
+                Simulation::new(start, crate::bench::harthong(), SolverOptions::default()).unwrap();
             let (mut worst, mut states, mut outside) = (0.0f64, 0, 0);
             sim.compact::<DemError>(&spec, |sim, _| {
                 worst = worst.max(rebuilt_rho_error(sim));
