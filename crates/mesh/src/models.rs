@@ -166,13 +166,13 @@ pub fn fem_models_dir() -> PathBuf {
 }
 
 /// The levels of `model` whose meshes are committed under
-/// `fem_models/meshes/`: all three for the eighth sphere (a mesh-convergence
-/// study needs no gmsh), default and fine for the whole sphere (its coarse
-/// level is generated on demand).
+/// `fem_models/meshes/`: all three, for the eighth sphere (a mesh-convergence
+/// study needs no gmsh) and for the whole sphere (the packing model of
+/// `densify mdem compaction` runs on its coarse level without gmsh).
 pub fn committed_levels(model: Model) -> &'static [Level] {
     match model {
         Model::EighthSphere => &[Level::Coarse, Level::Default, Level::Fine],
-        Model::Sphere => &[Level::Default, Level::Fine],
+        Model::Sphere => &[Level::Coarse, Level::Default, Level::Fine],
     }
 }
 
