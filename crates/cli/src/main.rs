@@ -49,6 +49,9 @@ enum Command {
     Fem(commands::fem::FemCmd),
     /// Calibrate the Harthong law (Eq. 10) to FE unit-cell curves, per material or as the n2 family.
     Fit(commands::fit::FitCmd),
+    /// MDEM of packings: many deformable spheres in frictionless contact between rigid walls (paper §5, Fig. 12).
+    #[command(subcommand)]
+    Mdem(commands::mdem::MdemCmd),
 }
 
 fn main() -> ExitCode {
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::Material(cmd) => commands::material::run(cmd),
         Command::Mesh(cmd) => commands::mesh::run(cmd),
         Command::Fem(cmd) => commands::fem::run(cmd),
+        Command::Mdem(cmd) => commands::mdem::run(cmd),
         Command::Fit(cmd) => commands::fit::run(cmd),
     };
     match result {

@@ -56,20 +56,38 @@ impl Dofs {
     /// Number the DOFs of `nodes` nodes, leaving out `constrained` (global
     /// DOF indices), in DOF order.
     pub fn new(nodes: usize, constrained: &[usize]) -> Self {
+        Self::tied(nodes, constrained, &[])
+    }
+
+    /// [`Self::new`] with `ties`: each `(slave, master)` pair of global DOFs
+    /// shares the master's equation, i.e. the linear constraint
+    /// `u_slave = u_master` is eliminated (a master–slave multipoint
+    /// constraint: the slave's forces add to the master's equation, and the
+    /// slave takes the master's correction). A master must be neither
+    /// constrained nor a slave.
+    pub fn tied(nodes: usize, constrained: &[usize], ties: &[(usize, usize)]) -> Self {
+        let mut slave = vec![false; 3 * nodes];
+        for &(s, _) in ties {
+            slave[s] = true;
+        }
         let mut fixed = vec![false; 3 * nodes];
         for &c in constrained {
             fixed[c] = true;
         }
         let mut free = 0;
-        let map = fixed
+        let mut map: Vec<Option<usize>> = fixed
             .iter()
-            .map(|&f| {
-                (!f).then(|| {
+            .zip(&slave)
+            .map(|(&f, &s)| {
+                (!f && !s).then(|| {
                     free += 1;
                     free - 1
                 })
             })
             .collect();
+        for &(s, m) in ties {
+            map[s] = map[m];
+        }
         Self { map, free }
     }
 
@@ -157,7 +175,65 @@ pub struct Problem {
     gather_ptr: Vec<usize>,
     gather_src: Vec<usize>,
     face_slots: Vec<Vec<usize>>,
+    /// Node sets coupled beside the elements ([`Problem::couple`]).
+    couplings: Vec<Vec<usize>>,
     workspace: Mutex<Workspace>,
+}
+
+/// The equation numbering and everything that depends on it: the DOF map
+/// in the fill-reducing order, the pattern, and the tables that scatter
+/// elements and faces into it.
+struct Numbering {
+    dofs: Dofs,
+    pattern: SymbolicSparseColMat<usize>,
+    element_eqs: Vec<[Option<usize>; 30]>,
+    gather_ptr: Vec<usize>,
+    gather_src: Vec<usize>,
+    face_slots: Vec<Vec<usize>>,
+}
+
+impl Numbering {
+    /// Renumber `dofs` in the AMD order of the couplings of the elements
+    /// and of `couplings` (module docs), then build the pattern and tables.
+    fn new(
+        mut dofs: Dofs,
+        connectivity: &[[usize; 10]],
+        faces: &[[usize; 6]],
+        couplings: &[Vec<usize>],
+    ) -> Result<Self, ProblemError> {
+        let full = build_pattern(&dofs, connectivity, couplings, false);
+        dofs.renumber(&amd_order(&full)?);
+        let pattern = build_pattern(&dofs, connectivity, couplings, true);
+        let element_eqs: Vec<[Option<usize>; 30]> = connectivity
+            .iter()
+            .map(|t| {
+                let mut eqs = [None; 30];
+                for (a, &n) in t.iter().enumerate() {
+                    for i in 0..3 {
+                        eqs[3 * a + i] = dofs.equation(3 * n + i);
+                    }
+                }
+                eqs
+            })
+            .collect();
+        let (gather_ptr, gather_src) = gather_table(&pattern, &element_eqs);
+        let mut face_slots = Vec::with_capacity(faces.len());
+        for (i, f) in faces.iter().enumerate() {
+            let s = slots(&pattern, &dofs, f);
+            if s.is_empty() {
+                return Err(ProblemError::OrphanFace { face: i, nodes: *f });
+            }
+            face_slots.push(s);
+        }
+        Ok(Self {
+            dofs,
+            pattern,
+            element_eqs,
+            gather_ptr,
+            gather_src,
+            face_slots,
+        })
+    }
 }
 
 /// Make the calling thread worker 0 of rayon's global pool (module docs,
@@ -194,6 +270,9 @@ pub struct ProblemSpec {
     pub model: J2Hencky,
     /// Eliminated global DOFs `3·node + component`.
     pub constrained: Vec<usize>,
+    /// Tied global DOFs `(slave, master)`: `u_slave = u_master`
+    /// ([`Dofs::tied`]).
+    pub ties: Vec<(usize, usize)>,
 }
 
 impl Problem {
@@ -207,40 +286,18 @@ impl Problem {
             penalty,
             model,
             constrained,
+            ties,
         } = spec;
         let elements = connectivity
             .iter()
             .enumerate()
             .map(|(e, t)| Tet10::new(e, &t.map(|n| nodes[n])))
             .collect::<Result<Vec<_>, _>>()?;
-        let mut dofs = Dofs::new(nodes.len(), &constrained);
+        let dofs = Dofs::tied(nodes.len(), &constrained, &ties);
         if dofs.free() == 0 {
             return Err(ProblemError::NoEquations);
         }
-        let full = build_pattern(&dofs, &connectivity, false);
-        dofs.renumber(&amd_order(&full)?);
-        let pattern = build_pattern(&dofs, &connectivity, true);
-        let element_eqs: Vec<[Option<usize>; 30]> = connectivity
-            .iter()
-            .map(|t| {
-                let mut eqs = [None; 30];
-                for (a, &n) in t.iter().enumerate() {
-                    for i in 0..3 {
-                        eqs[3 * a + i] = dofs.equation(3 * n + i);
-                    }
-                }
-                eqs
-            })
-            .collect();
-        let (gather_ptr, gather_src) = gather_table(&pattern, &element_eqs);
-        let mut face_slots = Vec::with_capacity(faces.len());
-        for (i, f) in faces.iter().enumerate() {
-            let s = slots(&pattern, &dofs, f);
-            if s.is_empty() {
-                return Err(ProblemError::OrphanFace { face: i, nodes: *f });
-            }
-            face_slots.push(s);
-        }
+        let numbering = Numbering::new(dofs, &connectivity, &faces, &[])?;
         let faces = faces
             .iter()
             .map(|f| ContactFace::new(*f, &f.map(|n| nodes[n])))
@@ -253,6 +310,14 @@ impl Problem {
             volume: vec![0.0; ne],
             error: vec![None; ne],
         });
+        let Numbering {
+            dofs,
+            pattern,
+            element_eqs,
+            gather_ptr,
+            gather_src,
+            face_slots,
+        } = numbering;
         Ok(Self {
             nodes,
             connectivity,
@@ -267,8 +332,66 @@ impl Problem {
             gather_ptr,
             gather_src,
             face_slots,
+            couplings: Vec::new(),
             workspace,
         })
+    }
+
+    /// Number the equations afresh, in the fill-reducing order of the
+    /// element couplings and of `couplings` (each a set of nodes whose DOFs
+    /// all couple, e.g. the 12 nodes of a contact element between two
+    /// bodies), so that [`Self::slots`] finds every pair of each set. The
+    /// equations are renumbered: a factorisation of the old pattern is void
+    /// (a new [`crate::solve::LinearSolver`] is needed).
+    pub fn couple(&mut self, couplings: Vec<Vec<usize>>) -> Result<(), ProblemError> {
+        let faces: Vec<[usize; 6]> = self.faces.iter().map(|f| f.nodes).collect();
+        let numbering = Numbering::new(self.dofs.clone(), &self.connectivity, &faces, &couplings)?;
+        self.dofs = numbering.dofs;
+        self.pattern = numbering.pattern;
+        self.element_eqs = numbering.element_eqs;
+        self.gather_ptr = numbering.gather_ptr;
+        self.gather_src = numbering.gather_src;
+        self.face_slots = numbering.face_slots;
+        self.couplings = couplings;
+        Ok(())
+    }
+
+    /// The node sets of the last [`Self::couple`] (empty before).
+    pub fn couplings(&self) -> &[Vec<usize>] {
+        &self.couplings
+    }
+
+    /// Position in the tangent's values of every (row, column) pair of a
+    /// local matrix over `nodes` (`3a + i` order, column-major), `usize::MAX`
+    /// where a DOF is eliminated or the pair lies above the diagonal; `None`
+    /// when some pair is not in the pattern (see [`Self::couple`]).
+    pub fn slots(&self, nodes: &[usize]) -> Option<Vec<usize>> {
+        let s = slots(&self.pattern, &self.dofs, nodes);
+        (!s.is_empty()).then_some(s)
+    }
+
+    /// Add a local residual `local` over `nodes` (`3a + i`) into `residual`
+    /// on the equations and, with `slots` of [`Self::slots`], the local
+    /// tangent `matrix` (column-major) into the tangent's `values`.
+    pub fn scatter(
+        &self,
+        nodes: &[usize],
+        local: &[f64],
+        residual: &mut [f64],
+        matrix: Option<(&[usize], &[f64], &mut [f64])>,
+    ) {
+        self.scatter_vector(nodes, local, residual);
+        if let Some((slots, local_matrix, values)) = matrix {
+            scatter_matrix(slots, local_matrix, values);
+        }
+    }
+
+    /// Add `shift` to every diagonal value of the tangent `values` (the
+    /// diagonal is the first stored row of each column).
+    pub fn shift_diagonal(&self, values: &mut [f64], shift: f64) {
+        for c in 0..self.pattern.ncols() {
+            values[self.pattern.col_ptr()[c]] += shift;
+        }
     }
 
     /// The pattern of the tangent: lower triangle (row ≥ column), rows
@@ -483,16 +606,24 @@ fn local_equations(dofs: &Dofs, nodes: &[usize]) -> Vec<Option<usize>> {
         .collect()
 }
 
-/// The CSC pattern of the element couplings (sorted rows): the lower
-/// triangle when `lower`, else both.
+/// The CSC pattern of the element couplings and of the node sets
+/// `couplings` (sorted rows): the lower triangle when `lower`, else both.
 fn build_pattern(
     dofs: &Dofs,
     connectivity: &[[usize; 10]],
+    couplings: &[Vec<usize>],
     lower: bool,
 ) -> SymbolicSparseColMat<usize> {
     let mut columns: Vec<Vec<usize>> = vec![Vec::new(); dofs.free()];
-    for t in connectivity {
-        let eqs: Vec<usize> = local_equations(dofs, t).into_iter().flatten().collect();
+    let sets = connectivity
+        .iter()
+        .map(|t| &t[..])
+        .chain(couplings.iter().map(|c| &c[..]));
+    for nodes in sets {
+        let eqs: Vec<usize> = local_equations(dofs, nodes)
+            .into_iter()
+            .flatten()
+            .collect();
         for &c in &eqs {
             columns[c].extend(eqs.iter().filter(|&&r| !lower || r >= c));
         }

@@ -28,6 +28,7 @@ pub mod export;
 pub mod free_sphere;
 pub mod lattice;
 pub mod output;
+pub mod packing;
 pub mod random_planes;
 pub mod return_map;
 pub mod run;
@@ -82,6 +83,7 @@ pub(crate) mod testing {
             penalty: Penalty::plain(1e4),
             model: crate::return_map::J2Hencky::new(&lead()),
             constrained: pins.constrained(),
+            ties: Vec::new(),
         })
         .unwrap();
         (problem, pins)

@@ -131,7 +131,8 @@ pub enum OutputError {
     Vtu(#[from] densify_mesh::vtu::VtuError),
 }
 
-fn write(path: &Path, text: &str) -> Result<(), OutputError> {
+/// Write `text` to `path`.
+pub fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
     std::fs::write(path, text).map_err(|source| OutputError::Io {
         path: path.to_path_buf(),
         source,
@@ -178,7 +179,7 @@ pub fn write_curve(
             p.volume_change
         );
     }
-    write(&dir.join("curve.csv"), &s)
+    write_text(&dir.join("curve.csv"), &s)
 }
 
 /// The columns of `curve.csv` from `F_N` on (module docs), as named
@@ -222,7 +223,7 @@ pub fn write_columns(path: &Path, columns: &[(String, Vec<f64>)]) -> Result<(), 
         s.push_str(&line.join(","));
         s.push('\n');
     }
-    write(path, &s)
+    write_text(path, &s)
 }
 
 /// Errors of [`read_columns`] (the caller adds the path).
@@ -277,13 +278,13 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, ReadEr
 /// Write `run.json`.
 pub fn write_summary(dir: &Path, summary: &RunSummary) -> Result<(), OutputError> {
     let json = serde_json::to_string_pretty(summary).expect("plain data serialises");
-    write(&dir.join("run.json"), &(json + "\n"))
+    write_text(&dir.join("run.json"), &(json + "\n"))
 }
 
 /// Write any serialisable value as pretty JSON.
 pub fn write_json(path: &Path, value: &impl Serialize) -> Result<(), OutputError> {
     let json = serde_json::to_string_pretty(value).expect("plain data serialises");
-    write(path, &(json + "\n"))
+    write_text(path, &(json + "\n"))
 }
 
 /// Write `run.log`: one line per increment with its residual history.
@@ -302,7 +303,7 @@ pub fn write_log(dir: &Path, steps: &[StepRecord], stop: &str) -> Result<(), Out
         );
     }
     let _ = writeln!(s, "stop: {stop}");
-    write(&dir.join("run.log"), &s)
+    write_text(&dir.join("run.log"), &s)
 }
 
 /// Writes VTU snapshots and the PVD collection that lists them.

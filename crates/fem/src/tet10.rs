@@ -159,6 +159,20 @@ impl Tet10 {
         self.points.iter().map(|p| p.weight).sum()
     }
 
+    /// `∫ Nₐ dV₀` of every node by the element's rule (exact for straight
+    /// edges: `−V/20` at the corners, `V/5` at the edge nodes), mm³: the
+    /// weights of `∫ u dV₀ = Σₐ wₐ uₐ`, which moves the centre of mass.
+    pub fn node_weights(&self) -> [f64; 10] {
+        let mut w = [0.0; 10];
+        for (p, xi) in self.points.iter().zip(&GAUSS_POINTS) {
+            let (n, _) = shape(*xi);
+            for (wa, na) in w.iter_mut().zip(n) {
+                *wa += p.weight * na;
+            }
+        }
+        w
+    }
+
     /// Deformation gradient at Gauss point `p` (step 1).
     pub fn deformation_gradient(&self, p: usize, u: &[[f64; 3]; 10]) -> Matrix3<f64> {
         let g = &self.points[p].grad;

@@ -468,6 +468,7 @@ impl UnitCell {
             },
             model: J2Hencky::new(&self.material).with_substeps(self.solver.substep_strain),
             constrained,
+            ties: Vec::new(),
         })
     }
 }

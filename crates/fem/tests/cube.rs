@@ -37,6 +37,7 @@ fn cube_problem(material: &Material) -> Problem {
         penalty: Penalty::plain(1e6),
         model: J2Hencky::new(material),
         constrained,
+        ties: Vec::new(),
     })
     .unwrap()
 }

@@ -17,12 +17,13 @@
 //! the laws run (first seed).
 
 use crate::plot::{LineChart, Series, Style};
+use super::start::{PackingArg, StartArgs};
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::output::{self, at_density};
 use densify_dem::{
-    jam, lattice, packing_file, random_sequential, BoundaryKind, Compaction, ContactLaw, DemError,
-    JamOptions, Lattice, LoadMode, Packing, PairDensity, Record, Simulation, SolverOptions, Stop,
+    packing_file, BoundaryKind, Compaction, ContactLaw, DemError,
+    LoadMode, Packing, PairDensity, Record, Simulation, SolverOptions, Stop,
 };
 use densify_law::{
     fit_power_law, Harthong, HarthongCoefficients, LawFile, Material, PowerFitRange, StiffnessCap,
@@ -63,27 +64,6 @@ pub struct BenchArgs {
     out: Option<PathBuf>,
 }
 
-/// The start packing named by `--packing`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum PackingArg {
-    /// Random sequential addition, then jamming.
-    Random,
-    /// A touching lattice.
-    Lattice(Lattice),
-    /// A packing file.
-    File(PathBuf),
-}
-
-/// `--packing`: `random`, `sc`, `bcc`, `fcc`, or else the path of a packing file.
-fn parse_packing(s: &str) -> Result<PackingArg, String> {
-    match s {
-        "" => Err("expected random, sc, bcc, fcc or the path of a packing file".into()),
-        "random" => Ok(PackingArg::Random),
-        "sc" | "bcc" | "fcc" => Ok(PackingArg::Lattice(s.parse()?)),
-        _ => Ok(PackingArg::File(PathBuf::from(s))),
-    }
-}
-
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
 pub enum LawChoice {
     Harthong,
@@ -113,29 +93,11 @@ pub enum PairArg {
 
 #[derive(Args)]
 pub struct CompactionArgs {
-    /// The start: random (jammed), sc, bcc, fcc, or the path of a packing
-    /// file (e.g. the start_packing.csv of an earlier run: centres, radii,
-    /// box and boundary come from it).
-    #[arg(long, default_value = "random", value_parser = parse_packing)]
-    packing: PackingArg,
-    /// Number of spheres of a random packing.
-    #[arg(long, default_value_t = 15)]
-    n: usize,
-    /// Seed of the random packing (the first one with --seeds).
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    start: StartArgs,
     /// Number of consecutive seeds to run (random packings).
     #[arg(long, default_value_t = 1)]
     seeds: u64,
-    /// Sphere radius (mm).
-    #[arg(long, default_value_t = 0.19)]
-    radius: f64,
-    /// Relative radius spread of a random packing, radii in R(1 ± spread).
-    #[arg(long, default_value_t = 0.0)]
-    spread: f64,
-    /// Lattice cube cells per axis.
-    #[arg(long, default_value_t = 1)]
-    cells: usize,
     #[arg(long, value_enum, default_value = "harthong")]
     law: LawChoice,
     /// A law.toml with fitted Harthong coefficients (default: the paper's Eq. 11 at --n2).
@@ -174,16 +136,6 @@ pub struct CompactionArgs {
     /// Density at which the overlaps are summarised.
     #[arg(long, default_value_t = 0.85)]
     report_rho: f64,
-    /// Unbalanced-force ratio of the relaxations of the jammed random start.
-    #[arg(long, default_value_t = 1e-3)]
-    jam_tol: f64,
-    /// Jamming pressure: mean wall force over k R of the soft linear springs.
-    #[arg(long, default_value_t = 1e-3)]
-    jam_pressure: f64,
-    /// Overshoot factor of the jamming (compress to this times the pressure,
-    /// then expand back to it); 1 stops at the first crossing.
-    #[arg(long, default_value_t = 1.0)]
-    jam_overshoot: f64,
     /// Incremental cell update: recompute only cells whose sphere or cutting
     /// neighbours moved more than this fraction of R (0: every cell, every step).
     #[arg(long, default_value_t = 0.0)]
@@ -283,11 +235,9 @@ fn input(flag: &str, value: impl std::fmt::Display, why: &str) -> CliError {
 }
 
 fn check(args: &CompactionArgs) -> Result<(), CliError> {
+    args.start.check()?;
     if !(args.rho_max > 0.0 && args.rho_max < 1.0) {
         return Err(input("--rho-max", args.rho_max, "must lie in (0, 1)"));
-    }
-    if !(args.radius > 0.0 && args.radius.is_finite()) {
-        return Err(input("--radius", args.radius, "must be > 0"));
     }
     if !(args.k2 > 0.0 && args.k2.is_finite()) {
         return Err(input("--k2", args.k2, "must be > 0"));
@@ -295,34 +245,11 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
     if !(0.0..=1.0).contains(&args.n2) {
         return Err(input("--n2", args.n2, "must lie in [0, 1]"));
     }
-    if args.packing == PackingArg::Random && args.n == 0 {
-        return Err(input("--n", args.n, "must be >= 1"));
-    }
-    if args.cells == 0 {
-        return Err(input("--cells", args.cells, "must be >= 1"));
-    }
     if args.seeds == 0 {
         return Err(input("--seeds", args.seeds, "must be >= 1"));
     }
     if !(args.cell_tol >= 0.0 && args.cell_tol <= 0.1) {
         return Err(input("--cell-tol", args.cell_tol, "must lie in [0, 0.1]"));
-    }
-    if !(args.jam_tol > 0.0 && args.jam_tol < 1.0) {
-        return Err(input("--jam-tol", args.jam_tol, "must lie in (0, 1)"));
-    }
-    if !(args.jam_pressure > 0.0 && args.jam_pressure < 1.0) {
-        return Err(input(
-            "--jam-pressure",
-            args.jam_pressure,
-            "must lie in (0, 1)",
-        ));
-    }
-    if !(args.jam_overshoot >= 1.0 && args.jam_overshoot <= 1e3) {
-        return Err(input(
-            "--jam-overshoot",
-            args.jam_overshoot,
-            "must lie in [1, 1000]",
-        ));
     }
     if let Some(c) = args.cap {
         if c.is_nan() || c <= 0.0 {
@@ -374,55 +301,9 @@ fn boundary(args: &CompactionArgs) -> BoundaryKind {
     }
 }
 
-/// The start packing: a touching lattice, RSA then jamming, or a packing file.
+/// The start packing of `--packing` with the run's boundary.
 fn start_packing(args: &CompactionArgs, seed: u64) -> Result<(Packing, String), CliError> {
-    let b = boundary(args);
-    let kind = match &args.packing {
-        PackingArg::Lattice(kind) => *kind,
-        PackingArg::File(path) => {
-            let p =
-                packing_file::read(path).map_err(|e| CliError::Input(format!("--packing {e}")))?;
-            if args.boundary.is_some() && b != p.domain.kind {
-                return Err(CliError::Input(format!(
-                    "--boundary {b}: the packing file {} has boundary = {}",
-                    path.display(),
-                    p.domain.kind
-                )));
-            }
-            let note = format!(
-                "packing file {}: {} spheres, {}, rho = {:.4}",
-                path.display(),
-                p.len(),
-                p.domain.kind,
-                p.density()
-            );
-            return Ok((p, note));
-        }
-        PackingArg::Random => {
-            let rsa = random_sequential(args.n, args.radius, args.spread, 0.15, b, seed)
-                .map_err(CliError::input)?;
-            let jam_options = JamOptions {
-                tolerance: args.jam_tol,
-                pressure: args.jam_pressure,
-                overshoot: args.jam_overshoot,
-                ..JamOptions::default()
-            };
-            let j = jam(rsa, jam_options)?;
-            let note = format!(
-                "seed {seed}: jammed start at rho = {:.4} ({} steps)",
-                j.rho, j.steps
-            );
-            return Ok((j.packing, note));
-        }
-    };
-    let p = lattice(kind, args.radius, [args.cells; 3], b)
-        .map_err(|e| CliError::Input(format!("--packing {} --boundary {}: {e}", kind, b)))?;
-    let note = format!(
-        "{kind} lattice, {} spheres, rho = {:.4}",
-        p.len(),
-        p.density()
-    );
-    Ok((p, note))
+    args.start.packing(boundary(args), args.boundary.is_some(), seed)
 }
 
 /// One compaction run, writing its files into `dir`.
@@ -479,7 +360,7 @@ fn run_one(
 fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     check(&args)?;
     let laws = laws(&args)?;
-    let seeds = if args.packing == PackingArg::Random {
+    let seeds = if args.start.packing == PackingArg::Random {
         args.seeds
     } else {
         1
@@ -490,7 +371,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let mut table: Vec<(usize, [f64; 4])> = Vec::new();
     let mut plotted: Vec<Series> = Vec::new();
     let mut kind = None;
-    for seed in args.seed..args.seed + seeds {
+    for seed in args.start.seed..args.start.seed + seeds {
         let (packing, note) = start_packing(&args, seed)?;
         eprintln!("{note}");
         let seed_dir = if seeds > 1 {
@@ -530,7 +411,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
                 ));
                 table.push((k, v));
             }
-            if seed == args.seed {
+            if seed == args.start.seed {
                 let scale = law.stress_scale() * packing.mean_radius().powi(2);
                 let pts = records
                     .iter()

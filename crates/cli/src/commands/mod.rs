@@ -7,3 +7,5 @@ pub mod fit;
 pub mod law;
 pub mod material;
 pub mod mesh;
+pub mod mdem;
+pub mod start;

@@ -14,7 +14,12 @@
 //!    ([`PathModel::set_load`]), and continue each Gauss point's plastic flow
 //!    along the previous increment (`flow_continuation`;
 //!    [`crate::return_map`], "Flow continuation"), which makes the return
-//!    second order on turning strain paths.
+//!    second order on turning strain paths. The first increment has no
+//!    history: its predictor is the model's ([`PathModel::first_predictor`],
+//!    e.g. a packing's affine motion), else the body at rest. The model then
+//!    prepares the attempt from the predictor ([`PathModel::prepare`]: a
+//!    packing's contact candidates); when that renumbers the equations, the
+//!    symbolic analysis is redone.
 //! 2. Newton from the predictor ([`super::newton`]), its factorisations in
 //!    `factor_precision` on the first attempt at an increment and in `f64`
 //!    on every retry.
@@ -128,6 +133,23 @@ pub trait PathModel: Equations {
     /// `eval`.
     fn record(&mut self, u: &[f64], extra: &[f64], eval: &Evaluation) -> Self::Record;
 
+    /// Before an attempt at the increment to the load just set
+    /// ([`Self::set_load`]), from its predictor `u`: update what depends on
+    /// the configuration (a packing's contact candidates). `true` when the
+    /// problem's equations were renumbered ([`Problem::couple`]), which
+    /// voids the symbolic analysis and the factorisation.
+    fn prepare(&mut self, u: &[f64]) -> Result<bool, String> {
+        let _ = u;
+        Ok(false)
+    }
+
+    /// The predictor of the first increment, to the load `t`, which has no
+    /// converged history to extrapolate (`None`: the body at rest).
+    fn first_predictor(&self, t: f64) -> Option<Vec<f64>> {
+        let _ = t;
+        None
+    }
+
     /// The displacement an observer sees and the path returns for the
     /// converged `(u, extra)`, when it is not `u` itself.
     fn displacement(&self, u: &[f64], extra: &[f64]) -> Option<Vec<f64>> {
@@ -166,15 +188,19 @@ pub fn follow_path<M: PathModel + ?Sized>(
         let t = control.t;
         let step = t_next - t;
         let order = settings.predictor_order;
-        let u_pred = extrapolate(
+        let first = history.is_empty().then(|| model.first_predictor(t_next));
+        let u_pred = match first.flatten() {
+            Some(u) => u,
+            None => extrapolate(
             &history
                 .iter()
                 .map(|(t, u, _)| (*t, &u[..]))
                 .collect::<Vec<_>>(),
-            (t, &state.u),
-            t_next,
-            order,
-        );
+                (t, &state.u),
+                t_next,
+                order,
+            ),
+        };
         let extra_pred = extrapolate(
             &history
                 .iter()
@@ -185,9 +211,16 @@ pub fn follow_path<M: PathModel + ?Sized>(
             order,
         );
         model.set_load(t_next, &extra_pred);
+        let prepared = model.prepare(&u_pred).and_then(|renumbered| {
+            if renumbered {
+                newton.solver = LinearSolver::new(model.problem())?;
+            }
+            Ok(())
+        });
         newton.solver.precision = attempt_precision(settings, control.cutbacks);
         let ratio = history.last().map(|(t_prev, _, _)| (t - t_prev) / step);
-        let start = starting_states(model.problem(), &state.states, settings, ratio);
+        let start = prepared
+            .and_then(|()| starting_states(model.problem(), &state.states, settings, ratio));
         match start.and_then(|start| newton.solve(model, u_pred, extra_pred, &start)) {
             Ok(c) => {
                 let factorizations = c.factorizations;

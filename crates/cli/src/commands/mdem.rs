@@ -1,0 +1,264 @@
+//! `densify mdem compaction`: finite-element compaction of a packing of
+//! deformable spheres ([`densify_fem::packing`]) from the start packing of
+//! `densify dem compaction` (same `--packing`, `--n`, `--seed`, `--radius`,
+//! `--spread`, `--cells`).
+//!
+//! Output under `--out DIR` (created): `start_packing.csv` (the start as a
+//! packing file, which `densify dem compaction --packing` reads),
+//! `curve.csv` and `contacts.csv` ([`densify_fem::packing::run`]),
+//! `snapshots/step_NNNN.vtu` with `snapshots.pvd` (all spheres, for
+//! ParaView; off with `--no-vtu`), `run.log` (Newton per increment) and
+//! `run.json` (counts, stop reason, timings). The files are rewritten after
+//! every converged state, so a run that stops early keeps its states.
+
+use super::start::StartArgs;
+use crate::CliError;
+use clap::{Args, Subcommand, ValueEnum};
+use densify_dem::{packing_file, BoundaryKind, LoadMode};
+use densify_fem::output::{write_json, write_log};
+use densify_fem::packing::run::{compact, PackingWriter};
+use densify_fem::packing::{PackingModel, PackingSettings};
+use densify_fem::solve::{SolverSettings, Stop};
+use densify_law::{fit_power_law, Material, PowerFitRange};
+use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Subcommand)]
+pub enum MdemCmd {
+    /// Compaction of a packing of deformable spheres between rigid walls;
+    /// writes curve.csv (the DEM's columns), contacts.csv and a VTU series.
+    ///
+    /// Example: densify mdem compaction --packing random --n 15 --seed 7 --material calibration/materials/lead.toml --mesh coarse --out D
+    Compaction(CompactionArgs),
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum ModeArg {
+    Hydrostatic,
+    Die,
+}
+
+#[derive(Args)]
+pub struct CompactionArgs {
+    #[command(flatten)]
+    start: StartArgs,
+    /// Material file (elastic constants and hardening; K2 of the scaled
+    /// force from its power-law fit, Eq. 2).
+    #[arg(long)]
+    material: PathBuf,
+    /// Whole-sphere mesh level (coarse, default, fine); the committed meshes
+    /// need no gmsh.
+    #[arg(long, default_value = "coarse")]
+    mesh: Level,
+    #[arg(long, value_enum, default_value = "hydrostatic")]
+    mode: ModeArg,
+    /// Stop density, above the start's and below 1.
+    #[arg(long, default_value_t = 0.95)]
+    rho_max: f64,
+    /// Contact penalty ε = penalty × E / R̄.
+    #[arg(long, default_value_t = 100.0)]
+    penalty: f64,
+    /// First load increment (box strain).
+    #[arg(long, default_value_t = 0.001)]
+    initial_step: f64,
+    /// Largest load increment (box strain).
+    #[arg(long, default_value_t = 0.004)]
+    max_step: f64,
+    /// Do not write the VTU series.
+    #[arg(long)]
+    no_vtu: bool,
+    #[arg(long, default_value = "mdem_out")]
+    out: PathBuf,
+}
+
+pub fn run(cmd: MdemCmd) -> Result<(), CliError> {
+    match cmd {
+        MdemCmd::Compaction(args) => compaction(args),
+    }
+}
+
+fn input(flag: &str, value: impl std::fmt::Display, why: &str) -> CliError {
+    CliError::Input(format!("{flag} {value}: {why}"))
+}
+
+/// What `run.json` holds.
+#[derive(Serialize)]
+#[allow(non_snake_case)]
+struct RunJson {
+    spheres: usize,
+    nodes: usize,
+    elements: usize,
+    equations: usize,
+    mesh: String,
+    mode: &'static str,
+    start_rho: f64,
+    rho_max: f64,
+    rho_reached: f64,
+    states: usize,
+    stop: String,
+    completed: bool,
+    newton_iterations: usize,
+    pattern_renumberings: usize,
+    dropped_contact_tangents: usize,
+    max_penetration_over_R: f64,
+    max_net_force_ratio: f64,
+    max_moment_ratio: f64,
+    K2: f64,
+    mean_radius: f64,
+    timings: densify_fem::solve::Timings,
+    wall_seconds: f64,
+}
+
+fn compaction(args: CompactionArgs) -> Result<(), CliError> {
+    let started = Instant::now();
+    args.start.check()?;
+    for (flag, v) in [
+        ("--penalty", args.penalty),
+        ("--initial-step", args.initial_step),
+        ("--max-step", args.max_step),
+    ] {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(input(flag, v, "must be > 0"));
+        }
+    }
+    if args.initial_step > args.max_step {
+        return Err(input(
+            "--initial-step",
+            args.initial_step,
+            "must not exceed --max-step",
+        ));
+    }
+    let material = Material::read(&args.material).map_err(CliError::input)?;
+    let k2 = fit_power_law(&material, PowerFitRange::default())
+        .map_err(CliError::input)?
+        .k2;
+    let (packing, note) = args
+        .start
+        .packing(BoundaryKind::Walls, false, args.start.seed)?;
+    if packing.domain.is_periodic() {
+        return Err(CliError::Input(
+            "--packing: the packing is periodic; MDEM needs walls".into(),
+        ));
+    }
+    let rho0 = packing.density();
+    if !(args.rho_max > rho0 && args.rho_max < 1.0) {
+        return Err(input(
+            "--rho-max",
+            args.rho_max,
+            &format!("must lie in (start density {rho0:.4}, 1)"),
+        ));
+    }
+    eprintln!("{note}");
+    let mesh = models::load(
+        Model::Sphere,
+        &MeshParams::new(COMMITTED_RADIUS, args.mesh),
+    )
+    .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", args.mesh.name())))?;
+    let mode = match args.mode {
+        ModeArg::Hydrostatic => LoadMode::Hydrostatic,
+        ModeArg::Die => LoadMode::Die,
+    };
+    let settings = PackingSettings {
+        penalty: args.penalty,
+        ..PackingSettings::default()
+    };
+    let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
+        .map_err(CliError::input)?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
+    packing_file::write(&args.out.join("start_packing.csv"), &packing)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let p = &model.problem;
+    eprintln!(
+        "{} spheres, {} nodes, {} TET10, {} equations ({} mesh), {} to rho = {}",
+        model.spheres.len(),
+        p.nodes.len(),
+        p.elements.len(),
+        p.dofs.free(),
+        args.mesh.name(),
+        if mode == LoadMode::Die { "die" } else { "hydrostatic" },
+        args.rho_max
+    );
+    let solver = SolverSettings {
+        initial_step: args.initial_step,
+        max_step: args.max_step,
+        ..SolverSettings::default()
+    };
+    let mut writer = PackingWriter::new(&args.out, &model, k2, !args.no_vtu)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let mut write_error = None;
+    let outcome = compact(&mut model, args.rho_max, &solver, &mut |r, step, state| {
+        if let Err(e) = writer.push(r, step, state) {
+            write_error.get_or_insert(e);
+        }
+        let row = writer.rows.last().expect("just pushed");
+        eprintln!(
+            "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
+            row.rho,
+            row.f_scaled,
+            row.h_av,
+            row.contacts,
+            row.max_penetration,
+            row.iterations,
+            started.elapsed().as_secs_f64()
+        );
+    })
+    .map_err(CliError::input)?;
+    if let Some(e) = write_error {
+        return Err(CliError::Failed(e.to_string()));
+    }
+    let stop = match &outcome.stop {
+        Stop::Completed => "completed".to_string(),
+        other => other.to_string(),
+    };
+    write_log(&args.out, &outcome.steps, &stop).map_err(|e| CliError::Failed(e.to_string()))?;
+    let rows = &writer.rows;
+    let fold = |f: &dyn Fn(&densify_fem::packing::run::CurveRow) -> f64| {
+        rows.iter().map(f).fold(0.0, f64::max)
+    };
+    let summary = RunJson {
+        spheres: model.spheres.len(),
+        nodes: model.problem.nodes.len(),
+        elements: model.problem.elements.len(),
+        equations: model.problem.dofs.free(),
+        mesh: args.mesh.name().to_string(),
+        mode: if mode == LoadMode::Die { "die" } else { "hydrostatic" },
+        start_rho: rho0,
+        rho_max: args.rho_max,
+        rho_reached: rows.last().map_or(rho0, |r| r.rho),
+        states: rows.len(),
+        stop: stop.clone(),
+        completed: matches!(outcome.stop, Stop::Completed),
+        newton_iterations: outcome.total_iterations,
+        pattern_renumberings: model.renumberings,
+        dropped_contact_tangents: model.dropped_tangents,
+        max_penetration_over_R: fold(&|r| r.max_penetration),
+        max_net_force_ratio: fold(&|r| r.max_net_force_ratio),
+        max_moment_ratio: fold(&|r| r.max_moment_ratio),
+        K2: k2,
+        mean_radius: model.mean_radius,
+        timings: outcome.timings,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    };
+    write_json(&args.out.join("run.json"), &summary)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    println!(
+        "{}: {} states to rho = {:.4} ({}), {:.1} s",
+        args.out.display(),
+        rows.len(),
+        summary.rho_reached,
+        stop,
+        summary.wall_seconds
+    );
+    if !summary.completed {
+        return Err(CliError::Failed(format!(
+            "the compaction stopped at rho = {:.4} before rho_max = {}: {stop}; the converged states are in {}",
+            summary.rho_reached,
+            args.rho_max,
+            args.out.display()
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,151 @@
+//! MDEM of sphere packings: N whole deformable spheres in frictionless
+//! contact with each other and with rigid walls, compacted by the walls
+//! (Harthong et al. 2009, §5, Fig. 12: the reference the DEM is checked
+//! against).
+//!
+//! # Model
+//! Every sphere is a copy of one reference TET10 whole-sphere mesh, scaled
+//! to its radius and placed at its centre; all spheres are one [`Problem`]
+//! (one node array, one equation numbering) of the unit cells' finite-strain
+//! J2 material ([`crate::return_map`]). The box's walls are the rigid planes
+//! of [`crate::contact::plane`], at the box of the load `t`: the compressed
+//! axes' edges are `L₀(1 − t)` about the box centre (hydrostatic: all three;
+//! die: z, the others fixed), the DEM's strain-controlled motion
+//! ([`densify_dem::LoadMode`]). The density is `ρ = Σ V_sphere,0 / V_box`
+//! and the path stops at `t = 1 − (ρ₀/ρ_max)^{1/k}` (`k` compressed axes).
+//!
+//! # Sphere–sphere contact
+//! Every pair of spheres whose surfaces' boxes come within the contact
+//! margin is a contact pair of [`crate::contact::surface`]: both passes
+//! (each surface slave once, `ε/2` each), the gap of each slave quadrature
+//! point to the closest point of the other sphere's quadratic surface, its
+//! consistent tangent. The penalty `ε = penalty · E / R̄` and the smoothing
+//! `s₀ = smoothing · R̄` are those of the plane contact.
+//!
+//! The tangent couples the nodes of a contact element's two faces, which
+//! belong to different spheres: the pattern holds the face pairs that were
+//! within the candidate margin (`search_margin · R̄`) of each other at some
+//! increment's predictor ([`PathModel::prepare`]), renumbered
+//! ([`Problem::couple`]) when new pairs appear. A contact element outside
+//! the pattern (a contact that spread farther than the margin within one
+//! increment) keeps its residual, loses its tangent for that increment, and
+//! its pair joins the pattern before the next attempt: the converged state
+//! never depends on the pattern, only Newton's rate does.
+//!
+//! # Rigid-body modes
+//! * **Rotation.** Frictionless contact transmits no moment except through
+//!   the offset of the pressure centres, so a sphere's rotation is held by a
+//!   statically determinate tie per sphere: with `A` the node nearest its
+//!   centre, `B` the farthest along +x and `C` the farthest along +y
+//!   ([`crate::free_sphere::Pins`]), `u_B,y = u_A,y`, `u_B,z = u_A,z`,
+//!   `u_C,z = u_A,z` (master–slave constraints, [`crate::assembly::Dofs::tied`]).
+//!   These remove the three infinitesimal rotations and no translation or
+//!   deformation; their reaction is the moment of the contact forces about
+//!   the centre of mass, reported per state ([`PackingStep::moments`]).
+//! * **Translation** is free: a sphere's translation is its nodes'
+//!   common displacement, held only by its contacts. Where contacts do not
+//!   hold it (a rattler, or a sphere touching along one line), the tangent
+//!   is singular; a diagonal shift `stabilisation · E · R̄` is added to the
+//!   tangent only. The residual is untouched, so a converged state is the
+//!   unstabilised equilibrium; the shift only changes the corrections (a
+//!   free translation with zero residual takes zero correction).
+//!
+//! # Algorithm (one increment, on the shared [`crate::solve::path`] driver)
+//! 1. Walls to the box of `t_{n+1}`; predictor: the first increment moves
+//!    every sphere with the box's affine map, later ones extrapolate.
+//! 2. Contact candidates from the predictor; new ones renumber the pattern
+//!    and redo the symbolic analysis.
+//! 3. Newton ([`crate::solve::newton`]): each evaluation assembles the
+//!    elements and walls ([`Problem::evaluate`]), then every sphere pair's
+//!    contact elements (pairs in parallel, scattered in pair order, so the
+//!    sums are reproducible), then the stabilisation.
+//! 4. A converged state records the wall reactions, every pair and wall
+//!    contact with its approach from the centres of mass
+//!    ([`Sphere::centre_of_mass`]), the net force and moment on every
+//!    sphere, the largest penetration and the volume change.
+
+mod model;
+pub mod run;
+
+pub use model::{PackingModel, PackingStep, PairContact, Sphere, WallContact};
+
+#[allow(unused_imports)]
+use crate::{assembly::Problem, solve::path::PathModel};
+use serde::{Deserialize, Serialize};
+
+/// The packing model's own parameters (lengths relative to the mean radius
+/// R̄).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PackingSettings {
+    /// Contact penalty `ε = penalty · E / R̄`, N/mm³.
+    pub penalty: f64,
+    /// Quadratic onset of the penalty, `s₀ = smoothing · R̄`.
+    pub smoothing: f64,
+    /// Face pairs within `search_margin · R̄` at a predictor are coupled in
+    /// the pattern.
+    pub search_margin: f64,
+    /// A master face is a candidate of a slave point within
+    /// `contact_margin · R̄` (must exceed the largest penetration).
+    pub contact_margin: f64,
+    /// Diagonal shift of the tangent, `stabilisation · E · R̄`, N/mm.
+    pub stabilisation: f64,
+    /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
+    pub substep_strain: f64,
+}
+
+impl Default for PackingSettings {
+    fn default() -> Self {
+        Self {
+            penalty: 100.0,
+            smoothing: 1e-4,
+            search_margin: 0.1,
+            contact_margin: 0.05,
+            stabilisation: 1e-8,
+            substep_strain: 0.0,
+        }
+    }
+}
+
+impl PackingSettings {
+    /// Every field positive and finite (`substep_strain` may be 0).
+    pub fn check(&self) -> Result<(), PackingError> {
+        let fields = [
+            ("penalty", self.penalty),
+            ("smoothing", self.smoothing),
+            ("search_margin", self.search_margin),
+            ("contact_margin", self.contact_margin),
+            ("stabilisation", self.stabilisation),
+        ];
+        for (name, v) in fields {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(PackingError::Setting {
+                    field: name,
+                    value: v,
+                });
+            }
+        }
+        if !(self.substep_strain >= 0.0 && self.substep_strain.is_finite()) {
+            return Err(PackingError::Setting {
+                field: "substep_strain",
+                value: self.substep_strain,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Errors building a packing model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PackingError {
+    #[error("the packing has no sphere")]
+    Empty,
+    #[error("the packing is periodic; the MDEM packing model needs walls")]
+    Periodic,
+    #[error("packing setting `{field}` = {value}: must be positive and finite")]
+    Setting { field: &'static str, value: f64 },
+    #[error("sphere mesh: {0}")]
+    Mesh(String),
+    #[error("rho_max = {rho_max}: must lie in (rho at the start = {rho0:.6}, 1)")]
+    RhoMax { rho_max: f64, rho0: f64 },
+}

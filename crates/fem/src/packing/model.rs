@@ -1,0 +1,647 @@
+//! The packing as a [`PathModel`]: N deformable spheres in one [`Problem`],
+//! rigid walls, frictionless sphere–sphere contact, rotation ties and the
+//! stabilised translations (method in [`super`]).
+
+use super::{PackingError, PackingSettings};
+use crate::assembly::{Evaluation, Problem, ProblemSpec};
+use crate::contact::surface::{broad_phase, pair_contact, ContactSurface, SearchOptions};
+use crate::contact::{FaceVector, Penalty, RigidPlane};
+use crate::free_sphere::Pins;
+use crate::return_map::{J2Hencky, PlasticState};
+use crate::solve::newton::Equations;
+use crate::solve::path::PathModel;
+use densify_dem::{Domain, LoadMode, Packing};
+use densify_law::Material;
+use densify_mesh::Mesh;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use std::collections::{BTreeSet, HashMap};
+use std::ops::Range;
+
+/// One sphere of the packing: where its nodes, elements and faces sit in
+/// the problem, and its reference geometry.
+#[derive(Debug, Clone)]
+pub struct Sphere {
+    /// Undeformed centre, mm.
+    pub centre: Vector3<f64>,
+    pub radius: f64,
+    /// Its nodes in the problem's node array.
+    pub nodes: Range<usize>,
+    /// Its elements in the problem's element array.
+    pub elements: Range<usize>,
+    /// Its surface faces in the problem's face array (and in the packing's
+    /// face numbering of the contact candidates).
+    pub faces: Range<usize>,
+    /// The rotation ties' nodes (global indices, [`super`] "Rigid-body
+    /// modes").
+    pub pins: Pins,
+    /// `∫ Nₐ dV₀` of each of its nodes (local order), mm³.
+    weights: Vec<f64>,
+    /// Reference volume, mm³.
+    pub volume: f64,
+}
+
+impl Sphere {
+    /// Current centre of mass under the global displacement `u`:
+    /// `X̄ + ∫ u dV₀ / V₀` (uniform reference density).
+    pub fn centre_of_mass(&self, u: &[f64]) -> Vector3<f64> {
+        let mut s = Vector3::zeros();
+        for (k, w) in self.nodes.clone().zip(&self.weights) {
+            s += Vector3::new(u[3 * k], u[3 * k + 1], u[3 * k + 2]) * *w;
+        }
+        self.centre + s / self.volume
+    }
+}
+
+/// The 12 nodes of a candidate pair of faces, the lower face first.
+type FacePair = (usize, usize);
+
+/// A sphere–sphere contact of a converged state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairContact {
+    pub i: usize,
+    pub j: usize,
+    /// `∫ p dA₀` over both passes, N.
+    pub force: f64,
+    /// Resultant of the contact forces on sphere `i`, N.
+    pub force_on_i: Vector3<f64>,
+    /// The same on sphere `j`, N (`−force_on_i` by action and reaction).
+    pub force_on_j: Vector3<f64>,
+    /// Approach `rᵢ + rⱼ − |cᵢ − cⱼ|` of the centres of mass, mm.
+    pub h: f64,
+    /// Largest penetration at a quadrature point, mm.
+    pub max_penetration: f64,
+    pub active_points: usize,
+}
+
+/// A sphere–wall contact of a converged state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallContact {
+    pub sphere: usize,
+    /// Wall `w = 2·axis + side` (side 0 at `lo`, 1 at `hi`), as the DEM.
+    pub wall: usize,
+    /// `∫ p dA₀`, N.
+    pub force: f64,
+    /// Mirror-convention approach `h = 2 (r − distance of the centre of mass
+    /// to the wall)`, mm.
+    pub h: f64,
+    pub max_penetration: f64,
+}
+
+/// What a converged state of the packing records.
+#[derive(Debug, Clone)]
+pub struct PackingStep {
+    /// The box at this load.
+    pub domain: Domain,
+    /// `Σ V_sphere,0 / V_box`.
+    pub rho: f64,
+    /// Reaction of each wall `w = 2·axis + side`, N.
+    pub wall_reactions: [f64; 6],
+    /// Mean reaction of the compressed walls, N.
+    pub wall_force: f64,
+    pub pairs: Vec<PairContact>,
+    pub walls: Vec<WallContact>,
+    /// Current centres of mass, mm.
+    pub centres: Vec<Vector3<f64>>,
+    /// Net contact force on each sphere, N.
+    pub net_forces: Vec<Vector3<f64>>,
+    /// Moment of the contact forces on each sphere about its centre of
+    /// mass, N·mm (balanced by the rotation ties).
+    pub moments: Vec<Vector3<f64>>,
+    /// Largest contact force (pair or wall), N.
+    pub max_contact_force: f64,
+    /// Largest penetration at any contact point, mm.
+    pub max_penetration: f64,
+    /// Σ current / Σ reference sphere volume − 1.
+    pub volume_change: f64,
+}
+
+/// Contact of every sphere surface with every other and with the walls,
+/// on the spheres of one [`Problem`] (module docs of [`super`]).
+pub struct PackingModel {
+    pub problem: Problem,
+    pub spheres: Vec<Sphere>,
+    surfaces: Vec<ContactSurface>,
+    /// The box at `t = 0`.
+    pub start: Domain,
+    pub mode: LoadMode,
+    /// Mean radius R̄, mm.
+    pub mean_radius: f64,
+    /// Σ reference sphere volume, mm³.
+    pub solid_volume: f64,
+    settings: PackingSettings,
+    penalty: Penalty,
+    /// Face pairs coupled in the tangent's pattern.
+    candidates: BTreeSet<FacePair>,
+    /// Face pairs that made contact outside the pattern since the last
+    /// [`PathModel::prepare`].
+    pending: BTreeSet<FacePair>,
+    /// Slots of each contact element's 12 nodes in the current pattern.
+    slots: HashMap<[usize; 12], Vec<usize>>,
+    /// Contact elements whose tangent was left out (outside the pattern).
+    pub dropped_tangents: usize,
+    /// Pattern renumberings.
+    pub renumberings: usize,
+    /// The largest pair force of the last evaluation, N.
+    last_pair_force: f64,
+    /// Sphere of each face.
+    face_sphere: Vec<usize>,
+}
+
+impl PackingModel {
+    /// The packing `packing` (its box and spheres) of copies of the whole
+    /// sphere `mesh` (radius `mesh_radius`, centred at the origin, TRI6
+    /// group `surface`), of `material`, compacted by `mode`.
+    pub fn new(
+        packing: &Packing,
+        mesh: &Mesh,
+        mesh_radius: f64,
+        material: &Material,
+        mode: LoadMode,
+        settings: PackingSettings,
+    ) -> Result<Self, PackingError> {
+        settings.check()?;
+        if packing.is_empty() {
+            return Err(PackingError::Empty);
+        }
+        if packing.domain.is_periodic() {
+            return Err(PackingError::Periodic);
+        }
+        let surface = mesh
+            .surface_faces("surface")
+            .map_err(|e| PackingError::Mesh(e.to_string()))?;
+        let r_bar = packing.mean_radius();
+        let (mut nodes, mut connectivity, mut faces) = (Vec::new(), Vec::new(), Vec::new());
+        let mut ties = Vec::new();
+        let mut spheres = Vec::with_capacity(packing.len());
+        for (k, (c, &r)) in packing.positions.iter().zip(&packing.radii).enumerate() {
+            let centre = Vector3::from(c.0);
+            let s = r / mesh_radius;
+            let (n0, e0, f0) = (nodes.len(), connectivity.len(), faces.len());
+            let local: Vec<[f64; 3]> = mesh.nodes.iter().map(|x| x.map(|v| s * v)).collect();
+            let pins = Pins::choose(&local);
+            let pins = Pins {
+                a: n0 + pins.a,
+                b: n0 + pins.b,
+                c: n0 + pins.c,
+            };
+            nodes.extend(
+                local
+                    .iter()
+                    .map(|x| [centre[0] + x[0], centre[1] + x[1], centre[2] + x[2]]),
+            );
+            connectivity.extend(mesh.tets.iter().map(|t| t.map(|n| n0 + n)));
+            faces.extend(surface.iter().map(|f| f.map(|n| n0 + n)));
+            // Rotation ties (module docs): B's y, z and C's z follow A's.
+            ties.extend([
+                (3 * pins.b + 1, 3 * pins.a + 1),
+                (3 * pins.b + 2, 3 * pins.a + 2),
+                (3 * pins.c + 2, 3 * pins.a + 2),
+            ]);
+            spheres.push(Sphere {
+                centre,
+                radius: r,
+                nodes: n0..nodes.len(),
+                elements: e0..connectivity.len(),
+                faces: f0..faces.len(),
+                pins,
+                weights: Vec::new(),
+                volume: 0.0,
+            });
+            let _ = k;
+        }
+        let penalty = Penalty {
+            stiffness: settings.penalty * material.elastic.young / r_bar,
+            smoothing: settings.smoothing * r_bar,
+        };
+        let walls = (0..6)
+            .map(|_| RigidPlane {
+                normal: Vector3::zeros(),
+                offset: 0.0,
+            })
+            .collect();
+        let mut problem = Problem::new(ProblemSpec {
+            nodes,
+            connectivity,
+            faces: faces.clone(),
+            planes: walls,
+            penalty,
+            model: J2Hencky::new(material).with_substeps(settings.substep_strain),
+            constrained: Vec::new(),
+            ties,
+        })
+        .map_err(|e| PackingError::Mesh(e.to_string()))?;
+        for s in &mut spheres {
+            let mut w = vec![0.0; s.nodes.len()];
+            for e in s.elements.clone() {
+                let nw = problem.elements[e].node_weights();
+                for (a, &n) in problem.connectivity[e].iter().enumerate() {
+                    w[n - s.nodes.start] += nw[a];
+                }
+            }
+            s.volume = w.iter().sum();
+            s.weights = w;
+        }
+        let surfaces = spheres
+            .iter()
+            .map(|s| ContactSurface::new(&faces[s.faces.clone()], &problem.nodes))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| PackingError::Mesh(e.to_string()))?;
+        let mut face_sphere = vec![0; faces.len()];
+        for (k, s) in spheres.iter().enumerate() {
+            face_sphere[s.faces.clone()].fill(k);
+        }
+        let solid_volume = spheres.iter().map(|s| s.volume).sum();
+        set_walls(&mut problem, &packing.domain);
+        Ok(Self {
+            problem,
+            spheres,
+            surfaces,
+            start: packing.domain,
+            mode,
+            mean_radius: r_bar,
+            solid_volume,
+            settings,
+            penalty,
+            candidates: BTreeSet::new(),
+            pending: BTreeSet::new(),
+            slots: HashMap::new(),
+            dropped_tangents: 0,
+            renumberings: 0,
+            last_pair_force: 0.0,
+            face_sphere,
+        })
+    }
+
+    /// The box at load `t`: the compressed axes' edges scaled by `1 − t`
+    /// about the centre.
+    pub fn domain(&self, t: f64) -> Domain {
+        self.start.scaled(self.mode.factors(t))
+    }
+
+    /// Packing density at load `t`, `Σ V_sphere,0 / V_box(t)`.
+    pub fn rho(&self, t: f64) -> f64 {
+        self.solid_volume / self.domain(t).volume()
+    }
+
+    /// The load at which the density reaches `rho`:
+    /// `t = 1 − (ρ(0)/ρ)^{1/k}` with `k` compressed axes.
+    pub fn load_at_rho(&self, rho: f64) -> f64 {
+        let k = self.mode.axes().len() as f64;
+        1.0 - (self.rho(0.0) / rho).powf(1.0 / k)
+    }
+
+    /// Current node positions.
+    fn positions(&self, u: &[f64]) -> Vec<Vector3<f64>> {
+        (0..self.problem.nodes.len())
+            .map(|n| self.problem.position(u, n))
+            .collect()
+    }
+
+    fn search(&self) -> SearchOptions {
+        SearchOptions {
+            margin: self.settings.contact_margin * self.mean_radius,
+        }
+    }
+
+    /// The face pairs of different spheres whose boxes at `x`, inflated by
+    /// the candidate margin, overlap.
+    fn candidate_pairs(&self, x: &[Vector3<f64>]) -> BTreeSet<FacePair> {
+        let margin = self.settings.search_margin * self.mean_radius;
+        let face_box = |f: usize| {
+            let nodes = &self.problem.faces[f].nodes;
+            let (mut lo, mut hi) = (x[nodes[0]], x[nodes[0]]);
+            for &n in &nodes[1..] {
+                lo = lo.inf(&x[n]);
+                hi = hi.sup(&x[n]);
+            }
+            (lo.add_scalar(-0.5 * margin), hi.add_scalar(0.5 * margin))
+        };
+        let overlaps = |a: &(Vector3<f64>, Vector3<f64>), b: &(Vector3<f64>, Vector3<f64>)| {
+            (0..3).all(|k| a.0[k] <= b.1[k] && b.0[k] <= a.1[k])
+        };
+        let mut out = BTreeSet::new();
+        for (i, j) in broad_phase(&self.surfaces, x, margin) {
+            let sphere_box = |s: usize| {
+                let b = self.surfaces[s].bounding_box(x).inflated(margin);
+                (b.min, b.max)
+            };
+            let (bi, bj) = (sphere_box(i), sphere_box(j));
+            let near = |s: usize, other: &(Vector3<f64>, Vector3<f64>)| -> Vec<(usize, _)> {
+                self.spheres[s]
+                    .faces
+                    .clone()
+                    .map(|f| (f, face_box(f)))
+                    .filter(|(_, b)| overlaps(b, other))
+                    .collect()
+            };
+            let (fi, fj) = (near(i, &bj), near(j, &bi));
+            for (a, ba) in &fi {
+                for (b, bb) in &fj {
+                    if overlaps(ba, bb) {
+                        out.insert((*a, *b));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The face pair (lower face first) of a contact element's nodes.
+    fn face_pair(&self, slave_sphere: usize, slave: usize, master: usize, pair: (usize, usize)) -> FacePair {
+        let master_sphere = if slave_sphere == pair.0 { pair.1 } else { pair.0 };
+        let a = self.spheres[slave_sphere].faces.start + slave;
+        let b = self.spheres[master_sphere].faces.start + master;
+        (a.min(b), a.max(b))
+    }
+
+    /// The 12 nodes of a face pair.
+    fn clique(&self, (a, b): FacePair) -> Vec<usize> {
+        let (fa, fb) = (&self.problem.faces[a].nodes, &self.problem.faces[b].nodes);
+        fa.iter().chain(fb).copied().collect()
+    }
+
+    /// The sphere a node belongs to.
+    fn sphere_of_node(&self, n: usize) -> usize {
+        self.spheres.partition_point(|s| s.nodes.end <= n)
+    }
+
+    /// The sphere–sphere contacts at `u`: per broad-phase pair of spheres,
+    /// both passes ([`pair_contact`]), in parallel over the pairs, in pair
+    /// order.
+    fn pair_contacts(
+        &self,
+        x: &[Vector3<f64>],
+        tangent: bool,
+    ) -> Vec<((usize, usize), crate::contact::surface::SurfaceContact)> {
+        let margin = 2.0 * self.settings.contact_margin * self.mean_radius;
+        let search = self.search();
+        broad_phase(&self.surfaces, x, margin)
+            .into_par_iter()
+            .map(|(i, j)| {
+                let c = pair_contact(
+                    &self.surfaces[i],
+                    &self.surfaces[j],
+                    x,
+                    &self.penalty,
+                    &search,
+                    tangent,
+                );
+                ((i, j), c)
+            })
+            .collect()
+    }
+
+    /// Put the walls at the box of load `t`.
+    fn place_walls(&mut self, t: f64) {
+        let d = self.domain(t);
+        set_walls(&mut self.problem, &d);
+    }
+}
+
+/// Wall `w = 2·axis + side` of `domain` as a plane whose normal points out
+/// of the box (towards the wall, away from the spheres).
+fn set_walls(problem: &mut Problem, domain: &Domain) {
+    for (w, plane) in problem.planes.iter_mut().enumerate() {
+        let (axis, side) = (w / 2, w % 2);
+        let mut normal = Vector3::zeros();
+        if side == 0 {
+            normal[axis] = -1.0;
+            plane.offset = -domain.lo[axis];
+        } else {
+            normal[axis] = 1.0;
+            plane.offset = domain.hi[axis];
+        }
+        plane.normal = normal;
+    }
+}
+
+impl Equations for PackingModel {
+    fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The problem's residual and tangent (elements, walls), plus every
+    /// sphere–sphere contact element; the tangent of an element outside the
+    /// pattern is left out and its face pair kept for the next
+    /// [`PathModel::prepare`]; the stabilisation on the tangent's diagonal.
+    fn evaluate(
+        &mut self,
+        u: &[f64],
+        _extra: &[f64],
+        old: &[[PlasticState; 4]],
+        tangent: bool,
+    ) -> Result<Evaluation, String> {
+        let mut e = self
+            .problem
+            .evaluate(u, old, tangent)
+            .map_err(|e| e.to_string())?;
+        let x = self.positions(u);
+        let contacts = self.pair_contacts(&x, tangent);
+        let mut max_force: f64 = 0.0;
+        for ((i, j), c) in &contacts {
+            max_force = max_force.max(c.normal_force);
+            for el in &c.elements {
+                let matrix = match e.matrix.as_deref_mut() {
+                    None => None,
+                    Some(values) => {
+                        if !self.slots.contains_key(&el.nodes) {
+                            if let Some(s) = self.problem.slots(&el.nodes) {
+                                self.slots.insert(el.nodes, s);
+                            }
+                        }
+                        match self.slots.get(&el.nodes) {
+                            Some(s) => Some((&s[..], el.tangent.as_slice(), values)),
+                            None => {
+                                let slave = self.sphere_of_node(el.nodes[0]);
+                                let fp = self.face_pair(slave, el.slave_face, el.master_face, (*i, *j));
+                                self.pending.insert(fp);
+                                self.dropped_tangents += 1;
+                                None
+                            }
+                        }
+                    }
+                };
+                self.problem
+                    .scatter(&el.nodes, el.residual.as_slice(), &mut e.residual, matrix);
+            }
+        }
+        self.last_pair_force = max_force;
+        if let Some(values) = e.matrix.as_deref_mut() {
+            let shift = self.settings.stabilisation
+                * self.problem.model.material.elastic.young
+                * self.mean_radius;
+            self.problem.shift_diagonal(values, shift);
+        }
+        Ok(e)
+    }
+
+    /// `max(‖f_int‖, largest wall reaction, largest pair force)`.
+    fn force_scale(&self, e: &Evaluation) -> f64 {
+        e.planes
+            .iter()
+            .map(|c| c.reaction.abs())
+            .fold(e.internal_norm.max(self.last_pair_force), f64::max)
+    }
+}
+
+impl PathModel for PackingModel {
+    type Record = PackingStep;
+
+    fn set_load(&mut self, t: f64, _extra: &[f64]) {
+        self.place_walls(t);
+    }
+
+    /// Couple the face pairs within the candidate margin at the predictor
+    /// (and those that touched outside the pattern) into the pattern when
+    /// any is new.
+    fn prepare(&mut self, u: &[f64]) -> Result<bool, String> {
+        let x = self.positions(u);
+        let mut found = self.candidate_pairs(&x);
+        found.append(&mut self.pending);
+        if found.is_subset(&self.candidates) {
+            return Ok(false);
+        }
+        self.candidates.append(&mut found);
+        let cliques = self.candidates.iter().map(|&p| self.clique(p)).collect();
+        self.problem.couple(cliques).map_err(|e| e.to_string())?;
+        self.slots.clear();
+        self.renumberings += 1;
+        Ok(true)
+    }
+
+    /// Every sphere translated with the affine motion of the box.
+    fn first_predictor(&self, t: f64) -> Option<Vec<f64>> {
+        let to = self.domain(t);
+        let mut u = vec![0.0; 3 * self.problem.nodes.len()];
+        for s in &self.spheres {
+            let c = densify_dem::Vec3(s.centre.into());
+            let moved = self.start.map_point(&to, c);
+            let d = [0, 1, 2].map(|k| moved[k] - c[k]);
+            for n in s.nodes.clone() {
+                u[3 * n..3 * n + 3].copy_from_slice(&d);
+            }
+        }
+        Some(u)
+    }
+
+    fn record(&mut self, u: &[f64], _extra: &[f64], eval: &Evaluation) -> PackingStep {
+        let x = self.positions(u);
+        let centres: Vec<Vector3<f64>> = self.spheres.iter().map(|s| s.centre_of_mass(u)).collect();
+        let n_spheres = self.spheres.len();
+        let mut net = vec![Vector3::zeros(); n_spheres];
+        let mut moments = vec![Vector3::zeros(); n_spheres];
+        // The force on a node is minus the contact residual there.
+        let mut add_force = |node: usize, f: Vector3<f64>, s: usize| {
+            net[s] += f;
+            moments[s] += (x[node] - centres[s]).cross(&f);
+        };
+        let mut pairs = Vec::new();
+        let mut max_penetration: f64 = 0.0;
+        for ((i, j), c) in self.pair_contacts(&x, false) {
+            if c.active_points == 0 {
+                continue;
+            }
+            let mut on = [Vector3::zeros(); 2];
+            for el in &c.elements {
+                for (a, &node) in el.nodes.iter().enumerate() {
+                    let f = -Vector3::new(
+                        el.residual[3 * a],
+                        el.residual[3 * a + 1],
+                        el.residual[3 * a + 2],
+                    );
+                    let s = self.sphere_of_node(node);
+                    on[usize::from(s == j)] += f;
+                    add_force(node, f, s);
+                }
+            }
+            max_penetration = max_penetration.max(c.max_penetration);
+            pairs.push(PairContact {
+                i,
+                j,
+                force: c.normal_force,
+                force_on_i: on[0],
+                force_on_j: on[1],
+                h: self.spheres[i].radius + self.spheres[j].radius
+                    - (centres[i] - centres[j]).norm(),
+                max_penetration: c.max_penetration,
+                active_points: c.active_points,
+            });
+        }
+        let mut walls = Vec::new();
+        for (s, sphere) in self.spheres.iter().enumerate() {
+            for (w, plane) in self.problem.planes.iter().enumerate() {
+                let (mut force, mut pen) = (0.0, 0.0f64);
+                for f in sphere.faces.clone() {
+                    let face = &self.problem.faces[f];
+                    let xf = face.nodes.map(|n| x[n]);
+                    let mut fv = FaceVector::zeros();
+                    let c = face.add_plane(plane, &self.penalty, &xf, &mut fv, None);
+                    if c.active_points == 0 {
+                        continue;
+                    }
+                    force += c.reaction;
+                    pen = pen.max(c.max_penetration);
+                    for (a, &node) in face.nodes.iter().enumerate() {
+                        let f = -Vector3::new(fv[3 * a], fv[3 * a + 1], fv[3 * a + 2]);
+                        add_force(node, f, s);
+                    }
+                }
+                if force > 0.0 {
+                    max_penetration = max_penetration.max(pen);
+                    let distance = plane.gap(&centres[s]);
+                    walls.push(WallContact {
+                        sphere: s,
+                        wall: w,
+                        force,
+                        h: 2.0 * (sphere.radius - distance),
+                        max_penetration: pen,
+                    });
+                }
+            }
+        }
+        let mut wall_reactions = [0.0; 6];
+        for (r, c) in wall_reactions.iter_mut().zip(&eval.planes) {
+            *r = c.reaction;
+        }
+        let domain = self.problem_domain();
+        let compressed: Vec<usize> = self
+            .mode
+            .axes()
+            .iter()
+            .flat_map(|&a| [2 * a, 2 * a + 1])
+            .collect();
+        let wall_force =
+            compressed.iter().map(|&w| wall_reactions[w]).sum::<f64>() / compressed.len() as f64;
+        let max_contact_force = pairs
+            .iter()
+            .map(|p| p.force)
+            .chain(walls.iter().map(|w| w.force))
+            .fold(0.0, f64::max);
+        let _ = &self.face_sphere;
+        PackingStep {
+            domain,
+            rho: self.solid_volume / domain.volume(),
+            wall_reactions,
+            wall_force,
+            pairs,
+            walls,
+            centres,
+            net_forces: net,
+            moments,
+            max_contact_force,
+            max_penetration,
+            volume_change: eval.volume / self.solid_volume - 1.0,
+        }
+    }
+}
+
+impl PackingModel {
+    /// The box the walls are at now.
+    fn problem_domain(&self) -> Domain {
+        let p = &self.problem.planes;
+        let lo = densify_dem::Vec3([-p[0].offset, -p[2].offset, -p[4].offset]);
+        let hi = densify_dem::Vec3([p[1].offset, p[3].offset, p[5].offset]);
+        Domain::walls(lo, hi)
+    }
+}

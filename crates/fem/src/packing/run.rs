@@ -1,0 +1,213 @@
+//! A packing compaction to `ρ_max` on the shared path driver, and its files.
+//!
+//! # `curve.csv` (one row per converged state, the DEM's names where they apply)
+//! | column | meaning |
+//! |---|---|
+//! | `rho` | `Σ V_sphere,0 / V_box` |
+//! | `F_wall_over_K2R2` | mean reaction of the compressed walls / (K2 R̄²) |
+//! | `h_max_over_R`, `h_av_over_R` | largest and mean approach of the contacts / R̄: pairs `rᵢ + rⱼ − |cᵢ − cⱼ|` of the centres of mass, walls by the mirror convention `h = 2δ` |
+//! | `contacts` | pairs and sphere–wall contacts with active points |
+//! | `max_penetration_over_R` | largest penetration at a contact point / R̄ |
+//! | `volume_change` | Σ current / Σ reference sphere volume − 1 |
+//! | `t` | load: compressed edges `L₀(1 − t)` |
+//! | `F_wall_N` | mean reaction of the compressed walls, N |
+//! | `max_net_force_ratio` | largest net contact force on a sphere / largest contact force |
+//! | `max_moment_ratio` | largest contact moment on a sphere about its centre of mass / (largest contact force · R̄) |
+//! | `newton_iters`, `cutbacks` | of the converged increment |
+//!
+//! # `contacts.csv`
+//! `step,rho,kind,i,j,force_N,h_over_R,max_penetration_over_R,active_points`,
+//! one row per contact per state: `kind` = `pair` (spheres `i`, `j`) or
+//! `wall` (sphere `i`, wall `j = 2·axis + side`, as the DEM).
+
+use super::{PackingError, PackingModel, PackingStep};
+use crate::output::{write_columns, OutputError, Snapshots};
+use crate::solve::path::{follow_path, PathOutcome, State, StepRecord};
+use crate::return_map::J2Hencky;
+use crate::solve::settings::SolverSettings;
+use crate::tet10::Tet10;
+use densify_mesh::Mesh;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// Follow the packing's compaction from its start to the density `rho_max`;
+/// `observer` sees every converged step.
+pub fn compact(
+    model: &mut PackingModel,
+    rho_max: f64,
+    settings: &SolverSettings,
+    observer: &mut dyn FnMut(&StepRecord, &PackingStep, &State),
+) -> Result<PathOutcome, PackingError> {
+    let rho0 = model.rho(0.0);
+    if !(rho_max > rho0 && rho_max < 1.0) {
+        return Err(PackingError::RhoMax { rho_max, rho0 });
+    }
+    let t_end = model.load_at_rho(rho_max);
+    Ok(follow_path(model, t_end, settings, &mut |r, s, _p, st| {
+        observer(r, s, st)
+    }))
+}
+
+/// One converged state as the curve and contact files record it.
+#[derive(Debug, Clone)]
+pub struct CurveRow {
+    pub t: f64,
+    pub rho: f64,
+    pub wall_force: f64,
+    pub f_scaled: f64,
+    pub h_max: f64,
+    pub h_av: f64,
+    pub contacts: usize,
+    pub max_penetration: f64,
+    pub volume_change: f64,
+    pub max_net_force_ratio: f64,
+    pub max_moment_ratio: f64,
+    pub iterations: usize,
+    pub cutbacks: usize,
+}
+
+impl CurveRow {
+    /// The row of `step` (its record `r`), scaled by `k2` (MPa) and the mean
+    /// radius `r_bar`.
+    pub fn new(r: &StepRecord, step: &PackingStep, k2: f64, r_bar: f64) -> Self {
+        let hs: Vec<f64> = step
+            .pairs
+            .iter()
+            .map(|p| p.h)
+            .chain(step.walls.iter().map(|w| w.h))
+            .collect();
+        let h_max = hs.iter().copied().fold(0.0, f64::max);
+        let h_av = if hs.is_empty() {
+            0.0
+        } else {
+            hs.iter().sum::<f64>() / hs.len() as f64
+        };
+        let fmax = step.max_contact_force.max(f64::MIN_POSITIVE);
+        Self {
+            t: r.t,
+            rho: step.rho,
+            wall_force: step.wall_force,
+            f_scaled: step.wall_force / (k2 * r_bar * r_bar),
+            h_max: h_max / r_bar,
+            h_av: h_av / r_bar,
+            contacts: hs.len(),
+            max_penetration: step.max_penetration / r_bar,
+            volume_change: step.volume_change,
+            max_net_force_ratio: step.net_forces.iter().map(|f| f.norm()).fold(0.0, f64::max)
+                / fmax,
+            max_moment_ratio: step.moments.iter().map(|m| m.norm()).fold(0.0, f64::max)
+                / (fmax * r_bar),
+            iterations: r.iterations,
+            cutbacks: r.cutbacks,
+        }
+    }
+}
+
+/// Writes a packing run's files into a folder as its states converge:
+/// `curve.csv`, `contacts.csv` and the VTU series `snapshots/step_NNNN.vtu`
+/// with `snapshots.pvd` (all spheres in one mesh).
+pub struct PackingWriter {
+    dir: PathBuf,
+    mesh: Mesh,
+    k2: f64,
+    r_bar: f64,
+    pub rows: Vec<CurveRow>,
+    contacts: String,
+    snapshots: Option<Snapshots>,
+    elements: Vec<Tet10>,
+    material: J2Hencky,
+}
+
+impl PackingWriter {
+    /// A writer into `dir` (created) for `model`, scaled by `k2`; VTU
+    /// snapshots when `vtu`.
+    pub fn new(dir: &Path, model: &PackingModel, k2: f64, vtu: bool) -> Result<Self, OutputError> {
+        crate::output::create_dir(dir)?;
+        let p = &model.problem;
+        let mesh = Mesh {
+            nodes: p.nodes.clone(),
+            tets: p.connectivity.clone(),
+            ..Mesh::default()
+        };
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            mesh,
+            k2,
+            r_bar: model.mean_radius,
+            rows: Vec::new(),
+            contacts: String::from(
+                "step,rho,kind,i,j,force_N,h_over_R,max_penetration_over_R,active_points\n",
+            ),
+            snapshots: vtu.then(|| Snapshots::new(dir)),
+            elements: p.elements.clone(),
+            material: p.model.clone(),
+        })
+    }
+
+    /// Record a converged state and rewrite the files.
+    pub fn push(
+        &mut self,
+        r: &StepRecord,
+        step: &PackingStep,
+        state: &State,
+    ) -> Result<(), OutputError> {
+        let row = CurveRow::new(r, step, self.k2, self.r_bar);
+        let k = self.rows.len() + 1;
+        for p in &step.pairs {
+            let _ = writeln!(
+                self.contacts,
+                "{k},{},pair,{},{},{},{},{},{}",
+                step.rho,
+                p.i,
+                p.j,
+                p.force,
+                p.h / self.r_bar,
+                p.max_penetration / self.r_bar,
+                p.active_points
+            );
+        }
+        for w in &step.walls {
+            let _ = writeln!(
+                self.contacts,
+                "{k},{},wall,{},{},{},{},{},",
+                step.rho,
+                w.sphere,
+                w.wall,
+                w.force,
+                w.h / self.r_bar,
+                w.max_penetration / self.r_bar
+            );
+        }
+        self.rows.push(row);
+        self.write_curve()?;
+        crate::output::write_text(&self.dir.join("contacts.csv"), &self.contacts)?;
+        if let Some(s) = self.snapshots.as_mut() {
+            s.write(r.t, &self.mesh, &self.elements, &self.material, state)?;
+        }
+        Ok(())
+    }
+
+    fn write_curve(&self) -> Result<(), OutputError> {
+        let col = |name: &str, f: &dyn Fn(&CurveRow) -> f64| {
+            (name.to_string(), self.rows.iter().map(f).collect::<Vec<_>>())
+        };
+        write_columns(
+            &self.dir.join("curve.csv"),
+            &[
+                col("rho", &|r| r.rho),
+                col("F_wall_over_K2R2", &|r| r.f_scaled),
+                col("h_max_over_R", &|r| r.h_max),
+                col("h_av_over_R", &|r| r.h_av),
+                col("contacts", &|r| r.contacts as f64),
+                col("max_penetration_over_R", &|r| r.max_penetration),
+                col("volume_change", &|r| r.volume_change),
+                col("t", &|r| r.t),
+                col("F_wall_N", &|r| r.wall_force),
+                col("max_net_force_ratio", &|r| r.max_net_force_ratio),
+                col("max_moment_ratio", &|r| r.max_moment_ratio),
+                col("newton_iters", &|r| r.iterations as f64),
+                col("cutbacks", &|r| r.cutbacks as f64),
+            ],
+        )
+    }
+}
