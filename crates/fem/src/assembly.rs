@@ -175,8 +175,6 @@ pub struct Problem {
     gather_ptr: Vec<usize>,
     gather_src: Vec<usize>,
     face_slots: Vec<Vec<usize>>,
-    /// Node sets coupled beside the elements ([`Problem::couple`]).
-    couplings: Vec<Vec<usize>>,
     workspace: Mutex<Workspace>,
 }
 
@@ -193,17 +191,16 @@ struct Numbering {
 }
 
 impl Numbering {
-    /// Renumber `dofs` in the AMD order of the couplings of the elements
-    /// and of `couplings` (module docs), then build the pattern and tables.
+    /// Renumber `dofs` in the AMD order of the element couplings (module
+    /// docs), then build the pattern and tables.
     fn new(
         mut dofs: Dofs,
         connectivity: &[[usize; 10]],
         faces: &[[usize; 6]],
-        couplings: &[Vec<usize>],
     ) -> Result<Self, ProblemError> {
-        let full = build_pattern(&dofs, connectivity, couplings, false);
+        let full = build_pattern(&dofs, connectivity, false);
         dofs.renumber(&amd_order(&full)?);
-        let pattern = build_pattern(&dofs, connectivity, couplings, true);
+        let pattern = build_pattern(&dofs, connectivity, true);
         let element_eqs: Vec<[Option<usize>; 30]> = connectivity
             .iter()
             .map(|t| {
@@ -297,7 +294,7 @@ impl Problem {
         if dofs.free() == 0 {
             return Err(ProblemError::NoEquations);
         }
-        let numbering = Numbering::new(dofs, &connectivity, &faces, &[])?;
+        let numbering = Numbering::new(dofs, &connectivity, &faces)?;
         let faces = faces
             .iter()
             .map(|f| ContactFace::new(*f, &f.map(|n| nodes[n])))
@@ -332,58 +329,50 @@ impl Problem {
             gather_ptr,
             gather_src,
             face_slots,
-            couplings: Vec::new(),
             workspace,
         })
     }
 
-    /// Number the equations afresh, in the fill-reducing order of the
-    /// element couplings and of `couplings` (each a set of nodes whose DOFs
-    /// all couple, e.g. the 12 nodes of a contact element between two
-    /// bodies), so that [`Self::slots`] finds every pair of each set. The
-    /// equations are renumbered: a factorisation of the old pattern is void
-    /// (a new [`crate::solve::LinearSolver`] is needed).
-    pub fn couple(&mut self, couplings: Vec<Vec<usize>>) -> Result<(), ProblemError> {
-        let faces: Vec<[usize; 6]> = self.faces.iter().map(|f| f.nodes).collect();
-        let numbering = Numbering::new(self.dofs.clone(), &self.connectivity, &faces, &couplings)?;
-        self.dofs = numbering.dofs;
-        self.pattern = numbering.pattern;
-        self.element_eqs = numbering.element_eqs;
-        self.gather_ptr = numbering.gather_ptr;
-        self.gather_src = numbering.gather_src;
-        self.face_slots = numbering.face_slots;
-        self.couplings = couplings;
-        Ok(())
-    }
-
-    /// The node sets of the last [`Self::couple`] (empty before).
-    pub fn couplings(&self) -> &[Vec<usize>] {
-        &self.couplings
-    }
-
-    /// Position in the tangent's values of every (row, column) pair of a
-    /// local matrix over `nodes` (`3a + i` order, column-major), `usize::MAX`
-    /// where a DOF is eliminated or the pair lies above the diagonal; `None`
-    /// when some pair is not in the pattern (see [`Self::couple`]).
-    pub fn slots(&self, nodes: &[usize]) -> Option<Vec<usize>> {
-        let s = slots(&self.pattern, &self.dofs, nodes);
-        (!s.is_empty()).then_some(s)
-    }
-
-    /// Add a local residual `local` over `nodes` (`3a + i`) into `residual`
-    /// on the equations and, with `slots` of [`Self::slots`], the local
-    /// tangent `matrix` (column-major) into the tangent's `values`.
-    pub fn scatter(
+    /// Add a local residual `local` over the nodes of face `face`
+    /// ([`Self::faces`], `3a + i`) into `residual` on the equations and the
+    /// face's local tangent `matrix` (18 × 18, column-major), if given, into
+    /// the tangent's `values`.
+    pub fn scatter_face(
         &self,
-        nodes: &[usize],
+        face: usize,
         local: &[f64],
         residual: &mut [f64],
-        matrix: Option<(&[usize], &[f64], &mut [f64])>,
+        matrix: Option<(&[f64], &mut [f64])>,
     ) {
-        self.scatter_vector(nodes, local, residual);
-        if let Some((slots, local_matrix, values)) = matrix {
-            scatter_matrix(slots, local_matrix, values);
+        self.scatter_vector(&self.faces[face].nodes, local, residual);
+        if let Some((local_matrix, values)) = matrix {
+            scatter_matrix(&self.face_slots[face], local_matrix, values);
         }
+    }
+
+    /// `K x` for the symmetric tangent stored as the lower-triangle
+    /// `values` of the pattern, `x` on the equations.
+    pub fn tangent_times(&self, values: &[f64], x: &[f64]) -> Vec<f64> {
+        let pat = self.pattern();
+        let mut y = vec![0.0; x.len()];
+        for c in 0..pat.ncols() {
+            let range = pat.col_ptr()[c]..pat.col_ptr()[c + 1];
+            let mut yc = 0.0;
+            for (&r, &v) in pat.row_idx()[range.clone()].iter().zip(&values[range]) {
+                y[r] += v * x[c];
+                if r != c {
+                    yc += v * x[r];
+                }
+            }
+            y[c] += yc;
+        }
+        y
+    }
+
+    /// The position of the diagonal entry of equation `eq` in the tangent's
+    /// values (the first stored row of its column).
+    pub fn diagonal_slot(&self, eq: usize) -> usize {
+        self.pattern.col_ptr()[eq]
     }
 
     /// Add `shift` to every diagonal value of the tangent `values` (the
@@ -606,24 +595,16 @@ fn local_equations(dofs: &Dofs, nodes: &[usize]) -> Vec<Option<usize>> {
         .collect()
 }
 
-/// The CSC pattern of the element couplings and of the node sets
-/// `couplings` (sorted rows): the lower triangle when `lower`, else both.
+/// The CSC pattern of the element couplings (sorted rows): the lower
+/// triangle when `lower`, else both.
 fn build_pattern(
     dofs: &Dofs,
     connectivity: &[[usize; 10]],
-    couplings: &[Vec<usize>],
     lower: bool,
 ) -> SymbolicSparseColMat<usize> {
     let mut columns: Vec<Vec<usize>> = vec![Vec::new(); dofs.free()];
-    let sets = connectivity
-        .iter()
-        .map(|t| &t[..])
-        .chain(couplings.iter().map(|c| &c[..]));
-    for nodes in sets {
-        let eqs: Vec<usize> = local_equations(dofs, nodes)
-            .into_iter()
-            .flatten()
-            .collect();
+    for t in connectivity {
+        let eqs: Vec<usize> = local_equations(dofs, t).into_iter().flatten().collect();
         for &c in &eqs {
             columns[c].extend(eqs.iter().filter(|&&r| !lower || r >= c));
         }

@@ -60,6 +60,12 @@ pub struct CompactionArgs {
     /// Contact penalty ε = penalty × E / R̄.
     #[arg(long, default_value_t = 100.0)]
     penalty: f64,
+    /// Tangent-only diagonal shift, × E R̄ (densify_fem::packing, "Rigid-body modes").
+    #[arg(long, default_value_t = 1e-8)]
+    stabilisation: f64,
+    /// Drag spring on each sphere towards its predicted path, × E R̄ (0: none).
+    #[arg(long, default_value_t = 0.0)]
+    drag: f64,
     /// First load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     initial_step: f64,
@@ -100,8 +106,8 @@ struct RunJson {
     stop: String,
     completed: bool,
     newton_iterations: usize,
-    pattern_renumberings: usize,
-    dropped_contact_tangents: usize,
+    gmres_iterations: usize,
+    coupled_solves: usize,
     max_penetration_over_R: f64,
     max_net_force_ratio: f64,
     max_moment_ratio: f64,
@@ -162,6 +168,8 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     };
     let settings = PackingSettings {
         penalty: args.penalty,
+        stabilisation: args.stabilisation,
+        drag: args.drag,
         ..PackingSettings::default()
     };
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
@@ -232,8 +240,8 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         stop: stop.clone(),
         completed: matches!(outcome.stop, Stop::Completed),
         newton_iterations: outcome.total_iterations,
-        pattern_renumberings: model.renumberings,
-        dropped_contact_tangents: model.dropped_tangents,
+        gmres_iterations: model.linear.iterations,
+        coupled_solves: model.linear.solves,
         max_penetration_over_R: fold(&|r| r.max_penetration),
         max_net_force_ratio: fold(&|r| r.max_net_force_ratio),
         max_moment_ratio: fold(&|r| r.max_moment_ratio),

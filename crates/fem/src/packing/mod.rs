@@ -23,15 +23,11 @@
 //! `s₀ = smoothing · R̄` are those of the plane contact.
 //!
 //! The tangent couples the nodes of a contact element's two faces, which
-//! belong to different spheres: the pattern holds the face pairs that were
-//! within the candidate margin (`search_margin · R̄`) of each other at some
-//! increment's predictor ([`PathModel::prepare`]), renumbered
-//! ([`Problem::couple`]) when new pairs appear. A contact element outside
-//! the pattern (a contact that spread farther than the margin within one
-//! increment) keeps its residual, loses its tangent for that increment, and
-//! its pair joins the pattern before the next attempt: the converged state
-//! never depends on the pattern, only Newton's rate does.
-//!
+//! belong to different spheres. Those couplings stay out of the problem's
+//! pattern (which keeps one block per sphere): the linear solves are GMRES
+//! on the whole tangent, preconditioned by the factor of the sphere blocks
+//! and a coarse space of the sphere translations ([`coupled`]).
+
 //! # Rigid-body modes
 //! * **Rotation.** Frictionless contact transmits no moment except through
 //!   the offset of the pressure centres, so a sphere's rotation is held by a
@@ -53,17 +49,17 @@
 //! # Algorithm (one increment, on the shared [`crate::solve::path`] driver)
 //! 1. Walls to the box of `t_{n+1}`; predictor: the first increment moves
 //!    every sphere with the box's affine map, later ones extrapolate.
-//! 2. Contact candidates from the predictor; new ones renumber the pattern
-//!    and redo the symbolic analysis.
-//! 3. Newton ([`crate::solve::newton`]): each evaluation assembles the
+//! 2. Newton ([`crate::solve::newton`]): each evaluation assembles the
 //!    elements and walls ([`Problem::evaluate`]), then every sphere pair's
 //!    contact elements (pairs in parallel, scattered in pair order, so the
-//!    sums are reproducible), then the stabilisation.
-//! 4. A converged state records the wall reactions, every pair and wall
+//!    sums are reproducible), then the stabilisation; each correction is a
+//!    coupled solve ([`coupled`]).
+//! 3. A converged state records the wall reactions, every pair and wall
 //!    contact with its approach from the centres of mass
 //!    ([`Sphere::centre_of_mass`]), the net force and moment on every
 //!    sphere, the largest penetration and the volume change.
 
+pub mod coupled;
 mod model;
 pub mod run;
 
@@ -82,14 +78,14 @@ pub struct PackingSettings {
     pub penalty: f64,
     /// Quadratic onset of the penalty, `s₀ = smoothing · R̄`.
     pub smoothing: f64,
-    /// Face pairs within `search_margin · R̄` at a predictor are coupled in
-    /// the pattern.
-    pub search_margin: f64,
     /// A master face is a candidate of a slave point within
     /// `contact_margin · R̄` (must exceed the largest penetration).
     pub contact_margin: f64,
     /// Diagonal shift of the tangent, `stabilisation · E · R̄`, N/mm.
     pub stabilisation: f64,
+    /// Drag spring on each sphere's pin `A` towards its predicted position,
+    /// `drag · E · R̄`, N/mm.
+    pub drag: f64,
     /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
     pub substep_strain: f64,
 }
@@ -99,21 +95,20 @@ impl Default for PackingSettings {
         Self {
             penalty: 100.0,
             smoothing: 1e-4,
-            search_margin: 0.1,
             contact_margin: 0.05,
             stabilisation: 1e-8,
+            drag: 0.0,
             substep_strain: 0.0,
         }
     }
 }
 
 impl PackingSettings {
-    /// Every field positive and finite (`substep_strain` may be 0).
+    /// Every field positive and finite (`drag` and `substep_strain` may be 0).
     pub fn check(&self) -> Result<(), PackingError> {
         let fields = [
             ("penalty", self.penalty),
             ("smoothing", self.smoothing),
-            ("search_margin", self.search_margin),
             ("contact_margin", self.contact_margin),
             ("stabilisation", self.stabilisation),
         ];
@@ -124,6 +119,12 @@ impl PackingSettings {
                     value: v,
                 });
             }
+        }
+        if !(self.drag >= 0.0 && self.drag.is_finite()) {
+            return Err(PackingError::Setting {
+                field: "drag",
+                value: self.drag,
+            });
         }
         if !(self.substep_strain >= 0.0 && self.substep_strain.is_finite()) {
             return Err(PackingError::Setting {

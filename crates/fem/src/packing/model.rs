@@ -2,20 +2,21 @@
 //! rigid walls, frictionless sphere–sphere contact, rotation ties and the
 //! stabilised translations (method in [`super`]).
 
+use super::coupled::{CoupledSolver, CrossBlock};
 use super::{PackingError, PackingSettings};
 use crate::assembly::{Evaluation, Problem, ProblemSpec};
 use crate::contact::surface::{broad_phase, pair_contact, ContactSurface, SearchOptions};
 use crate::contact::{FaceVector, Penalty, RigidPlane};
 use crate::free_sphere::Pins;
 use crate::return_map::{J2Hencky, PlasticState};
+use crate::solve::linear::LinearSolver;
 use crate::solve::newton::Equations;
 use crate::solve::path::PathModel;
 use densify_dem::{Domain, LoadMode, Packing};
 use densify_law::Material;
 use densify_mesh::Mesh;
-use nalgebra::Vector3;
+use nalgebra::{SMatrix, Vector3};
 use rayon::prelude::*;
-use std::collections::{BTreeSet, HashMap};
 use std::ops::Range;
 
 /// One sphere of the packing: where its nodes, elements and faces sit in
@@ -52,9 +53,6 @@ impl Sphere {
         self.centre + s / self.volume
     }
 }
-
-/// The 12 nodes of a candidate pair of faces, the lower face first.
-type FacePair = (usize, usize);
 
 /// A sphere–sphere contact of a converged state.
 #[derive(Debug, Clone, PartialEq)]
@@ -131,21 +129,12 @@ pub struct PackingModel {
     pub solid_volume: f64,
     settings: PackingSettings,
     penalty: Penalty,
-    /// Face pairs coupled in the tangent's pattern.
-    candidates: BTreeSet<FacePair>,
-    /// Face pairs that made contact outside the pattern since the last
-    /// [`PathModel::prepare`].
-    pending: BTreeSet<FacePair>,
-    /// Slots of each contact element's 12 nodes in the current pattern.
-    slots: HashMap<[usize; 12], Vec<usize>>,
-    /// Contact elements whose tangent was left out (outside the pattern).
-    pub dropped_tangents: usize,
-    /// Pattern renumberings.
-    pub renumberings: usize,
+    /// The coupled linear solves ([`super::coupled`]).
+    pub linear: CoupledSolver,
     /// The largest pair force of the last evaluation, N.
     last_pair_force: f64,
-    /// Sphere of each face.
-    face_sphere: Vec<usize>,
+    /// Drag anchors: each sphere's pin `A` displacement at the predictor.
+    anchors: Vec<Vector3<f64>>,
 }
 
 impl PackingModel {
@@ -247,10 +236,17 @@ impl PackingModel {
             .map(|s| ContactSurface::new(&faces[s.faces.clone()], &problem.nodes))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| PackingError::Mesh(e.to_string()))?;
-        let mut face_sphere = vec![0; faces.len()];
-        for (k, s) in spheres.iter().enumerate() {
-            face_sphere[s.faces.clone()].fill(k);
+        let mut owner = vec![0; problem.dofs.free()];
+        for (k, sp) in spheres.iter().enumerate() {
+            for n in sp.nodes.clone() {
+                for i in 0..3 {
+                    if let Some(eq) = problem.dofs.equation(3 * n + i) {
+                        owner[eq] = 3 * k + i;
+                    }
+                }
+            }
         }
+        let linear = CoupledSolver::new(owner, spheres.len());
         let solid_volume = spheres.iter().map(|s| s.volume).sum();
         set_walls(&mut problem, &packing.domain);
         Ok(Self {
@@ -263,13 +259,9 @@ impl PackingModel {
             solid_volume,
             settings,
             penalty,
-            candidates: BTreeSet::new(),
-            pending: BTreeSet::new(),
-            slots: HashMap::new(),
-            dropped_tangents: 0,
-            renumberings: 0,
+            linear,
             last_pair_force: 0.0,
-            face_sphere,
+            anchors: Vec::new(),
         })
     }
 
@@ -304,63 +296,6 @@ impl PackingModel {
         }
     }
 
-    /// The face pairs of different spheres whose boxes at `x`, inflated by
-    /// the candidate margin, overlap.
-    fn candidate_pairs(&self, x: &[Vector3<f64>]) -> BTreeSet<FacePair> {
-        let margin = self.settings.search_margin * self.mean_radius;
-        let face_box = |f: usize| {
-            let nodes = &self.problem.faces[f].nodes;
-            let (mut lo, mut hi) = (x[nodes[0]], x[nodes[0]]);
-            for &n in &nodes[1..] {
-                lo = lo.inf(&x[n]);
-                hi = hi.sup(&x[n]);
-            }
-            (lo.add_scalar(-0.5 * margin), hi.add_scalar(0.5 * margin))
-        };
-        let overlaps = |a: &(Vector3<f64>, Vector3<f64>), b: &(Vector3<f64>, Vector3<f64>)| {
-            (0..3).all(|k| a.0[k] <= b.1[k] && b.0[k] <= a.1[k])
-        };
-        let mut out = BTreeSet::new();
-        for (i, j) in broad_phase(&self.surfaces, x, margin) {
-            let sphere_box = |s: usize| {
-                let b = self.surfaces[s].bounding_box(x).inflated(margin);
-                (b.min, b.max)
-            };
-            let (bi, bj) = (sphere_box(i), sphere_box(j));
-            let near = |s: usize, other: &(Vector3<f64>, Vector3<f64>)| -> Vec<(usize, _)> {
-                self.spheres[s]
-                    .faces
-                    .clone()
-                    .map(|f| (f, face_box(f)))
-                    .filter(|(_, b)| overlaps(b, other))
-                    .collect()
-            };
-            let (fi, fj) = (near(i, &bj), near(j, &bi));
-            for (a, ba) in &fi {
-                for (b, bb) in &fj {
-                    if overlaps(ba, bb) {
-                        out.insert((*a, *b));
-                    }
-                }
-            }
-        }
-        out
-    }
-
-    /// The face pair (lower face first) of a contact element's nodes.
-    fn face_pair(&self, slave_sphere: usize, slave: usize, master: usize, pair: (usize, usize)) -> FacePair {
-        let master_sphere = if slave_sphere == pair.0 { pair.1 } else { pair.0 };
-        let a = self.spheres[slave_sphere].faces.start + slave;
-        let b = self.spheres[master_sphere].faces.start + master;
-        (a.min(b), a.max(b))
-    }
-
-    /// The 12 nodes of a face pair.
-    fn clique(&self, (a, b): FacePair) -> Vec<usize> {
-        let (fa, fb) = (&self.problem.faces[a].nodes, &self.problem.faces[b].nodes);
-        fa.iter().chain(fb).copied().collect()
-    }
-
     /// The sphere a node belongs to.
     fn sphere_of_node(&self, n: usize) -> usize {
         self.spheres.partition_point(|s| s.nodes.end <= n)
@@ -392,11 +327,37 @@ impl PackingModel {
             .collect()
     }
 
+    /// The drag spring on each sphere's pin `A`, `drag · E · R̄`, N/mm.
+    fn drag_stiffness(&self) -> f64 {
+        self.settings.drag * self.problem.model.material.elastic.young * self.mean_radius
+    }
+
+    /// The drag force on each sphere at `u`, N.
+    pub fn drag_forces(&self, u: &[f64]) -> Vec<Vector3<f64>> {
+        let k = self.drag_stiffness();
+        self.spheres
+            .iter()
+            .zip(&self.anchors)
+            .map(|(sp, anchor)| {
+                let a = sp.pins.a;
+                (Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2]) - anchor) * k
+            })
+            .collect()
+    }
+
     /// Put the walls at the box of load `t`.
     fn place_walls(&mut self, t: f64) {
         let d = self.domain(t);
         set_walls(&mut self.problem, &d);
     }
+}
+
+/// `max(‖f_int‖, largest wall reaction, largest pair force)` of `e`.
+fn packing_force_scale(e: &Evaluation, pair_force: f64) -> f64 {
+    e.planes
+        .iter()
+        .map(|c| c.reaction.abs())
+        .fold(e.internal_norm.max(pair_force), f64::max)
 }
 
 /// Wall `w = 2·axis + side` of `domain` as a plane whose normal points out
@@ -422,9 +383,10 @@ impl Equations for PackingModel {
     }
 
     /// The problem's residual and tangent (elements, walls), plus every
-    /// sphere–sphere contact element; the tangent of an element outside the
-    /// pattern is left out and its face pair kept for the next
-    /// [`PathModel::prepare`]; the stabilisation on the tangent's diagonal.
+    /// sphere–sphere contact element: its residual, its faces' self-blocks
+    /// into the sphere-diagonal tangent, its cross block kept for the
+    /// coupled solve ([`super::coupled`]); then the stabilisation on the
+    /// diagonal.
     fn evaluate(
         &mut self,
         u: &[f64],
@@ -439,49 +401,92 @@ impl Equations for PackingModel {
         let x = self.positions(u);
         let contacts = self.pair_contacts(&x, tangent);
         let mut max_force: f64 = 0.0;
+        let mut cross = Vec::new();
         for ((i, j), c) in &contacts {
             max_force = max_force.max(c.normal_force);
             for el in &c.elements {
-                let matrix = match e.matrix.as_deref_mut() {
-                    None => None,
-                    Some(values) => {
-                        if !self.slots.contains_key(&el.nodes) {
-                            if let Some(s) = self.problem.slots(&el.nodes) {
-                                self.slots.insert(el.nodes, s);
-                            }
-                        }
-                        match self.slots.get(&el.nodes) {
-                            Some(s) => Some((&s[..], el.tangent.as_slice(), values)),
-                            None => {
-                                let slave = self.sphere_of_node(el.nodes[0]);
-                                let fp = self.face_pair(slave, el.slave_face, el.master_face, (*i, *j));
-                                self.pending.insert(fp);
-                                self.dropped_tangents += 1;
-                                None
-                            }
-                        }
+                let slave_sphere = self.sphere_of_node(el.nodes[0]);
+                let master_sphere = if slave_sphere == *i { *j } else { *i };
+                let faces = [
+                    self.spheres[slave_sphere].faces.start + el.slave_face,
+                    self.spheres[master_sphere].faces.start + el.master_face,
+                ];
+                for (half, &face) in faces.iter().enumerate() {
+                    let o = 18 * half;
+                    let local = &el.residual.as_slice()[o..o + 18];
+                    let block = e.matrix.as_deref_mut().map(|values| {
+                        let k: SMatrix<f64, 18, 18> = el.tangent.fixed_view::<18, 18>(o, o).into();
+                        (k, values)
+                    });
+                    match block {
+                        Some((k, values)) => self.problem.scatter_face(
+                            face,
+                            local,
+                            &mut e.residual,
+                            Some((k.as_slice(), values)),
+                        ),
+                        None => self.problem.scatter_face(face, local, &mut e.residual, None),
                     }
-                };
-                self.problem
-                    .scatter(&el.nodes, el.residual.as_slice(), &mut e.residual, matrix);
+                }
+                if tangent {
+                    let eqs = |face: usize| -> [Option<usize>; 18] {
+                        let nodes = self.problem.faces[face].nodes;
+                        std::array::from_fn(|k| {
+                            self.problem.dofs.equation(3 * nodes[k / 3] + k % 3)
+                        })
+                    };
+                    cross.push(CrossBlock {
+                        slave: eqs(faces[0]),
+                        master: eqs(faces[1]),
+                        k: el.tangent.fixed_view::<18, 18>(0, 18).into(),
+                    });
+                }
             }
         }
         self.last_pair_force = max_force;
+        self.linear.force_scale = packing_force_scale(&e, max_force);
+        let drag = self.drag_stiffness();
+        for (sp, anchor) in self.spheres.iter().zip(&self.anchors) {
+            let a = sp.pins.a;
+            for k in 0..3 {
+                if let Some(eq) = self.problem.dofs.equation(3 * a + k) {
+                    e.residual[eq] += drag * (u[3 * a + k] - anchor[k]);
+                    if let Some(values) = e.matrix.as_deref_mut() {
+                        values[self.problem.diagonal_slot(eq)] += drag;
+                    }
+                }
+            }
+        }
         if let Some(values) = e.matrix.as_deref_mut() {
             let shift = self.settings.stabilisation
                 * self.problem.model.material.elastic.young
                 * self.mean_radius;
             self.problem.shift_diagonal(values, shift);
+            self.linear.cross = cross;
         }
         Ok(e)
     }
 
+    /// The sphere-diagonal factor and the coarse space ([`super::coupled`]).
+    fn factorize(
+        &mut self,
+        solver: &mut LinearSolver,
+        _u: &[f64],
+        _extra: &[f64],
+        eval: &Evaluation,
+    ) -> Result<bool, String> {
+        let values = eval.matrix.as_deref().ok_or("no tangent to factorise")?;
+        self.linear.factorize(&self.problem, solver, values)
+    }
+
+    /// GMRES on the coupled tangent ([`super::coupled`]).
+    fn solve(&mut self, solver: &mut LinearSolver, b: &mut [f64]) -> Result<(), String> {
+        self.linear.solve(&self.problem, solver, b)
+    }
+
     /// `max(‖f_int‖, largest wall reaction, largest pair force)`.
     fn force_scale(&self, e: &Evaluation) -> f64 {
-        e.planes
-            .iter()
-            .map(|c| c.reaction.abs())
-            .fold(e.internal_norm.max(self.last_pair_force), f64::max)
+        packing_force_scale(e, self.last_pair_force)
     }
 }
 
@@ -492,22 +497,15 @@ impl PathModel for PackingModel {
         self.place_walls(t);
     }
 
-    /// Couple the face pairs within the candidate margin at the predictor
-    /// (and those that touched outside the pattern) into the pattern when
-    /// any is new.
-    fn prepare(&mut self, u: &[f64]) -> Result<bool, String> {
-        let x = self.positions(u);
-        let mut found = self.candidate_pairs(&x);
-        found.append(&mut self.pending);
-        if found.is_subset(&self.candidates) {
-            return Ok(false);
-        }
-        self.candidates.append(&mut found);
-        let cliques = self.candidates.iter().map(|&p| self.clique(p)).collect();
-        self.problem.couple(cliques).map_err(|e| e.to_string())?;
-        self.slots.clear();
-        self.renumberings += 1;
-        Ok(true)
+    fn predicted(&mut self, u: &[f64]) {
+        self.anchors = self
+            .spheres
+            .iter()
+            .map(|sp| {
+                let a = sp.pins.a;
+                Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2])
+            })
+            .collect();
     }
 
     /// Every sphere translated with the affine motion of the box.
@@ -618,7 +616,6 @@ impl PathModel for PackingModel {
             .map(|p| p.force)
             .chain(walls.iter().map(|w| w.force))
             .fold(0.0, f64::max);
-        let _ = &self.face_sphere;
         PackingStep {
             domain,
             rho: self.solid_volume / domain.volume(),

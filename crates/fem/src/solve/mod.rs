@@ -8,8 +8,11 @@
 //! level sets the planes, and what a converged state records). The unit
 //! cells are [`path::MovingPlanes`] (planes at `offsets(t)`, nothing more);
 //! the free sphere is [`crate::free_sphere::FreeSphere`] (its translation as
-//! 3 extra unknowns, a bordered solve). Both run the same Newton loop and
-//! path driver, so every setting means the same for both.
+//! 3 extra unknowns, a bordered solve); a packing of spheres is
+//! [`crate::packing::PackingModel`] (the sphere–sphere contact coupling
+//! solved by preconditioned GMRES on the block-diagonal factor). All run the
+//! same Newton loop and path driver, so every setting means the same for
+//! all.
 //!
 //! One concept per module, in the order the algorithm uses them:
 //! * [`settings`]: the `[solver]` table of a model file;
@@ -20,8 +23,10 @@
 //! * [`newton`]: Newton at one load level (line search, L-BFGS, the
 //!   convergence test);
 //! * [`linear`]: the factorisation and solves (`f64`/`f32`, LU fallback,
-//!   symbolic reuse).
+//!   symbolic reuse);
+//! * [`krylov`]: restarted GMRES for systems that are only applied.
 
+pub mod krylov;
 pub mod linear;
 pub mod newton;
 pub mod path;

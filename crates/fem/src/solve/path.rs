@@ -16,10 +16,7 @@
 //!    [`crate::return_map`], "Flow continuation"), which makes the return
 //!    second order on turning strain paths. The first increment has no
 //!    history: its predictor is the model's ([`PathModel::first_predictor`],
-//!    e.g. a packing's affine motion), else the body at rest. The model then
-//!    prepares the attempt from the predictor ([`PathModel::prepare`]: a
-//!    packing's contact candidates); when that renumbers the equations, the
-//!    symbolic analysis is redone.
+//!    e.g. a packing's affine motion), else the body at rest.
 //! 2. Newton from the predictor ([`super::newton`]), its factorisations in
 //!    `factor_precision` on the first attempt at an increment and in `f64`
 //!    on every retry.
@@ -133,21 +130,17 @@ pub trait PathModel: Equations {
     /// `eval`.
     fn record(&mut self, u: &[f64], extra: &[f64], eval: &Evaluation) -> Self::Record;
 
-    /// Before an attempt at the increment to the load just set
-    /// ([`Self::set_load`]), from its predictor `u`: update what depends on
-    /// the configuration (a packing's contact candidates). `true` when the
-    /// problem's equations were renumbered ([`Problem::couple`]), which
-    /// voids the symbolic analysis and the factorisation.
-    fn prepare(&mut self, u: &[f64]) -> Result<bool, String> {
-        let _ = u;
-        Ok(false)
-    }
-
     /// The predictor of the first increment, to the load `t`, which has no
     /// converged history to extrapolate (`None`: the body at rest).
     fn first_predictor(&self, t: f64) -> Option<Vec<f64>> {
         let _ = t;
         None
+    }
+
+    /// See the predictor `u` of the attempt at the load just set, before
+    /// Newton starts from it (a packing anchors its drag there).
+    fn predicted(&mut self, u: &[f64]) {
+        let _ = u;
     }
 
     /// The displacement an observer sees and the path returns for the
@@ -211,16 +204,10 @@ pub fn follow_path<M: PathModel + ?Sized>(
             order,
         );
         model.set_load(t_next, &extra_pred);
-        let prepared = model.prepare(&u_pred).and_then(|renumbered| {
-            if renumbered {
-                newton.solver = LinearSolver::new(model.problem())?;
-            }
-            Ok(())
-        });
+        model.predicted(&u_pred);
         newton.solver.precision = attempt_precision(settings, control.cutbacks);
         let ratio = history.last().map(|(t_prev, _, _)| (t - t_prev) / step);
-        let start = prepared
-            .and_then(|()| starting_states(model.problem(), &state.states, settings, ratio));
+        let start = starting_states(model.problem(), &state.states, settings, ratio);
         match start.and_then(|start| newton.solve(model, u_pred, extra_pred, &start)) {
             Ok(c) => {
                 let factorizations = c.factorizations;
