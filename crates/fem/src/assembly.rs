@@ -717,6 +717,15 @@ mod tests {
         d.add_scaled(&mut u, &[1.0, 2.0, 3.0, 4.0], 0.5);
         assert_eq!(u, [1.5, 1.0, 2.0, 2.5, 1.0, 3.0]);
         assert_eq!(dot(&[1.0, 2.0], &[3.0, 4.0]), 11.0);
+        // Ties: node 1's x follows node 0's x (one equation), node 1's z
+        // follows node 0's z, which is eliminated (so none).
+        let t = Dofs::tied(2, &[2], &[(3, 0), (5, 2)]);
+        assert_eq!(t.free(), 3);
+        let eqs: Vec<Option<usize>> = (0..6).map(|g| t.equation(g)).collect();
+        assert_eq!(eqs, [Some(0), Some(1), None, Some(0), Some(2), None]);
+        let mut u = vec![0.0; 6];
+        t.add_scaled(&mut u, &[2.0, 3.0, 4.0], 1.0);
+        assert_eq!(u, [2.0, 3.0, 0.0, 2.0, 4.0, 0.0]);
         assert_eq!(norm(&[3.0, 4.0]), 5.0);
     }
 }

@@ -312,6 +312,32 @@ fn mirror_upper(k: &mut ElementMatrix) {
 
 #[cfg(test)]
 mod tests {
+
+    /// A straight-edged TET10: `∫ Nₐ dV₀` is `−V/20` at the corners and
+    /// `V/5` at the edge nodes, and sums to the volume.
+    #[test]
+    fn node_weights_of_a_straight_tet_are_the_closed_form() {
+        let c = [
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 1.5, 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        let mut x = [[0.0; 3]; 10];
+        x[..4].copy_from_slice(&c);
+        for (k, &(a, b)) in EDGES.iter().enumerate() {
+            x[4 + k] = std::array::from_fn(|i| 0.5 * (c[a][i] + c[b][i]));
+        }
+        let el = Tet10::new(0, &x).unwrap();
+        let v = el.reference_volume();
+        assert!((v - 0.5).abs() < 1e-14, "{v}");
+        let w = el.node_weights();
+        for (a, wa) in w.iter().enumerate() {
+            let exact = if a < 4 { -v / 20.0 } else { v / 5.0 };
+            assert!((wa - exact).abs() < 1e-14, "node {a}: {wa} vs {exact}");
+        }
+    }
+
     use super::*;
     use crate::testing::lead;
 

@@ -16,14 +16,14 @@
 //! `--report-rho`; `DIR/force.png` plots the wall force against density for
 //! the laws run (first seed).
 
-use crate::plot::{LineChart, Series, Style};
 use super::start::{PackingArg, StartArgs};
+use crate::plot::{LineChart, Series, Style};
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::output::{self, at_density};
 use densify_dem::{
-    packing_file, BoundaryKind, Compaction, ContactLaw, DemError,
-    LoadMode, Packing, PairDensity, Record, Simulation, SolverOptions, Stop,
+    packing_file, BoundaryKind, Compaction, ContactLaw, DemError, LoadMode, Packing, PairDensity,
+    Record, Simulation, SolverOptions, Stop,
 };
 use densify_law::{
     fit_power_law, Harthong, HarthongCoefficients, LawFile, Material, PowerFitRange, StiffnessCap,
@@ -303,7 +303,8 @@ fn boundary(args: &CompactionArgs) -> BoundaryKind {
 
 /// The start packing of `--packing` with the run's boundary.
 fn start_packing(args: &CompactionArgs, seed: u64) -> Result<(Packing, String), CliError> {
-    args.start.packing(boundary(args), args.boundary.is_some(), seed)
+    args.start
+        .packing(boundary(args), args.boundary.is_some(), seed)
 }
 
 /// One compaction run, writing its files into `dir`.

@@ -157,11 +157,8 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         ));
     }
     eprintln!("{note}");
-    let mesh = models::load(
-        Model::Sphere,
-        &MeshParams::new(COMMITTED_RADIUS, args.mesh),
-    )
-    .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", args.mesh.name())))?;
+    let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, args.mesh))
+        .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", args.mesh.name())))?;
     let mode = match args.mode {
         ModeArg::Hydrostatic => LoadMode::Hydrostatic,
         ModeArg::Die => LoadMode::Die,
@@ -186,7 +183,11 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         p.elements.len(),
         p.dofs.free(),
         args.mesh.name(),
-        if mode == LoadMode::Die { "die" } else { "hydrostatic" },
+        if mode == LoadMode::Die {
+            "die"
+        } else {
+            "hydrostatic"
+        },
         args.rho_max
     );
     let solver = SolverSettings {
@@ -232,7 +233,11 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         elements: model.problem.elements.len(),
         equations: model.problem.dofs.free(),
         mesh: args.mesh.name().to_string(),
-        mode: if mode == LoadMode::Die { "die" } else { "hydrostatic" },
+        mode: if mode == LoadMode::Die {
+            "die"
+        } else {
+            "hydrostatic"
+        },
         start_rho: rho0,
         rho_max: args.rho_max,
         rho_reached: rows.last().map_or(rho0, |r| r.rho),

@@ -6,6 +6,6 @@ pub mod fem_cells;
 pub mod fit;
 pub mod law;
 pub mod material;
-pub mod mesh;
 pub mod mdem;
+pub mod mesh;
 pub mod start;

@@ -5,7 +5,9 @@
 
 use crate::CliError;
 use clap::Args;
-use densify_dem::{jam, lattice, packing_file, random_sequential, BoundaryKind, JamOptions, Lattice, Packing};
+use densify_dem::{
+    jam, lattice, packing_file, random_sequential, BoundaryKind, JamOptions, Lattice, Packing,
+};
 use std::path::PathBuf;
 
 /// The start packing named by `--packing`.
@@ -84,10 +86,18 @@ impl StartArgs {
             return Err(input("--jam-tol", self.jam_tol, "must lie in (0, 1)"));
         }
         if !(self.jam_pressure > 0.0 && self.jam_pressure < 1.0) {
-            return Err(input("--jam-pressure", self.jam_pressure, "must lie in (0, 1)"));
+            return Err(input(
+                "--jam-pressure",
+                self.jam_pressure,
+                "must lie in (0, 1)",
+            ));
         }
         if !(self.jam_overshoot >= 1.0 && self.jam_overshoot <= 1e3) {
-            return Err(input("--jam-overshoot", self.jam_overshoot, "must lie in [1, 1000]"));
+            return Err(input(
+                "--jam-overshoot",
+                self.jam_overshoot,
+                "must lie in [1, 1000]",
+            ));
         }
         Ok(())
     }
@@ -95,12 +105,17 @@ impl StartArgs {
     /// The start packing with boundary `b` (`boundary_given`: it was asked
     /// for, and a packing file must then have it) and random seed `seed`,
     /// and a line that describes it.
-    pub fn packing(&self, b: BoundaryKind, boundary_given: bool, seed: u64) -> Result<(Packing, String), CliError> {
+    pub fn packing(
+        &self,
+        b: BoundaryKind,
+        boundary_given: bool,
+        seed: u64,
+    ) -> Result<(Packing, String), CliError> {
         let kind = match &self.packing {
             PackingArg::Lattice(kind) => *kind,
             PackingArg::File(path) => {
-                let p =
-                    packing_file::read(path).map_err(|e| CliError::Input(format!("--packing {e}")))?;
+                let p = packing_file::read(path)
+                    .map_err(|e| CliError::Input(format!("--packing {e}")))?;
                 if boundary_given && b != p.domain.kind {
                     return Err(CliError::Input(format!(
                         "--boundary {b}: the packing file {} has boundary = {}",

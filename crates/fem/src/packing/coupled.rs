@@ -68,12 +68,16 @@ pub struct CoupledSolver {
     kz: Vec<f64>,
     /// Pseudo-inverse of `E`.
     e_plus: DMatrix<f64>,
-    /// Relative tolerance of a solve: `clamp(forcing · ‖b‖ / F, tol_min,
-    /// tol_max)` with `F` the force scale of the residual `b` belongs to
-    /// ([`Self::force_scale`]), an inexact Newton's forcing term
-    /// (Eisenstat & Walker 1996): loose while the residual is large, tight
-    /// near convergence, so Newton's rate is kept at a fraction of the cost.
+    /// Relative tolerance of a solve:
+    /// `clamp(max(forcing · ‖b‖/F, floor · F/‖b‖), tol_min, tol_max)` with
+    /// `F` the force scale of the residual `b` belongs to
+    /// ([`Self::force_scale`]): an inexact Newton's forcing term (Eisenstat
+    /// & Walker 1996), loose while the residual is large and tighter as it
+    /// falls, but never asking for a linear residual below `floor · F`
+    /// (100 times below Newton's force tolerance, 1e-6 F), which the
+    /// conditioning of a packing with unheld directions cannot give.
     pub forcing: f64,
+    pub floor: f64,
     pub tol_min: f64,
     pub tol_max: f64,
     /// The force scale of the residual being solved for, N.
@@ -100,7 +104,8 @@ impl CoupledSolver {
             kz: Vec::new(),
             e_plus: DMatrix::zeros(0, 0),
             forcing: 0.1,
-            tol_min: 1e-10,
+            floor: 1e-8,
+            tol_min: 1e-12,
             tol_max: 1e-2,
             force_scale: 0.0,
             restart: 60,
@@ -237,8 +242,11 @@ impl CoupledSolver {
         let rhs = b.to_vec();
         b.fill(0.0);
         let b_norm = rhs.iter().map(|v| v * v).sum::<f64>().sqrt();
-        let tol = if self.force_scale > 0.0 {
-            (self.forcing * b_norm / self.force_scale).clamp(self.tol_min, self.tol_max)
+        let tol = if self.force_scale > 0.0 && b_norm > 0.0 {
+            let f = self.force_scale;
+            (self.forcing * b_norm / f)
+                .max(self.floor * f / b_norm)
+                .clamp(self.tol_min, self.tol_max)
         } else {
             self.tol_min
         };

@@ -69,6 +69,19 @@ pub use model::{PackingModel, PackingStep, PairContact, Sphere, WallContact};
 use crate::{assembly::Problem, solve::path::PathModel};
 use serde::{Deserialize, Serialize};
 
+/// Which surfaces of a sphere pair are slaves ([`crate::contact::surface`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Passes {
+    /// Both, `ε/2` each: the symmetric formulation (the default).
+    #[default]
+    Both,
+    /// Only the lower-numbered sphere's surface, with `ε`.
+    LowerSlave,
+    /// Only the higher-numbered sphere's surface, with `ε`.
+    HigherSlave,
+}
+
 /// The packing model's own parameters (lengths relative to the mean radius
 /// R̄).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -88,6 +101,9 @@ pub struct PackingSettings {
     pub drag: f64,
     /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
     pub substep_strain: f64,
+    /// The slave surfaces of each pair (a single pass swaps the roles for
+    /// the check that the force does not depend on them).
+    pub passes: Passes,
 }
 
 impl Default for PackingSettings {
@@ -99,6 +115,7 @@ impl Default for PackingSettings {
             stabilisation: 1e-8,
             drag: 0.0,
             substep_strain: 0.0,
+            passes: Passes::Both,
         }
     }
 }
@@ -145,6 +162,8 @@ pub enum PackingError {
     Periodic,
     #[error("packing setting `{field}` = {value}: must be positive and finite")]
     Setting { field: &'static str, value: f64 },
+    #[error("held translation of sphere {sphere} along axis {axis}: no such sphere or axis")]
+    Held { sphere: usize, axis: usize },
     #[error("sphere mesh: {0}")]
     Mesh(String),
     #[error("rho_max = {rho_max}: must lie in (rho at the start = {rho0:.6}, 1)")]

@@ -3,9 +3,11 @@
 //! stabilised translations (method in [`super`]).
 
 use super::coupled::{CoupledSolver, CrossBlock};
-use super::{PackingError, PackingSettings};
+use super::{PackingError, PackingSettings, Passes};
 use crate::assembly::{Evaluation, Problem, ProblemSpec};
-use crate::contact::surface::{broad_phase, pair_contact, ContactSurface, SearchOptions};
+use crate::contact::surface::{
+    broad_phase, contact_pass, pair_contact, ContactSurface, SearchOptions,
+};
 use crate::contact::{FaceVector, Penalty, RigidPlane};
 use crate::free_sphere::Pins;
 use crate::return_map::{J2Hencky, PlasticState};
@@ -59,7 +61,8 @@ impl Sphere {
 pub struct PairContact {
     pub i: usize,
     pub j: usize,
-    /// `∫ p dA₀` over both passes, N.
+    /// Magnitude of the resultant contact force on sphere `i`, N (the
+    /// DEM's normal force; `∫ p dA₀` exceeds it where the patch is curved).
     pub force: f64,
     /// Resultant of the contact forces on sphere `i`, N.
     pub force_on_i: Vector3<f64>,
@@ -149,6 +152,24 @@ impl PackingModel {
         mode: LoadMode,
         settings: PackingSettings,
     ) -> Result<Self, PackingError> {
+        Self::with_held(packing, mesh, mesh_radius, material, mode, settings, &[])
+    }
+
+    /// [`Self::new`] with the translation of sphere `s` along axis `k` held
+    /// for every `(s, k)` in `held` (its pin `A`'s displacement along `k`
+    /// eliminated): for a symmetric arrangement whose spheres' centres stay
+    /// on its symmetry axes, e.g. two spheres stacked between two walls,
+    /// whose sideways slip is an unstable equilibrium. The held force is the
+    /// sphere's net contact force along `k` ([`PackingStep::net_forces`]).
+    pub fn with_held(
+        packing: &Packing,
+        mesh: &Mesh,
+        mesh_radius: f64,
+        material: &Material,
+        mode: LoadMode,
+        settings: PackingSettings,
+        held: &[(usize, usize)],
+    ) -> Result<Self, PackingError> {
         settings.check()?;
         if packing.is_empty() {
             return Err(PackingError::Empty);
@@ -209,6 +230,16 @@ impl PackingModel {
                 offset: 0.0,
             })
             .collect();
+        let mut constrained = Vec::new();
+        for &(s, k) in held {
+            let sphere = spheres
+                .get(s)
+                .ok_or(PackingError::Held { sphere: s, axis: k })?;
+            if k > 2 {
+                return Err(PackingError::Held { sphere: s, axis: k });
+            }
+            constrained.push(3 * sphere.pins.a + k);
+        }
         let mut problem = Problem::new(ProblemSpec {
             nodes,
             connectivity,
@@ -216,7 +247,7 @@ impl PackingModel {
             planes: walls,
             penalty,
             model: J2Hencky::new(material).with_substeps(settings.substep_strain),
-            constrained: Vec::new(),
+            constrained,
             ties,
         })
         .map_err(|e| PackingError::Mesh(e.to_string()))?;
@@ -314,14 +345,17 @@ impl PackingModel {
         broad_phase(&self.surfaces, x, margin)
             .into_par_iter()
             .map(|(i, j)| {
-                let c = pair_contact(
-                    &self.surfaces[i],
-                    &self.surfaces[j],
-                    x,
-                    &self.penalty,
-                    &search,
-                    tangent,
-                );
+                let (a, b) = (&self.surfaces[i], &self.surfaces[j]);
+                let p = &self.penalty;
+                let c = match self.settings.passes {
+                    Passes::Both => pair_contact(a, b, x, p, &search, tangent),
+                    Passes::LowerSlave => contact_pass(a, b, x, p, &search, tangent),
+                    Passes::HigherSlave => {
+                        let mut c = contact_pass(b, a, x, p, &search, tangent);
+                        c.force_on_slave = -c.force_on_slave;
+                        c
+                    }
+                };
                 ((i, j), c)
             })
             .collect()
@@ -425,7 +459,9 @@ impl Equations for PackingModel {
                             &mut e.residual,
                             Some((k.as_slice(), values)),
                         ),
-                        None => self.problem.scatter_face(face, local, &mut e.residual, None),
+                        None => self
+                            .problem
+                            .scatter_face(face, local, &mut e.residual, None),
                     }
                 }
                 if tangent {
@@ -557,7 +593,7 @@ impl PathModel for PackingModel {
             pairs.push(PairContact {
                 i,
                 j,
-                force: c.normal_force,
+                force: on[0].norm(),
                 force_on_i: on[0],
                 force_on_j: on[1],
                 h: self.spheres[i].radius + self.spheres[j].radius
@@ -640,5 +676,109 @@ impl PackingModel {
         let lo = densify_dem::Vec3([-p[0].offset, -p[2].offset, -p[4].offset]);
         let hi = densify_dem::Vec3([p[1].offset, p[3].offset, p[5].offset]);
         Domain::walls(lo, hi)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use densify_dem::Vec3;
+    use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
+
+    /// Two coarse spheres pressed into each other and a wall: the coupled
+    /// tangent `K_D + K_X` ([`super::super::coupled`]) against central
+    /// differences of the residual along a random direction, and the GMRES
+    /// solve against its own operator.
+    #[test]
+    fn coupled_tangent_matches_finite_differences_of_the_residual() {
+        let mesh = models::load(
+            Model::Sphere,
+            &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
+        )
+        .unwrap();
+        let packing = Packing {
+            positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.1, 0.05, 1.0])],
+            radii: vec![1.0, 1.0],
+            domain: Domain::walls(Vec3([-2.0, -2.0, -2.0]), Vec3([2.0, 2.0, 2.0])),
+        };
+        let mut m = PackingModel::new(
+            &packing,
+            &mesh,
+            COMMITTED_RADIUS,
+            &crate::testing::lead(),
+            LoadMode::Die,
+            PackingSettings::default(),
+        )
+        .unwrap();
+        let t = 0.02;
+        m.set_load(t, &[]);
+        let u = m.first_predictor(t).unwrap();
+        let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
+        let e = m.evaluate(&u, &[], &old, true).unwrap();
+        assert!(!m.linear.cross.is_empty(), "the spheres touch");
+        let mut solver = LinearSolver::new(&m.problem).unwrap();
+        m.factorize(&mut solver, &u, &[], &e).unwrap();
+        let n = m.problem.dofs.free();
+        let mut rng = 12345u64;
+        let d: Vec<f64> = (0..n)
+            .map(|_| {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3
+            })
+            .collect();
+        let shifted = |s: f64| {
+            let mut v = u.clone();
+            m.problem.dofs.add_scaled(&mut v, &d, s);
+            v
+        };
+        let h = 1e-4;
+        let (up, um) = (shifted(h), shifted(-h));
+        let rp = m.evaluate(&up, &[], &old, false).unwrap().residual;
+        let rm = m.evaluate(&um, &[], &old, false).unwrap().residual;
+        let fd: Vec<f64> = rp
+            .iter()
+            .zip(&rm)
+            .map(|(a, b)| (a - b) / (2.0 * h))
+            .collect();
+        let mut kd = m.linear.apply(&m.problem, &d);
+        // The stabilisation is in the tangent only.
+        let shift =
+            m.settings.stabilisation * m.problem.model.material.elastic.young * m.mean_radius;
+        for (k, di) in kd.iter_mut().zip(&d) {
+            *k -= shift * di;
+        }
+        let err =
+            crate::assembly::norm(&kd.iter().zip(&fd).map(|(a, b)| a - b).collect::<Vec<_>>())
+                / crate::assembly::norm(&fd);
+        assert!(err < 1e-5, "coupled tangent vs finite differences: {err:e}");
+        // Without the cross blocks the product misses the coupling.
+        let cross = std::mem::take(&mut m.linear.cross);
+        let kd_only = m.linear.apply(&m.problem, &d);
+        m.linear.cross = cross;
+        let miss = crate::assembly::norm(
+            &kd_only
+                .iter()
+                .zip(&fd)
+                .map(|(a, b)| a - b)
+                .collect::<Vec<_>>(),
+        ) / crate::assembly::norm(&fd);
+        assert!(
+            miss > 100.0 * err,
+            "the cross blocks matter: {miss:e} vs {err:e}"
+        );
+        // The GMRES solve satisfies its operator.
+        m.linear.force_scale = 0.0; // the tightest tolerance
+        let mut x = e.residual.clone();
+        m.solve(&mut solver, &mut x).unwrap();
+        let kx = m.linear.apply(&m.problem, &x);
+        let res = crate::assembly::norm(
+            &kx.iter()
+                .zip(&e.residual)
+                .map(|(a, b)| a - b)
+                .collect::<Vec<_>>(),
+        ) / crate::assembly::norm(&e.residual);
+        assert!(res < 1e-9, "GMRES residual {res:e}");
     }
 }

@@ -22,8 +22,8 @@
 
 use super::{PackingError, PackingModel, PackingStep};
 use crate::output::{write_columns, OutputError, Snapshots};
-use crate::solve::path::{follow_path, PathOutcome, State, StepRecord};
 use crate::return_map::J2Hencky;
+use crate::solve::path::{follow_path, PathOutcome, State, StepRecord};
 use crate::solve::settings::SolverSettings;
 use crate::tet10::Tet10;
 use densify_mesh::Mesh;
@@ -189,7 +189,10 @@ impl PackingWriter {
 
     fn write_curve(&self) -> Result<(), OutputError> {
         let col = |name: &str, f: &dyn Fn(&CurveRow) -> f64| {
-            (name.to_string(), self.rows.iter().map(f).collect::<Vec<_>>())
+            (
+                name.to_string(),
+                self.rows.iter().map(f).collect::<Vec<_>>(),
+            )
         };
         write_columns(
             &self.dir.join("curve.csv"),

@@ -24,12 +24,15 @@ pub struct GmresInfo {
     pub relative_residual: f64,
 }
 
+/// `v ↦ M⁻¹ v`, a preconditioner that may fail.
+pub type Preconditioner<'a> = dyn FnMut(&[f64]) -> Result<Vec<f64>, String> + 'a;
+
 /// Solve `A x = b` from `x` (in place) by GMRES(`restart`) with right
 /// preconditioner `m` (`M⁻¹ v`), to `‖b − A x‖ ≤ tol ‖b‖` within
 /// `max_iterations` Arnoldi steps (module docs).
 pub fn gmres(
     a: &mut dyn FnMut(&[f64]) -> Vec<f64>,
-    m: &mut dyn FnMut(&[f64]) -> Result<Vec<f64>, String>,
+    m: &mut Preconditioner<'_>,
     b: &[f64],
     x: &mut [f64],
     tol: f64,
@@ -200,8 +203,16 @@ mod tests {
         }
         // Too few iterations is an error that says so.
         let mut x = vec![0.0; n];
-        let e = gmres(&mut |v| apply(v), &mut |v| Ok(v.to_vec()), &b, &mut x, 1e-14, 2, 3)
-            .unwrap_err();
+        let e = gmres(
+            &mut |v| apply(v),
+            &mut |v| Ok(v.to_vec()),
+            &b,
+            &mut x,
+            1e-14,
+            2,
+            3,
+        )
+        .unwrap_err();
         assert!(e.contains("without convergence"), "{e}");
     }
 }

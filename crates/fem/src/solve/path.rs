@@ -185,10 +185,10 @@ pub fn follow_path<M: PathModel + ?Sized>(
         let u_pred = match first.flatten() {
             Some(u) => u,
             None => extrapolate(
-            &history
-                .iter()
-                .map(|(t, u, _)| (*t, &u[..]))
-                .collect::<Vec<_>>(),
+                &history
+                    .iter()
+                    .map(|(t, u, _)| (*t, &u[..]))
+                    .collect::<Vec<_>>(),
                 (t, &state.u),
                 t_next,
                 order,

@@ -1,0 +1,400 @@
+//! MDEM packings (`densify_fem::packing`) against the unit cells they are by
+//! symmetry (release only).
+//!
+//! * Two equal spheres pressed head-on between two walls: the plane midway
+//!   between them is a symmetry plane, so each sphere is the SC simple cell
+//!   (a sphere between two frictionless planes, `fem_models/sc_simple.toml`)
+//!   with `h` the centres' approach.
+//! * Eight spheres (SC 2 × 2 × 2) in a box of walls: every wall and every
+//!   plane between two neighbours is a symmetry plane, so every contact is
+//!   the SC hydrostatic (or die) cell's at the same density.
+//!
+//! The cells run on an eighth-sphere mesh with the element sizes of the
+//! coarse whole sphere (gmsh), so both sides have the same surface
+//! resolution. Every converged state is also checked for equilibrium (each
+//! sphere's net contact force), action and reaction between the spheres of
+//! a pair, and wall reactions equal to the sum of their contacts.
+
+use densify_dem::{lattice, BoundaryKind, Domain, Lattice, LoadMode, Packing, Vec3};
+use densify_fem::output::{interpolate, CurvePoint};
+use densify_fem::packing::run::compact;
+use densify_fem::packing::{PackingModel, PackingSettings, PackingStep, Passes};
+use densify_fem::run::{run, RunOptions};
+use densify_fem::solve::{SolverSettings, StepRecord};
+use densify_fem::unit_cell::UnitCell;
+use densify_law::Material;
+use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn lead() -> Material {
+    Material::read(&root().join("calibration/materials/lead.toml")).unwrap()
+}
+
+/// The coarse whole sphere's template sizes (fem_models/sphere.geo, level 0):
+/// surface 0.168 R × 1.6, centre 0.415 R × 1.6.
+const WHOLE_COARSE_SURFACE: f64 = 0.168 * 1.6;
+const WHOLE_COARSE_CORE: f64 = 0.415 * 1.6;
+
+/// The eighth sphere (R = 5) meshed by gmsh with the coarse whole sphere's
+/// element sizes, written into `dir`; `None` (with the notice) without gmsh.
+fn matching_eighth_mesh(test: &str, dir: &Path) -> Option<PathBuf> {
+    let params = MeshParams {
+        radius: COMMITTED_RADIUS,
+        level: Level::Coarse,
+        size_surface: Some(WHOLE_COARSE_SURFACE * COMMITTED_RADIUS),
+        size_core: Some(WHOLE_COARSE_CORE * COMMITTED_RADIUS),
+    };
+    match models::load(Model::EighthSphere, &params) {
+        Ok(mesh) => {
+            let path = dir.join("eighth_matching.msh");
+            densify_mesh::msh::write_msh22(&path, &mesh).unwrap();
+            Some(path)
+        }
+        Err(e) => {
+            densify_mesh::tools::not_run(test, &format!("gmsh: {e}"));
+            None
+        }
+    }
+}
+
+/// The unit cell `model` on `mesh` to `x_end`.
+fn cell(model: &str, mesh: &Path, x_end: Option<f64>, dir: &Path) -> Vec<CurvePoint> {
+    let path = root().join("fem_models").join(model);
+    let mut cell = UnitCell::read(&path, None, Some(mesh)).unwrap();
+    if let Some(x) = x_end {
+        cell.x_end = x;
+    }
+    let opts = RunOptions {
+        out_dir: dir.join(model),
+        snapshot_every: 0,
+    };
+    let r = run(&cell, &opts, &mut |_| {}).unwrap();
+    assert!(r.summary.completed, "{model}: {}", r.summary.stop_reason);
+    r.points
+}
+
+/// Every converged state of a packing run.
+struct Run {
+    states: Vec<(StepRecord, PackingStep)>,
+}
+
+/// Compact `packing` by `mode` to `rho_max` on the coarse whole sphere,
+/// with the translations `held` ([`PackingModel::with_held`]).
+fn compact_packing(
+    packing: &Packing,
+    mode: LoadMode,
+    rho_max: f64,
+    held: &[(usize, usize)],
+) -> Run {
+    compact_packing_with(packing, mode, rho_max, held, Passes::Both)
+}
+
+/// [`compact_packing`] with the slave surfaces `passes`.
+fn compact_packing_with(
+    packing: &Packing,
+    mode: LoadMode,
+    rho_max: f64,
+    held: &[(usize, usize)],
+    passes: Passes,
+) -> Run {
+    let mesh = models::load(
+        Model::Sphere,
+        &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
+    )
+    .unwrap();
+    let mut model = PackingModel::with_held(
+        packing,
+        &mesh,
+        COMMITTED_RADIUS,
+        &lead(),
+        mode,
+        PackingSettings {
+            passes,
+            ..PackingSettings::default()
+        },
+        held,
+    )
+    .unwrap();
+    let solver = SolverSettings {
+        initial_step: 0.001,
+        max_step: 0.004,
+        easy_iterations: 8,
+        ..SolverSettings::default()
+    };
+    let mut states = Vec::new();
+    let outcome = compact(&mut model, rho_max, &solver, &mut |r, s, _| {
+        states.push((r.clone(), s.clone()));
+    })
+    .unwrap();
+    assert!(
+        matches!(outcome.stop, densify_fem::solve::Stop::Completed),
+        "{:?}",
+        outcome.stop
+    );
+    Run { states }
+}
+
+/// Equilibrium (but along the `held` translations), action and reaction,
+/// and wall sums at every state.
+fn check_balance(run: &Run, held: &[(usize, usize)]) {
+    for (r, s) in &run.states {
+        let fmax = s.max_contact_force;
+        assert!(fmax > 0.0);
+        for (k, f) in s.net_forces.iter().enumerate() {
+            let mut f = *f;
+            for &(hs, axis) in held {
+                if hs == k {
+                    f[axis] = 0.0;
+                }
+            }
+            assert!(
+                f.norm() <= 1e-6 * fmax,
+                "t = {}: sphere {k} net force {:.3e} N of max contact force {fmax:.3e} N",
+                r.t,
+                f.norm()
+            );
+        }
+        for p in &s.pairs {
+            let sum = (p.force_on_i + p.force_on_j).norm();
+            assert!(
+                sum <= 1e-10 * p.force.max(fmax),
+                "t = {}: pair {}–{}: action + reaction = {sum:.3e} N",
+                r.t,
+                p.i,
+                p.j
+            );
+        }
+        for w in 0..6 {
+            let sum: f64 = s
+                .walls
+                .iter()
+                .filter(|c| c.wall == w)
+                .map(|c| c.force)
+                .sum();
+            let reaction = s.wall_reactions[w];
+            assert!(
+                (sum - reaction).abs() <= 1e-12 * fmax.max(reaction),
+                "t = {}: wall {w}: reaction {reaction} N, sum of its contacts {sum} N",
+                r.t
+            );
+        }
+    }
+}
+
+#[test]
+fn two_spheres_head_on_are_the_sc_simple_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = "two_spheres_head_on_are_the_sc_simple_cell";
+    let Some(mesh) = matching_eighth_mesh(name, dir.path()) else {
+        return;
+    };
+    let r = 1.0;
+    // Centres on z; the side walls 0.25 R clear of the spheres.
+    let packing = Packing {
+        positions: vec![Vec3([0.0, 0.0, -r]), Vec3([0.0, 0.0, r])],
+        radii: vec![r, r],
+        domain: Domain::walls(
+            Vec3([-1.25 * r, -1.25 * r, -2.0 * r]),
+            Vec3([1.25 * r, 1.25 * r, 2.0 * r]),
+        ),
+    };
+    // h = 2 R t between the spheres: h/R = 0.3 at t = 0.15.
+    let rho_max = packing.density() / (1.0 - 0.15);
+    // The sideways slip of one sphere on the other is an unstable
+    // equilibrium: the centres are held on the axis.
+    let held = [(0, 0), (0, 1), (1, 0), (1, 1)];
+    let run = compact_packing(&packing, LoadMode::Die, rho_max, &held);
+    check_balance(&run, &held);
+    let cell = cell("sc_simple.toml", &mesh, Some(0.31), dir.path());
+    let k2 = densify_law::fit_power_law(&lead(), densify_law::PowerFitRange::default())
+        .unwrap()
+        .k2;
+    let mut worst: f64 = 0.0;
+    let mut checked = 0;
+    for (rec, s) in &run.states {
+        assert!(s.walls.iter().all(|w| w.wall >= 4), "side walls touched");
+        let [p] = &s.pairs[..] else {
+            panic!("t = {}: {} pairs", rec.t, s.pairs.len())
+        };
+        let x = p.h / r;
+        // Below h/R = 0.1 the patch spans one or two coarse faces and the
+        // two faceted surfaces differ from the cell's sphere on a plane by
+        // up to 11 % (measured at h/R = 0.08); the trend is the mesh's.
+        if x < 0.1 {
+            continue;
+        }
+        let fe = p.force / (k2 * r * r);
+        let fc = interpolate(&cell, x, |c| c.force_scaled).unwrap();
+        let rel = fe / fc - 1.0;
+        println!("h/R = {x:.4}: pair {fe:.5}, SC simple cell {fc:.5}, {rel:+.4}");
+        worst = worst.max(rel.abs());
+        checked += 1;
+        // The pair's force along z is the walls' (equilibrium along z).
+        let fz = p.force_on_i[2].abs();
+        for w in [4, 5] {
+            let fw = s.wall_reactions[w];
+            assert!((fw / fz - 1.0).abs() < 1e-5, "wall {w}: {fw} vs {fz}");
+        }
+    }
+    assert!(checked >= 10, "{checked} states compared");
+    assert!(
+        worst < 0.03,
+        "largest difference from the SC simple cell {worst:.4}"
+    );
+}
+
+/// Swapping the roles of the two surfaces: the head-on pair solved with each
+/// surface alone as the slave (full penalty) gives the same force within
+/// 0.5 % at h/R = 0.15 (a single pass stalls near h/R = 0.17 on the coarse
+/// mesh: its gap is rougher than the two-pass one).
+#[test]
+fn swapping_the_slave_surface_changes_the_pair_force_by_less_than_half_a_percent() {
+    let r = 1.0;
+    let packing = Packing {
+        positions: vec![Vec3([0.0, 0.0, -r]), Vec3([0.0, 0.0, r])],
+        radii: vec![r, r],
+        domain: Domain::walls(
+            Vec3([-1.25 * r, -1.25 * r, -2.0 * r]),
+            Vec3([1.25 * r, 1.25 * r, 2.0 * r]),
+        ),
+    };
+    let rho_max = packing.density() / (1.0 - 0.075);
+    let held = [(0, 0), (0, 1), (1, 0), (1, 1)];
+    let force = |passes| {
+        let run = compact_packing_with(&packing, LoadMode::Die, rho_max, &held, passes);
+        let (_, s) = run.states.last().unwrap();
+        s.wall_reactions[5]
+    };
+    let lower = force(Passes::LowerSlave);
+    let higher = force(Passes::HigherSlave);
+    let both = force(Passes::Both);
+    let rel = (lower / higher - 1.0).abs();
+    println!("h/R = 0.15: lower slave {lower:.6} N, higher slave {higher:.6} N, both {both:.6} N");
+    assert!(rel < 0.005, "slave swap changes the force by {rel:.4}");
+    assert!((both / lower - 1.0).abs() < 0.005 && (both / higher - 1.0).abs() < 0.005);
+}
+
+/// The largest difference between the contact forces of the SC 2 × 2 × 2
+/// packing and the SC cell `model` (its force plane, z) at the same density
+/// above ρ = 0.55: every contact under hydrostatic compaction, the contacts
+/// along z (pairs stacked in z, walls 4 and 5) under die compaction.
+fn lattice_against_cell(mode: LoadMode, model: &str, rho_max: f64, x_end: f64) -> f64 {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(mesh) = matching_eighth_mesh(model, dir.path()) else {
+        return 0.0;
+    };
+    let r = 1.0;
+    let packing = lattice(Lattice::Sc, r, [2, 2, 2], BoundaryKind::Walls).unwrap();
+    let run = compact_packing(&packing, mode, rho_max, &[]);
+    check_balance(&run, &[]);
+    let cell = cell(model, &mesh, Some(x_end), dir.path());
+    let k2 = densify_law::fit_power_law(&lead(), densify_law::PowerFitRange::default())
+        .unwrap()
+        .k2;
+    let at_rho = |rho: f64| -> Option<f64> {
+        let i = cell.iter().position(|c| c.rho >= rho)?;
+        let (a, b) = (&cell[i.checked_sub(1)?], &cell[i]);
+        let w = (rho - a.rho) / (b.rho - a.rho);
+        Some(a.force_scaled + w * (b.force_scaled - a.force_scaled))
+    };
+    let mut worst: f64 = 0.0;
+    for (_, s) in &run.states {
+        if s.rho < 0.55 {
+            continue;
+        }
+        let fc = at_rho(s.rho).expect("the cell reaches the packing's density");
+        let hydro = mode == LoadMode::Hydrostatic;
+        let along_z = |i: usize, j: usize| {
+            let d = s.centres[i] - s.centres[j];
+            d[2].abs() > d[0].abs().max(d[1].abs())
+        };
+        let forces = s
+            .pairs
+            .iter()
+            .filter(|p| hydro || along_z(p.i, p.j))
+            .map(|p| p.force)
+            .chain(
+                s.walls
+                    .iter()
+                    .filter(|w| hydro || w.wall >= 4)
+                    .map(|w| w.force),
+            );
+        let (lo, hi) = forces.fold((f64::INFINITY, 0.0f64), |(lo, hi), f| {
+            (lo.min(f), hi.max(f))
+        });
+        let (lo, hi) = (lo / (k2 * r * r), hi / (k2 * r * r));
+        println!(
+            "rho {:.4}: contacts {} in [{lo:.5}, {hi:.5}], cell {fc:.5}",
+            s.rho,
+            s.pairs.len() + s.walls.len()
+        );
+        worst = worst.max((lo / fc - 1.0).abs()).max((hi / fc - 1.0).abs());
+    }
+    worst
+}
+
+/// One sphere in a box of six walls is the SC hydrostatic cell (each wall a
+/// mirror plane): its wall force against the cell's at the same density.
+#[test]
+fn one_sphere_in_a_box_is_the_sc_hydro_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = "one_sphere_in_a_box_is_the_sc_hydro_cell";
+    let Some(mesh) = matching_eighth_mesh(name, dir.path()) else {
+        return;
+    };
+    let r = 1.0;
+    let packing = lattice(Lattice::Sc, r, [1, 1, 1], BoundaryKind::Walls).unwrap();
+    let run = compact_packing(&packing, LoadMode::Hydrostatic, 0.7, &[]);
+    check_balance(&run, &[]);
+    let cell = cell("sc_hydro.toml", &mesh, Some(0.2), dir.path());
+    let k2 = densify_law::fit_power_law(&lead(), densify_law::PowerFitRange::default())
+        .unwrap()
+        .k2;
+    let (mut worst, mut worst_wall) = (0.0f64, 0.0f64);
+    // Below ρ = 0.6 (h/R ≈ 0.1) a wall's patch spans one or two coarse
+    // faces; there the walls differ from the cell by up to 11 %.
+    for (_, s) in run.states.iter().filter(|(_, s)| s.rho >= 0.6) {
+        let i = cell.iter().position(|c| c.rho >= s.rho).unwrap();
+        let (a, b) = (&cell[i - 1], &cell[i]);
+        let fc =
+            a.force_scaled + (s.rho - a.rho) / (b.rho - a.rho) * (b.force_scaled - a.force_scaled);
+        for w in &s.walls {
+            let rel = w.force / (k2 * r * r) / fc - 1.0;
+            worst_wall = worst_wall.max(rel.abs());
+        }
+        let f = s.wall_force / (k2 * r * r);
+        worst = worst.max((f / fc - 1.0).abs());
+        println!("rho {:.4}: wall force {f:.5}, cell {fc:.5}", s.rho);
+    }
+    // The curve's force (the mean of the six walls) within 3 %; each wall
+    // within 5 % (the six patches meet the walls on different facets of
+    // the coarse mesh: 4.3 % measured at ρ = 0.6).
+    assert!(worst < 0.03, "largest difference from the cell {worst:.4}");
+    assert!(
+        worst_wall < 0.05,
+        "largest wall difference from the cell {worst_wall:.4}"
+    );
+}
+
+/// Opt-in (slow, and failing today: the eight coarse spheres' contact
+/// forces spread by about ±15 % about the cell's at ρ ≈ 0.55–0.58 and the
+/// increments stall near ρ = 0.576; see the closing note).
+#[test]
+#[ignore]
+fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
+    let worst = lattice_against_cell(LoadMode::Hydrostatic, "sc_hydro.toml", 0.9, 0.36);
+    assert!(worst < 0.03, "largest difference from the cell {worst:.4}");
+}
+
+/// Opt-in (slow, not yet passing, as the hydrostatic one): die compaction
+/// against `sc_die`.
+#[test]
+#[ignore]
+fn sc_2x2x2_die_contacts_are_the_sc_die_cell_to_rho_0_9() {
+    let worst = lattice_against_cell(LoadMode::Die, "sc_die.toml", 0.9, 0.9);
+    assert!(worst < 0.03, "largest difference from the cell {worst:.4}");
+}

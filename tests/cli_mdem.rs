@@ -1,0 +1,130 @@
+//! `densify mdem compaction` end to end through the binary: the files of a
+//! run (the DEM's curve columns, the per-contact table, the ParaView series,
+//! run.json, the start as a packing file), a rerun from that start file
+//! repeating the curve byte for byte (and read by `densify dem`), and the
+//! errors that name the flag and value.
+
+mod common;
+
+use common::{densify, stderr};
+use std::path::Path;
+
+const LEAD: &str = "calibration/materials/lead.toml";
+
+fn mdem(out: &Path, packing: &str, rho_max: &str) -> std::process::Output {
+    densify(&[
+        "mdem",
+        "compaction",
+        "--packing",
+        packing,
+        "--material",
+        LEAD,
+        "--rho-max",
+        rho_max,
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+#[test]
+fn mdem_compaction_writes_its_files_and_reruns_from_its_start_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("nested/a");
+    let o = mdem(&a, "sc", "0.56");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let curve = std::fs::read_to_string(a.join("curve.csv")).unwrap();
+    let header = curve.lines().next().unwrap();
+    assert!(
+        header.starts_with("rho,F_wall_over_K2R2,h_max_over_R,h_av_over_R,contacts,"),
+        "{header}"
+    );
+    for col in [
+        "max_penetration_over_R",
+        "volume_change",
+        "max_moment_ratio",
+    ] {
+        assert!(header.split(',').any(|h| h == col), "{col} in {header}");
+    }
+    let last: Vec<f64> = curve
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!((last[0] - 0.56).abs() < 1e-9, "last rho {}", last[0]);
+    assert_eq!(last[4], 6.0, "one sphere touches the six walls");
+    let contacts = std::fs::read_to_string(a.join("contacts.csv")).unwrap();
+    let states = curve.lines().count() - 1;
+    assert_eq!(
+        contacts.lines().count() - 1,
+        6 * states,
+        "six wall contacts per state"
+    );
+    let pvd = std::fs::read_to_string(a.join("snapshots.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), states);
+    assert!(a
+        .join(format!("snapshots/step_{:04}.vtu", states - 1))
+        .exists());
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["completed"], true);
+    assert_eq!(run["spheres"], 1);
+    assert!(run["max_net_force_ratio"].as_f64().unwrap() < 1e-6);
+    // The start file reproduces the run.
+    let start = a.join("start_packing.csv");
+    let b = dir.path().join("b");
+    let o = mdem(&b, start.to_str().unwrap(), "0.56");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(curve, std::fs::read_to_string(b.join("curve.csv")).unwrap());
+    // The DEM reads the same start.
+    let d = dir.path().join("dem");
+    let o = densify(&[
+        "dem",
+        "compaction",
+        "--packing",
+        start.to_str().unwrap(),
+        "--material",
+        LEAD,
+        "--rho-max",
+        "0.56",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let o = mdem(&out, "sc", "0.5");
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("--rho-max 0.5") && e.contains("0.5236"), "{e}");
+    let o = densify(&[
+        "mdem",
+        "compaction",
+        "--packing",
+        "sc",
+        "--material",
+        "calibration/materials/no_such.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no_such.toml"), "{}", stderr(&o));
+    let o = densify(&[
+        "mdem",
+        "compaction",
+        "--packing",
+        "sc",
+        "--material",
+        LEAD,
+        "--penalty=-1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--penalty -1"), "{}", stderr(&o));
+}
