@@ -17,8 +17,9 @@
 //! point, with [`sym_eigen`] for its spectral decompositions), [`tet10`]
 //! (element), [`contact`] (rigid planes; deformable surfaces), [`assembly`] (global system), [`solve`]
 //! (load path, Newton, factorisation), [`unit_cell`] (models from TOML),
-//! [`free_sphere`] (a whole sphere with its rigid-body modes), [`output`]
-//! (files).
+//! [`free_sphere`] (a whole sphere with its rigid-body modes), [`packing`]
+//! (many deformable spheres in contact with each other and with walls),
+//! [`output`] (files).
 
 pub mod assembly;
 pub mod bcc;

@@ -1,7 +1,8 @@
 //! MDEM of sphere packings: N whole deformable spheres in frictionless
 //! contact with each other and with rigid walls, compacted by the walls
 //! (Harthong et al. 2009, §5, Fig. 12: the reference the DEM is checked
-//! against).
+//! against). Conventions, measured verification and what does not work
+//! yet: docs/design.md §10.
 //!
 //! # Model
 //! Every sphere is a copy of one reference TET10 whole-sphere mesh, scaled
