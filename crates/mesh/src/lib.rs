@@ -13,8 +13,8 @@
 //! - [`models::load`]`(Model::EighthSphere, &MeshParams::new(r, Level::Default))`:
 //!   the committed mesh scaled to radius `r` (no gmsh needed), or a gmsh run
 //!   for a level that is not committed; [`models::committed_levels`] lists the
-//!   committed levels of a model (every level of the eighth sphere, default and
-//!   fine of the whole sphere), [`models::committed_mesh`] gives a file's path;
+//!   committed levels of a model (every level of both), [`models::committed_mesh`]
+//!   gives a file's path;
 //! - [`gmsh::Gmsh::locate`] then [`gmsh::Gmsh::generate`] or [`models::generate`];
 //! - [`quality::check`]: scaled Jacobians, inverted elements, volume and areas,
 //!   [`quality::QualityReport::errors`] against the exact sphere;

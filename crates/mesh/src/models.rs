@@ -5,9 +5,8 @@
 //! `R = 5 mm` mesh scaled by `R / 5` is a mesh of the same density for radius
 //! `R` (gmsh itself, run at another `R`, may differ by a few elements through
 //! its absolute tolerances): [`load`] uses the committed files for any radius
-//! and needs gmsh only for levels that are not committed (see
-//! [`committed_levels`]: the whole sphere's coarse level) or explicit element
-//! sizes.
+//! and needs gmsh only for explicit element sizes (every level of both
+//! models is committed, [`committed_levels`]).
 
 use crate::gmsh::{GenerateOptions, Gmsh, GmshError, GmshRun};
 use crate::{read_msh, Mesh, MshError};
@@ -387,17 +386,15 @@ mod tests {
     }
 
     #[test]
-    fn every_eighth_sphere_level_but_not_the_sphere_coarse_is_committed() {
-        assert!(committed_mesh(Model::Sphere, Level::Coarse).is_none());
+    fn every_level_of_both_models_is_committed() {
+        let p = committed_mesh(Model::Sphere, Level::Coarse).unwrap();
+        assert!(p.ends_with("meshes/sphere_coarse.msh"));
         let p = committed_mesh(Model::EighthSphere, Level::Default).unwrap();
         assert!(p.ends_with("meshes/eighth_sphere_default.msh"));
         let p = committed_mesh(Model::EighthSphere, Level::Coarse).unwrap();
         assert!(p.ends_with("meshes/eighth_sphere_coarse.msh"));
         assert_eq!(committed_levels(Model::EighthSphere), Level::ALL);
-        assert_eq!(
-            committed_levels(Model::Sphere),
-            [Level::Default, Level::Fine]
-        );
+        assert_eq!(committed_levels(Model::Sphere), Level::ALL);
     }
 
     #[test]

@@ -190,9 +190,13 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         },
         args.rho_max
     );
+    // Contact patches change their active points at the edges, so Newton
+    // takes 6–10 iterations per increment on the coarse mesh: up to 8 still
+    // lets the increment grow.
     let solver = SolverSettings {
         initial_step: args.initial_step,
         max_step: args.max_step,
+        easy_iterations: 8,
         ..SolverSettings::default()
     };
     let mut writer = PackingWriter::new(&args.out, &model, k2, !args.no_vtu)
