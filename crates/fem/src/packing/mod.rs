@@ -15,6 +15,17 @@
 //! ([`densify_dem::LoadMode`]). The density is `ρ = Σ V_sphere,0 / V_box`
 //! and the path stops at `t = 1 − (ρ₀/ρ_max)^{1/k}` (`k` compressed axes).
 //!
+//! # Start
+//! A jammed DEM start has overlaps (up to 1.8e-3 R for the 15-sphere
+//! packing), which the FE contact turns into forces far from balance: Newton
+//! does not find that equilibrium. The model therefore starts from the
+//! packing opened by its opening strain `e` ([`opening_strain`]: centres and
+//! box scaled by `1 + e` about the box centre, every contact open), closes
+//! the box hydrostatically back to the start's in the first
+//! `t_c = e/(1 + e)` of the load, where the spheres are back at the start's
+//! centres under the affine predictor, and then compacts by the mode. A
+//! packing without overlaps (a touching lattice) has `e = 0`.
+//!
 //! # Sphere–sphere contact
 //! Every pair of spheres whose surfaces' boxes come within the contact
 //! margin is a contact pair of [`crate::contact::surface`]: both passes
@@ -64,7 +75,7 @@ pub mod coupled;
 mod model;
 pub mod run;
 
-pub use model::{PackingModel, PackingStep, PairContact, Sphere, WallContact};
+pub use model::{opening_strain, PackingModel, PackingStep, PairContact, Sphere, WallContact};
 
 #[allow(unused_imports)]
 use crate::{assembly::Problem, solve::path::PathModel};

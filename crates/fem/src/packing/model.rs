@@ -123,8 +123,10 @@ pub struct PackingModel {
     pub problem: Problem,
     pub spheres: Vec<Sphere>,
     surfaces: Vec<ContactSurface>,
-    /// The box at `t = 0`.
+    /// The start packing's box.
     pub start: Domain,
+    /// The opening strain `e` of the start ([`opening_strain`]).
+    pub opening: f64,
     pub mode: LoadMode,
     /// Mean radius R̄, mm.
     pub mean_radius: f64,
@@ -181,11 +183,16 @@ impl PackingModel {
             .surface_faces("surface")
             .map_err(|e| PackingError::Mesh(e.to_string()))?;
         let r_bar = packing.mean_radius();
+        let opening = opening_strain(packing);
+        let box_centre = packing.domain.centre();
         let (mut nodes, mut connectivity, mut faces) = (Vec::new(), Vec::new(), Vec::new());
         let mut ties = Vec::new();
         let mut spheres = Vec::with_capacity(packing.len());
         for (k, (c, &r)) in packing.positions.iter().zip(&packing.radii).enumerate() {
-            let centre = Vector3::from(c.0);
+            // Opened with the box (module docs of `super`, "Start").
+            let centre = Vector3::from(std::array::from_fn(|i| {
+                box_centre[i] + (c[i] - box_centre[i]) * (1.0 + opening)
+            }));
             let s = r / mesh_radius;
             let (n0, e0, f0) = (nodes.len(), connectivity.len(), faces.len());
             let local: Vec<[f64; 3]> = mesh.nodes.iter().map(|x| x.map(|v| s * v)).collect();
@@ -285,6 +292,7 @@ impl PackingModel {
             spheres,
             surfaces,
             start: packing.domain,
+            opening,
             mode,
             mean_radius: r_bar,
             solid_volume,
@@ -296,10 +304,23 @@ impl PackingModel {
         })
     }
 
-    /// The box at load `t`: the compressed axes' edges scaled by `1 − t`
-    /// about the centre.
+    /// The load at which the box is the start packing's: `e/(1 + e)`.
+    pub fn closing_load(&self) -> f64 {
+        self.opening / (1.0 + self.opening)
+    }
+
+    /// The box at load `t`: until [`Self::closing_load`] the start's box
+    /// opened by `1 + e` closing hydrostatically (edges `(1 + e)(1 − t)`),
+    /// then the start's box with the compressed axes' edges scaled by
+    /// `1 − (t − t_c)` about the centre.
     pub fn domain(&self, t: f64) -> Domain {
-        self.start.scaled(self.mode.factors(t))
+        let tc = self.closing_load();
+        if t < tc {
+            let f = (1.0 + self.opening) * (1.0 - t);
+            self.start.scaled(densify_dem::Vec3([f; 3]))
+        } else {
+            self.start.scaled(self.mode.factors(t - tc))
+        }
     }
 
     /// Packing density at load `t`, `Σ V_sphere,0 / V_box(t)`.
@@ -307,11 +328,16 @@ impl PackingModel {
         self.solid_volume / self.domain(t).volume()
     }
 
-    /// The load at which the density reaches `rho`:
-    /// `t = 1 − (ρ(0)/ρ)^{1/k}` with `k` compressed axes.
+    /// The density of the start packing's box.
+    pub fn start_rho(&self) -> f64 {
+        self.solid_volume / self.start.volume()
+    }
+
+    /// The load at which the density reaches `rho` (at least the start's):
+    /// `t = t_c + 1 − (ρ_start/ρ)^{1/k}` with `k` compressed axes.
     pub fn load_at_rho(&self, rho: f64) -> f64 {
         let k = self.mode.axes().len() as f64;
-        1.0 - (self.rho(0.0) / rho).powf(1.0 / k)
+        self.closing_load() + 1.0 - (self.start_rho() / rho).powf(1.0 / k)
     }
 
     /// Current node positions.
@@ -383,6 +409,35 @@ impl PackingModel {
     fn place_walls(&mut self, t: f64) {
         let d = self.domain(t);
         set_walls(&mut self.problem, &d);
+    }
+}
+
+/// The opening strain `e` of a start packing: 1.5 times the largest
+/// relative overlap, `(rᵢ + rⱼ)/dᵢⱼ − 1` of a pair and `r/g − 1` of a sphere
+/// whose centre is `g` from a wall, 0 without overlaps (below 1e-12). Scaling the centres
+/// and the box by `1 + e` about the box centre opens every contact.
+pub fn opening_strain(packing: &Packing) -> f64 {
+    let n = packing.len();
+    let mut worst: f64 = 0.0;
+    for i in 0..n {
+        let (ci, ri) = (packing.positions[i], packing.radii[i]);
+        for j in i + 1..n {
+            let cj = packing.positions[j];
+            let d = (0..3).map(|k| (ci[k] - cj[k]).powi(2)).sum::<f64>().sqrt();
+            worst = worst.max((ri + packing.radii[j]) / d - 1.0);
+        }
+        for w in 0..6 {
+            let g = packing.domain.wall_gap(w, ci);
+            if g > 0.0 {
+                worst = worst.max(ri / g - 1.0);
+            }
+        }
+    }
+    // Touching lattices: rounding, not overlap.
+    if worst < 1e-12 {
+        0.0
+    } else {
+        1.5 * worst
     }
 }
 
@@ -520,9 +575,16 @@ impl Equations for PackingModel {
         self.linear.solve(&self.problem, solver, b)
     }
 
-    /// `max(‖f_int‖, largest wall reaction, largest pair force)`.
+    /// `max(‖f_int‖, largest wall reaction, largest pair force,
+    /// 1e-6 E R̄²)`: the floor makes Newton's force tolerance (1e-6 of this)
+    /// an absolute 1e-12 E R̄² while the box closes on contacts that carry
+    /// almost nothing (4e-10 N for lead at R̄ = 0.19 mm, five orders below
+    /// the smallest force the curve shows), instead of a fraction of those
+    /// vanishing forces, which a sphere leaving a contact through the
+    /// penalty's quadratic onset only reaches linearly.
     fn force_scale(&self, e: &Evaluation) -> f64 {
-        packing_force_scale(e, self.last_pair_force)
+        let floor = 1e-6 * self.problem.model.material.elastic.young * self.mean_radius.powi(2);
+        packing_force_scale(e, self.last_pair_force).max(floor)
     }
 }
 
@@ -550,7 +612,7 @@ impl PathModel for PackingModel {
         let mut u = vec![0.0; 3 * self.problem.nodes.len()];
         for s in &self.spheres {
             let c = densify_dem::Vec3(s.centre.into());
-            let moved = self.start.map_point(&to, c);
+            let moved = self.domain(0.0).map_point(&to, c);
             let d = [0, 1, 2].map(|k| moved[k] - c[k]);
             for n in s.nodes.clone() {
                 u[3 * n..3 * n + 3].copy_from_slice(&d);
@@ -684,6 +746,30 @@ mod tests {
     use super::*;
     use densify_dem::Vec3;
     use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
+
+    /// The opening strain opens exactly the worst overlap by its factor 1.5:
+    /// a pair overlapping by 1 % of the centre distance and a sphere 0.2 %
+    /// into a wall; a touching lattice has none.
+    #[test]
+    fn opening_strain_opens_the_worst_overlap() {
+        let packing = Packing {
+            positions: vec![Vec3([0.0, 0.0, 0.0]), Vec3([1.98, 0.0, 0.0])],
+            radii: vec![1.0, 1.0],
+            domain: Domain::walls(Vec3([-0.998, -3.0, -3.0]), Vec3([5.0, 3.0, 3.0])),
+        };
+        let e = opening_strain(&packing);
+        let pair: f64 = 2.0 / 1.98 - 1.0;
+        let wall = 1.0 / 0.998 - 1.0;
+        assert!((e - 1.5 * pair.max(wall)).abs() < 1e-15, "{e}");
+        let sc = densify_dem::lattice(
+            densify_dem::Lattice::Sc,
+            1.0,
+            [2, 2, 2],
+            densify_dem::BoundaryKind::Walls,
+        )
+        .unwrap();
+        assert_eq!(opening_strain(&sc), 0.0);
+    }
 
     /// Two coarse spheres pressed into each other and a wall: the coupled
     /// tangent `K_D + K_X` ([`super::super::coupled`]) against central
