@@ -558,6 +558,15 @@ impl Equations for PackingModel {
         Ok(e)
     }
 
+    /// The work of the force floor (1e-12 E R̄², [`Equations::force_scale`])
+    /// over 1e-9 R̄: near force-free states, the energy test relative to the
+    /// first correction fails on the corrections of barely held spheres
+    /// (large, along directions only the stabilisation holds) after the
+    /// residual has met its tolerance (measured: 1.7e-12 N, 15 iterations).
+    fn energy_floor(&self) -> f64 {
+        1e-21 * self.problem.model.material.elastic.young * self.mean_radius.powi(3)
+    }
+
     /// The sphere-diagonal factor and the coarse space ([`super::coupled`]).
     fn factorize(
         &mut self,

@@ -13,7 +13,8 @@
 //!   the out-of-balance force is at most `tol_r` of the reaction the curve
 //!   reports (whose error it bounds);
 //! * energy: `|α Δu·R|` of the last correction `≤ tol_e ·` that of the first
-//!   correction of the increment.
+//!   correction of the increment, or below the model's absolute floor
+//!   ([`Equations::energy_floor`], 0 unless a model sets one).
 //!
 //! # Algorithm (`Newton::solve`, from the predictor `u`)
 //! 1. Assemble `R` (and `K`) at `u`; stop if converged; fail after
@@ -115,6 +116,13 @@ pub trait Equations {
     /// unknowns.
     fn solve(&mut self, solver: &mut LinearSolver, b: &mut [f64]) -> Result<(), String> {
         solver.solve(b)
+    }
+
+    /// An absolute floor under the energy test (module docs): a correction
+    /// whose work is below it passes whatever the first correction's was.
+    /// 0 (no floor) by default.
+    fn energy_floor(&self) -> f64 {
+        0.0
     }
 
     /// The force scale `F` of the convergence test before the floor
@@ -309,9 +317,16 @@ impl<'a> Newton<'a> {
     /// The convergence test of step 1: residual below `residual_tol` of the
     /// force scale, and the last correction's energy below `energy_tol` of the
     /// first one's (`energy0` is `None` before the first correction).
-    fn converged(&self, scale: f64, r: f64, energy0: Option<f64>, energy: f64) -> bool {
+    fn converged(
+        &self,
+        scale: f64,
+        r: f64,
+        energy0: Option<f64>,
+        energy: f64,
+        energy_floor: f64,
+    ) -> bool {
         let s = self.settings;
-        let energy_ok = energy0.is_none_or(|e0| energy <= s.energy_tol * e0);
+        let energy_ok = energy0.is_none_or(|e0| energy <= (s.energy_tol * e0).max(energy_floor));
         r <= s.residual_tol * scale.max(self.force_floor) && energy_ok
     }
 
@@ -334,7 +349,7 @@ impl<'a> Newton<'a> {
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
-            if self.converged(m.force_scale(&eval), r, energy0, energy) {
+            if self.converged(m.force_scale(&eval), r, energy0, energy, m.energy_floor()) {
                 return Ok(Converged {
                     u,
                     extra,
