@@ -63,9 +63,6 @@ pub struct CompactionArgs {
     /// Tangent-only diagonal shift, × E R̄ (densify_fem::packing, "Rigid-body modes").
     #[arg(long, default_value_t = 1e-8)]
     stabilisation: f64,
-    /// Drag spring on each sphere towards its predicted path, × E R̄ (0: none).
-    #[arg(long, default_value_t = 0.0)]
-    drag: f64,
     /// First load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     initial_step: f64,
@@ -166,7 +163,6 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let settings = PackingSettings {
         penalty: args.penalty,
         stabilisation: args.stabilisation,
-        drag: args.drag,
         ..PackingSettings::default()
     };
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)

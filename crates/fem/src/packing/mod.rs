@@ -6,7 +6,7 @@
 //!
 //! # Model
 //! Every sphere is a copy of one reference TET10 whole-sphere mesh, scaled
-//! to its radius and placed at its centre; all spheres are one [`Problem`]
+//! to its radius and placed at its centre; all spheres are one [`crate::assembly::Problem`]
 //! (one node array, one equation numbering) of the unit cells' finite-strain
 //! J2 material ([`crate::return_map`]). The box's walls are the rigid planes
 //! of [`crate::contact::plane`], at the box of the load `t`: the compressed
@@ -62,7 +62,7 @@
 //! 1. Walls to the box of `t_{n+1}`; predictor: the first increment moves
 //!    every sphere with the box's affine map, later ones extrapolate.
 //! 2. Newton ([`crate::solve::newton`]): each evaluation assembles the
-//!    elements and walls ([`Problem::evaluate`]), then every sphere pair's
+//!    elements and walls ([`crate::assembly::Problem::evaluate`]), then every sphere pair's
 //!    contact elements (pairs in parallel, scattered in pair order, so the
 //!    sums are reproducible), then the stabilisation; each correction is a
 //!    coupled solve ([`coupled`]).
@@ -77,8 +77,6 @@ pub mod run;
 
 pub use model::{opening_strain, PackingModel, PackingStep, PairContact, Sphere, WallContact};
 
-#[allow(unused_imports)]
-use crate::{assembly::Problem, solve::path::PathModel};
 use serde::{Deserialize, Serialize};
 
 /// Which surfaces of a sphere pair are slaves ([`crate::contact::surface`]).
@@ -108,9 +106,6 @@ pub struct PackingSettings {
     pub contact_margin: f64,
     /// Diagonal shift of the tangent, `stabilisation · E · R̄`, N/mm.
     pub stabilisation: f64,
-    /// Drag spring on each sphere's pin `A` towards its predicted position,
-    /// `drag · E · R̄`, N/mm.
-    pub drag: f64,
     /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
     pub substep_strain: f64,
     /// The slave surfaces of each pair (a single pass swaps the roles for
@@ -125,7 +120,6 @@ impl Default for PackingSettings {
             smoothing: 1e-4,
             contact_margin: 0.05,
             stabilisation: 1e-8,
-            drag: 0.0,
             substep_strain: 0.0,
             passes: Passes::Both,
         }
@@ -133,7 +127,7 @@ impl Default for PackingSettings {
 }
 
 impl PackingSettings {
-    /// Every field positive and finite (`drag` and `substep_strain` may be 0).
+    /// Every field positive and finite (`substep_strain` may be 0).
     pub fn check(&self) -> Result<(), PackingError> {
         let fields = [
             ("penalty", self.penalty),
@@ -148,12 +142,6 @@ impl PackingSettings {
                     value: v,
                 });
             }
-        }
-        if !(self.drag >= 0.0 && self.drag.is_finite()) {
-            return Err(PackingError::Setting {
-                field: "drag",
-                value: self.drag,
-            });
         }
         if !(self.substep_strain >= 0.0 && self.substep_strain.is_finite()) {
             return Err(PackingError::Setting {

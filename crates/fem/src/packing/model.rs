@@ -138,8 +138,6 @@ pub struct PackingModel {
     pub linear: CoupledSolver,
     /// The largest pair force of the last evaluation, N.
     last_pair_force: f64,
-    /// Drag anchors: each sphere's pin `A` displacement at the predictor.
-    anchors: Vec<Vector3<f64>>,
 }
 
 impl PackingModel {
@@ -300,7 +298,6 @@ impl PackingModel {
             penalty,
             linear,
             last_pair_force: 0.0,
-            anchors: Vec::new(),
         })
     }
 
@@ -383,24 +380,6 @@ impl PackingModel {
                     }
                 };
                 ((i, j), c)
-            })
-            .collect()
-    }
-
-    /// The drag spring on each sphere's pin `A`, `drag · E · R̄`, N/mm.
-    fn drag_stiffness(&self) -> f64 {
-        self.settings.drag * self.problem.model.material.elastic.young * self.mean_radius
-    }
-
-    /// The drag force on each sphere at `u`, N.
-    pub fn drag_forces(&self, u: &[f64]) -> Vec<Vector3<f64>> {
-        let k = self.drag_stiffness();
-        self.spheres
-            .iter()
-            .zip(&self.anchors)
-            .map(|(sp, anchor)| {
-                let a = sp.pins.a;
-                (Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2]) - anchor) * k
             })
             .collect()
     }
@@ -536,18 +515,6 @@ impl Equations for PackingModel {
         }
         self.last_pair_force = max_force;
         self.linear.force_scale = packing_force_scale(&e, max_force);
-        let drag = self.drag_stiffness();
-        for (sp, anchor) in self.spheres.iter().zip(&self.anchors) {
-            let a = sp.pins.a;
-            for k in 0..3 {
-                if let Some(eq) = self.problem.dofs.equation(3 * a + k) {
-                    e.residual[eq] += drag * (u[3 * a + k] - anchor[k]);
-                    if let Some(values) = e.matrix.as_deref_mut() {
-                        values[self.problem.diagonal_slot(eq)] += drag;
-                    }
-                }
-            }
-        }
         if let Some(values) = e.matrix.as_deref_mut() {
             let shift = self.settings.stabilisation
                 * self.problem.model.material.elastic.young
@@ -602,17 +569,6 @@ impl PathModel for PackingModel {
 
     fn set_load(&mut self, t: f64, _extra: &[f64]) {
         self.place_walls(t);
-    }
-
-    fn predicted(&mut self, u: &[f64]) {
-        self.anchors = self
-            .spheres
-            .iter()
-            .map(|sp| {
-                let a = sp.pins.a;
-                Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2])
-            })
-            .collect();
     }
 
     /// Every sphere translated with the affine motion of the box.
