@@ -828,16 +828,26 @@ pub struct JamOptions {
     /// `strain_step`, relaxing each, and return the last relaxed state whose
     /// pressure is still ≥ `pressure` (1: stop at the first crossing).
     pub overshoot: f64,
+    /// Bracket factor > 1 of the crossing (with `overshoot = 1`): a relaxed
+    /// pressure above `bracket · pressure` is undone and the strain step
+    /// halved, so the jammed start's pressure lies in `[pressure,
+    /// bracket · pressure]` (`f64::INFINITY`: the first crossing, whatever
+    /// its pressure; its overlaps are then set by `strain_step`).
+    pub bracket: f64,
 }
 
 impl Default for JamOptions {
+    /// A start at 1e-6 kR within a factor of 2: overlaps of about 1e-6 R,
+    /// which the FE packing model (densify-fem `packing`) needs to start
+    /// near equilibrium.
     fn default() -> Self {
         JamOptions {
-            pressure: 1e-3,
+            pressure: 1e-6,
             strain_step: 2e-3,
             max_steps: 20_000,
             tolerance: 1e-3,
             overshoot: 1.0,
+            bracket: 2.0,
         }
     }
 }
@@ -892,6 +902,13 @@ impl Jammed {
 /// Compress `packing` hydrostatically with frictionless linear springs until
 /// the relaxed mean wall force reaches `pressure · k R` (module docs of
 /// [`crate::packing`]); returns the jammed packing, ready for another law.
+///
+/// # Algorithm
+/// 1. Relax; a relaxed state below the target is kept as the restart point.
+/// 2. At or above the target: with an overshoot, expand back ([`release`]);
+///    within `bracket · target`, done; above it, restart from the kept state
+///    with half the strain step (bisection on the jamming strain).
+/// 3. Otherwise compress by the strain step, back to 1.
 pub fn jam(packing: Packing, options: JamOptions) -> Result<Jammed, DemError> {
     if !(options.overshoot >= 1.0 && options.overshoot.is_finite()) {
         return Err(DemError::BadOption {
@@ -906,9 +923,22 @@ pub fn jam(packing: Packing, options: JamOptions) -> Result<Jammed, DemError> {
         tolerance: options.tolerance,
         ..SolverOptions::default()
     };
+    if options.bracket.is_nan() || options.bracket <= 1.0 {
+        return Err(DemError::BadOption {
+            name: "jam bracket",
+            value: options.bracket,
+            why: "must be > 1",
+        });
+    }
     let r = packing.mean_radius();
-    let mut sim = Simulation::new(packing, ContactLaw::Linear { stiffness: k }, solver)?;
+    let law = ContactLaw::Linear { stiffness: k };
+    // The last relaxed state below the target, to restart from with half the
+    // step when a crossing overshoots the bracket (linear springs carry no
+    // history, so a new simulation of its packing is that state).
+    let mut below = (packing.clone(), 0usize);
+    let mut sim = Simulation::new(packing, law, solver)?;
     let target = options.pressure * k * r;
+    let mut d_eps = options.strain_step;
     for _ in 0..options.max_steps {
         let relax = sim.relax()?;
         let force = sim.axis_force.0.iter().sum::<f64>() / 3.0;
@@ -916,13 +946,26 @@ pub fn jam(packing: Packing, options: JamOptions) -> Result<Jammed, DemError> {
             if options.overshoot > 1.0 {
                 return release(sim, target, options);
             }
-            return Ok(Jammed::new(sim.packing, sim.step));
-        }
-        let d_eps = if force > 0.0 {
-            options.strain_step / 10.0
+            // Bisection on the strain: 1e-12 of the step is rounding.
+            if force <= options.bracket * target || d_eps < 1e-12 * options.strain_step {
+                return Ok(Jammed::new(sim.packing, sim.step));
+            }
+            d_eps /= 2.0;
+            let step = below.1;
+            sim = Simulation::new(below.0.clone(), law, solver)?;
+            sim.step = step;
         } else {
-            options.strain_step
-        };
+            if relax.converged {
+                below = (sim.packing.clone(), sim.step);
+            }
+            if options.bracket.is_infinite() {
+                d_eps = if force > 0.0 {
+                    options.strain_step / 10.0
+                } else {
+                    options.strain_step
+                };
+            }
+        }
         sim.apply_strain(LoadMode::Hydrostatic, d_eps);
     }
     Err(DemError::NotJammed {
@@ -1158,6 +1201,7 @@ mod tests {
     fn overshoot_jamming_is_reproducible() {
         let p = random_sequential(15, R, 0.0, 0.15, BoundaryKind::Walls, 1).unwrap();
         let o = JamOptions {
+            pressure: 1e-3,
             overshoot: 10.0,
             tolerance: 1e-4,
             ..JamOptions::default()
@@ -1188,5 +1232,53 @@ mod tests {
             e.to_string(),
             "jam overshoot = 0.5: must be a finite number >= 1"
         );
+    }
+
+    /// The bracketed crossing (the default) ends with the relaxed pressure
+    /// in [pressure, 2 pressure] and overlaps of that order, where the first
+    /// crossing (no bracket) overshoots by the strain step.
+    #[test]
+    fn bracketed_jamming_lands_on_its_pressure() {
+        let p = random_sequential(15, R, 0.0, 0.15, BoundaryKind::Walls, 7).unwrap();
+        let largest_overlap = |q: &Packing| {
+            let mut sim = Simulation::new(
+                q.clone(),
+                ContactLaw::Linear { stiffness: 1.0 },
+                SolverOptions::default(),
+            )
+            .unwrap();
+            sim.relax().unwrap();
+            let force = sim.axis_force.0.iter().sum::<f64>() / 3.0;
+            let h = sim
+                .contacts
+                .iter()
+                .map(|c| geometry(&sim.packing, c).0)
+                .fold(0.0, f64::max);
+            (force / R, h / R)
+        };
+        let o = JamOptions::default();
+        let a = jam(p.clone(), o).unwrap();
+        let (pressure, h) = largest_overlap(&a.packing);
+        let unbracketed = jam(
+            p,
+            JamOptions {
+                bracket: f64::INFINITY,
+                ..o
+            },
+        )
+        .unwrap();
+        let (p_first, h_first) = largest_overlap(&unbracketed.packing);
+        eprintln!(
+            "bracketed: rho {:.5}, pressure {pressure:.2e}, h_max/R {h:.2e}; \
+             first crossing: rho {:.5}, pressure {p_first:.2e}, h_max/R {h_first:.2e}",
+            a.rho, unbracketed.rho
+        );
+        assert!(
+            pressure >= o.pressure && pressure <= 2.0 * o.pressure,
+            "{pressure}"
+        );
+        assert!(h < 20.0 * o.pressure, "{h}");
+        assert!(h_first > 100.0 * h, "{h_first} vs {h}");
+        assert!(a.rho < unbracketed.rho);
     }
 }

@@ -32,6 +32,46 @@ pub enum MdemCmd {
     ///
     /// Example: densify mdem compaction --packing random --n 15 --seed 7 --material calibration/materials/lead.toml --mesh coarse --out D
     Compaction(CompactionArgs),
+    /// Cost per Newton iteration and per run against the sphere count and
+    /// the mesh level: a few load increments of each packing, timed, with
+    /// the peak resident memory. Timings are for this machine and this run
+    /// only; compare rows of one table.
+    ///
+    /// Example: densify mdem bench --cases sc2x1x1,sc2x2x2,random15 --meshes coarse,default
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Packings: `scAxBxC` (a touching SC lattice of A×B×C spheres in a box
+    /// of walls) or `randomN` (N jammed random spheres, seed `--seed`).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "sc2x1x1,sc2x2x2,random15"
+    )]
+    cases: Vec<String>,
+    /// Whole-sphere mesh levels.
+    #[arg(long, value_delimiter = ',', default_value = "coarse")]
+    meshes: Vec<Level>,
+    /// Seed of the random packings.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+    /// Sphere radius (mm).
+    #[arg(long, default_value_t = 0.19)]
+    radius: f64,
+    /// Material file.
+    #[arg(long, default_value = "calibration/materials/lead.toml")]
+    material: PathBuf,
+    /// Hydrostatic load increments per case (box strain `--step` each).
+    #[arg(long, default_value_t = 3)]
+    increments: usize,
+    /// Load increment (box strain).
+    #[arg(long, default_value_t = 0.001)]
+    step: f64,
+    /// Also write the table to this CSV file.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -60,6 +100,10 @@ pub struct CompactionArgs {
     /// Contact penalty ε = penalty × E / R̄.
     #[arg(long, default_value_t = 100.0)]
     penalty: f64,
+    /// Quadratic onset of the contact penalty, × R̄ (densify_fem::packing,
+    /// "Sphere–sphere contact").
+    #[arg(long, default_value_t = PackingSettings::default().smoothing)]
+    smoothing: f64,
     /// Tangent-only diagonal shift, × E R̄ (densify_fem::packing, "Rigid-body modes").
     #[arg(long, default_value_t = 1e-8)]
     stabilisation: f64,
@@ -79,6 +123,7 @@ pub struct CompactionArgs {
 pub fn run(cmd: MdemCmd) -> Result<(), CliError> {
     match cmd {
         MdemCmd::Compaction(args) => compaction(args),
+        MdemCmd::Bench(args) => bench(args),
     }
 }
 
@@ -119,6 +164,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     args.start.check()?;
     for (flag, v) in [
         ("--penalty", args.penalty),
+        ("--smoothing", args.smoothing),
         ("--initial-step", args.initial_step),
         ("--max-step", args.max_step),
     ] {
@@ -162,6 +208,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     };
     let settings = PackingSettings {
         penalty: args.penalty,
+        smoothing: args.smoothing,
         stabilisation: args.stabilisation,
         ..PackingSettings::default()
     };
@@ -272,6 +319,122 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             args.rho_max,
             args.out.display()
         )));
+    }
+    Ok(())
+}
+
+/// A bench case's packing from its name (`scAxBxC`, `randomN`).
+fn bench_packing(name: &str, radius: f64, seed: u64) -> Result<densify_dem::Packing, CliError> {
+    let bad = |why: &str| input("--cases", name, why);
+    if let Some(dims) = name.strip_prefix("sc") {
+        let cells: Vec<usize> = dims
+            .split('x')
+            .map(|d| d.parse().map_err(|_| bad("expected scAxBxC, e.g. sc2x2x2")))
+            .collect::<Result<_, _>>()?;
+        let cells: [usize; 3] = cells
+            .try_into()
+            .map_err(|_| bad("expected three counts, e.g. sc2x2x2"))?;
+        return densify_dem::lattice(densify_dem::Lattice::Sc, radius, cells, BoundaryKind::Walls)
+            .map_err(|e| bad(&e.to_string()));
+    }
+    if let Some(n) = name.strip_prefix("random") {
+        let n: usize = n
+            .parse()
+            .map_err(|_| bad("expected randomN, e.g. random15"))?;
+        let rsa = densify_dem::random_sequential(n, radius, 0.0, 0.15, BoundaryKind::Walls, seed)
+            .map_err(|e| bad(&e.to_string()))?;
+        return Ok(densify_dem::jam(rsa, densify_dem::JamOptions::default())
+            .map_err(|e| bad(&e.to_string()))?
+            .packing);
+    }
+    Err(bad("expected scAxBxC or randomN"))
+}
+
+/// Peak resident memory of this process so far, MiB (`VmHWM`; 0 where
+/// `/proc` has none).
+fn peak_memory_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+fn bench(args: BenchArgs) -> Result<(), CliError> {
+    if !(args.step > 0.0 && args.step < 0.1) {
+        return Err(input("--step", args.step, "must lie in (0, 0.1)"));
+    }
+    if args.increments == 0 {
+        return Err(input("--increments", args.increments, "must be >= 1"));
+    }
+    let material = Material::read(&args.material).map_err(CliError::input)?;
+    let header = "case,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
+                  s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
+                  gmres_per_solve,s_per_iter_per_sphere,peak_MiB,stop";
+    println!("{header}");
+    let mut table = vec![header.to_string()];
+    for level in &args.meshes {
+        let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, *level))
+            .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", level.name())))?;
+        for case in &args.cases {
+            let packing = bench_packing(case, args.radius, args.seed)?;
+            let mut model = PackingModel::new(
+                &packing,
+                &mesh,
+                COMMITTED_RADIUS,
+                &material,
+                LoadMode::Hydrostatic,
+                PackingSettings::default(),
+            )
+            .map_err(CliError::input)?;
+            let solver = SolverSettings {
+                initial_step: args.step,
+                max_step: args.step,
+                easy_iterations: 8,
+                ..SolverSettings::default()
+            };
+            let t_end = model.closing_load() + args.increments as f64 * args.step;
+            let rho_max = model.rho(t_end);
+            let started = Instant::now();
+            let outcome = compact(&mut model, rho_max, &solver, &mut |_, _, _| {})
+                .map_err(CliError::input)?;
+            let seconds = started.elapsed().as_secs_f64();
+            let its = outcome.total_iterations.max(1) as f64;
+            let t = &outcome.timings;
+            let cutbacks: usize = outcome.steps.iter().map(|s| s.cutbacks).sum();
+            let stop = match &outcome.stop {
+                Stop::Completed => "completed".to_string(),
+                other => other.to_string().replace(',', ";"),
+            };
+            let row = format!(
+                "{case},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
+                model.spheres.len(),
+                level.name(),
+                model.problem.dofs.free(),
+                outcome.steps.len(),
+                outcome.total_iterations,
+                seconds / its,
+                t.assembly / its,
+                t.factorization / its,
+                t.solve / its,
+                model.linear.iterations as f64 / model.linear.solves.max(1) as f64,
+                seconds / its / model.spheres.len() as f64,
+                peak_memory_mib(),
+            );
+            println!("{row}");
+            table.push(row);
+        }
+    }
+    if let Some(path) = &args.out {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+        }
+        std::fs::write(path, table.join("\n") + "\n")
+            .map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
     }
     Ok(())
 }

@@ -58,7 +58,7 @@ pub struct StartArgs {
     #[arg(long, default_value_t = 1e-3)]
     pub jam_tol: f64,
     /// Jamming pressure: mean wall force over k R of the soft linear springs.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = JamOptions::default().pressure)]
     pub jam_pressure: f64,
     /// Overshoot factor of the jamming (compress to this times the pressure,
     /// then expand back to it); 1 stops at the first crossing.

@@ -525,13 +525,17 @@ impl Equations for PackingModel {
         Ok(e)
     }
 
-    /// The work of the force floor (1e-12 E R̄², [`Equations::force_scale`])
-    /// over 1e-9 R̄: near force-free states, the energy test relative to the
-    /// first correction fails on the corrections of barely held spheres
-    /// (large, along directions only the stabilisation holds) after the
-    /// residual has met its tolerance (measured: 1.7e-12 N, 15 iterations).
+    /// `1e-12 F R̄` with `F` the force scale of the last evaluation
+    /// ([`Equations::force_scale`]): the work of an out-of-balance force of
+    /// 1e-6 F (the default force tolerance) over 1e-6 R̄. A barely held
+    /// sphere (one leaving a contact, one held by the stabilisation only)
+    /// converges linearly, with corrections large against its residual; the
+    /// energy test relative to the first correction then fails after the
+    /// residual has met its tolerance (measured on the 15-sphere start:
+    /// 1.7e-12 N after 15 iterations, against a tolerance of 3.6e-10 N).
     fn energy_floor(&self) -> f64 {
-        1e-21 * self.problem.model.material.elastic.young * self.mean_radius.powi(3)
+        let floor = 1e-6 * self.problem.model.material.elastic.young * self.mean_radius.powi(2);
+        1e-12 * self.linear.force_scale.max(floor) * self.mean_radius
     }
 
     /// The sphere-diagonal factor and the coarse space ([`super::coupled`]).
