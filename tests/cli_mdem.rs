@@ -127,4 +127,30 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
     ]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--penalty -1"), "{}", stderr(&o));
+    for (flag, value) in [("--drag", "-1"), ("--smoothing", "0")] {
+        let o = densify(&[
+            "mdem",
+            "compaction",
+            "--packing",
+            "sc",
+            "--material",
+            LEAD,
+            &format!("{flag}={value}"),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        assert!(
+            stderr(&o).contains(&format!("{flag} {value}")),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let o = densify(&["mdem", "bench", "--cases", "sc2x2"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--cases sc2x2: expected three counts"),
+        "{}",
+        stderr(&o)
+    );
 }

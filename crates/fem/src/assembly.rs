@@ -369,6 +369,12 @@ impl Problem {
         y
     }
 
+    /// The position of the diagonal entry of equation `eq` in the tangent's
+    /// values (the first stored row of its column).
+    pub fn diagonal_slot(&self, eq: usize) -> usize {
+        self.pattern.col_ptr()[eq]
+    }
+
     /// Add `shift` to every diagonal value of the tangent `values` (the
     /// diagonal is the first stored row of each column).
     pub fn shift_diagonal(&self, values: &mut [f64], shift: f64) {

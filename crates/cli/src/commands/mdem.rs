@@ -107,6 +107,11 @@ pub struct CompactionArgs {
     /// Tangent-only diagonal shift, × E R̄ (densify_fem::packing, "Rigid-body modes").
     #[arg(long, default_value_t = 1e-8)]
     stabilisation: f64,
+    /// Drag on each sphere relative to the box's affine motion, × E R̄ (0:
+    /// none; densify_fem::packing, "Rigid-body modes"): lets a random packing
+    /// jam; its reaction shows in curve.csv's max_net_force_ratio.
+    #[arg(long, default_value_t = 0.0)]
+    drag: f64,
     /// First load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     initial_step: f64,
@@ -172,6 +177,9 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             return Err(input(flag, v, "must be > 0"));
         }
     }
+    if !(args.drag >= 0.0 && args.drag.is_finite()) {
+        return Err(input("--drag", args.drag, "must be >= 0"));
+    }
     if args.initial_step > args.max_step {
         return Err(input(
             "--initial-step",
@@ -210,6 +218,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         penalty: args.penalty,
         smoothing: args.smoothing,
         stabilisation: args.stabilisation,
+        drag: args.drag,
         ..PackingSettings::default()
     };
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)

@@ -6,7 +6,7 @@
 //!
 //! # Model
 //! Every sphere is a copy of one reference TET10 whole-sphere mesh, scaled
-//! to its radius and placed at its centre; all spheres are one [`crate::assembly::Problem`]
+//! to its radius and placed at its centre; all spheres are one [`Problem`]
 //! (one node array, one equation numbering) of the unit cells' finite-strain
 //! J2 material ([`crate::return_map`]). The box's walls are the rigid planes
 //! of [`crate::contact::plane`], at the box of the load `t`: the compressed
@@ -57,12 +57,23 @@
 //!   tangent only. The residual is untouched, so a converged state is the
 //!   unstabilised equilibrium; the shift only changes the corrections (a
 //!   free translation with zero residual takes zero correction).
+//! * **Drag** (opt-in, `drag > 0`). Until a random packing jams on its FE
+//!   surfaces (whose faces lie up to 1e-4 R inside the sphere, so the DEM's
+//!   jammed network is open by that much), the spheres are floppy: every
+//!   contact that closes pushes free spheres apart, and the quasi-static
+//!   path crawls (15 spheres, seed 7: Δρ ≈ 1e-4 per increment, contacts
+//!   coming and going). A drag `k (u_A − a)` on each sphere's pin `A`, with
+//!   the anchor `a` the last converged displacement moved with the box's
+//!   affine motion (a viscous drag relative to the affine flow over the
+//!   increment), is a real force in the residual and the tangent: the spheres
+//!   follow the box until their contacts hold them. Its reaction is the net
+//!   contact force on each sphere, reported as `max_net_force_ratio`.
 //!
 //! # Algorithm (one increment, on the shared [`crate::solve::path`] driver)
 //! 1. Walls to the box of `t_{n+1}`; predictor: the first increment moves
 //!    every sphere with the box's affine map, later ones extrapolate.
 //! 2. Newton ([`crate::solve::newton`]): each evaluation assembles the
-//!    elements and walls ([`crate::assembly::Problem::evaluate`]), then every sphere pair's
+//!    elements and walls ([`Problem::evaluate`]), then every sphere pair's
 //!    contact elements (pairs in parallel, scattered in pair order, so the
 //!    sums are reproducible), then the stabilisation; each correction is a
 //!    coupled solve ([`coupled`]).
@@ -77,6 +88,8 @@ pub mod run;
 
 pub use model::{opening_strain, PackingModel, PackingStep, PairContact, Sphere, WallContact};
 
+#[allow(unused_imports)]
+use crate::{assembly::Problem, solve::path::PathModel};
 use serde::{Deserialize, Serialize};
 
 /// Which surfaces of a sphere pair are slaves ([`crate::contact::surface`]).
@@ -106,6 +119,10 @@ pub struct PackingSettings {
     pub contact_margin: f64,
     /// Diagonal shift of the tangent, `stabilisation · E · R̄`, N/mm.
     pub stabilisation: f64,
+    /// Drag on each sphere (module docs, "Rigid-body modes"), `drag · E ·
+    /// R̄`, N/mm; 0: none, every converged state an equilibrium of the
+    /// contacts alone.
+    pub drag: f64,
     /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
     pub substep_strain: f64,
     /// The slave surfaces of each pair (a single pass swaps the roles for
@@ -120,6 +137,7 @@ impl Default for PackingSettings {
             smoothing: 1e-4,
             contact_margin: 0.05,
             stabilisation: 1e-8,
+            drag: 0.0,
             substep_strain: 0.0,
             passes: Passes::Both,
         }
@@ -127,7 +145,7 @@ impl Default for PackingSettings {
 }
 
 impl PackingSettings {
-    /// Every field positive and finite (`substep_strain` may be 0).
+    /// Every field positive and finite (`drag` and `substep_strain` may be 0).
     pub fn check(&self) -> Result<(), PackingError> {
         let fields = [
             ("penalty", self.penalty),
@@ -142,6 +160,12 @@ impl PackingSettings {
                     value: v,
                 });
             }
+        }
+        if !(self.drag >= 0.0 && self.drag.is_finite()) {
+            return Err(PackingError::Setting {
+                field: "drag",
+                value: self.drag,
+            });
         }
         if !(self.substep_strain >= 0.0 && self.substep_strain.is_finite()) {
             return Err(PackingError::Setting {

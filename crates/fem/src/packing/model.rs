@@ -138,6 +138,13 @@ pub struct PackingModel {
     pub linear: CoupledSolver,
     /// The largest pair force of the last evaluation, N.
     last_pair_force: f64,
+    /// Drag anchors: each sphere's pin `A` displacement at the last
+    /// converged state moved with the box's affine motion to the load set.
+    anchors: Vec<Vector3<f64>>,
+    /// Pin `A` displacements and load of the last converged state.
+    converged_pins: (Vec<Vector3<f64>>, f64),
+    /// The load set, `t`.
+    load: f64,
 }
 
 impl PackingModel {
@@ -298,6 +305,9 @@ impl PackingModel {
             penalty,
             linear,
             last_pair_force: 0.0,
+            anchors: Vec::new(),
+            converged_pins: (Vec::new(), 0.0),
+            load: 0.0,
         })
     }
 
@@ -380,6 +390,24 @@ impl PackingModel {
                     }
                 };
                 ((i, j), c)
+            })
+            .collect()
+    }
+
+    /// The drag spring on each sphere's pin `A`, `drag · E · R̄`, N/mm.
+    fn drag_stiffness(&self) -> f64 {
+        self.settings.drag * self.problem.model.material.elastic.young * self.mean_radius
+    }
+
+    /// The drag force on each sphere at `u`, N.
+    pub fn drag_forces(&self, u: &[f64]) -> Vec<Vector3<f64>> {
+        let k = self.drag_stiffness();
+        self.spheres
+            .iter()
+            .zip(&self.anchors)
+            .map(|(sp, anchor)| {
+                let a = sp.pins.a;
+                (Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2]) - anchor) * k
             })
             .collect()
     }
@@ -515,6 +543,18 @@ impl Equations for PackingModel {
         }
         self.last_pair_force = max_force;
         self.linear.force_scale = packing_force_scale(&e, max_force);
+        let drag = self.drag_stiffness();
+        for (sp, anchor) in self.spheres.iter().zip(&self.anchors) {
+            let a = sp.pins.a;
+            for k in 0..3 {
+                if let Some(eq) = self.problem.dofs.equation(3 * a + k) {
+                    e.residual[eq] += drag * (u[3 * a + k] - anchor[k]);
+                    if let Some(values) = e.matrix.as_deref_mut() {
+                        values[self.problem.diagonal_slot(eq)] += drag;
+                    }
+                }
+            }
+        }
         if let Some(values) = e.matrix.as_deref_mut() {
             let shift = self.settings.stabilisation
                 * self.problem.model.material.elastic.young
@@ -572,7 +612,28 @@ impl PathModel for PackingModel {
     type Record = PackingStep;
 
     fn set_load(&mut self, t: f64, _extra: &[f64]) {
+        self.load = t;
         self.place_walls(t);
+    }
+
+    fn predicted(&mut self, u: &[f64]) {
+        let (last, t_last) = &self.converged_pins;
+        let (from, to) = (self.domain(*t_last), self.domain(self.load));
+        self.anchors = self
+            .spheres
+            .iter()
+            .enumerate()
+            .map(|(i, sp)| {
+                let a = sp.pins.a;
+                let Some(at) = last.get(i) else {
+                    return Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2]);
+                };
+                let x = self.problem.nodes[a];
+                let c = densify_dem::Vec3([x[0] + at[0], x[1] + at[1], x[2] + at[2]]);
+                let moved = from.map_point(&to, c);
+                at + Vector3::new(moved[0] - c[0], moved[1] - c[1], moved[2] - c[2])
+            })
+            .collect();
     }
 
     /// Every sphere translated with the affine motion of the box.
@@ -591,6 +652,15 @@ impl PathModel for PackingModel {
     }
 
     fn record(&mut self, u: &[f64], _extra: &[f64], eval: &Evaluation) -> PackingStep {
+        let pins = self
+            .spheres
+            .iter()
+            .map(|sp| {
+                let a = sp.pins.a;
+                Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2])
+            })
+            .collect();
+        self.converged_pins = (pins, self.load);
         let x = self.positions(u);
         let centres: Vec<Vector3<f64>> = self.spheres.iter().map(|s| s.centre_of_mass(u)).collect();
         let n_spheres = self.spheres.len();
@@ -762,12 +832,17 @@ mod tests {
             COMMITTED_RADIUS,
             &crate::testing::lead(),
             LoadMode::Die,
-            PackingSettings::default(),
+            // With the drag: its spring is in the residual and the tangent.
+            PackingSettings {
+                drag: 1e-3,
+                ..PackingSettings::default()
+            },
         )
         .unwrap();
         let t = 0.02;
         m.set_load(t, &[]);
         let u = m.first_predictor(t).unwrap();
+        m.predicted(&u);
         let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
         let e = m.evaluate(&u, &[], &old, true).unwrap();
         assert!(!m.linear.cross.is_empty(), "the spheres touch");

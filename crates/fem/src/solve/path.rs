@@ -137,6 +137,12 @@ pub trait PathModel: Equations {
         None
     }
 
+    /// See the predictor `u` of the attempt at the load just set, before
+    /// Newton starts from it (a packing anchors its drag there).
+    fn predicted(&mut self, u: &[f64]) {
+        let _ = u;
+    }
+
     /// The displacement an observer sees and the path returns for the
     /// converged `(u, extra)`, when it is not `u` itself.
     fn displacement(&self, u: &[f64], extra: &[f64]) -> Option<Vec<f64>> {
@@ -198,6 +204,7 @@ pub fn follow_path<M: PathModel + ?Sized>(
             order,
         );
         model.set_load(t_next, &extra_pred);
+        model.predicted(&u_pred);
         newton.solver.precision = attempt_precision(settings, control.cutbacks);
         let ratio = history.last().map(|(t_prev, _, _)| (t - t_prev) / step);
         let start = starting_states(model.problem(), &state.states, settings, ratio);
