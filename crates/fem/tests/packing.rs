@@ -416,3 +416,90 @@ fn sc_2x2x2_die_contacts_are_the_sc_die_cell_to_rho_0_9() {
         "a contact differs from the cell by {single:.4}"
     );
 }
+
+/// Wall force and largest net-force ratio (states with contacts) of one
+/// sphere set off-centre in a box of walls, compacted hydrostatically with
+/// the drag `drag` relaxed at most `relaxations` times per increment.
+fn off_centre_sphere(drag: f64, relaxations: usize) -> (Vec<(f64, f64)>, f64) {
+    let mesh = models::load(
+        Model::Sphere,
+        &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
+    )
+    .unwrap();
+    // 0.02 R off-centre along x: the near wall touches first and pushes the
+    // free sphere towards the box centre.
+    let packing = Packing {
+        positions: vec![Vec3([0.02, 0.0, 0.0])],
+        radii: vec![1.0],
+        domain: Domain::walls(Vec3([-1.05, -1.05, -1.05]), Vec3([1.05, 1.05, 1.05])),
+    };
+    let settings = PackingSettings {
+        drag,
+        drag_relaxations: relaxations,
+        ..PackingSettings::default()
+    };
+    let mut model = PackingModel::new(
+        &packing,
+        &mesh,
+        COMMITTED_RADIUS,
+        &lead(),
+        LoadMode::Hydrostatic,
+        settings,
+    )
+    .unwrap();
+    let solver = SolverSettings {
+        initial_step: 0.004,
+        max_step: 0.004,
+        easy_iterations: 8,
+        ..SolverSettings::default()
+    };
+    let mut curve = Vec::new();
+    let mut worst: f64 = 0.0;
+    // Contacts below the force floor's tolerance (1e-12 E R², the packing's
+    // `force_scale`) balance only to that absolute tolerance.
+    let floor = 1e-6 * lead().elastic.young;
+    let outcome = compact(&mut model, 0.56, &solver, &mut |_, s, _| {
+        println!(
+            "  drag {drag} relaxations {relaxations}: rho {:.4} F {:.6e} net {:.2e} max contact {:.3e}",
+            s.rho,
+            s.wall_force,
+            s.net_forces.iter().map(|f| f.norm()).fold(0.0, f64::max),
+            s.max_contact_force
+        );
+        if s.max_contact_force > floor {
+            let net = s.net_forces.iter().map(|f| f.norm()).fold(0.0, f64::max);
+            worst = worst.max(net / s.max_contact_force);
+        }
+        curve.push((s.rho, s.wall_force));
+    })
+    .unwrap();
+    assert!(
+        matches!(outcome.stop, densify_fem::solve::Stop::Completed),
+        "drag {drag}, relaxations {relaxations}: {:?}",
+        outcome.stop
+    );
+    (curve, worst)
+}
+
+/// The drag is a real force until relaxed: without re-anchoring its
+/// reaction shows as a net contact force on the sphere; re-anchored, every
+/// state with contacts is in balance to 1e-6 of its largest contact force
+/// and its wall force is the undragged run's.
+#[test]
+fn a_relaxed_drag_leaves_the_undragged_equilibrium() {
+    let (plain, plain_net) = off_centre_sphere(0.0, 0);
+    let (dragged, dragged_net) = off_centre_sphere(1e-4, 0);
+    let (relaxed, relaxed_net) = off_centre_sphere(1e-4, 8);
+    let last = |c: &[(f64, f64)]| *c.last().unwrap();
+    let ((rho_p, f_p), (rho_r, f_r)) = (last(&plain), last(&relaxed));
+    println!(
+        "net force ratio: no drag {plain_net:.2e}, drag {dragged_net:.2e}, relaxed {relaxed_net:.2e}; \
+         wall force at rho {rho_p:.4}: no drag {f_p:.6e} N, relaxed {f_r:.6e} N, dragged {:.6e} N",
+        last(&dragged).1
+    );
+    assert!(plain_net <= 1e-6, "{plain_net:e}");
+    assert!(dragged_net > 1e-4, "the drag shows: {dragged_net:e}");
+    assert!(relaxed_net <= 1e-6, "{relaxed_net:e}");
+    assert!((rho_p - rho_r).abs() < 1e-12);
+    assert!((f_r / f_p - 1.0).abs() < 1e-3, "{f_r} vs {f_p}");
+}

@@ -112,6 +112,10 @@ pub struct CompactionArgs {
     /// jam; its reaction shows in curve.csv's max_net_force_ratio.
     #[arg(long, default_value_t = 0.0)]
     drag: f64,
+    /// Re-anchorings of the drag per increment, so that it relaxes away (0:
+    /// none).
+    #[arg(long, default_value_t = 0)]
+    drag_relaxations: usize,
     /// First load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     initial_step: f64,
@@ -219,6 +223,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         smoothing: args.smoothing,
         stabilisation: args.stabilisation,
         drag: args.drag,
+        drag_relaxations: args.drag_relaxations,
         ..PackingSettings::default()
     };
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)

@@ -68,6 +68,10 @@
 //!   increment), is a real force in the residual and the tangent: the spheres
 //!   follow the box until their contacts hold them. Its reaction is the net
 //!   contact force on each sphere, reported as `max_net_force_ratio`.
+//!   With `drag_relaxations = m > 0` the drag relaxes away as a
+//!   proximal-point iteration: after a converged solve its anchors move to
+//!   that state and the increment is solved again, at most `m` times, until
+//!   the drag is below 1e-6 of the largest pair force.
 //!
 //! # Algorithm (one increment, on the shared [`crate::solve::path`] driver)
 //! 1. Walls to the box of `t_{n+1}`; predictor: the first increment moves
@@ -123,6 +127,10 @@ pub struct PackingSettings {
     /// R̄`, N/mm; 0: none, every converged state an equilibrium of the
     /// contacts alone.
     pub drag: f64,
+    /// Re-anchorings of the drag per increment at most: after a converged
+    /// solve the anchors move to it and the increment is solved again while
+    /// the drag exceeds 1e-6 of the largest pair force (0: never).
+    pub drag_relaxations: usize,
     /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
     pub substep_strain: f64,
     /// The slave surfaces of each pair (a single pass swaps the roles for
@@ -138,6 +146,7 @@ impl Default for PackingSettings {
             contact_margin: 0.05,
             stabilisation: 1e-8,
             drag: 0.0,
+            drag_relaxations: 0,
             substep_strain: 0.0,
             passes: Passes::Both,
         }

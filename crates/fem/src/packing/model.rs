@@ -117,6 +117,10 @@ pub struct PackingStep {
     pub volume_change: f64,
 }
 
+/// The drag counts as relaxed below this fraction of the largest pair force
+/// (the net-force bound every converged state is checked against).
+pub const DRAG_RELAXED: f64 = 1e-6;
+
 /// Contact of every sphere surface with every other and with the walls,
 /// on the spheres of one [`Problem`] (module docs of [`super`]).
 pub struct PackingModel {
@@ -145,6 +149,8 @@ pub struct PackingModel {
     converged_pins: (Vec<Vector3<f64>>, f64),
     /// The load set, `t`.
     load: f64,
+    /// Re-anchorings of the drag in the current attempt.
+    reanchored: usize,
 }
 
 impl PackingModel {
@@ -308,6 +314,7 @@ impl PackingModel {
             anchors: Vec::new(),
             converged_pins: (Vec::new(), 0.0),
             load: 0.0,
+            reanchored: 0,
         })
     }
 
@@ -617,6 +624,7 @@ impl PathModel for PackingModel {
     }
 
     fn predicted(&mut self, u: &[f64]) {
+        self.reanchored = 0;
         let (last, t_last) = &self.converged_pins;
         let (from, to) = (self.domain(*t_last), self.domain(self.load));
         self.anchors = self
@@ -634,6 +642,35 @@ impl PathModel for PackingModel {
                 at + Vector3::new(moved[0] - c[0], moved[1] - c[1], moved[2] - c[2])
             })
             .collect();
+    }
+
+    /// The drag relaxes away (module docs, "Rigid-body modes"): while the
+    /// largest drag force exceeds [`DRAG_RELAXED`] of the largest pair force,
+    /// its anchors move to the converged state and the increment is solved
+    /// again, at most `drag_relaxations` times ([`super::PackingSettings`];
+    /// a floppy packing keeps its drag, `max_net_force_ratio` shows it).
+    fn reanchor(&mut self, u: &[f64]) -> bool {
+        if self.settings.drag == 0.0 || self.reanchored >= self.settings.drag_relaxations {
+            return false;
+        }
+        let largest = self
+            .drag_forces(u)
+            .iter()
+            .map(|f| f.norm())
+            .fold(0.0, f64::max);
+        if largest <= DRAG_RELAXED * self.last_pair_force {
+            return false;
+        }
+        self.reanchored += 1;
+        self.anchors = self
+            .spheres
+            .iter()
+            .map(|sp| {
+                let a = sp.pins.a;
+                Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2])
+            })
+            .collect();
+        true
     }
 
     /// Every sphere translated with the affine motion of the box.

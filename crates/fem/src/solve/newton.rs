@@ -160,6 +160,22 @@ pub(crate) struct Converged {
     pub factorizations: usize,
 }
 
+impl Converged {
+    /// This solve followed by `next` from its state (a re-anchored
+    /// regularisation, [`super::path::PathModel::reanchor`]): `next`'s state,
+    /// the residuals of both after each correction (so that their count less
+    /// one stays the iteration count), the counts summed.
+    pub fn then(mut self, next: Converged) -> Converged {
+        self.residuals.extend(next.residuals.iter().skip(1));
+        Converged {
+            residuals: self.residuals,
+            lu_fallbacks: self.lu_fallbacks + next.lu_fallbacks,
+            factorizations: self.factorizations + next.factorizations,
+            ..next
+        }
+    }
+}
+
 /// A secant pair `(sₖ, yₖ, 1/(sₖ·yₖ))` of L-BFGS.
 type SecantPair = (Vec<f64>, Vec<f64>, f64);
 

@@ -143,6 +143,15 @@ pub trait PathModel: Equations {
         let _ = u;
     }
 
+    /// After a converged solve at `u`: whether the model moved the anchor of
+    /// a regularising force to `u` (a packing's drag) and wants the
+    /// equations solved again from there, so that the force relaxes away
+    /// (a proximal-point iteration). Never by default.
+    fn reanchor(&mut self, u: &[f64]) -> bool {
+        let _ = u;
+        false
+    }
+
     /// The displacement an observer sees and the path returns for the
     /// converged `(u, extra)`, when it is not `u` itself.
     fn displacement(&self, u: &[f64], extra: &[f64]) -> Option<Vec<f64>> {
@@ -208,7 +217,15 @@ pub fn follow_path<M: PathModel + ?Sized>(
         newton.solver.precision = attempt_precision(settings, control.cutbacks);
         let ratio = history.last().map(|(t_prev, _, _)| (t - t_prev) / step);
         let start = starting_states(model.problem(), &state.states, settings, ratio);
-        match start.and_then(|start| newton.solve(model, u_pred, extra_pred, &start)) {
+        let solved = start.and_then(|start| {
+            let mut c = newton.solve(model, u_pred, extra_pred, &start)?;
+            while model.reanchor(&c.u) {
+                let again = newton.solve(model, c.u.clone(), c.extra.clone(), &start)?;
+                c = c.then(again);
+            }
+            Ok(c)
+        });
+        match solved {
             Ok(c) => {
                 let factorizations = c.factorizations;
                 let model_record = model.record(&c.u, &c.extra, &c.eval);
