@@ -301,6 +301,9 @@ pub fn write_log(dir: &Path, steps: &[StepRecord], stop: &str) -> Result<(), Out
             r.cutbacks,
             hist.join(", ")
         );
+        for (t, reason) in &r.rejected {
+            let _ = writeln!(s, "           rejected t = {t:.6}: {reason}");
+        }
     }
     let _ = writeln!(s, "stop: {stop}");
     write_text(&dir.join("run.log"), &s)

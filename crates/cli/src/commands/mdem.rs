@@ -7,7 +7,8 @@
 //! packing file, which `densify dem compaction --packing` reads),
 //! `curve.csv` and `contacts.csv` ([`densify_fem::packing::run`]),
 //! `snapshots/step_NNNN.vtu` with `snapshots.pvd` (all spheres, for
-//! ParaView; off with `--no-vtu`), `run.log` (Newton per increment) and
+//! ParaView; off with `--no-vtu`), `run.log` (Newton per increment, and the
+//! reason of every rejected attempt) and
 //! `run.json` (counts, stop reason, timings). The files are rewritten after
 //! every converged state, so a run that stops early keeps its states.
 
@@ -259,8 +260,14 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let mut writer = PackingWriter::new(&args.out, &model, k2, !args.no_vtu)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let mut write_error = None;
+    let mut log = Vec::new();
     let outcome = compact(&mut model, args.rho_max, &solver, &mut |r, step, state| {
         if let Err(e) = writer.push(r, step, state) {
+            write_error.get_or_insert(e);
+        }
+        // run.log too, so that a run stopped from outside keeps its log.
+        log.push(r.clone());
+        if let Err(e) = write_log(&args.out, &log, "running") {
             write_error.get_or_insert(e);
         }
         let row = writer.rows.last().expect("just pushed");

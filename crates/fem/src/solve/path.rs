@@ -71,6 +71,8 @@ pub struct StepRecord {
     pub residuals: Vec<f64>,
     /// Failed attempts before this one (cut-backs).
     pub cutbacks: usize,
+    /// The tried load and the reason of each failed attempt before this one.
+    pub rejected: Vec<(f64, String)>,
     /// Factorizations that fell back from `LDLᵀ` to LU (a zero pivot).
     pub lu_fallbacks: usize,
     /// Per plane: reaction, max penetration, active points.
@@ -178,6 +180,7 @@ pub fn follow_path<M: PathModel + ?Sized>(
         Err(outcome) => return *outcome,
     };
     let mut newton = Newton::new(settings, solver, model.problem());
+    let mut rejected = Vec::new();
     let mut extra = vec![0.0; model.extra_unknowns()];
     let mut steps = Vec::new();
     let mut control = StepControl::new(settings, t_end);
@@ -234,6 +237,7 @@ pub fn follow_path<M: PathModel + ?Sized>(
                     iterations: c.residuals.len() - 1,
                     residuals: c.residuals,
                     cutbacks: control.cutbacks,
+                    rejected: std::mem::take(&mut rejected),
                     lu_fallbacks: c.lu_fallbacks,
                     max_eps_p: c.eval.max_eps_p(),
                     planes: c.eval.planes,
@@ -267,6 +271,7 @@ pub fn follow_path<M: PathModel + ?Sized>(
             }
             Err(reason) => {
                 newton.solver.invalidate();
+                rejected.push((t_next, reason.clone()));
                 if let Err(stop) = control.reject(t_next, &reason) {
                     model.set_load(t, &extra);
                     break stop;
