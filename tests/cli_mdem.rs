@@ -127,7 +127,11 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
     ]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--penalty -1"), "{}", stderr(&o));
-    for (flag, value) in [("--drag", "-1"), ("--smoothing", "0")] {
+    for (flag, value) in [
+        ("--drag", "-1"),
+        ("--smoothing", "0"),
+        ("--max-iterations", "0"),
+    ] {
         let o = densify(&[
             "mdem",
             "compaction",

@@ -123,6 +123,9 @@ pub struct CompactionArgs {
     /// Largest load increment (box strain).
     #[arg(long, default_value_t = 0.004)]
     max_step: f64,
+    /// Newton iterations per increment before a cut-back.
+    #[arg(long, default_value_t = SolverSettings::default().max_iterations)]
+    max_iterations: usize,
     /// Do not write the VTU series.
     #[arg(long)]
     no_vtu: bool,
@@ -181,6 +184,13 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         if !(v > 0.0 && v.is_finite()) {
             return Err(input(flag, v, "must be > 0"));
         }
+    }
+    if args.max_iterations == 0 {
+        return Err(input(
+            "--max-iterations",
+            args.max_iterations,
+            "must be >= 1",
+        ));
     }
     if !(args.drag >= 0.0 && args.drag.is_finite()) {
         return Err(input("--drag", args.drag, "must be >= 0"));
@@ -255,6 +265,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         initial_step: args.initial_step,
         max_step: args.max_step,
         easy_iterations: 8,
+        max_iterations: args.max_iterations,
         ..SolverSettings::default()
     };
     let mut writer = PackingWriter::new(&args.out, &model, k2, !args.no_vtu)
