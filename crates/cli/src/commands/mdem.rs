@@ -18,7 +18,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{packing_file, BoundaryKind, LoadMode};
 use densify_fem::output::{write_json, write_log};
 use densify_fem::packing::run::{compact, PackingWriter};
-use densify_fem::packing::{PackingModel, PackingSettings};
+use densify_fem::packing::{PackingModel, PackingSettings, Passes};
 use densify_fem::solve::{SolverSettings, Stop};
 use densify_law::{fit_power_law, Material, PowerFitRange};
 use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
@@ -75,6 +75,17 @@ pub struct BenchArgs {
     out: Option<PathBuf>,
 }
 
+/// `--passes`: the slave surfaces of each sphere pair.
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum PassesArg {
+    /// Both surfaces, ε/2 each (symmetric).
+    Both,
+    /// The lower-numbered sphere's surface only.
+    LowerSlave,
+    /// The higher-numbered sphere's surface only.
+    HigherSlave,
+}
+
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
 pub enum ModeArg {
     Hydrostatic,
@@ -123,6 +134,9 @@ pub struct CompactionArgs {
     /// Largest load increment (box strain).
     #[arg(long, default_value_t = 0.004)]
     max_step: f64,
+    /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
+    #[arg(long, value_enum, default_value = "both")]
+    passes: PassesArg,
     /// Newton iterations per increment before a cut-back.
     #[arg(long, default_value_t = SolverSettings::default().max_iterations)]
     max_iterations: usize,
@@ -235,6 +249,11 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         stabilisation: args.stabilisation,
         drag: args.drag,
         drag_relaxations: args.drag_relaxations,
+        passes: match args.passes {
+            PassesArg::Both => Passes::Both,
+            PassesArg::LowerSlave => Passes::LowerSlave,
+            PassesArg::HigherSlave => Passes::HigherSlave,
+        },
         ..PackingSettings::default()
     };
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
