@@ -70,6 +70,10 @@ pub struct BenchArgs {
     /// Load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     step: f64,
+    /// Drag on each sphere, × E R̄ (as for `compaction`; a random packing
+    /// needs it to jam within a few increments).
+    #[arg(long, default_value_t = 0.0)]
+    drag: f64,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -421,6 +425,9 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     if args.increments == 0 {
         return Err(input("--increments", args.increments, "must be >= 1"));
     }
+    if !(args.drag >= 0.0 && args.drag.is_finite()) {
+        return Err(input("--drag", args.drag, "must be >= 0"));
+    }
     let material = Material::read(&args.material).map_err(CliError::input)?;
     let header = "case,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
@@ -438,7 +445,10 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 COMMITTED_RADIUS,
                 &material,
                 LoadMode::Hydrostatic,
-                PackingSettings::default(),
+                PackingSettings {
+                    drag: args.drag,
+                    ..PackingSettings::default()
+                },
             )
             .map_err(CliError::input)?;
             let solver = SolverSettings {
