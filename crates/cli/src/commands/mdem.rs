@@ -141,6 +141,11 @@ pub struct CompactionArgs {
     /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
     #[arg(long, value_enum, default_value = "both")]
     passes: PassesArg,
+    /// Keep each contact point's master face of the last converged state
+    /// while it projects within 0.02 of that face's edge
+    /// (densify_fem::contact::surface::STICK_VIOLATION).
+    #[arg(long)]
+    face_memory: bool,
     /// Newton iterations per increment before a cut-back.
     #[arg(long, default_value_t = SolverSettings::default().max_iterations)]
     max_iterations: usize,
@@ -253,6 +258,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         stabilisation: args.stabilisation,
         drag: args.drag,
         drag_relaxations: args.drag_relaxations,
+        face_memory: args.face_memory,
         passes: match args.passes {
             PassesArg::Both => Passes::Both,
             PassesArg::LowerSlave => Passes::LowerSlave,

@@ -70,6 +70,12 @@
 //!    element of (slave face, master face): 12 nodes, 36 DOFs `3a + i` with
 //!    the slave face's nodes first.
 //!
+//! With a [`FaceMemory`] of a converged state (the packing's `face_memory`
+//! setting), step 4 first tries the point's remembered master face and keeps
+//! it while the projection on its extended patch lies within
+//! [`STICK_VIOLATION`], so that a point at an edge does not switch faces
+//! from one Newton iteration to the next.
+//!
 //! [`project_clamped`] gives the constrained closest point (the fallback
 //! clamped to an edge, re-solved along it by a 1-D Newton, or a corner) for
 //! queries outside the contact terms.
@@ -87,6 +93,18 @@ type Forms = SMatrix<f64, 36, 2>;
 /// Largest distance of a projection outside its triangle, in the patch
 /// parameters, still accepted as the point's master (step 4).
 pub const MAX_VIOLATION: f64 = 0.05;
+
+/// The master face each active slave point used at a converged state:
+/// `(pass, slave face, quadrature point) → master face` (pass 0: the first
+/// surface slave; 1: the second pass of [`pair_contact`]).
+pub type FaceMemory = std::collections::HashMap<(usize, usize, usize), usize>;
+
+/// With a [`FaceMemory`], a point keeps its remembered master face while
+/// its projection on that face's extended patch lies within this violation
+/// (step 4 of the module docs otherwise): a point at an edge between two
+/// faces then does not switch between them from one Newton iteration to the
+/// next, where its gap's gradient (the face normal) jumps.
+pub const STICK_VIOLATION: f64 = 0.02;
 /// Distance outside the triangle, in the patch parameters, that counts as
 /// inside (points on an edge shared by two faces).
 const INSIDE_TOLERANCE: f64 = 1e-8;
@@ -683,6 +701,8 @@ pub struct SurfaceContact {
     pub max_penetration: f64,
     /// Active quadrature points.
     pub active_points: usize,
+    /// The master face of every active point, keyed as [`FaceMemory`].
+    pub faces: Vec<((usize, usize, usize), usize)>,
 }
 
 /// `φ(s)` of the module docs, the energy whose derivative is
@@ -706,11 +726,34 @@ pub fn contact_pass(
     search: &SearchOptions,
     tangent: bool,
 ) -> SurfaceContact {
-    pass(slave, master, x, penalty, search, tangent, true)
+    pass(slave, master, x, penalty, search, tangent, true, (None, 0))
+}
+
+/// [`contact_pass`] keeping the master faces of `memory` ([`STICK_VIOLATION`]).
+pub fn contact_pass_remembering(
+    slave: &ContactSurface,
+    master: &ContactSurface,
+    x: &[Vector3<f64>],
+    penalty: &Penalty,
+    search: &SearchOptions,
+    tangent: bool,
+    memory: Option<&FaceMemory>,
+) -> SurfaceContact {
+    pass(
+        slave,
+        master,
+        x,
+        penalty,
+        search,
+        tangent,
+        true,
+        (memory, 0),
+    )
 }
 
 /// [`contact_pass`], with the second derivative of the gap in the tangent
 /// unless `!geometric` (the tests show its absence is detected).
+#[allow(clippy::too_many_arguments)]
 fn pass(
     slave: &ContactSurface,
     master: &ContactSurface,
@@ -719,6 +762,7 @@ fn pass(
     search: &SearchOptions,
     tangent: bool,
     geometric: bool,
+    (memory, pass_index): (Option<&FaceMemory>, usize),
 ) -> SurfaceContact {
     let mut out = SurfaceContact::default();
     if master.faces.is_empty() || slave.faces.is_empty() {
@@ -729,10 +773,16 @@ fn pass(
     for (fs, sf) in slave.faces.iter().enumerate() {
         let xs_nodes = sf.nodes.map(|n| x[n]);
         let face_start = out.elements.len();
-        for qp in &sf.points {
+        for (qi, qp) in sf.points.iter().enumerate() {
             let xs: Vector3<f64> = (0..6).map(|a| xs_nodes[a] * qp.shape[a]).sum();
-            // Step 4: the master face.
-            let Some((fm, pr)) = select_master(master, &grid, x, &xs) else {
+            // Step 4: the master face (the remembered one while it holds).
+            let key = (pass_index, fs, qi);
+            let remembered = memory.and_then(|m| m.get(&key)).and_then(|&fm| {
+                let y = master.faces[fm].nodes.map(|n| x[n]);
+                let pr = newton_projection(&y, &xs, linear_start(&y, &xs)?)?;
+                (pr.violation <= STICK_VIOLATION).then_some((fm, pr))
+            });
+            let Some((fm, pr)) = remembered.or_else(|| select_master(master, &grid, x, &xs)) else {
                 continue;
             };
             let g = pr.gap;
@@ -749,6 +799,7 @@ fn pass(
             out.force_on_slave += n * (w * p);
             out.max_penetration = out.max_penetration.max(s);
             out.active_points += 1;
+            out.faces.push((key, fm));
             let el = match out.elements[face_start..]
                 .iter()
                 .position(|e| e.master_face == fm)
@@ -827,12 +878,26 @@ pub fn pair_contact(
     search: &SearchOptions,
     tangent: bool,
 ) -> SurfaceContact {
+    pair_contact_remembering(a, b, x, penalty, search, tangent, None)
+}
+
+/// [`pair_contact`] keeping the master faces of `memory` ([`STICK_VIOLATION`]).
+pub fn pair_contact_remembering(
+    a: &ContactSurface,
+    b: &ContactSurface,
+    x: &[Vector3<f64>],
+    penalty: &Penalty,
+    search: &SearchOptions,
+    tangent: bool,
+    memory: Option<&FaceMemory>,
+) -> SurfaceContact {
     let half = Penalty {
         stiffness: 0.5 * penalty.stiffness,
         smoothing: penalty.smoothing,
     };
-    let mut out = contact_pass(a, b, x, &half, search, tangent);
-    let other = contact_pass(b, a, x, &half, search, tangent);
+    let mut out = pass(a, b, x, &half, search, tangent, true, (memory, 0));
+    let other = pass(b, a, x, &half, search, tangent, true, (memory, 1));
+    out.faces.extend(other.faces);
     out.energy += other.energy;
     out.normal_force += other.normal_force;
     out.force_on_slave -= other.force_on_slave;
@@ -1110,7 +1175,7 @@ mod tests {
             assert!(er < 1e-6 && ek < 1e-5, "{er:e} {ek:e}");
             assert!((e.tangent - e.tangent.transpose()).amax() < 1e-12 * e.tangent.amax());
             // Without the projection and normal terms the check fails.
-            let naive = pass(&slave, &master, &x, &law, &search, true, false);
+            let naive = pass(&slave, &master, &x, &law, &search, true, false, (None, 0));
             let mut en: f64 = 0.0;
             for dof in 0..36 {
                 let (p, m) = (eval(dof, h), eval(dof, -h));
@@ -1606,5 +1671,68 @@ mod tests {
             println!("force on a {:.3e} off the axis", tilt);
             assert!(tilt < 1e-2, "{}", c.force_on_slave);
         }
+    }
+
+    /// With a face memory, a point whose remembered master face still holds
+    /// it within [`STICK_VIOLATION`] keeps that face where the fresh search
+    /// switches; the force hardly changes, and a memory of the same state
+    /// repeats that state's contact exactly.
+    #[test]
+    fn remembered_master_faces_stick_within_their_violation() {
+        let (eps, delta) = (1000.0, 0.02);
+        let (a, b, nodes, _) = caps(16, 21, delta);
+        let x = positions(&nodes);
+        let search = SearchOptions { margin: 0.05 };
+        let law = Penalty::plain(eps);
+        let fresh = pair_contact(&a, &b, &x, &law, &search, false);
+        let memory: FaceMemory = fresh.faces.iter().copied().collect();
+        let same = pair_contact_remembering(&a, &b, &x, &law, &search, false, Some(&memory));
+        assert_eq!(same.normal_force, fresh.normal_force);
+        assert_eq!(same.faces, fresh.faces);
+        // Slide the top cap by 1 % of a face (0.05 across) along x.
+        let mut moved = x.clone();
+        for f in &a.faces {
+            for &n in &f.nodes {
+                moved[n] = x[n] + V::new(5e-4, 0.0, 0.0);
+            }
+        }
+        let free = pair_contact(&a, &b, &moved, &law, &search, false);
+        let kept = pair_contact_remembering(&a, &b, &moved, &law, &search, false, Some(&memory));
+        let switched = |c: &SurfaceContact| {
+            c.faces
+                .iter()
+                .filter(|(k, f)| memory.get(k).is_some_and(|m| m != f))
+                .count()
+        };
+        let rel = kept.normal_force / free.normal_force - 1.0;
+        println!(
+            "face memory: {} points, fresh search switches {}, with memory {}; force {rel:+.2e}",
+            kept.faces.len(),
+            switched(&free),
+            switched(&kept)
+        );
+        assert!(switched(&free) > 0, "the slide crosses edges");
+        // A kept point switches only where its old face no longer holds it.
+        for ((pass, fs, qi), fm) in &kept.faces {
+            let Some(old) = memory.get(&(*pass, *fs, *qi)) else {
+                continue;
+            };
+            if old == fm {
+                continue;
+            }
+            let (slave, master) = if *pass == 0 { (&a, &b) } else { (&b, &a) };
+            let sf = &slave.faces[*fs];
+            let xs: V = (0..6)
+                .map(|k| moved[sf.nodes[k]] * sf.points[*qi].shape[k])
+                .sum();
+            let y = master.faces[*old].nodes.map(|n| moved[n]);
+            let held = project_extended(&y, &xs).is_some_and(|p| p.violation <= STICK_VIOLATION);
+            assert!(
+                !held,
+                "point {pass}/{fs}/{qi} left face {old}, which still holds it"
+            );
+        }
+        assert!(switched(&kept) < switched(&free));
+        assert!(rel.abs() < 1e-3, "{rel:e}");
     }
 }

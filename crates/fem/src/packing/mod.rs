@@ -131,6 +131,10 @@ pub struct PackingSettings {
     /// solve the anchors move to it and the increment is solved again while
     /// the drag exceeds 1e-6 of the largest pair force (0: never).
     pub drag_relaxations: usize,
+    /// Keep each slave point's master face of the last converged state
+    /// while its projection stays within
+    /// [`crate::contact::surface::STICK_VIOLATION`] of it.
+    pub face_memory: bool,
     /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
     pub substep_strain: f64,
     /// The slave surfaces of each pair (a single pass swaps the roles for
@@ -147,6 +151,7 @@ impl Default for PackingSettings {
             stabilisation: 1e-8,
             drag: 0.0,
             drag_relaxations: 0,
+            face_memory: false,
             substep_strain: 0.0,
             passes: Passes::Both,
         }

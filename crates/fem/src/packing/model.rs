@@ -6,7 +6,8 @@ use super::coupled::{CoupledSolver, CrossBlock};
 use super::{PackingError, PackingSettings, Passes};
 use crate::assembly::{Evaluation, Problem, ProblemSpec};
 use crate::contact::surface::{
-    broad_phase, contact_pass, pair_contact, ContactSurface, SearchOptions,
+    broad_phase, contact_pass_remembering, pair_contact_remembering, ContactSurface, FaceMemory,
+    SearchOptions,
 };
 use crate::contact::{FaceVector, Penalty, RigidPlane};
 use crate::free_sphere::Pins;
@@ -151,6 +152,9 @@ pub struct PackingModel {
     load: f64,
     /// Re-anchorings of the drag in the current attempt.
     reanchored: usize,
+    /// Each pair's master faces at the last converged state
+    /// ([`PackingSettings::face_memory`]).
+    face_memory: std::collections::HashMap<(usize, usize), FaceMemory>,
 }
 
 impl PackingModel {
@@ -315,6 +319,7 @@ impl PackingModel {
             converged_pins: (Vec::new(), 0.0),
             load: 0.0,
             reanchored: 0,
+            face_memory: Default::default(),
         })
     }
 
@@ -387,11 +392,18 @@ impl PackingModel {
             .map(|(i, j)| {
                 let (a, b) = (&self.surfaces[i], &self.surfaces[j]);
                 let p = &self.penalty;
+                let memory = self
+                    .settings
+                    .face_memory
+                    .then(|| self.face_memory.get(&(i, j)))
+                    .flatten();
                 let c = match self.settings.passes {
-                    Passes::Both => pair_contact(a, b, x, p, &search, tangent),
-                    Passes::LowerSlave => contact_pass(a, b, x, p, &search, tangent),
+                    Passes::Both => pair_contact_remembering(a, b, x, p, &search, tangent, memory),
+                    Passes::LowerSlave => {
+                        contact_pass_remembering(a, b, x, p, &search, tangent, memory)
+                    }
                     Passes::HigherSlave => {
-                        let mut c = contact_pass(b, a, x, p, &search, tangent);
+                        let mut c = contact_pass_remembering(b, a, x, p, &search, tangent, memory);
                         c.force_on_slave = -c.force_on_slave;
                         c
                     }
@@ -710,7 +722,14 @@ impl PathModel for PackingModel {
         };
         let mut pairs = Vec::new();
         let mut max_penetration: f64 = 0.0;
-        for ((i, j), c) in self.pair_contacts(&x, false) {
+        let contacts = self.pair_contacts(&x, false);
+        if self.settings.face_memory {
+            self.face_memory = contacts
+                .iter()
+                .map(|(ij, c)| (*ij, c.faces.iter().copied().collect()))
+                .collect();
+        }
+        for ((i, j), c) in contacts {
             if c.active_points == 0 {
                 continue;
             }
