@@ -413,6 +413,17 @@ impl PackingModel {
             .collect()
     }
 
+    /// The displacement of each sphere's pin `A` in `u`.
+    fn pin_displacements(&self, u: &[f64]) -> Vec<Vector3<f64>> {
+        self.spheres
+            .iter()
+            .map(|sp| {
+                let a = sp.pins.a;
+                Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2])
+            })
+            .collect()
+    }
+
     /// The drag spring on each sphere's pin `A`, `drag · E · R̄`, N/mm.
     fn drag_stiffness(&self) -> f64 {
         self.settings.drag * self.problem.model.material.elastic.young * self.mean_radius
@@ -421,13 +432,10 @@ impl PackingModel {
     /// The drag force on each sphere at `u`, N.
     pub fn drag_forces(&self, u: &[f64]) -> Vec<Vector3<f64>> {
         let k = self.drag_stiffness();
-        self.spheres
+        self.pin_displacements(u)
             .iter()
             .zip(&self.anchors)
-            .map(|(sp, anchor)| {
-                let a = sp.pins.a;
-                (Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2]) - anchor) * k
-            })
+            .map(|(at, anchor)| (at - anchor) * k)
             .collect()
     }
 
@@ -674,14 +682,7 @@ impl PathModel for PackingModel {
             return false;
         }
         self.reanchored += 1;
-        self.anchors = self
-            .spheres
-            .iter()
-            .map(|sp| {
-                let a = sp.pins.a;
-                Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2])
-            })
-            .collect();
+        self.anchors = self.pin_displacements(u);
         true
     }
 
@@ -701,15 +702,7 @@ impl PathModel for PackingModel {
     }
 
     fn record(&mut self, u: &[f64], _extra: &[f64], eval: &Evaluation) -> PackingStep {
-        let pins = self
-            .spheres
-            .iter()
-            .map(|sp| {
-                let a = sp.pins.a;
-                Vector3::new(u[3 * a], u[3 * a + 1], u[3 * a + 2])
-            })
-            .collect();
-        self.converged_pins = (pins, self.load);
+        self.converged_pins = (self.pin_displacements(u), self.load);
         let x = self.positions(u);
         let centres: Vec<Vector3<f64>> = self.spheres.iter().map(|s| s.centre_of_mass(u)).collect();
         let n_spheres = self.spheres.len();
