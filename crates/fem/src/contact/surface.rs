@@ -726,7 +726,7 @@ pub fn contact_pass(
     search: &SearchOptions,
     tangent: bool,
 ) -> SurfaceContact {
-    pass(slave, master, x, penalty, search, tangent, true, (None, 0))
+    contact_pass_remembering(slave, master, x, penalty, search, tangent, None)
 }
 
 /// [`contact_pass`] keeping the master faces of `memory` ([`STICK_VIOLATION`]).
