@@ -131,6 +131,7 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
         ("--drag", "-1"),
         ("--smoothing", "0"),
         ("--max-iterations", "0"),
+        ("--contact-subdivision", "9"),
     ] {
         let o = densify(&[
             "mdem",

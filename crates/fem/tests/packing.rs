@@ -34,23 +34,37 @@ fn lead() -> Material {
     Material::read(&root().join("calibration/materials/lead.toml")).unwrap()
 }
 
-/// The coarse whole sphere's template sizes (fem_models/sphere.geo, level 0):
-/// surface 0.168 R × 1.6, centre 0.415 R × 1.6.
-const WHOLE_COARSE_SURFACE: f64 = 0.168 * 1.6;
-const WHOLE_COARSE_CORE: f64 = 0.415 * 1.6;
+/// The whole sphere's template sizes (fem_models/sphere.geo): surface
+/// 0.168 R and centre 0.415 R, times the level's factor (coarse 1.6,
+/// default 1, fine 0.55); `(surface, core)` relative to R.
+fn whole_sphere_sizes(level: Level) -> (f64, f64) {
+    let f = match level {
+        Level::Coarse => 1.6,
+        Level::Default => 1.0,
+        Level::Fine => 0.55,
+    };
+    (0.168 * f, 0.415 * f)
+}
 
 /// The eighth sphere (R = 5) meshed by gmsh with the coarse whole sphere's
 /// element sizes, written into `dir`; `None` (with the notice) without gmsh.
 fn matching_eighth_mesh(test: &str, dir: &Path) -> Option<PathBuf> {
+    matching_eighth_mesh_at(test, dir, Level::Coarse)
+}
+
+/// [`matching_eighth_mesh`] with the element sizes of the whole sphere of
+/// `level`.
+fn matching_eighth_mesh_at(test: &str, dir: &Path, level: Level) -> Option<PathBuf> {
+    let (surface, core) = whole_sphere_sizes(level);
     let params = MeshParams {
         radius: COMMITTED_RADIUS,
         level: Level::Coarse,
-        size_surface: Some(WHOLE_COARSE_SURFACE * COMMITTED_RADIUS),
-        size_core: Some(WHOLE_COARSE_CORE * COMMITTED_RADIUS),
+        size_surface: Some(surface * COMMITTED_RADIUS),
+        size_core: Some(core * COMMITTED_RADIUS),
     };
     match models::load(Model::EighthSphere, &params) {
         Ok(mesh) => {
-            let path = dir.join("eighth_matching.msh");
+            let path = dir.join(format!("eighth_matching_{level:?}.msh"));
             densify_mesh::msh::write_msh22(&path, &mesh).unwrap();
             Some(path)
         }
@@ -101,21 +115,30 @@ fn compact_packing_with(
     held: &[(usize, usize)],
     passes: Passes,
 ) -> Run {
-    let mesh = models::load(
-        Model::Sphere,
-        &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
-    )
-    .unwrap();
+    let settings = PackingSettings {
+        passes,
+        ..PackingSettings::default()
+    };
+    compact_packing_on(packing, mode, rho_max, held, Level::Coarse, settings)
+}
+
+/// [`compact_packing`] on the whole sphere of `level` with `settings`.
+fn compact_packing_on(
+    packing: &Packing,
+    mode: LoadMode,
+    rho_max: f64,
+    held: &[(usize, usize)],
+    level: Level,
+    settings: PackingSettings,
+) -> Run {
+    let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, level)).unwrap();
     let mut model = PackingModel::with_held(
         packing,
         &mesh,
         COMMITTED_RADIUS,
         &lead(),
         mode,
-        PackingSettings {
-            passes,
-            ..PackingSettings::default()
-        },
+        settings,
         held,
     )
     .unwrap();
@@ -284,14 +307,21 @@ fn swapping_the_slave_surface_changes_the_pair_force_by_less_than_half_a_percent
 /// as in the tests above): every contact under hydrostatic compaction, the
 /// contacts along z (pairs stacked in z, walls 4 and 5) under die
 /// compaction; `(single contact, mean of those contacts)`.
-fn lattice_against_cell(mode: LoadMode, model: &str, rho_max: f64, x_end: f64) -> (f64, f64) {
+fn lattice_against_cell(
+    mode: LoadMode,
+    model: &str,
+    rho_max: f64,
+    x_end: f64,
+    level: Level,
+    settings: PackingSettings,
+) -> (f64, f64) {
     let dir = tempfile::tempdir().unwrap();
-    let Some(mesh) = matching_eighth_mesh(model, dir.path()) else {
+    let Some(mesh) = matching_eighth_mesh_at(model, dir.path(), level) else {
         return (0.0, 0.0);
     };
     let r = 1.0;
     let packing = lattice(Lattice::Sc, r, [2, 2, 2], BoundaryKind::Walls).unwrap();
-    let run = compact_packing(&packing, mode, rho_max, &[]);
+    let run = compact_packing_on(&packing, mode, rho_max, &[], level, settings);
     check_balance(&run, &[]);
     let cell = cell(model, &mesh, Some(x_end), dir.path());
     let k2 = densify_law::fit_power_law(&lead(), densify_law::PowerFitRange::default())
@@ -342,20 +372,29 @@ fn lattice_against_cell(mode: LoadMode, model: &str, rho_max: f64, x_end: f64) -
     (worst, worst_mean)
 }
 
-/// One sphere in a box of six walls is the SC hydrostatic cell (each wall a
-/// mirror plane): its wall force against the cell's at the same density.
-#[test]
-fn one_sphere_in_a_box_is_the_sc_hydro_cell() {
+/// One sphere in a box of six walls on the whole sphere of `level` against
+/// the SC hydrostatic cell (each wall a mirror plane) on the eighth sphere
+/// of the same element sizes, from ρ = 0.6 to `rho_max`: the largest
+/// relative difference of the curve's force (the mean of the six walls) and
+/// of a single wall.
+fn one_sphere_against_cell(test: &str, level: Level, rho_max: f64, x_end: f64) -> (f64, f64) {
     let dir = tempfile::tempdir().unwrap();
-    let name = "one_sphere_in_a_box_is_the_sc_hydro_cell";
-    let Some(mesh) = matching_eighth_mesh(name, dir.path()) else {
-        return;
+    let Some(mesh) = matching_eighth_mesh_at(test, dir.path(), level) else {
+        return (0.0, 0.0);
     };
     let r = 1.0;
     let packing = lattice(Lattice::Sc, r, [1, 1, 1], BoundaryKind::Walls).unwrap();
-    let run = compact_packing(&packing, LoadMode::Hydrostatic, 0.7, &[]);
+    let settings = PackingSettings::default();
+    let run = compact_packing_on(
+        &packing,
+        LoadMode::Hydrostatic,
+        rho_max,
+        &[],
+        level,
+        settings,
+    );
     check_balance(&run, &[]);
-    let cell = cell("sc_hydro.toml", &mesh, Some(0.2), dir.path());
+    let cell = cell("sc_hydro.toml", &mesh, Some(x_end), dir.path());
     let k2 = densify_law::fit_power_law(&lead(), densify_law::PowerFitRange::default())
         .unwrap()
         .k2;
@@ -373,8 +412,21 @@ fn one_sphere_in_a_box_is_the_sc_hydro_cell() {
         }
         let f = s.wall_force / (k2 * r * r);
         worst = worst.max((f / fc - 1.0).abs());
-        println!("rho {:.4}: wall force {f:.5}, cell {fc:.5}", s.rho);
+        println!(
+            "{level:?}: rho {:.4}: wall force {f:.5}, cell {fc:.5}, {:+.4}",
+            s.rho,
+            f / fc - 1.0
+        );
     }
+    (worst, worst_wall)
+}
+
+/// One sphere in a box of six walls is the SC hydrostatic cell (each wall a
+/// mirror plane): its wall force against the cell's at the same density.
+#[test]
+fn one_sphere_in_a_box_is_the_sc_hydro_cell() {
+    let name = "one_sphere_in_a_box_is_the_sc_hydro_cell";
+    let (worst, worst_wall) = one_sphere_against_cell(name, Level::Coarse, 0.7, 0.2);
     // The curve's force (the mean of the six walls) within 3 %; each wall
     // within 5 % (the six patches meet the walls on different facets of
     // the coarse mesh: 4.3 % measured at ρ = 0.6).
@@ -385,13 +437,50 @@ fn one_sphere_in_a_box_is_the_sc_hydro_cell() {
     );
 }
 
-/// Opt-in (about 15 minutes on 2 cores): the mean contact force within 3 %
-/// of the cell from ρ = 0.6 to 0.9, every single contact within 5 % (the
-/// coarse mesh's facets: 3.75 % measured at ρ = 0.61).
+/// Opt-in (about 2 minutes on 2 cores): to ρ = 0.9 the coarse whole sphere
+/// is stiffer than the eighth-sphere cell of its element sizes (+8 % at
+/// ρ = 0.88, measured), the default one within 3 %: the excess is the
+/// coarse discretisation's (the two meshes differ inside), and it shrinks
+/// with the mesh.
+#[test]
+#[ignore]
+fn one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh() {
+    let name = "one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh";
+    let (coarse, _) = one_sphere_against_cell(name, Level::Coarse, 0.9, 0.36);
+    let (default, default_wall) = one_sphere_against_cell(name, Level::Default, 0.9, 0.36);
+    println!("rho 0.6 to 0.9: coarse {coarse:.4}, default {default:.4} (walls {default_wall:.4})");
+    assert!(default < 0.03, "default mesh: {default:.4} from the cell");
+    assert!(
+        default < coarse,
+        "no trend: coarse {coarse:.4}, default {default:.4}"
+    );
+}
+
+/// The lattice runs of the opt-in tests below: the default whole sphere
+/// (the coarse one is stiffer than the cell above ρ = 0.7, see
+/// [`one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh`])
+/// with face memory (without it the hydrostatic run stalls at ρ ≈ 0.653 on
+/// the coarse mesh: docs/design.md §10).
+fn lattice_settings() -> PackingSettings {
+    PackingSettings {
+        face_memory: true,
+        ..PackingSettings::default()
+    }
+}
+
+/// Opt-in (about 45 minutes on 2 cores): the mean contact force within 3 %
+/// of the cell from ρ = 0.6 to 0.9, every single contact within 5 %.
 #[test]
 #[ignore]
 fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
-    let (single, mean) = lattice_against_cell(LoadMode::Hydrostatic, "sc_hydro.toml", 0.9, 0.36);
+    let (single, mean) = lattice_against_cell(
+        LoadMode::Hydrostatic,
+        "sc_hydro.toml",
+        0.9,
+        0.36,
+        Level::Default,
+        lattice_settings(),
+    );
     assert!(
         mean < 0.03,
         "mean contact force differs from the cell by {mean:.4}"
@@ -406,7 +495,14 @@ fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
 #[test]
 #[ignore]
 fn sc_2x2x2_die_contacts_are_the_sc_die_cell_to_rho_0_9() {
-    let (single, mean) = lattice_against_cell(LoadMode::Die, "sc_die.toml", 0.9, 0.9);
+    let (single, mean) = lattice_against_cell(
+        LoadMode::Die,
+        "sc_die.toml",
+        0.9,
+        0.9,
+        Level::Default,
+        lattice_settings(),
+    );
     assert!(
         mean < 0.03,
         "mean contact force differs from the cell by {mean:.4}"

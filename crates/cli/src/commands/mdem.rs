@@ -74,6 +74,9 @@ pub struct BenchArgs {
     /// needs it to jam within a few increments).
     #[arg(long, default_value_t = 0.0)]
     drag: f64,
+    /// Slave points per face, as for `compaction`.
+    #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
+    contact_subdivision: usize,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -146,6 +149,10 @@ pub struct CompactionArgs {
     /// (densify_fem::contact::surface::STICK_VIOLATION).
     #[arg(long)]
     face_memory: bool,
+    /// Slave points per face: the 7-point rule on k × k sub-triangles
+    /// (densify_fem::contact::surface::ContactSurface::subdivided), 1 to 8.
+    #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
+    contact_subdivision: usize,
     /// Newton iterations per increment before a cut-back.
     #[arg(long, default_value_t = SolverSettings::default().max_iterations)]
     max_iterations: usize,
@@ -218,6 +225,13 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     if !(args.drag >= 0.0 && args.drag.is_finite()) {
         return Err(input("--drag", args.drag, "must be >= 0"));
     }
+    if !(1..=8).contains(&args.contact_subdivision) {
+        return Err(input(
+            "--contact-subdivision",
+            args.contact_subdivision,
+            "must be 1 to 8",
+        ));
+    }
     if args.initial_step > args.max_step {
         return Err(input(
             "--initial-step",
@@ -259,6 +273,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         drag: args.drag,
         drag_relaxations: args.drag_relaxations,
         face_memory: args.face_memory,
+        contact_subdivision: args.contact_subdivision,
         passes: match args.passes {
             PassesArg::Both => Passes::Both,
             PassesArg::LowerSlave => Passes::LowerSlave,
@@ -434,6 +449,13 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     if !(args.drag >= 0.0 && args.drag.is_finite()) {
         return Err(input("--drag", args.drag, "must be >= 0"));
     }
+    if !(1..=8).contains(&args.contact_subdivision) {
+        return Err(input(
+            "--contact-subdivision",
+            args.contact_subdivision,
+            "must be 1 to 8",
+        ));
+    }
     let material = Material::read(&args.material).map_err(CliError::input)?;
     let header = "case,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
@@ -453,6 +475,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 LoadMode::Hydrostatic,
                 PackingSettings {
                     drag: args.drag,
+                    contact_subdivision: args.contact_subdivision,
                     ..PackingSettings::default()
                 },
             )

@@ -343,6 +343,31 @@ pub fn project_clamped(y: &[Vector3<f64>; 6], p: &Vector3<f64>) -> Projection {
     best.expect("a triangle has three edges")
 }
 
+/// The 7-point rule ([`tri_dunavant7`]) on each of the `k²` sub-triangles
+/// of the parameter triangle `u, v ≥ 0, u + v ≤ 1` cut by the lines
+/// `u, v, u + v = i/k`: points and weights summing to the triangle's area ½.
+fn subdivided_rule(k: usize) -> Vec<([f64; 2], f64)> {
+    let h = 1.0 / k as f64;
+    let base = tri_dunavant7();
+    let mut out = Vec::with_capacity(7 * k * k);
+    let mut push = |c: [[f64; 2]; 3]| {
+        for &([a, b], w) in &base {
+            let p = [0, 1].map(|d| c[0][d] + a * (c[1][d] - c[0][d]) + b * (c[2][d] - c[0][d]));
+            out.push((p, w * h * h));
+        }
+    };
+    for j in 0..k {
+        for i in 0..k - j {
+            let (u, v) = (i as f64 * h, j as f64 * h);
+            push([[u, v], [u + h, v], [u, v + h]]);
+            if i + j + 1 < k {
+                push([[u + h, v], [u + h, v + h], [u, v + h]]);
+            }
+        }
+    }
+    out
+}
+
 /// One quadrature point of a slave face.
 #[derive(Debug, Clone, Copy)]
 struct SlavePoint {
@@ -355,7 +380,7 @@ struct SlavePoint {
 #[derive(Debug, Clone)]
 pub struct SurfaceFace {
     pub nodes: [usize; 6],
-    points: [SlavePoint; 7],
+    points: Vec<SlavePoint>,
 }
 
 /// A contact surface: TRI6 faces oriented with outward normals.
@@ -403,9 +428,22 @@ impl Aabb {
 
 impl ContactSurface {
     /// The surface of `faces` (node indices into `reference`, the reference
-    /// coordinates of all nodes).
+    /// coordinates of all nodes), 7 slave points per face.
     pub fn new(faces: &[[usize; 6]], reference: &[[f64; 3]]) -> Result<Self, SurfaceError> {
-        let rule = tri_dunavant7();
+        Self::subdivided(faces, reference, 1)
+    }
+
+    /// [`Self::new`] with the slave quadrature of each face on `k × k`
+    /// sub-triangles of its parameter triangle (the 7-point rule on each,
+    /// `7 k²` points): the same integrals, a denser sampling of small
+    /// contact patches (a patch smaller than a coarse face otherwise rests
+    /// on one or two points).
+    pub fn subdivided(
+        faces: &[[usize; 6]],
+        reference: &[[f64; 3]],
+        k: usize,
+    ) -> Result<Self, SurfaceError> {
+        let rule = subdivided_rule(k.max(1));
         let mut out = Vec::with_capacity(faces.len());
         for (fi, f) in faces.iter().enumerate() {
             if let Some(&node) = f.iter().find(|&&n| n >= reference.len()) {
@@ -416,19 +454,22 @@ impl ContactSurface {
                 });
             }
             let x = f.map(|n| Vector3::from(reference[n]));
-            let points = rule.map(|([u, v], w)| {
-                let g = tri6_grad(u, v);
-                let mut t = [Vector3::zeros(); 2];
-                for a in 0..6 {
-                    for (j, tj) in t.iter_mut().enumerate() {
-                        *tj += x[a] * g[a][j];
+            let points: Vec<SlavePoint> = rule
+                .iter()
+                .map(|&([u, v], w)| {
+                    let g = tri6_grad(u, v);
+                    let mut t = [Vector3::zeros(); 2];
+                    for a in 0..6 {
+                        for (j, tj) in t.iter_mut().enumerate() {
+                            *tj += x[a] * g[a][j];
+                        }
                     }
-                }
-                SlavePoint {
-                    shape: tri6_values(u, v),
-                    area: w * t[0].cross(&t[1]).norm(),
-                }
-            });
+                    SlavePoint {
+                        shape: tri6_values(u, v),
+                        area: w * t[0].cross(&t[1]).norm(),
+                    }
+                })
+                .collect();
             let area: f64 = points.iter().map(|p| p.area).sum();
             if area.is_nan() || area <= 0.0 {
                 return Err(SurfaceError::DegenerateFace {
@@ -1206,6 +1247,37 @@ mod tests {
         let a = ContactSurface::new(&fa, &nodes).unwrap();
         let b = ContactSurface::new(&fb, &nodes).unwrap();
         (a, b, nodes)
+    }
+
+    /// The subdivided rule integrates every monomial of degree ≤ 5 exactly
+    /// (`∫ uᵃ vᵇ = a! b! / (a + b + 2)!` on the triangle), as the 7-point
+    /// rule does, and gives a curved face the same area.
+    #[test]
+    fn subdivided_slave_rule_is_exact_to_degree_five_and_keeps_the_area() {
+        let fact = |n: usize| (1..=n).map(|i| i as f64).product::<f64>();
+        for k in 1..=3 {
+            let rule = subdivided_rule(k);
+            assert_eq!(rule.len(), 7 * k * k);
+            for a in 0..=5 {
+                for b in 0..=5 - a {
+                    let q: f64 = rule
+                        .iter()
+                        .map(|&([u, v], w)| w * u.powi(a as i32) * v.powi(b as i32))
+                        .sum();
+                    let exact = fact(a) * fact(b) / fact(a + b + 2);
+                    assert!(
+                        (q - exact).abs() < 1e-15,
+                        "k {k}, u^{a} v^{b}: {q} vs {exact}"
+                    );
+                }
+            }
+        }
+        let y = sphere_tri6([[0.1, 0.2], [0.5, 0.15], [0.3, 0.6]], 2.0);
+        let reference: Vec<[f64; 3]> = y.iter().map(|p| [p.x, p.y, p.z]).collect();
+        let one = ContactSurface::new(&[[0, 1, 2, 3, 4, 5]], &reference).unwrap();
+        let four = ContactSurface::subdivided(&[[0, 1, 2, 3, 4, 5]], &reference, 2).unwrap();
+        assert_eq!(four.faces[0].points.len(), 28);
+        assert!((four.area() / one.area() - 1.0).abs() < 1e-6);
     }
 
     #[test]

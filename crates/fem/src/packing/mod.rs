@@ -135,6 +135,10 @@ pub struct PackingSettings {
     /// while its projection stays within
     /// [`crate::contact::surface::STICK_VIOLATION`] of it.
     pub face_memory: bool,
+    /// Slave quadrature on `k × k` sub-triangles of each face, `7 k²`
+    /// points ([`crate::contact::surface::ContactSurface::subdivided`]; 1:
+    /// the 7-point rule).
+    pub contact_subdivision: usize,
     /// Sub-stepped plastic updates (0: none; [`crate::return_map`]).
     pub substep_strain: f64,
     /// The slave surfaces of each pair (a single pass swaps the roles for
@@ -152,6 +156,7 @@ impl Default for PackingSettings {
             drag: 0.0,
             drag_relaxations: 0,
             face_memory: false,
+            contact_subdivision: 1,
             substep_strain: 0.0,
             passes: Passes::Both,
         }
@@ -181,6 +186,12 @@ impl PackingSettings {
                 value: self.drag,
             });
         }
+        if !(1..=8).contains(&self.contact_subdivision) {
+            return Err(PackingError::Setting {
+                field: "contact_subdivision",
+                value: self.contact_subdivision as f64,
+            });
+        }
         if !(self.substep_strain >= 0.0 && self.substep_strain.is_finite()) {
             return Err(PackingError::Setting {
                 field: "substep_strain",
@@ -198,7 +209,7 @@ pub enum PackingError {
     Empty,
     #[error("the packing is periodic; the MDEM packing model needs walls")]
     Periodic,
-    #[error("packing setting `{field}` = {value}: must be positive and finite")]
+    #[error("packing setting `{field}` = {value}: must be positive and finite (contact_subdivision: an integer from 1 to 8)")]
     Setting { field: &'static str, value: f64 },
     #[error("held translation of sphere {sphere} along axis {axis}: no such sphere or axis")]
     Held { sphere: usize, axis: usize },

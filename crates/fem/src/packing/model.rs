@@ -286,7 +286,13 @@ impl PackingModel {
         }
         let surfaces = spheres
             .iter()
-            .map(|s| ContactSurface::new(&faces[s.faces.clone()], &problem.nodes))
+            .map(|s| {
+                ContactSurface::subdivided(
+                    &faces[s.faces.clone()],
+                    &problem.nodes,
+                    settings.contact_subdivision,
+                )
+            })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| PackingError::Mesh(e.to_string()))?;
         let mut owner = vec![0; problem.dofs.free()];
