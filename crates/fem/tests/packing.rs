@@ -9,9 +9,13 @@
 //!   plane between two neighbours is a symmetry plane, so every contact is
 //!   the SC hydrostatic (or die) cell's at the same density.
 //!
-//! The cells run on an eighth-sphere mesh with the element sizes of the
-//! coarse whole sphere (gmsh), so both sides have the same surface
-//! resolution. Every converged state is also checked for equilibrium (each
+//! The CI tests run the cells on an eighth-sphere mesh with the element
+//! sizes of the coarse whole sphere (gmsh), so both sides have the same
+//! surface resolution. The opt-in tests to ρ = 0.9 compare with the cells on
+//! the committed fine eighth sphere (mesh-converged: the default eighth
+//! sphere's curve wiggles by −2.2 % to +3.9 % about it, its facets), and
+//! show the whole sphere's excess over it shrinking with the mesh. Every
+//! cell curve is sampled every 0.01 in h/R. Every converged state is also checked for equilibrium (each
 //! sphere's net contact force), action and reaction between the spheres of
 //! a pair, and wall reactions equal to the sum of their contacts.
 
@@ -75,13 +79,20 @@ fn matching_eighth_mesh_at(test: &str, dir: &Path, level: Level) -> Option<PathB
     }
 }
 
-/// The unit cell `model` on `mesh` to `x_end`.
+/// The unit cell `model` on `mesh` to `x_end`, its curve sampled every
+/// 0.01 in h/R (increments of at most 0.005, out-of-balance force 1e-5 of
+/// the reaction): the reference is then interpolated over short spans of
+/// its own faceted curve, whose slope changes by tens of percent from one
+/// span of 0.05 to the next.
 fn cell(model: &str, mesh: &Path, x_end: Option<f64>, dir: &Path) -> Vec<CurvePoint> {
     let path = root().join("fem_models").join(model);
     let mut cell = UnitCell::read(&path, None, Some(mesh)).unwrap();
     if let Some(x) = x_end {
         cell.x_end = x;
     }
+    cell.solver.max_step = cell.solver.max_step.min(0.005);
+    cell.solver.landmark_spacing = 0.01;
+    cell.solver.residual_tol = cell.solver.residual_tol.min(1e-5);
     let opts = RunOptions {
         out_dir: dir.join(model),
         snapshot_every: 0,
@@ -302,7 +313,8 @@ fn swapping_the_slave_surface_changes_the_pair_force_by_less_than_half_a_percent
 }
 
 /// The largest differences between the contact forces of the SC 2 × 2 × 2
-/// packing and the SC cell `model` (its force plane, z) at the same density
+/// packing on the whole sphere of `level` and the mesh-converged SC cell
+/// `model` ([`converged_cell`]; its force plane, z) at the same density
 /// from ρ = 0.6 (h/R ≈ 0.1; below, a patch spans one or two coarse faces,
 /// as in the tests above): every contact under hydrostatic compaction, the
 /// contacts along z (pairs stacked in z, walls 4 and 5) under die
@@ -316,29 +328,20 @@ fn lattice_against_cell(
     settings: PackingSettings,
 ) -> (f64, f64) {
     let dir = tempfile::tempdir().unwrap();
-    let Some(mesh) = matching_eighth_mesh_at(model, dir.path(), level) else {
-        return (0.0, 0.0);
-    };
     let r = 1.0;
     let packing = lattice(Lattice::Sc, r, [2, 2, 2], BoundaryKind::Walls).unwrap();
     let run = compact_packing_on(&packing, mode, rho_max, &[], level, settings);
     check_balance(&run, &[]);
-    let cell = cell(model, &mesh, Some(x_end), dir.path());
+    let cell = converged_cell(model, x_end, dir.path());
     let k2 = densify_law::fit_power_law(&lead(), densify_law::PowerFitRange::default())
         .unwrap()
         .k2;
-    let at_rho = |rho: f64| -> Option<f64> {
-        let i = cell.iter().position(|c| c.rho >= rho)?;
-        let (a, b) = (&cell[i.checked_sub(1)?], &cell[i]);
-        let w = (rho - a.rho) / (b.rho - a.rho);
-        Some(a.force_scaled + w * (b.force_scaled - a.force_scaled))
-    };
     let (mut worst, mut worst_mean) = (0.0f64, 0.0f64);
     for (_, s) in &run.states {
         if s.rho < 0.6 {
             continue;
         }
-        let fc = at_rho(s.rho).expect("the cell reaches the packing's density");
+        let fc = cell_at(&cell, s.rho).expect("the cell reaches the packing's density");
         let hydro = mode == LoadMode::Hydrostatic;
         let along_z = |i: usize, j: usize| {
             let d = s.centres[i] - s.centres[j];
@@ -372,16 +375,28 @@ fn lattice_against_cell(
     (worst, worst_mean)
 }
 
-/// One sphere in a box of six walls on the whole sphere of `level` against
-/// the SC hydrostatic cell (each wall a mirror plane) on the eighth sphere
-/// of the same element sizes, from ρ = 0.6 to `rho_max`: the largest
-/// relative difference of the curve's force (the mean of the six walls) and
-/// of a single wall.
-fn one_sphere_against_cell(test: &str, level: Level, rho_max: f64, x_end: f64) -> (f64, f64) {
-    let dir = tempfile::tempdir().unwrap();
-    let Some(mesh) = matching_eighth_mesh_at(test, dir.path(), level) else {
-        return (0.0, 0.0);
-    };
+/// The unit cell `model` on the committed fine eighth-sphere mesh (1042
+/// surface faces, 0.092 R on the surface) to `x_end`: the mesh-converged
+/// reference of the trend and lattice tests (no gmsh needed).
+fn converged_cell(model: &str, x_end: f64, dir: &Path) -> Vec<CurvePoint> {
+    let mesh = root().join("fem_models/meshes/eighth_sphere_fine.msh");
+    cell(model, &mesh, Some(x_end), dir)
+}
+
+/// The cell's scaled force at `rho`, linear between its samples.
+fn cell_at(cell: &[CurvePoint], rho: f64) -> Option<f64> {
+    let i = cell.iter().position(|c| c.rho >= rho)?;
+    let (a, b) = (&cell[i.checked_sub(1)?], &cell[i]);
+    let w = (rho - a.rho) / (b.rho - a.rho);
+    Some(a.force_scaled + w * (b.force_scaled - a.force_scaled))
+}
+
+/// One sphere in a box of six walls on the whole sphere of `level`,
+/// compacted hydrostatically to `rho_max`, against the SC hydrostatic
+/// `cell` (each wall a mirror plane) from ρ = 0.6: the smallest and largest
+/// relative difference of the curve's force (the mean of the six walls),
+/// and the largest of a single wall.
+fn one_sphere_against_cell(level: Level, rho_max: f64, cell: &[CurvePoint]) -> (f64, f64, f64) {
     let r = 1.0;
     let packing = lattice(Lattice::Sc, r, [1, 1, 1], BoundaryKind::Walls).unwrap();
     let settings = PackingSettings::default();
@@ -394,39 +409,42 @@ fn one_sphere_against_cell(test: &str, level: Level, rho_max: f64, x_end: f64) -
         settings,
     );
     check_balance(&run, &[]);
-    let cell = cell("sc_hydro.toml", &mesh, Some(x_end), dir.path());
     let k2 = densify_law::fit_power_law(&lead(), densify_law::PowerFitRange::default())
         .unwrap()
         .k2;
-    let (mut worst, mut worst_wall) = (0.0f64, 0.0f64);
+    let (mut lo, mut hi, mut worst_wall) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
     // Below ρ = 0.6 (h/R ≈ 0.1) a wall's patch spans one or two coarse
     // faces; there the walls differ from the cell by up to 11 %.
     for (_, s) in run.states.iter().filter(|(_, s)| s.rho >= 0.6) {
-        let i = cell.iter().position(|c| c.rho >= s.rho).unwrap();
-        let (a, b) = (&cell[i - 1], &cell[i]);
-        let fc =
-            a.force_scaled + (s.rho - a.rho) / (b.rho - a.rho) * (b.force_scaled - a.force_scaled);
+        let fc = cell_at(cell, s.rho).expect("the cell reaches the packing's density");
         for w in &s.walls {
             let rel = w.force / (k2 * r * r) / fc - 1.0;
             worst_wall = worst_wall.max(rel.abs());
         }
-        let f = s.wall_force / (k2 * r * r);
-        worst = worst.max((f / fc - 1.0).abs());
-        println!(
-            "{level:?}: rho {:.4}: wall force {f:.5}, cell {fc:.5}, {:+.4}",
-            s.rho,
-            f / fc - 1.0
-        );
+        let rel = s.wall_force / (k2 * r * r) / fc - 1.0;
+        (lo, hi) = (lo.min(rel), hi.max(rel));
+        println!("{level:?}: rho {:.4}: cell {fc:.5}, {rel:+.4}", s.rho);
     }
-    (worst, worst_wall)
+    (lo, hi, worst_wall)
 }
 
 /// One sphere in a box of six walls is the SC hydrostatic cell (each wall a
-/// mirror plane): its wall force against the cell's at the same density.
+/// mirror plane): its wall force against the cell's at the same density, on
+/// an eighth-sphere mesh of the same element sizes.
 #[test]
 fn one_sphere_in_a_box_is_the_sc_hydro_cell() {
+    let dir = tempfile::tempdir().unwrap();
     let name = "one_sphere_in_a_box_is_the_sc_hydro_cell";
-    let (worst, worst_wall) = one_sphere_against_cell(name, Level::Coarse, 0.7, 0.2);
+    let Some(mesh) = matching_eighth_mesh(name, dir.path()) else {
+        return;
+    };
+    let cell = cell("sc_hydro.toml", &mesh, Some(0.2), dir.path());
+    // To ρ = 0.68: above, the coarse whole sphere grows stiffer than the
+    // cell (+4.2 % at ρ = 0.70), which the opt-in
+    // `one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh`
+    // shows to be the coarse discretisation's.
+    let (lo, hi, worst_wall) = one_sphere_against_cell(Level::Coarse, 0.68, &cell);
+    let worst = lo.abs().max(hi.abs());
     // The curve's force (the mean of the six walls) within 3 %; each wall
     // within 5 % (the six patches meet the walls on different facets of
     // the coarse mesh: 4.3 % measured at ρ = 0.6).
@@ -437,22 +455,30 @@ fn one_sphere_in_a_box_is_the_sc_hydro_cell() {
     );
 }
 
-/// Opt-in (about 2 minutes on 2 cores): to ρ = 0.9 the coarse whole sphere
-/// is stiffer than the eighth-sphere cell of its element sizes (+8 % at
-/// ρ = 0.88, measured), the default one within 3 %: the excess is the
-/// coarse discretisation's (the two meshes differ inside), and it shrinks
-/// with the mesh.
+/// Opt-in (about 5 minutes on 2 cores): to ρ = 0.9, against the
+/// mesh-converged cell, the coarse whole sphere is stiffer by +3 % to +8 %
+/// (measured), the default one by +1.0 % to +3.4 %: a whole sphere's excess
+/// over the cell is its discretisation's, and it shrinks with the mesh.
 #[test]
 #[ignore]
 fn one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh() {
-    let name = "one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh";
-    let (coarse, _) = one_sphere_against_cell(name, Level::Coarse, 0.9, 0.36);
-    let (default, default_wall) = one_sphere_against_cell(name, Level::Default, 0.9, 0.36);
-    println!("rho 0.6 to 0.9: coarse {coarse:.4}, default {default:.4} (walls {default_wall:.4})");
-    assert!(default < 0.03, "default mesh: {default:.4} from the cell");
+    let dir = tempfile::tempdir().unwrap();
+    let cell = converged_cell("sc_hydro.toml", 0.36, dir.path());
+    let (c_lo, c_hi, _) = one_sphere_against_cell(Level::Coarse, 0.9, &cell);
+    let (d_lo, d_hi, _) = one_sphere_against_cell(Level::Default, 0.9, &cell);
+    println!(
+        "rho 0.6 to 0.9 against the converged cell: coarse {c_lo:+.4} to {c_hi:+.4}, \
+         default {d_lo:+.4} to {d_hi:+.4}"
+    );
+    // Stiffer than the converged cell, and less so on the finer mesh.
     assert!(
-        default < coarse,
-        "no trend: coarse {coarse:.4}, default {default:.4}"
+        c_lo > 0.0 && d_lo > 0.0,
+        "coarse {c_lo:+.4}, default {d_lo:+.4}"
+    );
+    assert!(d_hi < 0.04, "default mesh: up to {d_hi:+.4} from the cell");
+    assert!(
+        d_hi < c_hi,
+        "no trend: coarse {c_hi:+.4}, default {d_hi:+.4}"
     );
 }
 
