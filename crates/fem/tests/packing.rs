@@ -126,8 +126,11 @@ fn compact_packing_with(
     held: &[(usize, usize)],
     passes: Passes,
 ) -> Run {
+    // A single pass runs without face memory: with it the higher-slave pass
+    // stalls at t = 0.066 (h/R = 0.13; cut back to increments of 1e-6).
     let settings = PackingSettings {
         passes,
+        face_memory: passes == Passes::Both,
         ..PackingSettings::default()
     };
     compact_packing_on(packing, mode, rho_max, held, Level::Coarse, settings)
@@ -485,8 +488,8 @@ fn one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh() {
 /// The lattice runs of the opt-in tests below: the default whole sphere
 /// (the coarse one is stiffer than the cell above ρ = 0.7, see
 /// [`one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh`])
-/// with face memory (without it the hydrostatic run stalls at ρ ≈ 0.653 on
-/// the coarse mesh: docs/design.md §10).
+/// with face memory (the default; without it the hydrostatic run stalls at
+/// ρ ≈ 0.653 on the coarse mesh: docs/design.md §10).
 fn lattice_settings() -> PackingSettings {
     PackingSettings {
         face_memory: true,

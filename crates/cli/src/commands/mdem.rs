@@ -144,11 +144,12 @@ pub struct CompactionArgs {
     /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
     #[arg(long, value_enum, default_value = "both")]
     passes: PassesArg,
-    /// Keep each contact point's master face of the last converged state
+    /// Let every contact point search its master face afresh at each
+    /// evaluation, instead of keeping the face of the last converged state
     /// while it projects within 0.02 of that face's edge
-    /// (densify_fem::contact::surface::STICK_VIOLATION).
+    /// (densify_fem::contact::surface::STICK_VIOLATION; the default).
     #[arg(long)]
-    face_memory: bool,
+    no_face_memory: bool,
     /// Slave points per face: the 7-point rule on k × k sub-triangles
     /// (densify_fem::contact::surface::ContactSurface::subdivided), 1 to 8.
     #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
@@ -272,7 +273,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         stabilisation: args.stabilisation,
         drag: args.drag,
         drag_relaxations: args.drag_relaxations,
-        face_memory: args.face_memory,
+        face_memory: !args.no_face_memory,
         contact_subdivision: args.contact_subdivision,
         passes: match args.passes {
             PassesArg::Both => Passes::Both,

@@ -133,7 +133,10 @@ pub struct PackingSettings {
     pub drag_relaxations: usize,
     /// Keep each slave point's master face of the last converged state
     /// while its projection stays within
-    /// [`crate::contact::surface::STICK_VIOLATION`] of it.
+    /// [`crate::contact::surface::STICK_VIOLATION`] of it (the default:
+    /// without it the SC 2 × 2 × 2 lattice stalls at ρ ≈ 0.653, slave
+    /// points switching faces at TRI6 edges from one iteration to the next;
+    /// docs/design.md §10).
     pub face_memory: bool,
     /// Slave quadrature on `k × k` sub-triangles of each face, `7 k²`
     /// points ([`crate::contact::surface::ContactSurface::subdivided`]; 1:
@@ -155,7 +158,7 @@ impl Default for PackingSettings {
             stabilisation: 1e-8,
             drag: 0.0,
             drag_relaxations: 0,
-            face_memory: false,
+            face_memory: true,
             contact_subdivision: 1,
             substep_strain: 0.0,
             passes: Passes::Both,
