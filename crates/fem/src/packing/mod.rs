@@ -32,7 +32,11 @@
 //! (each surface slave once, `ε/2` each), the gap of each slave quadrature
 //! point to the closest point of the other sphere's quadratic surface, its
 //! consistent tangent. The penalty `ε = penalty · E / R̄` and the smoothing
-//! `s₀ = smoothing · R̄` are those of the plane contact.
+//! `s₀ = smoothing · R̄` are those of the plane contact. By default each
+//! slave point keeps its master face of the last converged state while it
+//! projects within [`crate::contact::surface::STICK_VIOLATION`] of it
+//! ([`PackingSettings::face_memory`]), and each face carries the 7-point
+//! rule (`contact_subdivision = k` puts it on `k × k` sub-triangles).
 //!
 //! The tangent couples the nodes of a contact element's two faces, which
 //! belong to different spheres. Those couplings stay out of the problem's
