@@ -671,7 +671,7 @@ impl PathModel for PackingModel {
     }
 
     /// The drag relaxes away (module docs, "Rigid-body modes"): while the
-    /// largest drag force exceeds [`DRAG_RELAXED`] of the largest pair force,
+    /// largest drag force exceeds `DRAG_RELAXED` (1e-6) of the largest pair force,
     /// its anchors move to the converged state and the increment is solved
     /// again, at most `drag_relaxations` times ([`super::PackingSettings`];
     /// a floppy packing keeps its drag, `max_net_force_ratio` shows it).
