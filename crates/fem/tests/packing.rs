@@ -528,13 +528,14 @@ fn lattice_settings() -> PackingSettings {
     }
 }
 
-/// Opt-in (about 75 minutes on 2 cores, beside another run): every
-/// contact against the wall contact of one sphere in a box on the same
-/// mesh within 3 %, their mean within 1 % (measured to ρ 0.75: 2.3 % and
-/// 0.5 %); against the mesh-converged cell, the mean within 3.5 % and every
-/// contact within 5.5 % (measured: +3.4 % and +5.3 % at ρ = 0.607, the
-/// default mesh's own excess, as one sphere's +1.0 % to +3.35 %, falling
-/// to +1.0 % to +1.6 % and at most +2.9 % above ρ = 0.68).
+/// Opt-in (about two hours on 2 cores beside other runs): every contact
+/// against the wall contact of one sphere in a box on the same mesh within
+/// 3 %, their mean within 1 % (measured to ρ 0.877: −2.0 % to +2.3 % and
+/// −0.23 % to +0.48 %: the sphere–sphere contact is the mirror plane);
+/// against the mesh-converged cell, the mean within 3.5 % and every contact
+/// within 5.5 % (measured: +1.0 % to +3.4 % and −0.3 % to +5.3 %, largest at
+/// ρ = 0.607: the default mesh's own excess, as one sphere's +1.0 % to
+/// +3.35 %).
 #[test]
 #[ignore]
 fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
