@@ -226,13 +226,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     if !(args.drag >= 0.0 && args.drag.is_finite()) {
         return Err(input("--drag", args.drag, "must be >= 0"));
     }
-    if !(1..=8).contains(&args.contact_subdivision) {
-        return Err(input(
-            "--contact-subdivision",
-            args.contact_subdivision,
-            "must be 1 to 8",
-        ));
-    }
+    check_subdivision(args.contact_subdivision)?;
     if args.initial_step > args.max_step {
         return Err(input(
             "--initial-step",
@@ -450,13 +444,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     if !(args.drag >= 0.0 && args.drag.is_finite()) {
         return Err(input("--drag", args.drag, "must be >= 0"));
     }
-    if !(1..=8).contains(&args.contact_subdivision) {
-        return Err(input(
-            "--contact-subdivision",
-            args.contact_subdivision,
-            "must be 1 to 8",
-        ));
-    }
+    check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
     let header = "case,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
@@ -528,4 +516,14 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
             .map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
     }
     Ok(())
+}
+
+/// `--contact-subdivision`: 1 to 8 (the library's range,
+/// `PackingSettings::check`), refused naming the flag.
+fn check_subdivision(k: usize) -> Result<(), CliError> {
+    if (1..=8).contains(&k) {
+        Ok(())
+    } else {
+        Err(input("--contact-subdivision", k, "must be 1 to 8"))
+    }
 }

@@ -437,7 +437,7 @@ impl ContactSurface {
     /// sub-triangles of its parameter triangle (the 7-point rule on each,
     /// `7 k²` points): the same integrals, a denser sampling of small
     /// contact patches (a patch smaller than a coarse face otherwise rests
-    /// on one or two points).
+    /// on one or two points). `k = 0` is taken as 1.
     pub fn subdivided(
         faces: &[[usize; 6]],
         reference: &[[f64; 3]],
