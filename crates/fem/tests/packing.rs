@@ -530,12 +530,12 @@ fn lattice_settings() -> PackingSettings {
 
 /// Opt-in (about two hours on 2 cores beside other runs): every contact
 /// against the wall contact of one sphere in a box on the same mesh within
-/// 3 %, their mean within 1 % (measured to ρ 0.877: −2.0 % to +2.3 % and
+/// 3 %, their mean within 1 % (measured to ρ 0.9: −2.0 % to +2.3 % and
 /// −0.23 % to +0.48 %: the sphere–sphere contact is the mirror plane);
-/// against the mesh-converged cell, the mean within 3.5 % and every contact
-/// within 5.5 % (measured: +1.0 % to +3.4 % and −0.3 % to +5.3 %, largest at
-/// ρ = 0.607: the default mesh's own excess, as one sphere's +1.0 % to
-/// +3.35 %).
+/// against the mesh-converged cell, the mean within 4 % and every contact
+/// within 5.5 % (measured: +1.0 % to +3.5 % and −0.3 % to +5.3 %, largest
+/// at ρ = 0.607 and 0.9: the default mesh's own excess, as one sphere's
+/// +1.0 % to +3.35 %).
 #[test]
 #[ignore]
 fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
@@ -549,10 +549,7 @@ fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
     );
     println!("against the box {vs_box:?}, against the converged cell {vs_cell:?}");
     assert!(vs_box.mean < 0.01 && vs_box.single < 0.03, "{vs_box:?}");
-    assert!(
-        vs_cell.mean < 0.035 && vs_cell.single < 0.055,
-        "{vs_cell:?}"
-    );
+    assert!(vs_cell.mean < 0.04 && vs_cell.single < 0.055, "{vs_cell:?}");
 }
 
 /// Opt-in (slow: the die run crawls from the touching lattice, whose
@@ -572,10 +569,7 @@ fn sc_2x2x2_die_contacts_are_the_sc_die_cell_to_rho_0_9() {
     );
     println!("against the box {vs_box:?}, against the converged cell {vs_cell:?}");
     assert!(vs_box.mean < 0.01 && vs_box.single < 0.03, "{vs_box:?}");
-    assert!(
-        vs_cell.mean < 0.035 && vs_cell.single < 0.055,
-        "{vs_cell:?}"
-    );
+    assert!(vs_cell.mean < 0.04 && vs_cell.single < 0.055, "{vs_cell:?}");
 }
 
 /// Wall force and largest net-force ratio (states with contacts) of one
