@@ -53,13 +53,7 @@ fn whole_sphere_sizes(level: Level) -> (f64, f64) {
 /// The eighth sphere (R = 5) meshed by gmsh with the coarse whole sphere's
 /// element sizes, written into `dir`; `None` (with the notice) without gmsh.
 fn matching_eighth_mesh(test: &str, dir: &Path) -> Option<PathBuf> {
-    matching_eighth_mesh_at(test, dir, Level::Coarse)
-}
-
-/// [`matching_eighth_mesh`] with the element sizes of the whole sphere of
-/// `level`.
-fn matching_eighth_mesh_at(test: &str, dir: &Path, level: Level) -> Option<PathBuf> {
-    let (surface, core) = whole_sphere_sizes(level);
+    let (surface, core) = whole_sphere_sizes(Level::Coarse);
     let params = MeshParams {
         radius: COMMITTED_RADIUS,
         level: Level::Coarse,
@@ -68,7 +62,7 @@ fn matching_eighth_mesh_at(test: &str, dir: &Path, level: Level) -> Option<PathB
     };
     match models::load(Model::EighthSphere, &params) {
         Ok(mesh) => {
-            let path = dir.join(format!("eighth_matching_{level:?}.msh"));
+            let path = dir.join("eighth_matching.msh");
             densify_mesh::msh::write_msh22(&path, &mesh).unwrap();
             Some(path)
         }
@@ -528,6 +522,16 @@ fn lattice_settings() -> PackingSettings {
     }
 }
 
+/// The opt-in lattice checks to ρ = 0.9 on the default mesh (bounds in the
+/// hydrostatic test's docs), against the cell `model` run to `x_end`.
+fn lattice_to_rho_0_9(mode: LoadMode, model: &str, x_end: f64) {
+    let (vs_box, vs_cell) =
+        lattice_against_box_and_cell(mode, model, 0.9, x_end, Level::Default, lattice_settings());
+    println!("against the box {vs_box:?}, against the converged cell {vs_cell:?}");
+    assert!(vs_box.mean < 0.01 && vs_box.single < 0.03, "{vs_box:?}");
+    assert!(vs_cell.mean < 0.04 && vs_cell.single < 0.055, "{vs_cell:?}");
+}
+
 /// Opt-in (about two hours on 2 cores beside other runs): every contact
 /// against the wall contact of one sphere in a box on the same mesh within
 /// 3 %, their mean within 1 % (measured to ρ 0.9: −2.0 % to +2.3 % and
@@ -539,17 +543,7 @@ fn lattice_settings() -> PackingSettings {
 #[test]
 #[ignore]
 fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
-    let (vs_box, vs_cell) = lattice_against_box_and_cell(
-        LoadMode::Hydrostatic,
-        "sc_hydro.toml",
-        0.9,
-        0.36,
-        Level::Default,
-        lattice_settings(),
-    );
-    println!("against the box {vs_box:?}, against the converged cell {vs_cell:?}");
-    assert!(vs_box.mean < 0.01 && vs_box.single < 0.03, "{vs_box:?}");
-    assert!(vs_cell.mean < 0.04 && vs_cell.single < 0.055, "{vs_cell:?}");
+    lattice_to_rho_0_9(LoadMode::Hydrostatic, "sc_hydro.toml", 0.36);
 }
 
 /// Opt-in (slow: the die run crawls from the touching lattice, whose
@@ -559,17 +553,7 @@ fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
 #[test]
 #[ignore]
 fn sc_2x2x2_die_contacts_are_the_sc_die_cell_to_rho_0_9() {
-    let (vs_box, vs_cell) = lattice_against_box_and_cell(
-        LoadMode::Die,
-        "sc_die.toml",
-        0.9,
-        0.9,
-        Level::Default,
-        lattice_settings(),
-    );
-    println!("against the box {vs_box:?}, against the converged cell {vs_cell:?}");
-    assert!(vs_box.mean < 0.01 && vs_box.single < 0.03, "{vs_box:?}");
-    assert!(vs_cell.mean < 0.04 && vs_cell.single < 0.055, "{vs_cell:?}");
+    lattice_to_rho_0_9(LoadMode::Die, "sc_die.toml", 0.9);
 }
 
 /// Wall force and largest net-force ratio (states with contacts) of one
