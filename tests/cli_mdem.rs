@@ -129,6 +129,7 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
     assert!(stderr(&o).contains("--penalty -1"), "{}", stderr(&o));
     for (flag, value) in [
         ("--drag", "-1"),
+        ("--trust-length", "-1"),
         ("--smoothing", "0"),
         ("--max-iterations", "0"),
         ("--contact-subdivision", "9"),

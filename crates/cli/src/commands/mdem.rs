@@ -126,6 +126,10 @@ pub struct CompactionArgs {
     /// Tangent-only diagonal shift, × E R̄ (densify_fem::packing, "Rigid-body modes").
     #[arg(long, default_value_t = 1e-8)]
     stabilisation: f64,
+    /// Trust length of the sphere translations per Newton correction, × R̄
+    /// (0: none; densify_fem::packing::coupled, "Translation shift").
+    #[arg(long, default_value_t = PackingSettings::default().trust_length)]
+    trust_length: f64,
     /// Drag on each sphere relative to the box's affine motion, × E R̄ (0:
     /// none; densify_fem::packing, "Rigid-body modes"): lets a random packing
     /// jam; its reaction shows in curve.csv's max_net_force_ratio.
@@ -201,6 +205,9 @@ struct RunJson {
     mean_radius: f64,
     timings: densify_fem::solve::Timings,
     wall_seconds: f64,
+    /// The packing model's and the solver's settings of the run.
+    settings: PackingSettings,
+    solver: SolverSettings,
 }
 
 fn compaction(args: CompactionArgs) -> Result<(), CliError> {
@@ -223,8 +230,10 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             "must be >= 1",
         ));
     }
-    if !(args.drag >= 0.0 && args.drag.is_finite()) {
-        return Err(input("--drag", args.drag, "must be >= 0"));
+    for (flag, v) in [("--drag", args.drag), ("--trust-length", args.trust_length)] {
+        if !(v >= 0.0 && v.is_finite()) {
+            return Err(input(flag, v, "must be >= 0"));
+        }
     }
     check_subdivision(args.contact_subdivision)?;
     if args.initial_step > args.max_step {
@@ -265,6 +274,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         penalty: args.penalty,
         smoothing: args.smoothing,
         stabilisation: args.stabilisation,
+        trust_length: args.trust_length,
         drag: args.drag,
         drag_relaxations: args.drag_relaxations,
         face_memory: !args.no_face_memory,
@@ -372,6 +382,8 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         mean_radius: model.mean_radius,
         timings: outcome.timings,
         wall_seconds: started.elapsed().as_secs_f64(),
+        settings: *model.settings(),
+        solver: solver.clone(),
     };
     write_json(&args.out.join("run.json"), &summary)
         .map_err(|e| CliError::Failed(e.to_string()))?;

@@ -28,14 +28,33 @@
 //! contacts between them decide) and each sphere's deformation with its
 //! neighbours held; GMRES ([`crate::solve::krylov`]) does the rest.
 //!
+//! # Translation shift
+//! A sphere that its contacts barely hold (a loose random packing, where
+//! contacts rest on a few slave points) has a nearly singular translation:
+//! a residual of the penalty's size (1 N against wall forces of 0.05 N,
+//! 15 spheres at ρ 0.444) gave Newton corrections of up to 2 R̄ in one
+//! iteration, and the spheres jumped through their neighbours' contact
+//! zones. The tangent may therefore carry `S = μ Z M⁻² Zᵀ` (`M = ZᵀZ`, the
+//! equation counts of the coarse columns): a rigid translation `t` of a
+//! sphere meets the force `μ t`, a displacement of zero mean over every
+//! sphere nothing. With `μ = ‖R‖ / ℓ` (the model's choice,
+//! [`super::PackingSettings::trust_length`]) and the translation part of
+//! `K` positive semidefinite, no correction translates a sphere by more
+//! than `ℓ`: a trust region on the translations whose radius does not
+//! shrink, while the shift itself vanishes with the residual, so that
+//! Newton's convergence stays quadratic near the solution (the
+//! Levenberg–Marquardt choice `μ ∝ ‖R‖`, Yamashita & Fukushima 2001) and
+//! the converged state is the unshifted equilibrium. `S` is in `E` (`E =
+//! ZᵀKZ + μ I`) and `KZ` exactly; `B` stays the unshifted block factor.
+//!
 //! # Algorithm
 //! 1. Factorise ([`CoupledSolver::factorize`]): `K_D` by `LDLᵀ`; `KZ`
-//!    (n × 3N) from the stored values of `K_D` and the cross blocks; `E =
-//!    ZᵀKZ` and its pseudo-inverse (eigenvalues below 1e-12 of the largest
+//!    (n × 3N) from the stored values of `K_D`, the cross blocks and `S`;
+//!    `E = ZᵀKZ` and its pseudo-inverse (eigenvalues below 1e-12 of the largest
 //!    dropped).
 //! 2. Solve ([`CoupledSolver::solve`]): GMRES on `K x = b` from `x = 0`,
-//!    `K x = K_D x + K_X x` (the stored lower triangle, then each cross
-//!    block and its transpose), to `‖b − K x‖ ≤ tol ‖b‖` (`tol` the
+//!    `K x = K_D x + K_X x + S x` (the stored lower triangle, each cross
+//!    block and its transpose, the shift), to `‖b − K x‖ ≤ tol ‖b‖` (`tol` the
 //!    forcing term of an inexact Newton, [`CoupledSolver::forcing`]); each application
 //!    of `M⁻¹ r`: `c = E⁺Zᵀr`, `y = B (r − KZ c)`,
 //!    `M⁻¹r = y − Z E⁺ (KZ)ᵀy + Z c`.
@@ -90,12 +109,23 @@ pub struct CoupledSolver {
     /// GMRES iterations and solves so far.
     pub iterations: usize,
     pub solves: usize,
+    /// `μ` of the translation shift `S` of the next factorisation, N/mm
+    /// (module docs, "Translation shift"; 0: none).
+    pub pending_shift: f64,
+    /// `μ` of the factorised tangent.
+    shift: f64,
+    /// `m_c`: equations of each coarse column (sphere, component).
+    counts: Vec<f64>,
 }
 
 impl CoupledSolver {
     /// The solver for `problem`, whose equation `e` belongs to sphere and
     /// component `owner[e] = 3s + k` of `spheres` spheres.
     pub fn new(owner: Vec<usize>, spheres: usize) -> Self {
+        let mut counts = vec![0.0; 3 * spheres];
+        for &o in &owner {
+            counts[o] += 1.0;
+        }
         Self {
             owner,
             coarse: 3 * spheres,
@@ -113,7 +143,31 @@ impl CoupledSolver {
             precision: FactorPrecision::Single,
             iterations: 0,
             solves: 0,
+            pending_shift: 0.0,
+            shift: 0.0,
+            counts,
         }
+    }
+
+    /// `μ` of the factorised tangent's translation shift, N/mm.
+    pub fn shift(&self) -> f64 {
+        self.shift
+    }
+
+    /// `S x = μ Z M⁻² Zᵀ x` (module docs, "Translation shift"): on a rigid
+    /// translation `t` of a sphere the force `μ t` spread evenly over its
+    /// equations, nothing on a displacement whose mean over every sphere is
+    /// zero.
+    pub fn shift_times(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        if self.shift == 0.0 {
+            return y;
+        }
+        let zx = self.restrict(x);
+        for (yi, &o) in y.iter_mut().zip(&self.owner) {
+            *yi = self.shift * zx[o] / (self.counts[o] * self.counts[o]);
+        }
+        y
     }
 
     /// Step 1 for the sphere-diagonal values `values` of `problem` and the
@@ -128,8 +182,15 @@ impl CoupledSolver {
         let used_lu = solver.factorize(problem, values)?;
         self.values.clear();
         self.values.extend_from_slice(values);
+        self.shift = self.pending_shift;
         let (n, c) = (self.owner.len(), self.coarse);
         let mut kz = vec![0.0; n * c];
+        // S Z = μ Z M⁻¹.
+        for (r, &o) in self.owner.iter().enumerate() {
+            if self.counts[o] > 0.0 {
+                kz[r * c + o] += self.shift / self.counts[o];
+            }
+        }
         let pat = problem.pattern();
         for col in 0..pat.ncols() {
             let range = pat.col_ptr()[col]..pat.col_ptr()[col + 1];
@@ -173,9 +234,14 @@ impl CoupledSolver {
         Ok(used_lu)
     }
 
-    /// `K x = K_D x + K_X x`.
+    /// `K x = K_D x + K_X x + S x`.
     pub fn apply(&self, problem: &Problem, x: &[f64]) -> Vec<f64> {
         let mut y = problem.tangent_times(&self.values, x);
+        if self.shift != 0.0 {
+            for (yi, si) in y.iter_mut().zip(self.shift_times(x)) {
+                *yi += si;
+            }
+        }
         for b in &self.cross {
             for (a, ea) in b.slave.iter().enumerate() {
                 let Some(ea) = ea else { continue };
@@ -264,5 +330,67 @@ impl CoupledSolver {
         self.iterations += info.iterations;
         self.solves += 1;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two spheres: sphere 0 with 4 nodes, sphere 1 with 2 (3 equations a
+    /// node, owner `3s + k`), the shift `μ = 2.5` N/mm.
+    fn two_spheres() -> CoupledSolver {
+        let owner = (0..6)
+            .flat_map(|node| (0..3).map(move |k| 3 * usize::from(node >= 4) + k))
+            .collect();
+        let mut c = CoupledSolver::new(owner, 2);
+        c.shift = 2.5;
+        c
+    }
+
+    #[test]
+    fn translation_shift_resists_a_rigid_translation_with_mu_t() {
+        let c = two_spheres();
+        // Sphere 0 translated by t, sphere 1 at rest.
+        let t = [1e-3, -2e-3, 4e-3];
+        let x: Vec<f64> = (0..18)
+            .map(|e| if e < 12 { t[e % 3] } else { 0.0 })
+            .collect();
+        let y = c.shift_times(&x);
+        for (k, tk) in t.iter().enumerate() {
+            let on_0: f64 = (0..12).filter(|e| e % 3 == k).map(|e| y[e]).sum();
+            assert!((on_0 - 2.5 * tk).abs() < 1e-15, "component {k}: {on_0}");
+        }
+        assert!(y[12..].iter().all(|&v| v == 0.0), "sphere 1 untouched");
+    }
+
+    #[test]
+    fn translation_shift_ignores_a_zero_mean_displacement_and_is_symmetric() {
+        let c = two_spheres();
+        // Zero mean per sphere and component: a deformation.
+        let x: Vec<f64> = (0..18)
+            .map(|e| {
+                let node = e / 3;
+                let sign = if node % 2 == 0 { 1.0 } else { -1.0 };
+                sign * (1.0 + (e % 3) as f64)
+            })
+            .collect();
+        assert!(c.shift_times(&x).iter().all(|v| v.abs() < 1e-15));
+        // Symmetric and positive semidefinite on arbitrary vectors.
+        let a: Vec<f64> = (0..18).map(|e| ((e * 7 % 5) as f64 - 2.0) * 0.3).collect();
+        let b: Vec<f64> = (0..18).map(|e| ((e * 3 % 7) as f64 - 3.0) * 0.2).collect();
+        let dot = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(x, y)| x * y).sum::<f64>();
+        let (sa, sb) = (c.shift_times(&a), c.shift_times(&b));
+        assert!((dot(&b, &sa) - dot(&a, &sb)).abs() < 1e-14);
+        assert!(dot(&a, &sa) >= 0.0 && dot(&b, &sb) >= 0.0);
+    }
+
+    #[test]
+    fn no_shift_before_a_factorisation() {
+        let mut c = two_spheres();
+        c.shift = 0.0;
+        c.pending_shift = 7.0;
+        assert!(c.shift_times(&[1.0; 18]).iter().all(|&v| v == 0.0));
+        assert_eq!(c.shift(), 0.0);
     }
 }

@@ -127,6 +127,11 @@ pub struct PackingSettings {
     pub contact_margin: f64,
     /// Diagonal shift of the tangent, `stabilisation · E · R̄`, N/mm.
     pub stabilisation: f64,
+    /// Trust length of the sphere translations, `ℓ = trust_length · R̄`:
+    /// the tangent carries the translation shift `μ = ‖R‖ / ℓ`
+    /// ([`coupled`], "Translation shift"), which vanishes with the residual
+    /// (0: none).
+    pub trust_length: f64,
     /// Drag on each sphere (module docs, "Rigid-body modes"), `drag · E ·
     /// R̄`, N/mm; 0: none, every converged state an equilibrium of the
     /// contacts alone.
@@ -160,6 +165,7 @@ impl Default for PackingSettings {
             smoothing: 1e-4,
             contact_margin: 0.05,
             stabilisation: 1e-8,
+            trust_length: 0.0,
             drag: 0.0,
             drag_relaxations: 0,
             face_memory: true,
@@ -187,11 +193,13 @@ impl PackingSettings {
                 });
             }
         }
-        if !(self.drag >= 0.0 && self.drag.is_finite()) {
-            return Err(PackingError::Setting {
-                field: "drag",
-                value: self.drag,
-            });
+        for (name, v) in [("drag", self.drag), ("trust_length", self.trust_length)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(PackingError::Setting {
+                    field: name,
+                    value: v,
+                });
+            }
         }
         if !(1..=8).contains(&self.contact_subdivision) {
             return Err(PackingError::Setting {

@@ -329,6 +329,11 @@ impl PackingModel {
         })
     }
 
+    /// The model's own parameters.
+    pub fn settings(&self) -> &PackingSettings {
+        &self.settings
+    }
+
     /// The load at which the box is the start packing's: `e/(1 + e)`.
     pub fn closing_load(&self) -> f64 {
         self.opening / (1.0 + self.opening)
@@ -594,6 +599,11 @@ impl Equations for PackingModel {
                 * self.mean_radius;
             self.problem.shift_diagonal(values, shift);
             self.linear.cross = cross;
+            self.linear.pending_shift = if self.settings.trust_length > 0.0 {
+                crate::assembly::norm(&e.residual) / (self.settings.trust_length * self.mean_radius)
+            } else {
+                0.0
+            };
         }
         Ok(e)
     }
@@ -838,6 +848,7 @@ impl PackingModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::settings::SolverSettings;
     use densify_dem::Vec3;
     use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
 
@@ -863,6 +874,66 @@ mod tests {
         )
         .unwrap();
         assert_eq!(opening_strain(&sc), 0.0);
+    }
+
+    /// The translation shift (`trust_length`, [`super::super::coupled`])
+    /// is in the tangent only: two coarse spheres pressed head-on between
+    /// two walls (their sideways translations held: the stack is unstable
+    /// sideways) reach the same states with and without it, to Newton's
+    /// tolerance.
+    #[test]
+    fn translation_shift_leaves_the_converged_states_unchanged() {
+        let mesh = models::load(
+            Model::Sphere,
+            &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
+        )
+        .unwrap();
+        let packing = Packing {
+            positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
+            radii: vec![1.0, 1.0],
+            domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
+        };
+        let run = |trust_length: f64| {
+            let settings = PackingSettings {
+                trust_length,
+                ..PackingSettings::default()
+            };
+            let mut m = PackingModel::with_held(
+                &packing,
+                &mesh,
+                COMMITTED_RADIUS,
+                &crate::testing::lead(),
+                LoadMode::Die,
+                settings,
+                &[(0, 0), (0, 1), (1, 0), (1, 1)],
+            )
+            .unwrap();
+            let solver = SolverSettings {
+                initial_step: 0.0025,
+                max_step: 0.0025,
+                landmark_spacing: 0.0025,
+                ..SolverSettings::default()
+            };
+            let mut steps = Vec::new();
+            let rho_max = m.rho(0.01);
+            let out = super::super::run::compact(&mut m, rho_max, &solver, &mut |_, s, _| {
+                steps.push((s.rho, s.wall_force, s.centres.clone()))
+            })
+            .unwrap();
+            assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
+            (steps, out.total_iterations)
+        };
+        let (plain, _) = run(0.0);
+        let (shifted, _) = run(1e-3);
+        assert_eq!(plain.len(), shifted.len());
+        assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
+        for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
+            assert_eq!(rho, rho_s);
+            assert!((f - f_s).abs() <= 1e-5 * f.abs(), "wall force {f} vs {f_s}");
+            for (a, b) in c.iter().zip(c_s) {
+                assert!((a - b).norm() < 1e-7, "centre {a} vs {b}");
+            }
+        }
     }
 
     /// Two coarse spheres pressed into each other and a wall: the coupled
@@ -965,5 +1036,29 @@ mod tests {
                 .collect::<Vec<_>>(),
         ) / crate::assembly::norm(&e.residual);
         assert!(res < 1e-9, "GMRES residual {res:e}");
+        // With the translation shift in the operator and the coarse space,
+        // the preconditioned GMRES still solves its operator.
+        let unshifted = m.linear.apply(&m.problem, &d);
+        m.linear.pending_shift = 10.0 * m.problem.model.material.elastic.young * m.mean_radius;
+        m.factorize(&mut solver, &u, &[], &e).unwrap();
+        let shifted_kd = m.linear.apply(&m.problem, &d);
+        let s_d = m.linear.shift_times(&d);
+        let gap = shifted_kd
+            .iter()
+            .zip(&unshifted)
+            .zip(&s_d)
+            .map(|((a, b), s)| (a - b - s).abs())
+            .fold(0.0, f64::max);
+        assert!(gap < 1e-9 * crate::assembly::norm(&s_d), "K + S: {gap:e}");
+        let mut x = e.residual.clone();
+        m.solve(&mut solver, &mut x).unwrap();
+        let kx = m.linear.apply(&m.problem, &x);
+        let res = crate::assembly::norm(
+            &kx.iter()
+                .zip(&e.residual)
+                .map(|(a, b)| a - b)
+                .collect::<Vec<_>>(),
+        ) / crate::assembly::norm(&e.residual);
+        assert!(res < 1e-9, "GMRES residual with the shift {res:e}");
     }
 }
