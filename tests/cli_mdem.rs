@@ -130,6 +130,7 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
     for (flag, value) in [
         ("--drag", "-1"),
         ("--trust-length", "-1"),
+        ("--line-search-growth", "-2"),
         ("--smoothing", "0"),
         ("--max-iterations", "0"),
         ("--contact-subdivision", "9"),

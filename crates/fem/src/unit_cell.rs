@@ -616,6 +616,7 @@ impl Validator<'_> {
         self.positive("solver.residual_tol", s.residual_tol)?;
         self.positive("solver.energy_tol", s.energy_tol)?;
         self.non_negative("solver.substep_strain", s.substep_strain)?;
+        self.non_negative("solver.line_search_growth", s.line_search_growth)?;
         if s.max_iterations == 0 {
             return Err(self.err("solver.max_iterations", 0, "must be at least 1"));
         }
@@ -676,6 +677,10 @@ mod tests {
         for (edit, field) in [
             (solver("substep_strain = -0.01"), "solver.substep_strain"),
             (solver("substep_strain = nan"), "solver.substep_strain"),
+            (
+                solver("line_search_growth = -1.0"),
+                "solver.line_search_growth",
+            ),
         ] {
             let Err(e) = edited_model(edit) else {
                 panic!("{field}: an invalid value was accepted");

@@ -145,6 +145,15 @@ pub struct CompactionArgs {
     /// Largest load increment (box strain).
     #[arg(long, default_value_t = 0.004)]
     max_step: f64,
+    /// An increment that converged in at most this many Newton iterations
+    /// grows the next one by 1.5 (densify_fem::solve::stepping).
+    #[arg(long, default_value_t = 8)]
+    easy_iterations: usize,
+    /// The line search also rejects a step that grows the residual norm by
+    /// more than this factor (0: the energy test alone;
+    /// densify_fem::solve::newton, step 3).
+    #[arg(long, default_value_t = 0.0)]
+    line_search_growth: f64,
     /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
     #[arg(long, value_enum, default_value = "both")]
     passes: PassesArg,
@@ -230,7 +239,11 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             "must be >= 1",
         ));
     }
-    for (flag, v) in [("--drag", args.drag), ("--trust-length", args.trust_length)] {
+    for (flag, v) in [
+        ("--drag", args.drag),
+        ("--trust-length", args.trust_length),
+        ("--line-search-growth", args.line_search_growth),
+    ] {
         if !(v >= 0.0 && v.is_finite()) {
             return Err(input(flag, v, "must be >= 0"));
         }
@@ -313,7 +326,8 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let solver = SolverSettings {
         initial_step: args.initial_step,
         max_step: args.max_step,
-        easy_iterations: 8,
+        easy_iterations: args.easy_iterations,
+        line_search_growth: args.line_search_growth,
         max_iterations: args.max_iterations,
         ..SolverSettings::default()
     };

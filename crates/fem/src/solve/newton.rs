@@ -31,7 +31,8 @@
 //!    tangents), and a refactorisation at the start of an increment
 //!    (`refactor_each_increment`), when an iteration reduced `‖R‖` by less
 //!    than `refactor_ratio`, or after `refactor_every` iterations.
-//! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|`, else
+//! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (and,
+//!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), else
 //!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
 //!
 //! A non-finite residual, an inverted element or a singular tangent fails
@@ -386,7 +387,7 @@ impl<'a> Newton<'a> {
             let du = corrector.direction(&eval.residual, |b| self.solve_held(m, b))?;
             let s0 = dot(&du, &eval.residual);
             let (alpha, next) =
-                self.line_search(m, (&u, &extra), &du, s0, old, corrector.tangents())?;
+                self.line_search(m, (&u, &extra), &du, (s0, r), old, corrector.tangents())?;
             advance(m.problem(), (&mut u, &mut extra), &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
@@ -433,16 +434,17 @@ impl<'a> Newton<'a> {
     }
 
     /// The backtracking line search of step 3 from `at = (u, extra)` along
-    /// `du`, with `s0 = Δu·R(u)`.
+    /// `du`, with `s0 = Δu·R(u)` and `r0 = ‖R(u)‖`.
     fn line_search<M: Equations + ?Sized>(
         &mut self,
         m: &mut M,
         at: (&[f64], &[f64]),
         du: &[f64],
-        s0: f64,
+        (s0, r0): (f64, f64),
         old: &[[PlasticState; 4]],
         tangent: bool,
     ) -> Result<(f64, Evaluation), String> {
+        let growth = self.settings.line_search_growth;
         let mut alpha = 1.0;
         let mut last_err = String::new();
         for ls in 0..=self.settings.line_search {
@@ -451,7 +453,8 @@ impl<'a> Newton<'a> {
             match self.evaluate(m, &trial, &trial_extra, old, tangent) {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
-                    if s.abs() <= 0.8 * s0.abs() || ls == self.settings.line_search {
+                    let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
+                    if (s.abs() <= 0.8 * s0.abs() && bounded) || ls == self.settings.line_search {
                         return Ok((alpha, e));
                     }
                 }

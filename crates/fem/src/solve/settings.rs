@@ -33,6 +33,10 @@ pub struct SolverSettings {
     pub energy_tol: f64,
     /// Maximum halvings in the line search.
     pub line_search: usize,
+    /// With `c > 0` the line search also rejects a step that grows `‖R‖`
+    /// beyond `c` times its value (0: the energy test alone;
+    /// [`super::newton`], step 3).
+    pub line_search_growth: f64,
     /// Reuse the factorisation for the next correction when the last one
     /// reduced `‖R‖` by at least this factor (0: full Newton).
     pub reuse_ratio: f64,
@@ -78,6 +82,7 @@ impl Default for SolverSettings {
             residual_tol: 1e-6,
             energy_tol: 1e-10,
             line_search: 4,
+            line_search_growth: 0.0,
             reuse_ratio: 0.0,
             reuse_first: false,
             predictor_order: 1,
