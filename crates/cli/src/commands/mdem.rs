@@ -120,21 +120,25 @@ pub struct CompactionArgs {
     #[arg(long, default_value_t = 100.0)]
     penalty: f64,
     /// Quadratic onset of the contact penalty, × R̄ (densify_fem::packing,
-    /// "Sphere–sphere contact").
-    #[arg(long, default_value_t = PackingSettings::default().smoothing)]
-    smoothing: f64,
+    /// "Sphere–sphere contact"). Default: 1e-3 for a jammed start (random,
+    /// or a file with overlaps), 1e-4 for a touching one
+    /// (PackingSettings::for_start).
+    #[arg(long)]
+    smoothing: Option<f64>,
     /// Tangent-only diagonal shift, × E R̄ (densify_fem::packing, "Rigid-body modes").
     #[arg(long, default_value_t = 1e-8)]
     stabilisation: f64,
     /// Trust length of the sphere translations per Newton correction, × R̄
     /// (0: none; densify_fem::packing::coupled, "Translation shift").
-    #[arg(long, default_value_t = PackingSettings::default().trust_length)]
-    trust_length: f64,
+    /// Default: 1e-2 for a jammed start, 0 for a touching one.
+    #[arg(long)]
+    trust_length: Option<f64>,
     /// Drag on each sphere relative to the box's affine motion, × E R̄ (0:
     /// none; densify_fem::packing, "Rigid-body modes"): lets a random packing
-    /// jam; its reaction shows in curve.csv's max_net_force_ratio.
-    #[arg(long, default_value_t = 0.0)]
-    drag: f64,
+    /// jam; its reaction shows in curve.csv's max_net_force_ratio. Default:
+    /// 1e-4 for a jammed start, 0 for a touching one.
+    #[arg(long)]
+    drag: Option<f64>,
     /// Re-anchorings of the drag per increment, so that it relaxes away (0:
     /// none).
     #[arg(long, default_value_t = 0)]
@@ -146,8 +150,11 @@ pub struct CompactionArgs {
     #[arg(long, default_value_t = 0.004)]
     max_step: f64,
     /// An increment that converged in at most this many Newton iterations
-    /// grows the next one by 1.5 (densify_fem::solve::stepping).
-    #[arg(long, default_value_t = 8)]
+    /// grows the next one by 1.5 (densify_fem::solve::stepping). With 8 the
+    /// 15-sphere packing stayed at Δt = 1.5e-3 (10–15 iterations per
+    /// increment) and stalled at ρ 0.475; with 15 it grew to 3e-3
+    /// (docs/design.md §10).
+    #[arg(long, default_value_t = 15)]
     easy_iterations: usize,
     /// The line search also rejects a step that grows the residual norm by
     /// more than this factor (0: the energy test alone;
@@ -167,8 +174,9 @@ pub struct CompactionArgs {
     /// (densify_fem::contact::surface::ContactSurface::subdivided), 1 to 8.
     #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
     contact_subdivision: usize,
-    /// Newton iterations per increment before a cut-back.
-    #[arg(long, default_value_t = SolverSettings::default().max_iterations)]
+    /// Newton iterations per increment before a cut-back (a packing's
+    /// increments take 10–30).
+    #[arg(long, default_value_t = 30)]
     max_iterations: usize,
     /// Do not write the VTU series.
     #[arg(long)]
@@ -223,11 +231,12 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let started = Instant::now();
     args.start.check()?;
     for (flag, v) in [
-        ("--penalty", args.penalty),
+        ("--penalty", Some(args.penalty)),
         ("--smoothing", args.smoothing),
-        ("--initial-step", args.initial_step),
-        ("--max-step", args.max_step),
+        ("--initial-step", Some(args.initial_step)),
+        ("--max-step", Some(args.max_step)),
     ] {
+        let Some(v) = v else { continue };
         if !(v > 0.0 && v.is_finite()) {
             return Err(input(flag, v, "must be > 0"));
         }
@@ -242,8 +251,9 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     for (flag, v) in [
         ("--drag", args.drag),
         ("--trust-length", args.trust_length),
-        ("--line-search-growth", args.line_search_growth),
+        ("--line-search-growth", Some(args.line_search_growth)),
     ] {
+        let Some(v) = v else { continue };
         if !(v >= 0.0 && v.is_finite()) {
             return Err(input(flag, v, "must be >= 0"));
         }
@@ -283,12 +293,13 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         ModeArg::Hydrostatic => LoadMode::Hydrostatic,
         ModeArg::Die => LoadMode::Die,
     };
+    let start = PackingSettings::for_start(&packing);
     let settings = PackingSettings {
         penalty: args.penalty,
-        smoothing: args.smoothing,
+        smoothing: args.smoothing.unwrap_or(start.smoothing),
         stabilisation: args.stabilisation,
-        trust_length: args.trust_length,
-        drag: args.drag,
+        trust_length: args.trust_length.unwrap_or(start.trust_length),
+        drag: args.drag.unwrap_or(start.drag),
         drag_relaxations: args.drag_relaxations,
         face_memory: !args.no_face_memory,
         contact_subdivision: args.contact_subdivision,

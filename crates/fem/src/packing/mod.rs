@@ -184,6 +184,30 @@ impl Default for PackingSettings {
 }
 
 impl PackingSettings {
+    /// The settings for a jammed start (one with overlaps, [`opening_strain`]
+    /// `> 0`: a DEM-jammed random packing), else the defaults (a touching
+    /// lattice). A jammed packing is floppy on the FE surfaces until the box
+    /// has closed its network, and its contacts begin on one to four slave
+    /// points (docs/design.md §10), so it runs with
+    /// * `drag = 1e-4`: without it the spheres crawl (Δρ ≈ 1e-4 per
+    ///   increment);
+    /// * `trust_length = 1e-2`: without it single corrections threw spheres
+    ///   by up to 2 R̄ and the third increment failed;
+    /// * `smoothing = 1e-3`: with 1e-4 points entering a contact at the full
+    ///   step made Newton cycle at ρ ≈ 0.466.
+    pub fn for_start(packing: &densify_dem::Packing) -> Self {
+        if opening_strain(packing) > 0.0 {
+            Self {
+                drag: 1e-4,
+                trust_length: 1e-2,
+                smoothing: 1e-3,
+                ..Self::default()
+            }
+        } else {
+            Self::default()
+        }
+    }
+
     /// Every field positive and finite (`drag` and `substep_strain` may be 0).
     pub fn check(&self) -> Result<(), PackingError> {
         let fields = [
@@ -239,4 +263,41 @@ pub enum PackingError {
     Mesh(String),
     #[error("rho_max = {rho_max}: must lie in (rho at the start = {rho0:.6}, 1)")]
     RhoMax { rho_max: f64, rho0: f64 },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use densify_dem::{Domain, Packing, Vec3};
+
+    /// A start with an overlap gets the jammed settings, a touching lattice
+    /// the defaults; both pass the check.
+    #[test]
+    fn a_jammed_start_gets_drag_shift_and_smoothing_and_a_lattice_the_defaults() {
+        let jammed = Packing {
+            positions: vec![Vec3([0.0, 0.0, 0.0]), Vec3([1.999, 0.0, 0.0])],
+            radii: vec![1.0, 1.0],
+            domain: Domain::walls(Vec3([-1.0, -1.0, -1.0]), Vec3([3.0, 1.0, 1.0])),
+        };
+        let s = PackingSettings::for_start(&jammed);
+        assert_eq!((s.drag, s.trust_length, s.smoothing), (1e-4, 1e-2, 1e-3));
+        assert_eq!(
+            PackingSettings {
+                drag: 0.0,
+                trust_length: 0.0,
+                smoothing: PackingSettings::default().smoothing,
+                ..s
+            },
+            PackingSettings::default()
+        );
+        s.check().unwrap();
+        let sc = densify_dem::lattice(
+            densify_dem::Lattice::Sc,
+            1.0,
+            [2, 2, 2],
+            densify_dem::BoundaryKind::Walls,
+        )
+        .unwrap();
+        assert_eq!(PackingSettings::for_start(&sc), PackingSettings::default());
+    }
 }
