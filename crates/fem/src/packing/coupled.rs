@@ -74,6 +74,14 @@ pub struct CrossBlock {
     pub k: SMatrix<f64, 18, 18>,
 }
 
+/// The loosest relative linear residual a Newton correction is taken with
+/// when GMRES runs out of iterations short of its tolerance: an inexact
+/// Newton step with a forcing term below 1 still descends (Eisenstat &
+/// Walker 1996); 0.1 is the forcing term's own default. (The 15-sphere
+/// packing once stopped at 1.19e-2 against a tolerance of 1e-2 after 600
+/// iterations.)
+pub const LOOSEST_FORCING: f64 = 0.1;
+
 /// GMRES on the coupled tangent with the preconditioner of the module docs.
 pub struct CoupledSolver {
     /// `3s + k` of every equation (sphere, component).
@@ -326,8 +334,25 @@ impl CoupledSolver {
             tol,
             restart,
             max,
-        )?;
-        self.iterations += info.iterations;
+        );
+        let iterations = match info {
+            Ok(info) => info.iterations,
+            Err(e) => {
+                // Out of iterations: the last iterate still serves when its
+                // true residual is within `LOOSEST_FORCING`.
+                let kx = self.apply(problem, b);
+                let r = rhs
+                    .iter()
+                    .zip(&kx)
+                    .map(|(a, k)| (a - k).powi(2))
+                    .sum::<f64>();
+                if r.sqrt() > LOOSEST_FORCING * b_norm {
+                    return Err(e);
+                }
+                self.max_iterations
+            }
+        };
+        self.iterations += iterations;
         self.solves += 1;
         Ok(())
     }

@@ -1060,5 +1060,25 @@ mod tests {
                 .collect::<Vec<_>>(),
         ) / crate::assembly::norm(&e.residual);
         assert!(res < 1e-9, "GMRES residual with the shift {res:e}");
+        // Out of iterations, the last iterate is taken exactly when its
+        // residual is within the loosest forcing term.
+        for cap in [1, 2, 4, 8] {
+            m.linear.max_iterations = cap;
+            m.linear.restart = cap;
+            let mut x = e.residual.clone();
+            let solved = m.solve(&mut solver, &mut x);
+            let kx = m.linear.apply(&m.problem, &x);
+            let res = crate::assembly::norm(
+                &kx.iter()
+                    .zip(&e.residual)
+                    .map(|(a, b)| a - b)
+                    .collect::<Vec<_>>(),
+            ) / crate::assembly::norm(&e.residual);
+            assert_eq!(
+                solved.is_ok(),
+                res <= super::super::coupled::LOOSEST_FORCING,
+                "{cap} iterations: residual {res:e}, {solved:?}"
+            );
+        }
     }
 }
