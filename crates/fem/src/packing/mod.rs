@@ -61,14 +61,16 @@
 //!   tangent only. The residual is untouched, so a converged state is the
 //!   unstabilised equilibrium; the shift only changes the corrections (a
 //!   free translation with zero residual takes zero correction).
-//! * **Translation shift** (opt-in, `trust_length > 0`). A correction may
+//! * **Translation shift** (`trust_length > 0`; on for a jammed start,
+//!   [`PackingSettings::for_start`]). A correction may
 //!   not translate a sphere by more than `ℓ = trust_length · R̄`: the
 //!   tangent carries `μ = ‖R‖/ℓ` on each sphere's mean translation
 //!   ([`coupled`], "Translation shift"), which vanishes with the residual,
 //!   so converged states are those without it. It stops the corrections of
 //!   a floppy packing from throwing spheres through their neighbours
 //!   (docs/design.md §10).
-//! * **Drag** (opt-in, `drag > 0`). Until a random packing jams on its FE
+//! * **Drag** (`drag > 0`; on for a jammed start,
+//!   [`PackingSettings::for_start`]). Until a random packing jams on its FE
 //!   surfaces (whose faces lie up to 1e-4 R inside the sphere, so the DEM's
 //!   jammed network is open by that much), the spheres are floppy: every
 //!   contact that closes pushes free spheres apart, and the quasi-static
