@@ -852,6 +852,12 @@ mod tests {
     use densify_dem::Vec3;
     use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
 
+    /// `‖a − b‖ / ‖b‖`.
+    fn relative_gap(a: &[f64], b: &[f64]) -> f64 {
+        let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+        crate::assembly::norm(&d) / crate::assembly::norm(b)
+    }
+
     /// The opening strain opens exactly the worst overlap by its factor 1.5:
     /// a pair overlapping by 1 % of the centre distance and a sphere 0.2 %
     /// into a wall; a touching lattice has none.
@@ -1005,21 +1011,13 @@ mod tests {
         for (k, di) in kd.iter_mut().zip(&d) {
             *k -= shift * di;
         }
-        let err =
-            crate::assembly::norm(&kd.iter().zip(&fd).map(|(a, b)| a - b).collect::<Vec<_>>())
-                / crate::assembly::norm(&fd);
+        let err = relative_gap(&kd, &fd);
         assert!(err < 1e-5, "coupled tangent vs finite differences: {err:e}");
         // Without the cross blocks the product misses the coupling.
         let cross = std::mem::take(&mut m.linear.cross);
         let kd_only = m.linear.apply(&m.problem, &d);
         m.linear.cross = cross;
-        let miss = crate::assembly::norm(
-            &kd_only
-                .iter()
-                .zip(&fd)
-                .map(|(a, b)| a - b)
-                .collect::<Vec<_>>(),
-        ) / crate::assembly::norm(&fd);
+        let miss = relative_gap(&kd_only, &fd);
         assert!(
             miss > 100.0 * err,
             "the cross blocks matter: {miss:e} vs {err:e}"
@@ -1029,12 +1027,7 @@ mod tests {
         let mut x = e.residual.clone();
         m.solve(&mut solver, &mut x).unwrap();
         let kx = m.linear.apply(&m.problem, &x);
-        let res = crate::assembly::norm(
-            &kx.iter()
-                .zip(&e.residual)
-                .map(|(a, b)| a - b)
-                .collect::<Vec<_>>(),
-        ) / crate::assembly::norm(&e.residual);
+        let res = relative_gap(&kx, &e.residual);
         assert!(res < 1e-9, "GMRES residual {res:e}");
         // With the translation shift in the operator and the coarse space,
         // the preconditioned GMRES still solves its operator.
@@ -1053,12 +1046,7 @@ mod tests {
         let mut x = e.residual.clone();
         m.solve(&mut solver, &mut x).unwrap();
         let kx = m.linear.apply(&m.problem, &x);
-        let res = crate::assembly::norm(
-            &kx.iter()
-                .zip(&e.residual)
-                .map(|(a, b)| a - b)
-                .collect::<Vec<_>>(),
-        ) / crate::assembly::norm(&e.residual);
+        let res = relative_gap(&kx, &e.residual);
         assert!(res < 1e-9, "GMRES residual with the shift {res:e}");
         // Out of iterations, the last iterate is taken exactly when its
         // residual is within the loosest forcing term.
@@ -1068,12 +1056,7 @@ mod tests {
             let mut x = e.residual.clone();
             let solved = m.solve(&mut solver, &mut x);
             let kx = m.linear.apply(&m.problem, &x);
-            let res = crate::assembly::norm(
-                &kx.iter()
-                    .zip(&e.residual)
-                    .map(|(a, b)| a - b)
-                    .collect::<Vec<_>>(),
-            ) / crate::assembly::norm(&e.residual);
+            let res = relative_gap(&kx, &e.residual);
             assert_eq!(
                 solved.is_ok(),
                 res <= super::super::coupled::LOOSEST_FORCING,
