@@ -133,6 +133,10 @@ pub struct CompactionArgs {
     /// Default: 1e-2 for a jammed start, 0 for a touching one.
     #[arg(long)]
     trust_length: Option<f64>,
+    /// Keep the trust length fixed instead of adapting it to the line search
+    /// (densify_fem::packing::PackingSettings::adaptive_trust).
+    #[arg(long)]
+    fixed_trust: bool,
     /// Drag on each sphere relative to the box's affine motion, × E R̄ (0:
     /// none; densify_fem::packing, "Rigid-body modes"): lets a random packing
     /// jam; its reaction shows in curve.csv's max_net_force_ratio. Default:
@@ -170,6 +174,10 @@ pub struct CompactionArgs {
     /// (densify_fem::contact::surface::STICK_VIOLATION; the default).
     #[arg(long)]
     no_face_memory: bool,
+    /// Within an increment, also keep each contact point's master face of
+    /// the previous Newton evaluation (densify_fem::packing::PackingSettings::latest_face_memory).
+    #[arg(long)]
+    latest_face_memory: bool,
     /// Slave points per face: the 7-point rule on k × k sub-triangles
     /// (densify_fem::contact::surface::ContactSurface::subdivided), 1 to 8.
     #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
@@ -181,6 +189,11 @@ pub struct CompactionArgs {
     /// Do not write the VTU series.
     #[arg(long)]
     no_vtu: bool,
+    /// Write one line per Newton evaluation into this file (residual, net
+    /// forces, contact and plastic active sets; densify_fem::packing::trace),
+    /// to find out why an increment does not converge.
+    #[arg(long)]
+    newton_trace: Option<PathBuf>,
     #[arg(long, default_value = "mdem_out")]
     out: PathBuf,
 }
@@ -299,9 +312,11 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         smoothing: args.smoothing.unwrap_or(start.smoothing),
         stabilisation: args.stabilisation,
         trust_length: args.trust_length.unwrap_or(start.trust_length),
+        adaptive_trust: !args.fixed_trust,
         drag: args.drag.unwrap_or(start.drag),
         drag_relaxations: args.drag_relaxations,
         face_memory: !args.no_face_memory,
+        latest_face_memory: args.latest_face_memory,
         contact_subdivision: args.contact_subdivision,
         passes: match args.passes {
             PassesArg::Both => Passes::Both,
@@ -314,6 +329,13 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         .map_err(CliError::input)?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
+    if let Some(path) = &args.newton_trace {
+        let file = std::fs::File::create(path)
+            .map_err(|e| CliError::Failed(format!("--newton-trace {}: {e}", path.display())))?;
+        model
+            .trace_to(Box::new(std::io::BufWriter::new(file)))
+            .map_err(|e| CliError::Failed(format!("--newton-trace {}: {e}", path.display())))?;
+    }
     packing_file::write(&args.out.join("start_packing.csv"), &packing)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let p = &model.problem;

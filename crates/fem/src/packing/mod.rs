@@ -102,6 +102,7 @@
 pub mod coupled;
 mod model;
 pub mod run;
+pub mod trace;
 
 pub use model::{opening_strain, PackingModel, PackingStep, PairContact, Sphere, WallContact};
 
@@ -141,6 +142,12 @@ pub struct PackingSettings {
     /// ([`coupled`], "Translation shift"), which vanishes with the residual
     /// (0: none).
     pub trust_length: f64,
+    /// Adapt the trust length to the line search within an attempt
+    /// (`PackingModel`'s `Equations::stepped`): a step cut to `α < 1` sets it
+    /// to `α` times the largest sphere translation of the full correction, a
+    /// full step doubles it back up to `trust_length`; each attempt starts at
+    /// `trust_length`. Off: `trust_length` throughout.
+    pub adaptive_trust: bool,
     /// Drag on each sphere (module docs, "Rigid-body modes"), `drag · E ·
     /// R̄`, N/mm; 0: none, every converged state an equilibrium of the
     /// contacts alone.
@@ -156,6 +163,13 @@ pub struct PackingSettings {
     /// points switching faces at TRI6 edges from one iteration to the next;
     /// docs/design.md §10).
     pub face_memory: bool,
+    /// Within an attempt at an increment, also keep each slave point's
+    /// master face of the previous evaluation while its projection stays
+    /// within [`crate::contact::surface::STICK_VIOLATION`] of it (before the
+    /// face of the last converged state): a point that entered the contact
+    /// during the attempt, which the converged state does not remember,
+    /// then does not switch faces from one iteration to the next either.
+    pub latest_face_memory: bool,
     /// Slave quadrature on `k × k` sub-triangles of each face, `7 k²`
     /// points ([`crate::contact::surface::ContactSurface::subdivided`]; 1:
     /// the 7-point rule).
@@ -175,9 +189,11 @@ impl Default for PackingSettings {
             contact_margin: 0.05,
             stabilisation: 1e-8,
             trust_length: 0.0,
+            adaptive_trust: true,
             drag: 0.0,
             drag_relaxations: 0,
             face_memory: true,
+            latest_face_memory: false,
             contact_subdivision: 1,
             substep_strain: 0.0,
             passes: Passes::Both,

@@ -122,6 +122,10 @@ pub struct PackingStep {
 /// (the net-force bound every converged state is checked against).
 pub const DRAG_RELAXED: f64 = 1e-6;
 
+/// The shortest adaptive trust length, as a fraction of `trust_length`
+/// ([`PackingSettings::adaptive_trust`]).
+pub const MIN_TRUST: f64 = 1e-3;
+
 /// Contact of every sphere surface with every other and with the walls,
 /// on the spheres of one [`Problem`] (module docs of [`super`]).
 pub struct PackingModel {
@@ -155,6 +159,14 @@ pub struct PackingModel {
     /// Each pair's master faces at the last converged state
     /// ([`PackingSettings::face_memory`]).
     face_memory: std::collections::HashMap<(usize, usize), FaceMemory>,
+    /// Each pair's master faces at the last evaluation of the current
+    /// attempt ([`PackingSettings::latest_face_memory`]).
+    latest_faces: std::collections::HashMap<(usize, usize), FaceMemory>,
+    /// The current trust length of the sphere translations, × R̄
+    /// ([`PackingSettings::adaptive_trust`]).
+    trust: f64,
+    /// The Newton trace, when asked for ([`super::trace`]).
+    trace: Option<super::trace::NewtonTrace>,
 }
 
 impl PackingModel {
@@ -326,7 +338,17 @@ impl PackingModel {
             load: 0.0,
             reanchored: 0,
             face_memory: Default::default(),
+            latest_faces: Default::default(),
+            trust: settings.trust_length,
+            trace: None,
         })
+    }
+
+    /// Write a Newton trace of every evaluation into `out`
+    /// ([`super::trace`]).
+    pub fn trace_to(&mut self, out: Box<dyn std::io::Write + Send + Sync>) -> std::io::Result<()> {
+        self.trace = Some(super::trace::NewtonTrace::new(out)?);
+        Ok(())
     }
 
     /// The model's own parameters.
@@ -403,11 +425,23 @@ impl PackingModel {
             .map(|(i, j)| {
                 let (a, b) = (&self.surfaces[i], &self.surfaces[j]);
                 let p = &self.penalty;
-                let memory = self
-                    .settings
-                    .face_memory
-                    .then(|| self.face_memory.get(&(i, j)))
-                    .flatten();
+                let merged;
+                let memory = match (
+                    self.settings
+                        .face_memory
+                        .then(|| self.face_memory.get(&(i, j)))
+                        .flatten(),
+                    self.latest_faces.get(&(i, j)),
+                ) {
+                    (converged, None) => converged,
+                    (None, Some(latest)) => Some(latest),
+                    (Some(converged), Some(latest)) => {
+                        let mut m = converged.clone();
+                        m.extend(latest.iter().map(|(k, f)| (*k, *f)));
+                        merged = m;
+                        Some(&merged)
+                    }
+                };
                 let c = match self.settings.passes {
                     Passes::Both => pair_contact_remembering(a, b, x, p, &search, tangent, memory),
                     Passes::LowerSlave => {
@@ -422,6 +456,16 @@ impl PackingModel {
                 ((i, j), c)
             })
             .collect()
+    }
+
+    /// `μ = ‖R‖ / (ℓ R̄)` of the translation shift at the residual
+    /// `residual`, `ℓ` the current trust length (0 without one).
+    fn translation_shift(&self, residual: &[f64]) -> f64 {
+        if self.settings.trust_length > 0.0 {
+            crate::assembly::norm(residual) / (self.trust * self.mean_radius)
+        } else {
+            0.0
+        }
     }
 
     /// The displacement of each sphere's pin `A` in `u`.
@@ -534,6 +578,12 @@ impl Equations for PackingModel {
             .map_err(|e| e.to_string())?;
         let x = self.positions(u);
         let contacts = self.pair_contacts(&x, tangent);
+        if self.settings.latest_face_memory {
+            self.latest_faces = contacts
+                .iter()
+                .map(|(ij, c)| (*ij, c.faces.iter().copied().collect()))
+                .collect();
+        }
         let mut max_force: f64 = 0.0;
         let mut cross = Vec::new();
         for ((i, j), c) in &contacts {
@@ -599,13 +649,62 @@ impl Equations for PackingModel {
                 * self.mean_radius;
             self.problem.shift_diagonal(values, shift);
             self.linear.cross = cross;
-            self.linear.pending_shift = if self.settings.trust_length > 0.0 {
-                crate::assembly::norm(&e.residual) / (self.settings.trust_length * self.mean_radius)
-            } else {
-                0.0
-            };
+            self.linear.pending_shift = self.translation_shift(&e.residual);
+        }
+        if let Some(trace) = self.trace.as_mut() {
+            let active = contacts
+                .iter()
+                .flat_map(|(ij, c)| c.faces.iter().map(move |(key, f)| ((*ij, *key), *f)))
+                .collect();
+            trace.record(
+                &self.problem,
+                &self.spheres,
+                self.mean_radius,
+                self.load,
+                u,
+                old,
+                &e,
+                active,
+                tangent,
+            );
         }
         Ok(e)
+    }
+
+    /// The trust length adapts to the line search
+    /// ([`PackingSettings::adaptive_trust`]): a step cut to `α < 1` sets it
+    /// to `α` times the largest sphere translation of the full correction
+    /// (no longer than it was, no shorter than [`MIN_TRUST`] of
+    /// `trust_length`), a full step doubles it up to `trust_length`; the
+    /// shift of the next tangent follows.
+    fn stepped(&mut self, du: &[f64], alpha: f64, next: &Evaluation) {
+        if self.settings.trust_length == 0.0 || !self.settings.adaptive_trust {
+            return;
+        }
+        let top = self.settings.trust_length;
+        self.trust = if alpha < 1.0 {
+            let full = self
+                .spheres
+                .iter()
+                .map(|sp| {
+                    let a = sp.pins.a;
+                    (0..3)
+                        .map(|k| {
+                            self.problem
+                                .dofs
+                                .equation(3 * a + k)
+                                .map_or(0.0, |eq| du[eq] * du[eq])
+                        })
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .fold(0.0, f64::max)
+                / self.mean_radius;
+            (alpha * full).min(self.trust).max(MIN_TRUST * top)
+        } else {
+            (2.0 * self.trust).min(top)
+        };
+        self.linear.pending_shift = self.translation_shift(&next.residual);
     }
 
     /// `1e-12 F R̄` with `F` the force scale of the last evaluation
@@ -661,6 +760,8 @@ impl PathModel for PackingModel {
 
     fn predicted(&mut self, u: &[f64]) {
         self.reanchored = 0;
+        self.latest_faces.clear();
+        self.trust = self.settings.trust_length;
         let (last, t_last) = &self.converged_pins;
         let (from, to) = (self.domain(*t_last), self.domain(self.load));
         self.anchors = self
@@ -738,6 +839,7 @@ impl PathModel for PackingModel {
                 .map(|(ij, c)| (*ij, c.faces.iter().copied().collect()))
                 .collect();
         }
+        self.latest_faces.clear();
         for ((i, j), c) in contacts {
             if c.active_points == 0 {
                 continue;
@@ -899,9 +1001,10 @@ mod tests {
             radii: vec![1.0, 1.0],
             domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
         };
-        let run = |trust_length: f64| {
+        let run = |trust_length: f64, adaptive_trust: bool| {
             let settings = PackingSettings {
                 trust_length,
+                adaptive_trust,
                 ..PackingSettings::default()
             };
             let mut m = PackingModel::with_held(
@@ -929,17 +1032,99 @@ mod tests {
             assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
             (steps, out.total_iterations)
         };
-        let (plain, _) = run(0.0);
-        let (shifted, _) = run(1e-3);
-        assert_eq!(plain.len(), shifted.len());
+        let (plain, _) = run(0.0, false);
         assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
-        for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
-            assert_eq!(rho, rho_s);
-            assert!((f - f_s).abs() <= 1e-5 * f.abs(), "wall force {f} vs {f_s}");
-            for (a, b) in c.iter().zip(c_s) {
-                assert!((a - b).norm() < 1e-7, "centre {a} vs {b}");
+        for adaptive in [false, true] {
+            let (shifted, _) = run(1e-3, adaptive);
+            assert_eq!(plain.len(), shifted.len());
+            for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
+                assert_eq!(rho, rho_s);
+                assert!(
+                    (f - f_s).abs() <= 1e-5 * f.abs(),
+                    "adaptive {adaptive}: wall force {f} vs {f_s}"
+                );
+                for (a, b) in c.iter().zip(c_s) {
+                    assert!(
+                        (a - b).norm() < 1e-7,
+                        "adaptive {adaptive}: centre {a} vs {b}"
+                    );
+                }
             }
         }
+    }
+
+    /// With `latest_face_memory` a slave point keeps the master face of the
+    /// previous evaluation of the attempt: two coarse spheres 10 % of R into
+    /// each other, evaluated once, then slid sideways by 0.3 % of R. Without
+    /// the converged state's memory (none yet) some points change faces;
+    /// with the latest evaluation's, none does, and their gaps stay those of
+    /// the extended patches (the pair force moves by less than 1 %).
+    #[test]
+    fn latest_face_memory_keeps_the_faces_of_the_previous_evaluation() {
+        use crate::solve::path::State;
+        let mesh = models::load(
+            Model::Sphere,
+            &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
+        )
+        .unwrap();
+        let packing = Packing {
+            positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
+            radii: vec![1.0, 1.0],
+            domain: Domain::walls(Vec3([-3.0, -3.0, -3.0]), Vec3([3.0, 3.0, 3.0])),
+        };
+        let faces_of = |c: &[((usize, usize), crate::contact::surface::SurfaceContact)]| {
+            c.iter()
+                .flat_map(|(ij, c)| c.faces.iter().map(move |(k, f)| ((*ij, *k), *f)))
+                .collect::<std::collections::HashMap<_, _>>()
+        };
+        let run = |latest_face_memory: bool| {
+            let settings = PackingSettings {
+                latest_face_memory,
+                ..PackingSettings::default()
+            };
+            let mut m = PackingModel::new(
+                &packing,
+                &mesh,
+                COMMITTED_RADIUS,
+                &crate::testing::lead(),
+                LoadMode::Hydrostatic,
+                settings,
+            )
+            .unwrap();
+            let moved = |dx: f64, dz: f64| {
+                let mut u = vec![0.0; 3 * m.problem.nodes.len()];
+                for n in m.spheres[1].nodes.clone() {
+                    u[3 * n] = dx;
+                    u[3 * n + 2] = dz;
+                }
+                u
+            };
+            let (u1, u2) = (moved(0.0, -0.1), moved(0.003, -0.1));
+            let old = State::at_rest(&m.problem).states;
+            m.set_load(0.0, &[]);
+            m.predicted(&u1);
+            let first = faces_of(&m.pair_contacts(&m.positions(&u1), false));
+            m.evaluate(&u1, &[], &old, false).unwrap();
+            let second = m.pair_contacts(&m.positions(&u2), false);
+            let switched = faces_of(&second)
+                .iter()
+                .filter(|(k, f)| first.get(k).is_some_and(|f1| f1 != *f))
+                .count();
+            (switched, first.len(), second[0].1.normal_force)
+        };
+        let (free, points, f_free) = run(false);
+        let (kept, points_kept, f_kept) = run(true);
+        assert_eq!(points, points_kept);
+        assert!(points > 50, "{points} active points");
+        assert!(
+            free > 0,
+            "without the latest faces some points switch ({free} of {points})"
+        );
+        assert_eq!(kept, 0, "with them none does");
+        assert!(
+            (f_kept - f_free).abs() < 1e-2 * f_free,
+            "{f_kept} vs {f_free}"
+        );
     }
 
     /// Two coarse spheres pressed into each other and a wall: the coupled
