@@ -515,18 +515,40 @@ fn one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh() {
 /// [`one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh`])
 /// with face memory (the default; without it the hydrostatic run stalls at
 /// ρ ≈ 0.653 on the coarse mesh: docs/design.md §10).
-fn lattice_settings() -> PackingSettings {
-    PackingSettings {
+///
+/// Die compaction also carries the drag, relaxed away after every increment,
+/// and the translation shift: without them the run crawls from the touching
+/// lattice, whose lateral contacts sit at zero gap, so that the spheres'
+/// lateral translations are held by nothing but the penalty's quadratic
+/// onset (coarse: 21 increments to t = 0.0086 in 231 s; with them, t = 0.136
+/// in 840 s beside two other runs; docs/design.md §10).
+fn lattice_settings(mode: LoadMode) -> PackingSettings {
+    let memory = PackingSettings {
         face_memory: true,
         ..PackingSettings::default()
+    };
+    match mode {
+        LoadMode::Hydrostatic => memory,
+        LoadMode::Die => PackingSettings {
+            drag: 1e-4,
+            drag_relaxations: 4,
+            trust_length: 1e-2,
+            ..memory
+        },
     }
 }
 
 /// The opt-in lattice checks to ρ = 0.9 on the default mesh (bounds in the
 /// hydrostatic test's docs), against the cell `model` run to `x_end`.
 fn lattice_to_rho_0_9(mode: LoadMode, model: &str, x_end: f64) {
-    let (vs_box, vs_cell) =
-        lattice_against_box_and_cell(mode, model, 0.9, x_end, Level::Default, lattice_settings());
+    let (vs_box, vs_cell) = lattice_against_box_and_cell(
+        mode,
+        model,
+        0.9,
+        x_end,
+        Level::Default,
+        lattice_settings(mode),
+    );
     println!("against the box {vs_box:?}, against the converged cell {vs_cell:?}");
     assert!(vs_box.mean < 0.01 && vs_box.single < 0.03, "{vs_box:?}");
     assert!(vs_cell.mean < 0.04 && vs_cell.single < 0.055, "{vs_cell:?}");

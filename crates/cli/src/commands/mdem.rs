@@ -70,10 +70,12 @@ pub struct BenchArgs {
     /// Load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     step: f64,
-    /// Drag on each sphere, × E R̄ (as for `compaction`; a random packing
-    /// needs it to jam within a few increments).
-    #[arg(long, default_value_t = 0.0)]
-    drag: f64,
+    /// Drag on each sphere, × E R̄ (as for `compaction`). Default: the
+    /// compaction's for the start (PackingSettings::for_start: 1e-4 for a
+    /// jammed random packing, 0 for a lattice), as are the smoothing, the
+    /// trust length and the face memory.
+    #[arg(long)]
+    drag: Option<f64>,
     /// Slave points per face, as for `compaction`.
     #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
     contact_subdivision: usize,
@@ -133,10 +135,6 @@ pub struct CompactionArgs {
     /// Default: 1e-2 for a jammed start, 0 for a touching one.
     #[arg(long)]
     trust_length: Option<f64>,
-    /// Keep the trust length fixed instead of adapting it to the line search
-    /// (densify_fem::packing::PackingSettings::adaptive_trust).
-    #[arg(long)]
-    fixed_trust: bool,
     /// Drag on each sphere relative to the box's affine motion, × E R̄ (0:
     /// none; densify_fem::packing, "Rigid-body modes"): lets a random packing
     /// jam; its reaction shows in curve.csv's max_net_force_ratio. Default:
@@ -175,9 +173,11 @@ pub struct CompactionArgs {
     #[arg(long)]
     no_face_memory: bool,
     /// Within an increment, also keep each contact point's master face of
-    /// the previous Newton evaluation (densify_fem::packing::PackingSettings::latest_face_memory).
+    /// the previous Newton evaluation
+    /// (densify_fem::packing::PackingSettings::latest_face_memory). Default:
+    /// true for a jammed start, false for a touching one.
     #[arg(long)]
-    latest_face_memory: bool,
+    latest_face_memory: Option<bool>,
     /// Slave points per face: the 7-point rule on k × k sub-triangles
     /// (densify_fem::contact::surface::ContactSurface::subdivided), 1 to 8.
     #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
@@ -312,11 +312,10 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         smoothing: args.smoothing.unwrap_or(start.smoothing),
         stabilisation: args.stabilisation,
         trust_length: args.trust_length.unwrap_or(start.trust_length),
-        adaptive_trust: !args.fixed_trust,
         drag: args.drag.unwrap_or(start.drag),
         drag_relaxations: args.drag_relaxations,
         face_memory: !args.no_face_memory,
-        latest_face_memory: args.latest_face_memory,
+        latest_face_memory: args.latest_face_memory.unwrap_or(start.latest_face_memory),
         contact_subdivision: args.contact_subdivision,
         passes: match args.passes {
             PassesArg::Both => Passes::Both,
@@ -500,8 +499,8 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     if args.increments == 0 {
         return Err(input("--increments", args.increments, "must be >= 1"));
     }
-    if !(args.drag >= 0.0 && args.drag.is_finite()) {
-        return Err(input("--drag", args.drag, "must be >= 0"));
+    if let Some(drag) = args.drag.filter(|d| !(*d >= 0.0 && d.is_finite())) {
+        return Err(input("--drag", drag, "must be >= 0"));
     }
     check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
@@ -521,17 +520,22 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 COMMITTED_RADIUS,
                 &material,
                 LoadMode::Hydrostatic,
-                PackingSettings {
-                    drag: args.drag,
-                    contact_subdivision: args.contact_subdivision,
-                    ..PackingSettings::default()
+                {
+                    let start = PackingSettings::for_start(&packing);
+                    PackingSettings {
+                        drag: args.drag.unwrap_or(start.drag),
+                        contact_subdivision: args.contact_subdivision,
+                        ..start
+                    }
                 },
             )
             .map_err(CliError::input)?;
+            // The compaction's iteration limits (`compaction`'s defaults).
             let solver = SolverSettings {
                 initial_step: args.step,
                 max_step: args.step,
-                easy_iterations: 8,
+                easy_iterations: 15,
+                max_iterations: 30,
                 ..SolverSettings::default()
             };
             let t_end = model.closing_load() + args.increments as f64 * args.step;

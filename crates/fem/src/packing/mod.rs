@@ -35,8 +35,12 @@
 //! `s₀ = smoothing · R̄` are those of the plane contact. By default each
 //! slave point keeps its master face of the last converged state while it
 //! projects within [`crate::contact::surface::STICK_VIOLATION`] of it
-//! ([`PackingSettings::face_memory`]), and each face carries the 7-point
-//! rule (`contact_subdivision = k` puts it on `k × k` sub-triangles).
+//! ([`PackingSettings::face_memory`]); with
+//! [`PackingSettings::latest_face_memory`] (on for a jammed start) it keeps,
+//! within an attempt, the face of the previous evaluation first, so that a
+//! point that entered during the attempt does not switch faces either. Each
+//! face carries the 7-point rule (`contact_subdivision = k` puts it on
+//! `k × k` sub-triangles).
 //!
 //! The tangent couples the nodes of a contact element's two faces, which
 //! belong to different spheres. Those couplings stay out of the problem's
@@ -98,6 +102,10 @@
 //!    contact with its approach from the centres of mass
 //!    ([`Sphere::centre_of_mass`]), the net force and moment on every
 //!    sphere, the largest penetration and the volume change.
+//!
+//! An increment that does not converge can be traced evaluation by
+//! evaluation ([`trace`]: residual, net forces, the contact's and the
+//! plasticity's active sets, the size of the corrections).
 
 pub mod coupled;
 mod model;
@@ -142,12 +150,6 @@ pub struct PackingSettings {
     /// ([`coupled`], "Translation shift"), which vanishes with the residual
     /// (0: none).
     pub trust_length: f64,
-    /// Adapt the trust length to the line search within an attempt
-    /// (`PackingModel`'s `Equations::stepped`): a step cut to `α < 1` sets it
-    /// to `α` times the largest sphere translation of the full correction, a
-    /// full step doubles it back up to `trust_length`; each attempt starts at
-    /// `trust_length`. Off: `trust_length` throughout.
-    pub adaptive_trust: bool,
     /// Drag on each sphere (module docs, "Rigid-body modes"), `drag · E ·
     /// R̄`, N/mm; 0: none, every converged state an equilibrium of the
     /// contacts alone.
@@ -189,7 +191,6 @@ impl Default for PackingSettings {
             contact_margin: 0.05,
             stabilisation: 1e-8,
             trust_length: 0.0,
-            adaptive_trust: true,
             drag: 0.0,
             drag_relaxations: 0,
             face_memory: true,
@@ -212,13 +213,18 @@ impl PackingSettings {
     /// * `trust_length = 1e-2`: without it single corrections threw spheres
     ///   by up to 2 R̄ and the third increment failed;
     /// * `smoothing = 1e-3`: with 1e-4 points entering a contact at the full
-    ///   step made Newton cycle at ρ ≈ 0.466.
+    ///   step made Newton cycle at ρ ≈ 0.466;
+    /// * `latest_face_memory`: without it a point that entered a contact
+    ///   during an attempt switched master faces at every other iteration,
+    ///   and the residual cycled at 5e-3 to 1.2e-2 N (15 spheres, seed 7,
+    ///   t = 0.004; docs/design.md §10).
     pub fn for_start(packing: &densify_dem::Packing) -> Self {
         if opening_strain(packing) > 0.0 {
             Self {
                 drag: 1e-4,
                 trust_length: 1e-2,
                 smoothing: 1e-3,
+                latest_face_memory: true,
                 ..Self::default()
             }
         } else {
@@ -291,7 +297,7 @@ mod tests {
     /// A start with an overlap gets the jammed settings, a touching lattice
     /// the defaults; both pass the check.
     #[test]
-    fn a_jammed_start_gets_drag_shift_and_smoothing_and_a_lattice_the_defaults() {
+    fn a_jammed_start_gets_drag_shift_smoothing_and_latest_faces_and_a_lattice_the_defaults() {
         let jammed = Packing {
             positions: vec![Vec3([0.0, 0.0, 0.0]), Vec3([1.999, 0.0, 0.0])],
             radii: vec![1.0, 1.0],
@@ -299,11 +305,13 @@ mod tests {
         };
         let s = PackingSettings::for_start(&jammed);
         assert_eq!((s.drag, s.trust_length, s.smoothing), (1e-4, 1e-2, 1e-3));
+        assert!(s.latest_face_memory);
         assert_eq!(
             PackingSettings {
                 drag: 0.0,
                 trust_length: 0.0,
                 smoothing: PackingSettings::default().smoothing,
+                latest_face_memory: false,
                 ..s
             },
             PackingSettings::default()

@@ -122,10 +122,6 @@ pub struct PackingStep {
 /// (the net-force bound every converged state is checked against).
 pub const DRAG_RELAXED: f64 = 1e-6;
 
-/// The shortest adaptive trust length, as a fraction of `trust_length`
-/// ([`PackingSettings::adaptive_trust`]).
-pub const MIN_TRUST: f64 = 1e-3;
-
 /// Contact of every sphere surface with every other and with the walls,
 /// on the spheres of one [`Problem`] (module docs of [`super`]).
 pub struct PackingModel {
@@ -162,9 +158,6 @@ pub struct PackingModel {
     /// Each pair's master faces at the last evaluation of the current
     /// attempt ([`PackingSettings::latest_face_memory`]).
     latest_faces: std::collections::HashMap<(usize, usize), FaceMemory>,
-    /// The current trust length of the sphere translations, × R̄
-    /// ([`PackingSettings::adaptive_trust`]).
-    trust: f64,
     /// The Newton trace, when asked for ([`super::trace`]).
     trace: Option<super::trace::NewtonTrace>,
 }
@@ -339,7 +332,6 @@ impl PackingModel {
             reanchored: 0,
             face_memory: Default::default(),
             latest_faces: Default::default(),
-            trust: settings.trust_length,
             trace: None,
         })
     }
@@ -459,10 +451,10 @@ impl PackingModel {
     }
 
     /// `μ = ‖R‖ / (ℓ R̄)` of the translation shift at the residual
-    /// `residual`, `ℓ` the current trust length (0 without one).
+    /// `residual` (0 without a trust length).
     fn translation_shift(&self, residual: &[f64]) -> f64 {
         if self.settings.trust_length > 0.0 {
-            crate::assembly::norm(residual) / (self.trust * self.mean_radius)
+            crate::assembly::norm(residual) / (self.settings.trust_length * self.mean_radius)
         } else {
             0.0
         }
@@ -671,42 +663,6 @@ impl Equations for PackingModel {
         Ok(e)
     }
 
-    /// The trust length adapts to the line search
-    /// ([`PackingSettings::adaptive_trust`]): a step cut to `α < 1` sets it
-    /// to `α` times the largest sphere translation of the full correction
-    /// (no longer than it was, no shorter than [`MIN_TRUST`] of
-    /// `trust_length`), a full step doubles it up to `trust_length`; the
-    /// shift of the next tangent follows.
-    fn stepped(&mut self, du: &[f64], alpha: f64, next: &Evaluation) {
-        if self.settings.trust_length == 0.0 || !self.settings.adaptive_trust {
-            return;
-        }
-        let top = self.settings.trust_length;
-        self.trust = if alpha < 1.0 {
-            let full = self
-                .spheres
-                .iter()
-                .map(|sp| {
-                    let a = sp.pins.a;
-                    (0..3)
-                        .map(|k| {
-                            self.problem
-                                .dofs
-                                .equation(3 * a + k)
-                                .map_or(0.0, |eq| du[eq] * du[eq])
-                        })
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .fold(0.0, f64::max)
-                / self.mean_radius;
-            (alpha * full).min(self.trust).max(MIN_TRUST * top)
-        } else {
-            (2.0 * self.trust).min(top)
-        };
-        self.linear.pending_shift = self.translation_shift(&next.residual);
-    }
-
     /// `1e-12 F R̄` with `F` the force scale of the last evaluation
     /// ([`Equations::force_scale`]): the work of an out-of-balance force of
     /// 1e-6 F (the default force tolerance) over 1e-6 R̄. A barely held
@@ -761,7 +717,6 @@ impl PathModel for PackingModel {
     fn predicted(&mut self, u: &[f64]) {
         self.reanchored = 0;
         self.latest_faces.clear();
-        self.trust = self.settings.trust_length;
         let (last, t_last) = &self.converged_pins;
         let (from, to) = (self.domain(*t_last), self.domain(self.load));
         self.anchors = self
@@ -1001,10 +956,9 @@ mod tests {
             radii: vec![1.0, 1.0],
             domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
         };
-        let run = |trust_length: f64, adaptive_trust: bool| {
+        let run = |trust_length: f64| {
             let settings = PackingSettings {
                 trust_length,
-                adaptive_trust,
                 ..PackingSettings::default()
             };
             let mut m = PackingModel::with_held(
@@ -1032,23 +986,15 @@ mod tests {
             assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
             (steps, out.total_iterations)
         };
-        let (plain, _) = run(0.0, false);
+        let (plain, _) = run(0.0);
+        let (shifted, _) = run(1e-3);
+        assert_eq!(plain.len(), shifted.len());
         assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
-        for adaptive in [false, true] {
-            let (shifted, _) = run(1e-3, adaptive);
-            assert_eq!(plain.len(), shifted.len());
-            for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
-                assert_eq!(rho, rho_s);
-                assert!(
-                    (f - f_s).abs() <= 1e-5 * f.abs(),
-                    "adaptive {adaptive}: wall force {f} vs {f_s}"
-                );
-                for (a, b) in c.iter().zip(c_s) {
-                    assert!(
-                        (a - b).norm() < 1e-7,
-                        "adaptive {adaptive}: centre {a} vs {b}"
-                    );
-                }
+        for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
+            assert_eq!(rho, rho_s);
+            assert!((f - f_s).abs() <= 1e-5 * f.abs(), "wall force {f} vs {f_s}");
+            for (a, b) in c.iter().zip(c_s) {
+                assert!((a - b).norm() < 1e-7, "centre {a} vs {b}");
             }
         }
     }

@@ -119,13 +119,6 @@ pub trait Equations {
         solver.solve(b)
     }
 
-    /// After the line search of step 3 took `alpha` of the correction `du`
-    /// to the iterate whose evaluation is `next` (a packing adapts its trust
-    /// length of the sphere translations). Nothing by default.
-    fn stepped(&mut self, du: &[f64], alpha: f64, next: &Evaluation) {
-        let _ = (du, alpha, next);
-    }
-
     /// An absolute floor under the energy test (module docs): a correction
     /// whose work is below it passes whatever the first correction's was.
     /// 0 (no floor) by default.
@@ -399,7 +392,6 @@ impl<'a> Newton<'a> {
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
             corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
-            m.stepped(&du, alpha, &next);
             eval = next;
         }
         Err(format!(
