@@ -161,3 +161,82 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
         stderr(&o)
     );
 }
+
+/// A run stopped from outside resumes from its checkpoint to the same
+/// files as an uninterrupted run (curve and contact tables byte for byte,
+/// one VTU per state), and a checkpoint refuses a resume with another
+/// material, naming the file and the field.
+#[test]
+fn an_interrupted_mdem_run_resumes_from_its_checkpoint_to_the_same_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let straight = dir.path().join("straight");
+    let o = mdem(&straight, "sc", "0.56");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let curve = std::fs::read_to_string(straight.join("curve.csv")).unwrap();
+    let states = curve.lines().count() - 1;
+    assert!(states >= 4, "{states} states");
+    // Stop a second run once it has written two states (wherever the kill
+    // lands, the checkpoint is that of a converged state).
+    let cut = dir.path().join("cut");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_densify"))
+        .args([
+            "mdem",
+            "compaction",
+            "--packing",
+            "sc",
+            "--material",
+            LEAD,
+            "--rho-max",
+            "0.56",
+            "--out",
+            cut.to_str().unwrap(),
+        ])
+        .current_dir(common::repo_root())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while started.elapsed().as_secs() < 120 {
+        let rows = std::fs::read_to_string(cut.join("curve.csv")).map_or(0, |c| c.lines().count());
+        if rows >= 3 && cut.join("checkpoint.json").exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().ok();
+    child.wait().unwrap();
+    let resume = |material: &str| {
+        densify(&[
+            "mdem",
+            "compaction",
+            "--packing",
+            "sc",
+            "--material",
+            material,
+            "--rho-max",
+            "0.56",
+            "--out",
+            cut.to_str().unwrap(),
+            "--resume",
+        ])
+    };
+    let o = resume("calibration/materials/copper_ofhc.toml");
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("checkpoint.json") && e.contains("model.material"),
+        "{e}"
+    );
+    let o = resume(LEAD);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        curve,
+        std::fs::read_to_string(cut.join("curve.csv")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read_to_string(straight.join("contacts.csv")).unwrap(),
+        std::fs::read_to_string(cut.join("contacts.csv")).unwrap()
+    );
+    let pvd = std::fs::read_to_string(cut.join("snapshots.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), states);
+}

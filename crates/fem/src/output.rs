@@ -323,6 +323,20 @@ impl Snapshots {
         }
     }
 
+    /// Go on after the snapshots `written` `(t, file)` of an earlier run
+    /// into `dir`.
+    pub fn resumed(dir: &Path, written: Vec<(f64, PathBuf)>) -> Self {
+        Self {
+            dir: dir.to_path_buf(),
+            written,
+        }
+    }
+
+    /// The snapshots written so far, `(t, file)`.
+    pub fn written(&self) -> &[(f64, PathBuf)] {
+        &self.written
+    }
+
     /// Write the state at load `t` as the next snapshot and refresh the PVD.
     pub fn write(
         &mut self,

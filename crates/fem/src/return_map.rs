@@ -111,7 +111,7 @@ use nalgebra::{Matrix3, Vector3};
 pub type Tangent = nalgebra::SMatrix<f64, 9, 9>;
 
 /// The internal variables of one Gauss point, in the reference configuration.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PlasticState {
     /// Inverse plastic right Cauchy–Green tensor `Cp⁻¹ = Fp⁻¹ Fp⁻ᵀ`.
     pub cp_inv: Matrix3<f64>,

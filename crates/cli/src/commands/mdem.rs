@@ -17,7 +17,9 @@ use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{packing_file, BoundaryKind, LoadMode};
 use densify_fem::output::{write_json, write_log};
-use densify_fem::packing::run::{compact, PackingWriter};
+use densify_fem::packing::run::{
+    compact, compact_from, Checkpoint, PackingWriter, CHECKPOINT_FORMAT,
+};
 use densify_fem::packing::{PackingModel, PackingSettings, Passes};
 use densify_fem::solve::{SolverSettings, Stop};
 use densify_law::{fit_power_law, Material, PowerFitRange};
@@ -189,6 +191,14 @@ pub struct CompactionArgs {
     /// Do not write the VTU series.
     #[arg(long)]
     no_vtu: bool,
+    /// Continue the run in --out from its checkpoint.json (written after
+    /// every converged state): the same start, material, mesh, mode and
+    /// packing settings; the solver options and --rho-max may differ.
+    #[arg(long)]
+    resume: bool,
+    /// Do not write --out/checkpoint.json after every converged state.
+    #[arg(long)]
+    no_checkpoint: bool,
     /// Write one line per Newton evaluation into this file (residual, net
     /// forces, contact and plastic active sets; densify_fem::packing::trace),
     /// to find out why an increment does not converge.
@@ -196,6 +206,45 @@ pub struct CompactionArgs {
     newton_trace: Option<PathBuf>,
     #[arg(long, default_value = "mdem_out")]
     out: PathBuf,
+}
+
+/// What a resumed run must share with the run of its checkpoint
+/// (`Checkpoint::model`): the start packing file's and the material file's
+/// text, the mesh level, the load mode and the packing settings.
+fn run_identity(
+    args: &CompactionArgs,
+    mode: LoadMode,
+    settings: &PackingSettings,
+) -> Result<serde_json::Value, CliError> {
+    let read = |path: &std::path::Path| {
+        std::fs::read_to_string(path)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))
+    };
+    Ok(serde_json::json!({
+        "start_packing": read(&args.out.join("start_packing.csv"))?,
+        "material": read(&args.material)?,
+        "mesh": args.mesh.name(),
+        "mode": if mode == LoadMode::Die { "die" } else { "hydrostatic" },
+        "settings": settings,
+    }))
+}
+
+/// A checkpoint resumes only the run it was written by: the first field of
+/// [`run_identity`] that differs is refused, naming the file.
+fn check_identity(
+    path: &std::path::Path,
+    saved: &serde_json::Value,
+    now: &serde_json::Value,
+) -> Result<(), CliError> {
+    for field in ["start_packing", "material", "mesh", "mode", "settings"] {
+        if saved.get(field) != now.get(field) {
+            return Err(CliError::Input(format!(
+                "--resume: {}: field model.{field} differs from this run's (resume with the start, material, mesh, mode and packing options of the checkpoint's run)",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 pub fn run(cmd: MdemCmd) -> Result<(), CliError> {
@@ -363,40 +412,83 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         max_iterations: args.max_iterations,
         ..SolverSettings::default()
     };
+    let identity = run_identity(&args, mode, model.settings())?;
+    let checkpoint_path = args.out.join("checkpoint.json");
     let mut writer = PackingWriter::new(&args.out, &model, k2, !args.no_vtu)
         .map_err(|e| CliError::Failed(e.to_string()))?;
-    let mut write_error = None;
     let mut log = Vec::new();
-    let outcome = compact(&mut model, args.rho_max, &solver, &mut |r, step, state| {
-        if let Err(e) = writer.push(r, step, state) {
-            write_error.get_or_insert(e);
-        }
-        // run.log too, so that a run stopped from outside keeps its log.
-        log.push(r.clone());
-        if let Err(e) = write_log(&args.out, &log, "running") {
-            write_error.get_or_insert(e);
-        }
-        let row = writer.rows.last().expect("just pushed");
+    let resume = if args.resume {
+        let c = Checkpoint::read(&checkpoint_path).map_err(CliError::Input)?;
+        check_identity(&checkpoint_path, &c.model, &identity)?;
         eprintln!(
-            "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
-            row.rho,
-            row.f_scaled,
-            row.h_av,
-            row.contacts,
-            row.max_penetration,
-            row.iterations,
-            started.elapsed().as_secs_f64()
+            "resuming at t = {:.6} (rho {:.4}) after {} states",
+            c.path.t,
+            model.rho(c.path.t),
+            c.written.rows.len()
         );
-    })
+        writer.resume(c.written);
+        log = c.log;
+        Some(c.path)
+    } else {
+        None
+    };
+    // The observer writes the files, the checkpointer the checkpoint after
+    // them; both see the writer and the log.
+    let files = std::cell::RefCell::new((writer, log, None::<String>));
+    let mut checkpointer = |r: &densify_fem::solve::path::Resume| {
+        let mut f = files.borrow_mut();
+        let (writer, log, error) = &mut *f;
+        let c = Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            model: identity.clone(),
+            path: r.clone(),
+            written: writer.written(),
+            log: log.clone(),
+        };
+        if let Err(e) = c.write(&checkpoint_path) {
+            error.get_or_insert(e.to_string());
+        }
+    };
+    let outcome = compact_from(
+        &mut model,
+        args.rho_max,
+        &solver,
+        &mut |r, step, state| {
+            let mut f = files.borrow_mut();
+            let (writer, log, error) = &mut *f;
+            if let Err(e) = writer.push(r, step, state) {
+                error.get_or_insert(e.to_string());
+            }
+            // run.log too, so that a run stopped from outside keeps its log.
+            log.push(r.clone());
+            if let Err(e) = write_log(&args.out, log, "running") {
+                error.get_or_insert(e.to_string());
+            }
+            let row = writer.rows.last().expect("just pushed");
+            eprintln!(
+                "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
+                row.rho,
+                row.f_scaled,
+                row.h_av,
+                row.contacts,
+                row.max_penetration,
+                row.iterations,
+                started.elapsed().as_secs_f64()
+            );
+        },
+        resume,
+        (!args.no_checkpoint).then_some(&mut checkpointer as &mut _),
+    )
     .map_err(CliError::input)?;
-    if let Some(e) = write_error {
-        return Err(CliError::Failed(e.to_string()));
+    let (writer, log, error) = files.into_inner();
+    if let Some(e) = error {
+        return Err(CliError::Failed(e));
     }
     let stop = match &outcome.stop {
         Stop::Completed => "completed".to_string(),
         other => other.to_string(),
     };
-    write_log(&args.out, &outcome.steps, &stop).map_err(|e| CliError::Failed(e.to_string()))?;
+    write_log(&args.out, &log, &stop).map_err(|e| CliError::Failed(e.to_string()))?;
     let rows = &writer.rows;
     let fold = |f: &dyn Fn(&densify_fem::packing::run::CurveRow) -> f64| {
         rows.iter().map(f).fold(0.0, f64::max)

@@ -135,7 +135,7 @@ struct FacePoint {
 }
 
 /// What a plane takes from one face at the current configuration.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PlaneContact {
     /// ∫ p dA₀ on this face, N.
     pub reaction: f64,

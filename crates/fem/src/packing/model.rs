@@ -758,6 +758,60 @@ impl PathModel for PackingModel {
         true
     }
 
+    /// The master faces of the last converged state and its pin
+    /// displacements (the drag's anchors), sorted.
+    fn memory(&self) -> serde_json::Value {
+        let mut faces: Vec<((usize, usize), Vec<((usize, usize, usize), usize)>)> = self
+            .face_memory
+            .iter()
+            .map(|(ij, m)| {
+                let mut m: Vec<_> = m.iter().map(|(k, f)| (*k, *f)).collect();
+                m.sort_unstable();
+                (*ij, m)
+            })
+            .collect();
+        faces.sort_unstable_by_key(|(ij, _)| *ij);
+        let memory = PackingMemory {
+            faces,
+            pins: self
+                .converged_pins
+                .0
+                .iter()
+                .map(|p| [p.x, p.y, p.z])
+                .collect(),
+            pins_load: self.converged_pins.1,
+        };
+        serde_json::to_value(memory).expect("plain numbers serialise")
+    }
+
+    fn restore(&mut self, memory: &serde_json::Value) -> Result<(), String> {
+        let m: PackingMemory =
+            serde_json::from_value(memory.clone()).map_err(|e| format!("packing memory: {e}"))?;
+        let n = self.spheres.len();
+        if !(m.pins.is_empty() || m.pins.len() == n)
+            || m.faces.iter().any(|((i, j), _)| *i >= n || *j >= n)
+        {
+            return Err(format!(
+                "packing memory: {} pins and pairs up to sphere {} for a packing of {n} spheres",
+                m.pins.len(),
+                m.faces.iter().map(|((_, j), _)| *j).max().unwrap_or(0)
+            ));
+        }
+        self.face_memory = m
+            .faces
+            .into_iter()
+            .map(|(ij, f)| (ij, f.into_iter().collect()))
+            .collect();
+        self.converged_pins = (
+            m.pins
+                .iter()
+                .map(|p| Vector3::new(p[0], p[1], p[2]))
+                .collect(),
+            m.pins_load,
+        );
+        Ok(())
+    }
+
     /// Every sphere translated with the affine motion of the box.
     fn first_predictor(&self, t: f64) -> Option<Vec<f64>> {
         let to = self.domain(t);
@@ -892,6 +946,17 @@ impl PathModel for PackingModel {
     }
 }
 
+/// [`PathModel::memory`] of a packing.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct PackingMemory {
+    /// Per sphere pair, the master face of every active slave point.
+    faces: Vec<((usize, usize), Vec<((usize, usize, usize), usize)>)>,
+    /// Each sphere's pin `A` displacement.
+    pins: Vec<[f64; 3]>,
+    /// The load of that state.
+    pins_load: f64,
+}
+
 impl PackingModel {
     /// The box the walls are at now.
     fn problem_domain(&self) -> Domain {
@@ -939,13 +1004,9 @@ mod tests {
         assert_eq!(opening_strain(&sc), 0.0);
     }
 
-    /// The translation shift (`trust_length`, [`super::super::coupled`])
-    /// is in the tangent only: two coarse spheres pressed head-on between
-    /// two walls (their sideways translations held: the stack is unstable
-    /// sideways) reach the same states with and without it, to Newton's
-    /// tolerance.
-    #[test]
-    fn translation_shift_leaves_the_converged_states_unchanged() {
+    /// Two coarse spheres stacked in z between the walls of a die, their
+    /// sideways translations held (the stack is unstable sideways).
+    fn stacked_pair(settings: PackingSettings) -> PackingModel {
         let mesh = models::load(
             Model::Sphere,
             &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
@@ -956,21 +1017,85 @@ mod tests {
             radii: vec![1.0, 1.0],
             domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
         };
-        let run = |trust_length: f64| {
-            let settings = PackingSettings {
-                trust_length,
-                ..PackingSettings::default()
-            };
-            let mut m = PackingModel::with_held(
-                &packing,
-                &mesh,
-                COMMITTED_RADIUS,
-                &crate::testing::lead(),
-                LoadMode::Die,
-                settings,
-                &[(0, 0), (0, 1), (1, 0), (1, 1)],
+        PackingModel::with_held(
+            &packing,
+            &mesh,
+            COMMITTED_RADIUS,
+            &crate::testing::lead(),
+            LoadMode::Die,
+            settings,
+            &[(0, 0), (0, 1), (1, 0), (1, 1)],
+        )
+        .unwrap()
+    }
+
+    /// A path resumed from the checkpoint of a converged state (written as
+    /// JSON and read back) repeats the uninterrupted path bit for bit: the
+    /// stacked pair with the drag (its anchors), the latest face memory and
+    /// the translation shift on, four increments straight against two, a
+    /// checkpoint, and two more in a new model.
+    #[test]
+    fn a_resumed_path_repeats_the_uninterrupted_one_bit_for_bit() {
+        use crate::solve::path::Resume;
+        let settings = PackingSettings {
+            drag: 1e-4,
+            trust_length: 1e-3,
+            latest_face_memory: true,
+            ..PackingSettings::default()
+        };
+        let solver = SolverSettings {
+            initial_step: 0.002,
+            max_step: 0.004,
+            ..SolverSettings::default()
+        };
+        let run = |m: &mut PackingModel, t_end: f64, resume: Option<Resume>| {
+            let mut states = Vec::new();
+            let mut last = None;
+            let rho_max = m.rho(t_end);
+            let out = super::super::run::compact_from(
+                m,
+                rho_max,
+                &solver,
+                &mut |r, s, st| states.push((r.t, s.wall_reactions, st.u.clone())),
+                resume,
+                Some(&mut |r: &Resume| last = Some(r.clone())),
             )
             .unwrap();
+            assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
+            (states, last.unwrap())
+        };
+        let (straight, _) = run(&mut stacked_pair(settings), 0.012, None);
+        let (first, checkpoint) = run(&mut stacked_pair(settings), 0.006, None);
+        let text = serde_json::to_string(&checkpoint).unwrap();
+        let back: Resume = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, checkpoint, "the checkpoint survives JSON");
+        let (rest, _) = run(&mut stacked_pair(settings), 0.012, Some(back));
+        assert!(
+            first.len() >= 2 && !rest.is_empty(),
+            "{} + {}",
+            first.len(),
+            rest.len()
+        );
+        let resumed: Vec<_> = first.into_iter().chain(rest).collect();
+        assert_eq!(resumed.len(), straight.len());
+        assert!(straight.last().unwrap().1[5] > 0.0, "the walls are loaded");
+        for (a, b) in straight.iter().zip(&resumed) {
+            assert!(a == b, "the resumed path departs at t = {}", a.0);
+        }
+    }
+
+    /// The translation shift (`trust_length`, [`super::super::coupled`])
+    /// is in the tangent only: two coarse spheres pressed head-on between
+    /// two walls (their sideways translations held: the stack is unstable
+    /// sideways) reach the same states with and without it, to Newton's
+    /// tolerance.
+    #[test]
+    fn translation_shift_leaves_the_converged_states_unchanged() {
+        let run = |trust_length: f64| {
+            let mut m = stacked_pair(PackingSettings {
+                trust_length,
+                ..PackingSettings::default()
+            });
             let solver = SolverSettings {
                 initial_step: 0.0025,
                 max_step: 0.0025,

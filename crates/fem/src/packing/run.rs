@@ -15,6 +15,11 @@
 //! | `max_moment_ratio` | largest contact moment on a sphere about its centre of mass / (largest contact force · R̄) |
 //! | `newton_iters`, `cutbacks` | of the converged increment |
 //!
+//! # `checkpoint.json`
+//! After every converged state, the [`Checkpoint`] to resume the run from
+//! (`densify mdem compaction --resume`): a resumed run repeats the
+//! uninterrupted one bit for bit and rewrites the files as it would have.
+//!
 //! # `contacts.csv`
 //! `step,rho,kind,i,j,force_N,h_over_R,max_penetration_over_R,active_points`,
 //! one row per contact per state: `kind` = `pair` (spheres `i`, `j`) or
@@ -23,7 +28,7 @@
 use super::{PackingError, PackingModel, PackingStep};
 use crate::output::{write_columns, OutputError, Snapshots};
 use crate::return_map::J2Hencky;
-use crate::solve::path::{follow_path, PathOutcome, State, StepRecord};
+use crate::solve::path::{follow_path_from, Checkpointer, PathOutcome, Resume, State, StepRecord};
 use crate::solve::settings::SolverSettings;
 use crate::tet10::Tet10;
 use densify_mesh::Mesh;
@@ -38,18 +43,37 @@ pub fn compact(
     settings: &SolverSettings,
     observer: &mut dyn FnMut(&StepRecord, &PackingStep, &State),
 ) -> Result<PathOutcome, PackingError> {
+    compact_from(model, rho_max, settings, observer, None, None)
+}
+
+/// [`compact`] from the converged state `resume` of an earlier run
+/// ([`follow_path_from`]), showing every converged step's [`Resume`] to
+/// `checkpoint`.
+pub fn compact_from(
+    model: &mut PackingModel,
+    rho_max: f64,
+    settings: &SolverSettings,
+    observer: &mut dyn FnMut(&StepRecord, &PackingStep, &State),
+    resume: Option<Resume>,
+    checkpoint: Option<&mut Checkpointer<'_>>,
+) -> Result<PathOutcome, PackingError> {
     let rho0 = model.rho(0.0);
     if !(rho_max > rho0 && rho_max < 1.0) {
         return Err(PackingError::RhoMax { rho_max, rho0 });
     }
     let t_end = model.load_at_rho(rho_max);
-    Ok(follow_path(model, t_end, settings, &mut |r, s, _p, st| {
-        observer(r, s, st)
-    }))
+    Ok(follow_path_from(
+        model,
+        t_end,
+        settings,
+        &mut |r, s, _p, st| observer(r, s, st),
+        resume,
+        checkpoint,
+    ))
 }
 
 /// One converged state as the curve and contact files record it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct CurveRow {
     pub t: f64,
     pub rho: f64,
@@ -144,6 +168,27 @@ impl PackingWriter {
         })
     }
 
+    /// What the writer has written so far: the curve's rows, the contact
+    /// table's text and the VTU snapshots `(t, file)`.
+    pub fn written(&self) -> Written {
+        Written {
+            rows: self.rows.clone(),
+            contacts: self.contacts.clone(),
+            snapshots: self.snapshots.as_ref().map(|s| s.written().to_vec()),
+        }
+    }
+
+    /// Go on from what a writer of the same run had `written` (a resumed
+    /// run, [`Checkpoint`]): its rows and contacts, and its snapshots when
+    /// this writer writes them.
+    pub fn resume(&mut self, written: Written) {
+        self.rows = written.rows;
+        self.contacts = written.contacts;
+        if let (Some(s), Some(w)) = (self.snapshots.as_mut(), written.snapshots) {
+            *s = Snapshots::resumed(&self.dir, w);
+        }
+    }
+
     /// Record a converged state and rewrite the files.
     pub fn push(
         &mut self,
@@ -212,5 +257,68 @@ impl PackingWriter {
                 col("cutbacks", &|r| r.cutbacks as f64),
             ],
         )
+    }
+}
+
+/// What a [`PackingWriter`] has written ([`PackingWriter::written`]).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Written {
+    pub rows: Vec<CurveRow>,
+    pub contacts: String,
+    pub snapshots: Option<Vec<(f64, PathBuf)>>,
+}
+
+/// `DIR/checkpoint.json`, rewritten after every converged state of a packing
+/// run: enough to resume the run there (`densify mdem compaction --resume`)
+/// as if it had not stopped.
+///
+/// | field | meaning |
+/// |---|---|
+/// | `format` | [`CHECKPOINT_FORMAT`] |
+/// | `model` | what must not change for a resume: the start packing file's text, the material file's text, the mesh level, the load mode and the [`super::PackingSettings`] |
+/// | `path` | the path's state ([`Resume`]: load level, next increment, displacements, Gauss points, the predictor's history, the contact faces and drag anchors) |
+/// | `written` | the files' contents so far ([`Written`]) |
+/// | `log` | the converged steps so far (`run.log`) |
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Checkpoint {
+    pub format: u32,
+    pub model: serde_json::Value,
+    pub path: Resume,
+    pub written: Written,
+    pub log: Vec<StepRecord>,
+}
+
+/// The version of the [`Checkpoint`] layout.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+
+impl Checkpoint {
+    /// Write to `path` (through a temporary file renamed over it, so that a
+    /// run stopped while writing keeps the previous checkpoint).
+    pub fn write(&self, path: &Path) -> Result<(), OutputError> {
+        let tmp = path.with_extension("json.tmp");
+        let text = serde_json::to_string(self).map_err(|e| OutputError::Io {
+            path: tmp.clone(),
+            source: std::io::Error::other(e),
+        })?;
+        crate::output::write_text(&tmp, &text)?;
+        std::fs::rename(&tmp, path).map_err(|source| OutputError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Read from `path`; an error names the file and what is wrong.
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let c: Self =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        if c.format != CHECKPOINT_FORMAT {
+            return Err(format!(
+                "{}: field format = {}, this densify reads format {CHECKPOINT_FORMAT}",
+                path.display(),
+                c.format
+            ));
+        }
+        Ok(c)
     }
 }

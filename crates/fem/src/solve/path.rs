@@ -39,11 +39,12 @@ use super::stepping::{StepControl, Stop};
 use crate::assembly::{Evaluation, Problem};
 use crate::contact::PlaneContact;
 use crate::return_map::PlasticState;
+use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::time::Instant;
 
 /// Converged displacement and Gauss-point states.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct State {
     /// Global displacement, 3 per node (zero on eliminated DOFs), mm.
     pub u: Vec<f64>,
@@ -60,8 +61,26 @@ impl State {
     }
 }
 
+/// Where a path stands after a converged increment, enough to go on from
+/// there as if it had not stopped ([`follow_path_from`]): the load level and
+/// the next increment of the control, the converged state and extra
+/// unknowns, the earlier converged states the predictor extrapolates from,
+/// and the model's own memory ([`PathModel::memory`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Resume {
+    pub t: f64,
+    /// The next attempt's increment ([`StepControl::step`]).
+    pub dt: f64,
+    pub state: State,
+    pub extra: Vec<f64>,
+    /// `(t, u, extra)` of the converged states before this one, oldest first.
+    pub history: Vec<(f64, Vec<f64>, Vec<f64>)>,
+    /// [`PathModel::memory`] at this state.
+    pub model: serde_json::Value,
+}
+
 /// One converged increment.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StepRecord {
     /// Load parameter at the end of the increment.
     pub t: f64,
@@ -160,7 +179,24 @@ pub trait PathModel: Equations {
         let _ = (u, extra);
         None
     }
+
+    /// What the model remembers of the converged states besides `(u,
+    /// extra)` and the Gauss points (a packing's contact faces and drag
+    /// anchors), for a [`Resume`]. Nothing by default.
+    fn memory(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+
+    /// Take back the [`Self::memory`] of a [`Resume`]; an error names what
+    /// does not fit this model.
+    fn restore(&mut self, memory: &serde_json::Value) -> Result<(), String> {
+        let _ = memory;
+        Ok(())
+    }
 }
+
+/// What sees every converged step's [`Resume`] (to write a checkpoint).
+pub type Checkpointer<'o> = dyn FnMut(&Resume) + 'o;
 
 /// What sees every converged step: its record, the model's record `R`, the
 /// problem and the state.
@@ -174,6 +210,22 @@ pub fn follow_path<M: PathModel + ?Sized>(
     settings: &SolverSettings,
     observer: &mut Observer<'_, M::Record>,
 ) -> PathOutcome {
+    follow_path_from(model, t_end, settings, observer, None, None)
+}
+
+/// [`follow_path`] from the converged state `resume` of an earlier run of
+/// the same model and settings (`None`: from the start), showing every
+/// converged step's [`Resume`] to `checkpoint`. A resumed path repeats the
+/// uninterrupted one bit for bit; its outcome holds the steps after the
+/// resumed state only.
+pub fn follow_path_from<M: PathModel + ?Sized>(
+    model: &mut M,
+    t_end: f64,
+    settings: &SolverSettings,
+    observer: &mut Observer<'_, M::Record>,
+    resume: Option<Resume>,
+    mut checkpoint: Option<&mut Checkpointer<'_>>,
+) -> PathOutcome {
     let started = Instant::now();
     let (mut state, solver) = match path_start(model.problem()) {
         Ok(start) => start,
@@ -186,6 +238,31 @@ pub fn follow_path<M: PathModel + ?Sized>(
     let mut control = StepControl::new(settings, t_end);
     // The last converged states before the current one: (t, u, extra).
     let mut history: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
+    if let Some(r) = resume {
+        let fits = r.state.u.len() == state.u.len()
+            && r.state.states.len() == state.states.len()
+            && r.extra.len() == extra.len()
+            && r.history
+                .iter()
+                .all(|(_, u, x)| u.len() == state.u.len() && x.len() == extra.len());
+        let restored = if fits {
+            model.restore(&r.model)
+        } else {
+            Err(format!(
+                "the resumed state has {} displacements and {} elements, the model {} and {}",
+                r.state.u.len(),
+                r.state.states.len(),
+                state.u.len(),
+                state.states.len()
+            ))
+        };
+        if let Err(reason) = restored {
+            return PathOutcome::not_started(state, format!("resume: {reason}"));
+        }
+        control = StepControl::resumed(settings, t_end, r.t, r.dt);
+        (state, extra, history) = (r.state, r.extra, r.history);
+        model.set_load(r.t, &extra);
+    }
     let stop = loop {
         let Some(t_next) = control.propose() else {
             break Stop::Completed;
@@ -268,6 +345,16 @@ pub fn follow_path<M: PathModel + ?Sized>(
                         || factorizations <= settings.easy_factorizations,
                 );
                 steps.push(record);
+                if let Some(write) = checkpoint.as_deref_mut() {
+                    write(&Resume {
+                        t: control.t,
+                        dt: control.step(),
+                        state: state.clone(),
+                        extra: extra.clone(),
+                        history: history.clone(),
+                        model: model.memory(),
+                    });
+                }
             }
             Err(reason) => {
                 newton.solver.invalidate();

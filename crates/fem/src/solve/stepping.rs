@@ -60,6 +60,22 @@ impl<'s> StepControl<'s> {
         }
     }
 
+    /// The control of a path resumed at the converged level `t` with the
+    /// next increment `dt` ([`Self::step`] of the run that stopped there).
+    pub fn resumed(settings: &'s SolverSettings, t_end: f64, t: f64, dt: f64) -> Self {
+        Self {
+            t,
+            dt,
+            ..Self::new(settings, t_end)
+        }
+    }
+
+    /// The increment the next attempt proposes (before the end and the
+    /// landmarks cut it).
+    pub fn step(&self) -> f64 {
+        self.dt
+    }
+
     /// `t_{n+1} = min(t_n + Δt, t_end)`, and not beyond the next multiple of
     /// `landmark_spacing`; `None` once `t_end` is reached.
     pub fn propose(&self) -> Option<f64> {
