@@ -134,13 +134,15 @@ pub struct CompactionArgs {
     stabilisation: f64,
     /// Trust length of the sphere translations per Newton correction, × R̄
     /// (0: none; densify_fem::packing::coupled, "Translation shift").
-    /// Default: 1e-2 for a jammed start, 0 for a touching one.
+    /// Default: 1e-2 for a jammed start or a die compaction, 0 for a touching
+    /// start under hydrostatic compaction.
     #[arg(long)]
     trust_length: Option<f64>,
     /// Drag on each sphere relative to the box's affine motion, × E R̄ (0:
     /// none; densify_fem::packing, "Rigid-body modes"): lets a random packing
     /// jam; its reaction shows in curve.csv's max_net_force_ratio. Default:
-    /// 1e-4 for a jammed start, 0 for a touching one.
+    /// 1e-4 for a jammed start or a die compaction, 0 for a touching start
+    /// under hydrostatic compaction.
     #[arg(long)]
     drag: Option<f64>,
     /// Re-anchorings of the drag per increment, so that it relaxes away (0:
@@ -355,7 +357,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         ModeArg::Hydrostatic => LoadMode::Hydrostatic,
         ModeArg::Die => LoadMode::Die,
     };
-    let start = PackingSettings::for_start(&packing);
+    let start = PackingSettings::for_start(&packing, mode);
     let settings = PackingSettings {
         penalty: args.penalty,
         smoothing: args.smoothing.unwrap_or(start.smoothing),
@@ -613,7 +615,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 &material,
                 LoadMode::Hydrostatic,
                 {
-                    let start = PackingSettings::for_start(&packing);
+                    let start = PackingSettings::for_start(&packing, LoadMode::Hydrostatic);
                     PackingSettings {
                         drag: args.drag.unwrap_or(start.drag),
                         contact_subdivision: args.contact_subdivision,

@@ -204,8 +204,8 @@ impl Default for PackingSettings {
 
 impl PackingSettings {
     /// The settings for a jammed start (one with overlaps, [`opening_strain`]
-    /// `> 0`: a DEM-jammed random packing), else the defaults (a touching
-    /// lattice). A jammed packing is floppy on the FE surfaces until the box
+    /// `> 0`: a DEM-jammed random packing) under either `mode`, else the
+    /// defaults (a touching lattice under hydrostatic compaction; die below). A jammed packing is floppy on the FE surfaces until the box
     /// has closed its network, and its contacts begin on one to four slave
     /// points (docs/design.md §10), so it runs with
     /// * `drag = 1e-4`: without it the spheres crawl (Δρ ≈ 1e-4 per
@@ -218,7 +218,23 @@ impl PackingSettings {
     ///   during an attempt switched master faces at every other iteration,
     ///   and the residual cycled at 5e-3 to 1.2e-2 N (15 spheres, seed 7,
     ///   t = 0.004; docs/design.md §10).
-    pub fn for_start(packing: &densify_dem::Packing) -> Self {
+    ///
+    /// A touching start under die compaction runs with the drag and the
+    /// translation shift too (`drag = 1e-4`, `trust_length = 1e-2`): its
+    /// lateral contacts sit at zero gap while the axial ones load, so the
+    /// spheres' lateral translations are held by the penalty's quadratic
+    /// onset alone, and without them the SC 2 × 2 × 2 lattice crawled (21
+    /// increments to t = 0.0086 in 231 s on the coarse mesh); with them it
+    /// completed to ρ = 0.9 in 115 increments, the drag's reaction at most
+    /// 7e-5 of the largest contact force from ρ = 0.55 (docs/design.md §10).
+    pub fn for_start(packing: &densify_dem::Packing, mode: densify_dem::LoadMode) -> Self {
+        if opening_strain(packing) == 0.0 && mode == densify_dem::LoadMode::Die {
+            return Self {
+                drag: 1e-4,
+                trust_length: 1e-2,
+                ..Self::default()
+            };
+        }
         if opening_strain(packing) > 0.0 {
             Self {
                 drag: 1e-4,
@@ -303,7 +319,11 @@ mod tests {
             radii: vec![1.0, 1.0],
             domain: Domain::walls(Vec3([-1.0, -1.0, -1.0]), Vec3([3.0, 1.0, 1.0])),
         };
-        let s = PackingSettings::for_start(&jammed);
+        let s = PackingSettings::for_start(&jammed, densify_dem::LoadMode::Hydrostatic);
+        assert_eq!(
+            PackingSettings::for_start(&jammed, densify_dem::LoadMode::Die),
+            s
+        );
         assert_eq!((s.drag, s.trust_length, s.smoothing), (1e-4, 1e-2, 1e-3));
         assert!(s.latest_face_memory);
         assert_eq!(
@@ -324,6 +344,19 @@ mod tests {
             densify_dem::BoundaryKind::Walls,
         )
         .unwrap();
-        assert_eq!(PackingSettings::for_start(&sc), PackingSettings::default());
+        assert_eq!(
+            PackingSettings::for_start(&sc, densify_dem::LoadMode::Hydrostatic),
+            PackingSettings::default()
+        );
+        let die = PackingSettings::for_start(&sc, densify_dem::LoadMode::Die);
+        assert_eq!((die.drag, die.trust_length), (1e-4, 1e-2));
+        assert_eq!(
+            PackingSettings {
+                drag: 0.0,
+                trust_length: 0.0,
+                ..die
+            },
+            PackingSettings::default()
+        );
     }
 }
