@@ -761,7 +761,7 @@ impl PathModel for PackingModel {
     /// The master faces of the last converged state and its pin
     /// displacements (the drag's anchors), sorted.
     fn memory(&self) -> serde_json::Value {
-        let mut faces: Vec<((usize, usize), Vec<((usize, usize, usize), usize)>)> = self
+        let mut faces: Vec<PairFaces> = self
             .face_memory
             .iter()
             .map(|(ij, m)| {
@@ -946,11 +946,15 @@ impl PathModel for PackingModel {
     }
 }
 
+/// A sphere pair and the master face of each of its active slave points
+/// (`(pass, slave face, point) → master face`, sorted).
+type PairFaces = ((usize, usize), Vec<((usize, usize, usize), usize)>);
+
 /// [`PathModel::memory`] of a packing.
 #[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct PackingMemory {
     /// Per sphere pair, the master face of every active slave point.
-    faces: Vec<((usize, usize), Vec<((usize, usize, usize), usize)>)>,
+    faces: Vec<PairFaces>,
     /// Each sphere's pin `A` displacement.
     pins: Vec<[f64; 3]>,
     /// The load of that state.
