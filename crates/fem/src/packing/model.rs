@@ -657,6 +657,7 @@ impl Equations for PackingModel {
                 old,
                 &e,
                 active,
+                self.linear.iterations,
                 tangent,
             );
         }

@@ -18,6 +18,8 @@
 //! * `du_max`, `du_sphere`: the largest nodal displacement change since the
 //!   previous evaluation / R̄ and its sphere; `dc_max`: the largest change of a
 //!   sphere's pin-`A` displacement / R̄ (its translation);
+//! * `gmres`: GMRES iterations of the coupled solves since the previous
+//!   evaluation (the correction that led here; [`super::coupled`]);
 //! * `switches`: the first four points that changed their master face, as
 //!   `i-j:pass/slave face/point:old>new`.
 //!
@@ -38,6 +40,8 @@ pub struct NewtonTrace {
     out: Box<dyn Write + Send + Sync>,
     evaluations: usize,
     previous: Option<(Vec<f64>, ActiveSet, Vec<bool>)>,
+    /// GMRES iterations counted at the previous evaluation.
+    gmres: usize,
 }
 
 impl NewtonTrace {
@@ -45,18 +49,20 @@ impl NewtonTrace {
     pub fn new(mut out: Box<dyn Write + Send + Sync>) -> std::io::Result<Self> {
         writeln!(
             out,
-            "eval,t,tangent,res,net,net_sphere,local,active,entered,left,switched,plastic,flips,du_max,du_sphere,dc_max,switches"
+            "eval,t,tangent,res,net,net_sphere,local,active,entered,left,switched,plastic,flips,du_max,du_sphere,dc_max,gmres,switches"
         )?;
         Ok(Self {
             out,
             evaluations: 0,
             previous: None,
+            gmres: 0,
         })
     }
 
     /// The line of one evaluation `e` at `(t, u)` from the Gauss-point
-    /// states `old`, with the contact's active set `active`. Write errors
-    /// end the trace silently (it is a diagnostic).
+    /// states `old`, with the contact's active set `active` and the GMRES
+    /// iterations so far `gmres`. Write errors end the trace silently (it is
+    /// a diagnostic).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &mut self,
@@ -68,6 +74,7 @@ impl NewtonTrace {
         old: &[[PlasticState; 4]],
         e: &Evaluation,
         active: ActiveSet,
+        gmres: usize,
         tangent: bool,
     ) {
         self.evaluations += 1;
@@ -143,7 +150,7 @@ impl NewtonTrace {
         }
         let _ = writeln!(
             self.out,
-            "{},{t:.9},{},{res:.4e},{net:.4e},{net_sphere},{local:.4e},{},{entered},{left},{switched},{},{flips},{:.3e},{},{:.3e},{}",
+            "{},{t:.9},{},{res:.4e},{net:.4e},{net_sphere},{local:.4e},{},{entered},{left},{switched},{},{flips},{:.3e},{},{:.3e},{},{}",
             self.evaluations,
             u8::from(tangent),
             active.len(),
@@ -151,6 +158,7 @@ impl NewtonTrace {
             du.0 / r_bar,
             du.1,
             dc / r_bar,
+            gmres - self.gmres,
             switches
                 .iter()
                 .take(4)
@@ -160,5 +168,6 @@ impl NewtonTrace {
         );
         let _ = self.out.flush();
         self.previous = Some((u.to_vec(), active, plastic));
+        self.gmres = gmres;
     }
 }
