@@ -1009,14 +1009,19 @@ mod tests {
         assert_eq!(opening_strain(&sc), 0.0);
     }
 
-    /// Two coarse spheres stacked in z between the walls of a die, their
-    /// sideways translations held (the stack is unstable sideways).
-    fn stacked_pair(settings: PackingSettings) -> PackingModel {
-        let mesh = models::load(
+    /// The committed coarse whole-sphere mesh.
+    fn coarse_sphere() -> densify_mesh::Mesh {
+        models::load(
             Model::Sphere,
             &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    /// Two coarse spheres stacked in z between the walls of a die, their
+    /// sideways translations held (the stack is unstable sideways).
+    fn stacked_pair(settings: PackingSettings) -> PackingModel {
+        let mesh = coarse_sphere();
         let packing = Packing {
             positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
             radii: vec![1.0, 1.0],
@@ -1138,11 +1143,7 @@ mod tests {
     #[test]
     fn latest_face_memory_keeps_the_faces_of_the_previous_evaluation() {
         use crate::solve::path::State;
-        let mesh = models::load(
-            Model::Sphere,
-            &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
-        )
-        .unwrap();
+        let mesh = coarse_sphere();
         let packing = Packing {
             positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
             radii: vec![1.0, 1.0],
@@ -1209,11 +1210,7 @@ mod tests {
     /// solve against its own operator.
     #[test]
     fn coupled_tangent_matches_finite_differences_of_the_residual() {
-        let mesh = models::load(
-            Model::Sphere,
-            &MeshParams::new(COMMITTED_RADIUS, Level::Coarse),
-        )
-        .unwrap();
+        let mesh = coarse_sphere();
         let packing = Packing {
             positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.1, 0.05, 1.0])],
             radii: vec![1.0, 1.0],
