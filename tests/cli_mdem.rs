@@ -11,19 +11,30 @@ use std::path::Path;
 
 const LEAD: &str = "calibration/materials/lead.toml";
 
-fn mdem(out: &Path, packing: &str, rho_max: &str) -> std::process::Output {
-    densify(&[
+/// The arguments of `densify mdem compaction` of `packing` and `material`
+/// to `rho_max` into `out`.
+fn mdem_args<'a>(
+    out: &'a Path,
+    packing: &'a str,
+    material: &'a str,
+    rho_max: &'a str,
+) -> [&'a str; 10] {
+    [
         "mdem",
         "compaction",
         "--packing",
         packing,
         "--material",
-        LEAD,
+        material,
         "--rho-max",
         rho_max,
         "--out",
         out.to_str().unwrap(),
-    ])
+    ]
+}
+
+fn mdem(out: &Path, packing: &str, rho_max: &str) -> std::process::Output {
+    densify(&mdem_args(out, packing, LEAD, rho_max))
 }
 
 #[test]
@@ -179,18 +190,7 @@ fn an_interrupted_mdem_run_resumes_from_its_checkpoint_to_the_same_files() {
     // lands, the checkpoint is that of a converged state).
     let cut = dir.path().join("cut");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_densify"))
-        .args([
-            "mdem",
-            "compaction",
-            "--packing",
-            "sc",
-            "--material",
-            LEAD,
-            "--rho-max",
-            "0.56",
-            "--out",
-            cut.to_str().unwrap(),
-        ])
+        .args(mdem_args(&cut, "sc", LEAD, "0.56"))
         .current_dir(common::repo_root())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -206,19 +206,9 @@ fn an_interrupted_mdem_run_resumes_from_its_checkpoint_to_the_same_files() {
     child.kill().ok();
     child.wait().unwrap();
     let resume = |material: &str| {
-        densify(&[
-            "mdem",
-            "compaction",
-            "--packing",
-            "sc",
-            "--material",
-            material,
-            "--rho-max",
-            "0.56",
-            "--out",
-            cut.to_str().unwrap(),
-            "--resume",
-        ])
+        let mut args = mdem_args(&cut, "sc", material, "0.56").to_vec();
+        args.push("--resume");
+        densify(&args)
     };
     let o = resume("calibration/materials/copper_ofhc.toml");
     assert!(!o.status.success());
