@@ -37,7 +37,7 @@ use crate::return_map::{J2Hencky, PlasticState, ReturnError};
 use crate::tet10::{ElementMatrix, ElementVector, Tet10};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::amd;
-use faer::sparse::{SparseColMat, SymbolicSparseColMat, SymbolicSparseColMatRef, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -392,19 +392,7 @@ impl Problem {
     /// Both triangles of a tangent from its stored lower-triangle `values`
     /// (for solvers that need the whole matrix, e.g. LU).
     pub fn full_matrix(&self, values: &[f64]) -> Result<SparseColMat<usize, f64>, String> {
-        let pat = self.pattern();
-        let mut triplets = Vec::with_capacity(2 * values.len());
-        for c in 0..pat.ncols() {
-            let range = pat.col_ptr()[c]..pat.col_ptr()[c + 1];
-            for (&r, &v) in pat.row_idx()[range.clone()].iter().zip(&values[range]) {
-                triplets.push(Triplet::new(r, c, v));
-                if r != c {
-                    triplets.push(Triplet::new(c, r, v));
-                }
-            }
-        }
-        SparseColMat::try_new_from_triplets(pat.nrows(), pat.ncols(), &triplets)
-            .map_err(|e| format!("full tangent: {e:?}"))
+        crate::solve::linear::full_matrix(self.pattern(), values)
     }
 
     /// Reference volume of the body, mm³.

@@ -20,6 +20,7 @@ use densify_fem::output::{write_json, write_log};
 use densify_fem::packing::run::{
     compact, compact_from, Checkpoint, PackingWriter, CHECKPOINT_FORMAT,
 };
+use densify_fem::packing::coupled::Preconditioner;
 use densify_fem::packing::{PackingModel, PackingSettings, Passes};
 use densify_fem::solve::{SolverSettings, Stop};
 use densify_law::{fit_power_law, Material, PowerFitRange};
@@ -84,6 +85,17 @@ pub struct BenchArgs {
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+/// `--preconditioner`: what the preconditioner of the coupled GMRES
+/// factorises (densify_fem::packing::coupled::Preconditioner).
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum PreconditionerArg {
+    /// Each sphere's block (the constant pattern).
+    Blocks,
+    /// The whole tangent with the contact couplings (a new ordering when
+    /// the contact set changes the pattern).
+    Coupled,
 }
 
 /// `--passes`: the slave surfaces of each sphere pair.
@@ -190,6 +202,9 @@ pub struct CompactionArgs {
     /// increments take 10–30).
     #[arg(long, default_value_t = 30)]
     max_iterations: usize,
+    /// What the preconditioner of the coupled linear solves factorises.
+    #[arg(long, value_enum, default_value_t = PreconditionerArg::Blocks)]
+    preconditioner: PreconditionerArg,
     /// Do not write the VTU series.
     #[arg(long)]
     no_vtu: bool,
@@ -377,6 +392,10 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     };
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
         .map_err(CliError::input)?;
+    model.linear.preconditioner = match args.preconditioner {
+        PreconditionerArg::Blocks => Preconditioner::Blocks,
+        PreconditionerArg::Coupled => Preconditioner::Coupled,
+    };
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
     if let Some(path) = &args.newton_trace {

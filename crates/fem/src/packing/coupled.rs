@@ -62,7 +62,81 @@
 use crate::assembly::Problem;
 use crate::solve::krylov::gmres;
 use crate::solve::linear::{FactorPrecision, LinearSolver};
+use faer::sparse::SymbolicSparseColMat;
 use nalgebra::{DMatrix, DVector, SMatrix};
+use serde::{Deserialize, Serialize};
+
+/// What `B` of the preconditioner factorises (module docs,
+/// "Preconditioner").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preconditioner {
+    /// `K_D`: one block per sphere, the constant pattern of the elements.
+    #[default]
+    Blocks,
+    /// `K_D + K_X`: the whole unshifted tangent, with a fill-reducing
+    /// ordering computed whenever the contact couplings change the
+    /// pattern. GMRES then only has the translation shift left to solve.
+    Coupled,
+}
+
+/// The factor of `K_D + K_X` ([`Preconditioner::Coupled`]) and the pattern
+/// it was analysed for.
+struct CoupledFactor {
+    pattern: SymbolicSparseColMat<usize>,
+    solver: LinearSolver,
+}
+
+/// The lower triangle of `K_D + K_X`: the stored `values` of `K_D` on the
+/// problem's pattern with every cross block's entries added (`k` at
+/// (slave, master) lands at (max, min) of the two equations).
+fn coupled_lower(
+    problem: &Problem,
+    values: &[f64],
+    cross: &[CrossBlock],
+) -> (SymbolicSparseColMat<usize>, Vec<f64>) {
+    let pat = problem.pattern();
+    let n = pat.ncols();
+    let mut extra: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for b in cross {
+        for (a, ea) in b.slave.iter().enumerate() {
+            let Some(ea) = *ea else { continue };
+            for (m, em) in b.master.iter().enumerate() {
+                if let Some(em) = *em {
+                    extra[ea.min(em)].push((ea.max(em), b.k[(a, m)]));
+                }
+            }
+        }
+    }
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0);
+    let mut rows = Vec::with_capacity(values.len());
+    let mut vals = Vec::with_capacity(values.len());
+    for (c, ex) in extra.iter_mut().enumerate() {
+        ex.sort_by_key(|&(r, _)| r);
+        let range = pat.col_ptr()[c]..pat.col_ptr()[c + 1];
+        let own = pat.row_idx()[range.clone()].iter().copied().zip(values[range].iter().copied());
+        let mut own = own.peekable();
+        let mut ex = ex.iter().copied().peekable();
+        loop {
+            let next = match (own.peek(), ex.peek()) {
+                (Some(&(ro, _)), Some(&(re, _))) if ro <= re => own.next(),
+                (Some(_), None) => own.next(),
+                (_, Some(_)) => ex.next(),
+                (None, None) => break,
+            };
+            let (r, v) = next.expect("peeked");
+            if rows.len() > col_ptr[c] && rows.last() == Some(&r) {
+                *vals.last_mut().expect("a value per row") += v;
+            } else {
+                rows.push(r);
+                vals.push(v);
+            }
+        }
+        col_ptr.push(rows.len());
+    }
+    (SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows), vals)
+}
 
 /// The coupling of a slave face and a master face of different spheres:
 /// `K_X` holds `k` at (slave, master) and `kᵀ` at (master, slave).
@@ -120,6 +194,12 @@ pub struct CoupledSolver {
     /// `μ` of the translation shift `S` of the next factorisation, N/mm
     /// (module docs, "Translation shift"; 0: none).
     pub pending_shift: f64,
+    /// What `B` factorises.
+    pub preconditioner: Preconditioner,
+    /// The factor of `K_D + K_X` when [`Preconditioner::Coupled`].
+    coupled: Option<CoupledFactor>,
+    /// Symbolic analyses of the coupled pattern so far.
+    pub analyses: usize,
     /// `μ` of the factorised tangent.
     shift: f64,
     /// `m_c`: equations of each coarse column (sphere, component).
@@ -152,6 +232,9 @@ impl CoupledSolver {
             iterations: 0,
             solves: 0,
             pending_shift: 0.0,
+            preconditioner: Preconditioner::Blocks,
+            coupled: None,
+            analyses: 0,
             shift: 0.0,
             counts,
         }
@@ -186,8 +269,29 @@ impl CoupledSolver {
         solver: &mut LinearSolver,
         values: &[f64],
     ) -> Result<bool, String> {
-        solver.precision = self.precision;
-        let used_lu = solver.factorize(problem, values)?;
+        let used_lu = match self.preconditioner {
+            Preconditioner::Blocks => {
+                self.coupled = None;
+                solver.precision = self.precision;
+                solver.factorize(problem, values)?
+            }
+            Preconditioner::Coupled => {
+                let (pattern, lower) = coupled_lower(problem, values, &self.cross);
+                let same = self.coupled.as_ref().is_some_and(|f| {
+                    f.pattern.col_ptr() == pattern.col_ptr()
+                        && f.pattern.row_idx() == pattern.row_idx()
+                });
+                if !same {
+                    self.coupled = None;
+                    let solver = LinearSolver::reordered(pattern.as_ref())?;
+                    self.analyses += 1;
+                    self.coupled = Some(CoupledFactor { pattern, solver });
+                }
+                let f = self.coupled.as_mut().expect("analysed above");
+                f.solver.precision = self.precision;
+                f.solver.factorize_lower(f.pattern.as_ref(), &lower)?
+            }
+        };
         self.values.clear();
         self.values.extend_from_slice(values);
         self.shift = self.pending_shift;
@@ -325,16 +429,22 @@ impl CoupledSolver {
             self.tol_min
         };
         let (restart, max) = (self.restart, self.max_iterations);
+        let mut coupled = self.coupled.take();
         let this = &*self;
+        let factor = match coupled.as_mut() {
+            Some(f) => &mut f.solver,
+            None => solver,
+        };
         let info = gmres(
             &mut |x| this.apply(problem, x),
-            &mut |r| this.precondition(solver, r),
+            &mut |r| this.precondition(factor, r),
             &rhs,
             b,
             tol,
             restart,
             max,
         );
+        self.coupled = coupled;
         let iterations = match info {
             Ok(info) => info.iterations,
             Err(e) => {

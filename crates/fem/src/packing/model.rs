@@ -1204,6 +1204,66 @@ mod tests {
         );
     }
 
+    /// With [`Preconditioner::Coupled`] the preconditioner factorises
+    /// `K_D + K_X` itself: GMRES solves the unshifted tangent of two
+    /// touching spheres in one iteration, the shifted one in at most
+    /// `3N + 1` (the shift has rank 3N), both to the tightest tolerance;
+    /// with the sphere blocks it takes more.
+    #[test]
+    fn the_coupled_factor_leaves_gmres_only_the_translation_shift() {
+        use super::super::coupled::Preconditioner;
+        let mesh = coarse_sphere();
+        let packing = Packing {
+            positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.1, 0.05, 1.0])],
+            radii: vec![1.0, 1.0],
+            domain: Domain::walls(Vec3([-2.0, -2.0, -2.0]), Vec3([2.0, 2.0, 2.0])),
+        };
+        let settings = PackingSettings {
+            drag: 1e-3,
+            ..PackingSettings::default()
+        };
+        let mut m = PackingModel::new(
+            &packing,
+            &mesh,
+            COMMITTED_RADIUS,
+            &crate::testing::lead(),
+            LoadMode::Die,
+            settings,
+        )
+        .unwrap();
+        let t = 0.02;
+        m.set_load(t, &[]);
+        let u = m.first_predictor(t).unwrap();
+        m.predicted(&u);
+        let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
+        let e = m.evaluate(&u, &[], &old, true).unwrap();
+        assert!(!m.linear.cross.is_empty(), "the spheres touch");
+        let mut solver = LinearSolver::new(&m.problem).unwrap();
+        m.linear.force_scale = 0.0; // the tightest tolerance
+        // In f64, so that the coupled factor is exact.
+        m.linear.precision = crate::solve::linear::FactorPrecision::Double;
+        let mut iterations = |m: &mut PackingModel, pc, shift| {
+            m.linear.preconditioner = pc;
+            m.linear.pending_shift = shift;
+            m.factorize(&mut solver, &u, &[], &e).unwrap();
+            let before = m.linear.iterations;
+            let mut x = e.residual.clone();
+            m.solve(&mut solver, &mut x).unwrap();
+            let kx = m.linear.apply(&m.problem, &x);
+            let res = relative_gap(&kx, &e.residual);
+            assert!(res < 1e-9, "{pc:?}, shift {shift}: residual {res:e}");
+            m.linear.iterations - before
+        };
+        let mu = 10.0 * m.problem.model.material.elastic.young * m.mean_radius;
+        let blocks = iterations(&mut m, Preconditioner::Blocks, 0.0);
+        let coupled = iterations(&mut m, Preconditioner::Coupled, 0.0);
+        let coupled_shifted = iterations(&mut m, Preconditioner::Coupled, mu);
+        assert_eq!(coupled, 1, "unshifted, coupled factor");
+        assert!(coupled_shifted <= 7, "shifted: {coupled_shifted}");
+        assert!(blocks > coupled_shifted, "blocks {blocks} iterations");
+        assert_eq!(m.linear.analyses, 1, "one pattern, one analysis");
+    }
+
     /// Two coarse spheres pressed into each other and a wall: the coupled
     /// tangent `K_D + K_X` ([`super::super::coupled`]) against central
     /// differences of the residual along a random direction, and the GMRES

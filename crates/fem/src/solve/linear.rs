@@ -33,7 +33,9 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
+use faer::sparse::{
+    SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef, Triplet,
+};
 use faer::{Conj, MatMut, Par, Side};
 use serde::{Deserialize, Serialize};
 
@@ -102,10 +104,27 @@ impl LinearSolver {
         // supernodal factorisation then reads the stored lower triangle
         // as it is, without a copy.
         let upper = transpose_pattern(problem.pattern());
+        Self::analyse(upper.as_ref(), Side::Upper, SymmetricOrdering::Identity)
+    }
+
+    /// Symbolic analysis of a lower-triangle pattern in no particular
+    /// order: faer's approximate minimum degree ordering is computed here
+    /// and applied inside the factorisation and the solves. For matrices
+    /// whose pattern changes between factorisations (a packing's coupled
+    /// tangent, [`crate::packing::coupled`]).
+    pub fn reordered(lower: SymbolicSparseColMatRef<'_, usize>) -> Result<Self, String> {
+        Self::analyse(lower, Side::Lower, SymmetricOrdering::Amd)
+    }
+
+    fn analyse(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        side: Side,
+        ordering: SymmetricOrdering<'_, usize>,
+    ) -> Result<Self, String> {
         let symbolic = factorize_symbolic_cholesky(
-            upper.as_ref(),
-            Side::Upper,
-            SymmetricOrdering::Identity,
+            pattern,
+            side,
+            ordering,
             CholeskySymbolicParams {
                 supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
                 ..Default::default()
@@ -161,15 +180,25 @@ impl LinearSolver {
     /// Factorise `K` (lower-triangle `values` of the problem's pattern) in
     /// [`Self::precision`]; returns whether LU was needed.
     pub fn factorize(&mut self, problem: &Problem, values: &[f64]) -> Result<bool, String> {
+        self.factorize_lower(problem.pattern(), values)
+    }
+
+    /// Factorise the matrix of the lower-triangle `pattern` (the one this
+    /// solver was analysed for) and `values`; returns whether LU was needed.
+    pub fn factorize_lower(
+        &mut self,
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        values: &[f64],
+    ) -> Result<bool, String> {
         let par = faer::get_global_parallelism();
         self.scratch(par, 1)?;
         self.factor = Factor::None;
-        if self.precision == FactorPrecision::Single && self.factorize_single(problem, values, par)
+        if self.precision == FactorPrecision::Single && self.factorize_single(pattern, values, par)
         {
             self.factor = Factor::LdltSingle;
             return Ok(false);
         }
-        let k = SparseColMatRef::new(problem.pattern(), values);
+        let k = SparseColMatRef::new(pattern, values);
         let ldlt = self.symbolic.factorize_numeric_ldlt::<f64>(
             &mut self.l_values,
             k,
@@ -183,7 +212,7 @@ impl LinearSolver {
             self.factor = Factor::Ldlt;
             return Ok(false);
         }
-        let full = problem.full_matrix(values)?;
+        let full = full_matrix(pattern, values)?;
         let symbolic = SymbolicLu::try_new(full.symbolic())
             .map_err(|e| format!("symbolic LU failed: {e:?}"))?;
         let lu = Lu::try_new_with_symbolic(symbolic, full.as_ref())
@@ -194,12 +223,17 @@ impl LinearSolver {
 
     /// The `f32` `LDLᵀ` of `values` into `self.single`; whether it succeeded
     /// with a finite factor.
-    fn factorize_single(&mut self, problem: &Problem, values: &[f64], par: Par) -> bool {
+    fn factorize_single(
+        &mut self,
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        values: &[f64],
+        par: Par,
+    ) -> bool {
         let single = &mut self.single;
         single.values.clear();
         single.values.extend(values.iter().map(|&v| v as f32));
         single.l_values.resize(self.symbolic.len_val(), 0.0);
-        let k = SparseColMatRef::new(problem.pattern(), single.values.as_slice());
+        let k = SparseColMatRef::new(pattern, single.values.as_slice());
         self.symbolic
             .factorize_numeric_ldlt::<f32>(
                 &mut single.l_values,
@@ -258,6 +292,26 @@ impl LinearSolver {
             }
         }
     }
+}
+
+/// Both triangles of a symmetric matrix from its lower-triangle `pattern`
+/// and `values` (for solvers that need the whole matrix, e.g. LU).
+pub fn full_matrix(
+    pattern: SymbolicSparseColMatRef<'_, usize>,
+    values: &[f64],
+) -> Result<SparseColMat<usize, f64>, String> {
+    let mut triplets = Vec::with_capacity(2 * values.len());
+    for c in 0..pattern.ncols() {
+        let range = pattern.col_ptr()[c]..pattern.col_ptr()[c + 1];
+        for (&r, &v) in pattern.row_idx()[range.clone()].iter().zip(&values[range]) {
+            triplets.push(Triplet::new(r, c, v));
+            if r != c {
+                triplets.push(Triplet::new(c, r, v));
+            }
+        }
+    }
+    SparseColMat::try_new_from_triplets(pattern.nrows(), pattern.ncols(), &triplets)
+        .map_err(|e| format!("full tangent: {e:?}"))
 }
 
 /// The transposed pattern (rows sorted).
