@@ -191,7 +191,7 @@ pub struct CompactionArgs {
     /// Within an increment, also keep each contact point's master face of
     /// the previous Newton evaluation
     /// (densify_fem::packing::PackingSettings::latest_face_memory). Default:
-    /// true for a jammed start, false for a touching one.
+    /// true.
     #[arg(long)]
     latest_face_memory: Option<bool>,
     /// Slave points per face: the 7-point rule on k × k sub-triangles
@@ -203,7 +203,7 @@ pub struct CompactionArgs {
     #[arg(long, default_value_t = 30)]
     max_iterations: usize,
     /// What the preconditioner of the coupled linear solves factorises.
-    #[arg(long, value_enum, default_value_t = PreconditionerArg::Blocks)]
+    #[arg(long, value_enum, default_value_t = PreconditionerArg::Coupled)]
     preconditioner: PreconditionerArg,
     /// Do not write the VTU series.
     #[arg(long)]
@@ -294,6 +294,10 @@ struct RunJson {
     newton_iterations: usize,
     gmres_iterations: usize,
     coupled_solves: usize,
+    /// Symbolic analyses of the coupled tangent (`--preconditioner coupled`).
+    coupled_analyses: usize,
+    /// The most entries a preconditioner factor held.
+    largest_factor_entries: usize,
     max_penetration_over_R: f64,
     max_net_force_ratio: f64,
     max_moment_ratio: f64,
@@ -534,6 +538,8 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         newton_iterations: outcome.total_iterations,
         gmres_iterations: model.linear.iterations,
         coupled_solves: model.linear.solves,
+        coupled_analyses: model.linear.analyses,
+        largest_factor_entries: model.linear.largest_factor,
         max_penetration_over_R: fold(&|r| r.max_penetration),
         max_net_force_ratio: fold(&|r| r.max_net_force_ratio),
         max_moment_ratio: fold(&|r| r.max_moment_ratio),

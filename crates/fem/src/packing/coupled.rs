@@ -1,32 +1,27 @@
 //! The linear solves of a packing's tangent: GMRES on the coupled tangent,
-//! preconditioned by the factor of its sphere-diagonal part and a coarse
-//! space of sphere translations.
+//! preconditioned by a sparse factor (of the whole unshifted tangent, or of
+//! its sphere-diagonal part) and a coarse space of sphere translations.
 //!
-//! # Why not one factorisation
-//! The tangent is `K = K_D + K_X`: `K_D` holds every sphere's elements,
-//! walls and the self-blocks of its contact faces (block diagonal, one block
-//! per sphere, the pattern of the elements), `K_X` the couplings of two
-//! contacting faces of different spheres. Factorising `K` directly would
-//! make every sphere's contact patches one dense front after its interior
-//! is eliminated: at ρ = 0.5 on the coarse 15-sphere packing the factor
-//! grows from 17 M entries (`K_D`) to 57 M, and at high density, where the
-//! patches cover most of the surfaces, to several GB. `K_D` keeps the
-//! constant pattern and the cost of N independent spheres.
-//!
-//! # Preconditioner
-//! With `B = K_D⁻¹` (the block-diagonal `LDLᵀ`, [`LinearSolver`]) and the
-//! coarse space `Z` of the rigid translations of the spheres (column
-//! `3s + k`: 1 on sphere `s`'s equations of component `k`), `E = ZᵀKZ`
-//! (3N × 3N), the balancing preconditioner (Mandel 1993; the deflated
-//! two-level form of Tang et al. 2009)
-//!
-//! ```text
-//! M⁻¹ = Z E⁻¹ Zᵀ + (I − Z E⁻¹ ZᵀK) B (I − K Z E⁻¹ Zᵀ)
-//! ```
-//!
-//! solves the relative translations of the spheres exactly (what the
-//! contacts between them decide) and each sphere's deformation with its
-//! neighbours held; GMRES ([`crate::solve::krylov`]) does the rest.
+//! # What the preconditioner factorises
+//! The tangent is `K = K_D + K_X (+ S)`: `K_D` holds every sphere's
+//! elements, walls and the self-blocks of its contact faces (block
+//! diagonal, one block per sphere, the pattern of the elements), `K_X` the
+//! couplings of two contacting faces of different spheres, `S` the
+//! translation shift below (dense on each sphere, rank 3N).
+//! [`Preconditioner`] chooses `B`:
+//! - [`Preconditioner::Coupled`] (the default): `B = (K_D + K_X)⁻¹`, one
+//!   sparse `LDLᵀ` of the whole unshifted tangent in a fill-reducing (AMD)
+//!   ordering, analysed again whenever the contact set changes the pattern.
+//!   GMRES only has the rank-3N shift left: 3–5 iterations a solve with an
+//!   `f32` factor. On the 15-sphere coarse packing (67 050 equations) the
+//!   whole run stayed below 1 GB.
+//! - [`Preconditioner::Blocks`]: `B = K_D⁻¹`, N independent blocks on a
+//!   constant pattern. The contact couplings are left to GMRES, which
+//!   copes while the patches are small and fails once they are not: on the
+//!   15-sphere packing at ρ ≈ 0.51 (about 700 active slave points) GMRES
+//!   stopped at its 600 iterations with a relative residual of 0.1, the
+//!   Newton corrections were wrong by as much, and the run stalled; from
+//!   the same checkpoint the coupled factor went on.
 //!
 //! # Translation shift
 //! A sphere that its contacts barely hold (a loose random packing, where
@@ -45,10 +40,12 @@
 //! Newton's convergence stays quadratic near the solution (the
 //! Levenberg–Marquardt choice `μ ∝ ‖R‖`, Yamashita & Fukushima 2001) and
 //! the converged state is the unshifted equilibrium. `S` is in `E` (`E =
-//! ZᵀKZ + μ I`) and `KZ` exactly; `B` stays the unshifted block factor.
+//! ZᵀKZ + μ I`) and `KZ` exactly; `B` stays the factor of the unshifted tangent.
 //!
 //! # Algorithm
-//! 1. Factorise ([`CoupledSolver::factorize`]): `K_D` by `LDLᵀ`; `KZ`
+//! 1. Factorise ([`CoupledSolver::factorize`]): `K_D` or `K_D + K_X`
+//!    ([`coupled_lower`]; a new symbolic analysis when its pattern is not
+//!    the last one) by `LDLᵀ`; `KZ`
 //!    (n × 3N) from the stored values of `K_D`, the cross blocks and `S`;
 //!    `E = ZᵀKZ` and its pseudo-inverse (eigenvalues below 1e-12 of the largest
 //!    dropped).
@@ -72,11 +69,11 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "lowercase")]
 pub enum Preconditioner {
     /// `K_D`: one block per sphere, the constant pattern of the elements.
-    #[default]
     Blocks,
     /// `K_D + K_X`: the whole unshifted tangent, with a fill-reducing
     /// ordering computed whenever the contact couplings change the
     /// pattern. GMRES then only has the translation shift left to solve.
+    #[default]
     Coupled,
 }
 
@@ -200,6 +197,8 @@ pub struct CoupledSolver {
     coupled: Option<CoupledFactor>,
     /// Symbolic analyses of the coupled pattern so far.
     pub analyses: usize,
+    /// The most entries a factor held so far (`K_D`'s or `K_D + K_X`'s).
+    pub largest_factor: usize,
     /// `μ` of the factorised tangent.
     shift: f64,
     /// `m_c`: equations of each coarse column (sphere, component).
@@ -232,9 +231,10 @@ impl CoupledSolver {
             iterations: 0,
             solves: 0,
             pending_shift: 0.0,
-            preconditioner: Preconditioner::Blocks,
+            preconditioner: Preconditioner::default(),
             coupled: None,
             analyses: 0,
+            largest_factor: 0,
             shift: 0.0,
             counts,
         }
@@ -292,6 +292,11 @@ impl CoupledSolver {
                 f.solver.factorize_lower(f.pattern.as_ref(), &lower)?
             }
         };
+        let entries = match &self.coupled {
+            Some(f) => f.solver.factor_len(),
+            None => solver.factor_len(),
+        };
+        self.largest_factor = self.largest_factor.max(entries);
         self.values.clear();
         self.values.extend_from_slice(values);
         self.shift = self.pending_shift;

@@ -36,7 +36,7 @@
 //! slave point keeps its master face of the last converged state while it
 //! projects within [`crate::contact::surface::STICK_VIOLATION`] of it
 //! ([`PackingSettings::face_memory`]); with
-//! [`PackingSettings::latest_face_memory`] (on for a jammed start) it keeps,
+//! [`PackingSettings::latest_face_memory`] (on by default) it keeps,
 //! within an attempt, the face of the previous evaluation first, so that a
 //! point that entered during the attempt does not switch faces either. Each
 //! face carries the 7-point rule (`contact_subdivision = k` puts it on
@@ -45,8 +45,9 @@
 //! The tangent couples the nodes of a contact element's two faces, which
 //! belong to different spheres. Those couplings stay out of the problem's
 //! pattern (which keeps one block per sphere): the linear solves are GMRES
-//! on the whole tangent, preconditioned by the factor of the sphere blocks
-//! and a coarse space of the sphere translations ([`coupled`]).
+//! on the whole tangent, preconditioned by a sparse factor of the tangent
+//! with the couplings (or of the sphere blocks alone) and a coarse space of
+//! the sphere translations ([`coupled`]).
 
 //! # Rigid-body modes
 //! * **Rotation.** Frictionless contact transmits no moment except through
@@ -171,6 +172,11 @@ pub struct PackingSettings {
     /// face of the last converged state): a point that entered the contact
     /// during the attempt, which the converged state does not remember,
     /// then does not switch faces from one iteration to the next either.
+    /// On by default: without it a point that entered a contact during an
+    /// attempt switched master faces at every other iteration, and the
+    /// residual cycled, on the 15-sphere jammed start (5e-3 to 1.2e-2 N,
+    /// seed 7, t = 0.004) and on the SC 2 × 2 × 2 lattice (2e-4 to 9e-3 N
+    /// at ρ ≈ 0.5 with the coupled preconditioner; docs/design.md §10).
     pub latest_face_memory: bool,
     /// Slave quadrature on `k × k` sub-triangles of each face, `7 k²`
     /// points ([`crate::contact::surface::ContactSurface::subdivided`]; 1:
@@ -194,7 +200,7 @@ impl Default for PackingSettings {
             drag: 0.0,
             drag_relaxations: 0,
             face_memory: true,
-            latest_face_memory: false,
+            latest_face_memory: true,
             contact_subdivision: 1,
             substep_strain: 0.0,
             passes: Passes::Both,
@@ -213,11 +219,7 @@ impl PackingSettings {
     /// * `trust_length = 1e-2`: without it single corrections threw spheres
     ///   by up to 2 R̄ and the third increment failed;
     /// * `smoothing = 1e-3`: with 1e-4 points entering a contact at the full
-    ///   step made Newton cycle at ρ ≈ 0.466;
-    /// * `latest_face_memory`: without it a point that entered a contact
-    ///   during an attempt switched master faces at every other iteration,
-    ///   and the residual cycled at 5e-3 to 1.2e-2 N (15 spheres, seed 7,
-    ///   t = 0.004; docs/design.md §10).
+    ///   step made Newton cycle at ρ ≈ 0.466.
     ///
     /// A touching start under die compaction runs with the drag and the
     /// translation shift too (`drag = 1e-4`, `trust_length = 1e-2`): its
@@ -240,7 +242,6 @@ impl PackingSettings {
                 drag: 1e-4,
                 trust_length: 1e-2,
                 smoothing: 1e-3,
-                latest_face_memory: true,
                 ..Self::default()
             }
         } else {
@@ -313,7 +314,7 @@ mod tests {
     /// A start with an overlap gets the jammed settings, a touching lattice
     /// the defaults; both pass the check.
     #[test]
-    fn a_jammed_start_gets_drag_shift_smoothing_and_latest_faces_and_a_lattice_the_defaults() {
+    fn a_jammed_start_gets_drag_shift_and_smoothing_and_a_lattice_the_defaults() {
         let jammed = Packing {
             positions: vec![Vec3([0.0, 0.0, 0.0]), Vec3([1.999, 0.0, 0.0])],
             radii: vec![1.0, 1.0],
@@ -325,13 +326,11 @@ mod tests {
             s
         );
         assert_eq!((s.drag, s.trust_length, s.smoothing), (1e-4, 1e-2, 1e-3));
-        assert!(s.latest_face_memory);
         assert_eq!(
             PackingSettings {
                 drag: 0.0,
                 trust_length: 0.0,
                 smoothing: PackingSettings::default().smoothing,
-                latest_face_memory: false,
                 ..s
             },
             PackingSettings::default()

@@ -1107,9 +1107,12 @@ mod tests {
                 ..PackingSettings::default()
             });
             let solver = SolverSettings {
-                initial_step: 0.0025,
-                max_step: 0.0025,
-                landmark_spacing: 0.0025,
+                // Steps a cut-back would not split (the wall force grows by
+                // 40 % an increment of 0.0025 at the end; with an exact
+                // linear solve the plain run cut that one back).
+                initial_step: 0.00125,
+                max_step: 0.00125,
+                landmark_spacing: 0.00125,
                 ..SolverSettings::default()
             };
             let mut steps = Vec::new();
