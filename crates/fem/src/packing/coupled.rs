@@ -59,7 +59,7 @@
 use crate::assembly::Problem;
 use crate::solve::krylov::gmres;
 use crate::solve::linear::{FactorPrecision, LinearSolver};
-use faer::sparse::SymbolicSparseColMat;
+use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
 use nalgebra::{DMatrix, DVector, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -82,6 +82,87 @@ pub enum Preconditioner {
 struct CoupledFactor {
     pattern: SymbolicSparseColMat<usize>,
     solver: LinearSolver,
+}
+
+/// How far the held pattern of the coupled factor may outgrow the current
+/// one (stored entries) before it is analysed afresh: contact patches
+/// mostly grow under compaction, so the union of the patterns seen is
+/// analysed once and reused while the active set changes at the patches'
+/// edges.
+const UNION_GROWTH: f64 = 1.25;
+
+/// `values` on `pattern` placed on the larger pattern `into` (zeros
+/// elsewhere), or `None` when `into` does not hold every entry of
+/// `pattern`. Both lower triangles with sorted rows.
+fn embed(
+    into: SymbolicSparseColMatRef<'_, usize>,
+    pattern: SymbolicSparseColMatRef<'_, usize>,
+    values: &[f64],
+) -> Option<Vec<f64>> {
+    if into.ncols() != pattern.ncols() {
+        return None;
+    }
+    let mut out = vec![0.0; into.row_idx().len()];
+    for c in 0..pattern.ncols() {
+        let (a0, a1) = (into.col_ptr()[c], into.col_ptr()[c + 1]);
+        let mut k = a0;
+        for p in pattern.col_ptr()[c]..pattern.col_ptr()[c + 1] {
+            let r = pattern.row_idx()[p];
+            while k < a1 && into.row_idx()[k] < r {
+                k += 1;
+            }
+            if k == a1 || into.row_idx()[k] != r {
+                return None;
+            }
+            out[k] = values[p];
+        }
+    }
+    Some(out)
+}
+
+/// The union of two patterns of the same size (rows sorted).
+fn union(
+    a: SymbolicSparseColMatRef<'_, usize>,
+    b: SymbolicSparseColMatRef<'_, usize>,
+) -> SymbolicSparseColMat<usize> {
+    let n = a.ncols();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0);
+    let mut rows = Vec::with_capacity(a.row_idx().len().max(b.row_idx().len()));
+    for c in 0..n {
+        let ra = &a.row_idx()[a.col_ptr()[c]..a.col_ptr()[c + 1]];
+        let rb = &b.row_idx()[b.col_ptr()[c]..b.col_ptr()[c + 1]];
+        let (mut i, mut j) = (0, 0);
+        while i < ra.len() || j < rb.len() {
+            let r = match (ra.get(i), rb.get(j)) {
+                (Some(&x), Some(&y)) if x == y => {
+                    i += 1;
+                    j += 1;
+                    x
+                }
+                (Some(&x), Some(&y)) if x < y => {
+                    i += 1;
+                    x
+                }
+                (Some(_), Some(&y)) => {
+                    j += 1;
+                    y
+                }
+                (Some(&x), None) => {
+                    i += 1;
+                    x
+                }
+                (None, Some(&y)) => {
+                    j += 1;
+                    y
+                }
+                (None, None) => unreachable!("loop condition"),
+            };
+            rows.push(r);
+        }
+        col_ptr.push(rows.len());
+    }
+    SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows)
 }
 
 /// The lower triangle of `K_D + K_X`: the stored `values` of `K_D` on the
@@ -277,11 +358,35 @@ impl CoupledSolver {
             }
             Preconditioner::Coupled => {
                 let (pattern, lower) = coupled_lower(problem, values, &self.cross);
-                let same = self.coupled.as_ref().is_some_and(|f| {
-                    f.pattern.col_ptr() == pattern.col_ptr()
-                        && f.pattern.row_idx() == pattern.row_idx()
-                });
-                if !same {
+                // Reuse the held analysis when its pattern holds the new
+                // one; else analyse the union of both, unless that has
+                // grown past `UNION_GROWTH` of the new pattern.
+                let held = self
+                    .coupled
+                    .as_ref()
+                    .and_then(|f| embed(f.pattern.as_ref(), pattern.as_ref(), &lower));
+                let (lower, analyse) = match held {
+                    Some(v) => (v, None),
+                    None => {
+                        let union = self
+                            .coupled
+                            .as_ref()
+                            .map(|f| union(f.pattern.as_ref(), pattern.as_ref()))
+                            .filter(|u| {
+                                (u.row_idx().len() as f64)
+                                    <= UNION_GROWTH * pattern.row_idx().len() as f64
+                            });
+                        match union {
+                            Some(u) => {
+                                let v = embed(u.as_ref(), pattern.as_ref(), &lower)
+                                    .expect("the union holds the pattern");
+                                (v, Some(u))
+                            }
+                            None => (lower, Some(pattern)),
+                        }
+                    }
+                };
+                if let Some(pattern) = analyse {
                     self.coupled = None;
                     let solver = LinearSolver::reordered(pattern.as_ref())?;
                     self.analyses += 1;
@@ -486,6 +591,42 @@ mod tests {
         let mut c = CoupledSolver::new(owner, 2);
         c.shift = 2.5;
         c
+    }
+
+    /// A 3 × 3 lower-triangle pattern from its columns' rows.
+    fn pattern(cols: &[&[usize]]) -> SymbolicSparseColMat<usize> {
+        let mut col_ptr = vec![0];
+        let mut rows = Vec::new();
+        for c in cols {
+            rows.extend_from_slice(c);
+            col_ptr.push(rows.len());
+        }
+        SymbolicSparseColMat::new_checked(cols.len(), cols.len(), col_ptr, None, rows)
+    }
+
+    #[test]
+    fn a_pattern_embeds_into_one_that_holds_it_and_into_the_union() {
+        let small = pattern(&[&[0, 2], &[1], &[2]]);
+        let big = pattern(&[&[0, 1, 2], &[1], &[2]]);
+        let other = pattern(&[&[0], &[1, 2], &[2]]);
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(
+            embed(big.as_ref(), small.as_ref(), &v),
+            Some(vec![1.0, 0.0, 2.0, 3.0, 4.0])
+        );
+        assert_eq!(embed(other.as_ref(), small.as_ref(), &v), None);
+        let u = union(other.as_ref(), small.as_ref());
+        assert_eq!(u.col_ptr(), &[0, 2, 4, 5]);
+        assert_eq!(u.row_idx(), &[0, 2, 1, 2, 2]);
+        assert_eq!(
+            embed(u.as_ref(), small.as_ref(), &v),
+            Some(vec![1.0, 2.0, 3.0, 0.0, 4.0])
+        );
+        let w = [5.0, 6.0, 7.0, 8.0];
+        assert_eq!(
+            embed(u.as_ref(), other.as_ref(), &w),
+            Some(vec![5.0, 0.0, 6.0, 7.0, 8.0])
+        );
     }
 
     #[test]
