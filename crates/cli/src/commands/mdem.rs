@@ -82,6 +82,10 @@ pub struct BenchArgs {
     /// Slave points per face, as for `compaction`.
     #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
     contact_subdivision: usize,
+    /// The preconditioners to time, each a row per case (as `compaction`'s
+    /// `--preconditioner`).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "coupled")]
+    preconditioners: Vec<PreconditionerArg>,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -96,6 +100,24 @@ pub enum PreconditionerArg {
     /// The whole tangent with the contact couplings (a new ordering when
     /// the contact set changes the pattern).
     Coupled,
+}
+
+impl PreconditionerArg {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Blocks => "blocks",
+            Self::Coupled => "coupled",
+        }
+    }
+}
+
+impl From<PreconditionerArg> for Preconditioner {
+    fn from(p: PreconditionerArg) -> Self {
+        match p {
+            PreconditionerArg::Blocks => Preconditioner::Blocks,
+            PreconditionerArg::Coupled => Preconditioner::Coupled,
+        }
+    }
 }
 
 /// `--passes`: the slave surfaces of each sphere pair.
@@ -396,10 +418,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     };
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
         .map_err(CliError::input)?;
-    model.linear.preconditioner = match args.preconditioner {
-        PreconditionerArg::Blocks => Preconditioner::Blocks,
-        PreconditionerArg::Coupled => Preconditioner::Coupled,
-    };
+    model.linear.preconditioner = args.preconditioner.into();
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
     if let Some(path) = &args.newton_trace {
@@ -623,7 +642,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     }
     check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
-    let header = "case,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
+    let header = "case,preconditioner,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
                   gmres_per_solve,s_per_iter_per_sphere,peak_MiB,stop";
     println!("{header}");
@@ -631,7 +650,11 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     for level in &args.meshes {
         let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, *level))
             .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", level.name())))?;
-        for case in &args.cases {
+        for (case, &pc) in args
+            .cases
+            .iter()
+            .flat_map(|c| args.preconditioners.iter().map(move |p| (c, p)))
+        {
             let packing = bench_packing(case, args.radius, args.seed)?;
             let mut model = PackingModel::new(
                 &packing,
@@ -649,6 +672,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 },
             )
             .map_err(CliError::input)?;
+            model.linear.preconditioner = pc.into();
             // The compaction's iteration limits (`compaction`'s defaults).
             let solver = SolverSettings {
                 initial_step: args.step,
@@ -671,7 +695,8 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 other => other.to_string().replace(',', ";"),
             };
             let row = format!(
-                "{case},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
+                "{case},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
+                pc.name(),
                 model.spheres.len(),
                 level.name(),
                 model.problem.dofs.free(),

@@ -85,10 +85,10 @@ struct CoupledFactor {
 }
 
 /// How far the held pattern of the coupled factor may outgrow the current
-/// one (stored entries) before it is analysed afresh: contact patches
-/// mostly grow under compaction, so the union of the patterns seen is
-/// analysed once and reused while the active set changes at the patches'
-/// edges.
+/// one (stored entries) before it is analysed afresh: within an attempt at
+/// an increment (the model forgets the analysis at each predictor,
+/// [`CoupledSolver::forget_analysis`]) the union of the patterns seen is
+/// analysed and reused while the active set changes at the patches' edges.
 const UNION_GROWTH: f64 = 1.25;
 
 /// `values` on `pattern` placed on the larger pattern `into` (zeros
@@ -319,6 +319,12 @@ impl CoupledSolver {
             shift: 0.0,
             counts,
         }
+    }
+
+    /// Drop the held factor and analysis of the coupled tangent: the next
+    /// factorisation analyses its own pattern.
+    pub fn forget_analysis(&mut self) {
+        self.coupled = None;
     }
 
     /// `μ` of the factorised tangent's translation shift, N/mm.

@@ -718,6 +718,9 @@ impl PathModel for PackingModel {
     fn predicted(&mut self, u: &[f64]) {
         self.reanchored = 0;
         self.latest_faces.clear();
+        // Each attempt starts its own analysis, so that a resumed path,
+        // whose solver holds none, repeats the uninterrupted one.
+        self.linear.forget_analysis();
         let (last, t_last) = &self.converged_pins;
         let (from, to) = (self.domain(*t_last), self.domain(self.load));
         self.anchors = self
@@ -1207,23 +1210,16 @@ mod tests {
         );
     }
 
-    /// With [`Preconditioner::Coupled`] the preconditioner factorises
-    /// `K_D + K_X` itself: GMRES solves the unshifted tangent of two
-    /// touching spheres in one iteration, the shifted one in at most
-    /// `3N + 1` (the shift has rank 3N), both to the tightest tolerance;
-    /// with the sphere blocks it takes more.
-    #[test]
-    fn the_coupled_factor_leaves_gmres_only_the_translation_shift() {
-        use super::super::coupled::Preconditioner;
+    /// Two coarse spheres pressed into each other and a wall (die load at
+    /// t = 0.02, with the drag 1e-3, whose spring is in the residual and the
+    /// tangent): the model, its predictor and the evaluation there, with
+    /// the tangent.
+    fn pressed_pair() -> (PackingModel, Vec<f64>, Evaluation) {
         let mesh = coarse_sphere();
         let packing = Packing {
             positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.1, 0.05, 1.0])],
             radii: vec![1.0, 1.0],
             domain: Domain::walls(Vec3([-2.0, -2.0, -2.0]), Vec3([2.0, 2.0, 2.0])),
-        };
-        let settings = PackingSettings {
-            drag: 1e-3,
-            ..PackingSettings::default()
         };
         let mut m = PackingModel::new(
             &packing,
@@ -1231,7 +1227,10 @@ mod tests {
             COMMITTED_RADIUS,
             &crate::testing::lead(),
             LoadMode::Die,
-            settings,
+            PackingSettings {
+                drag: 1e-3,
+                ..PackingSettings::default()
+            },
         )
         .unwrap();
         let t = 0.02;
@@ -1241,6 +1240,18 @@ mod tests {
         let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
         let e = m.evaluate(&u, &[], &old, true).unwrap();
         assert!(!m.linear.cross.is_empty(), "the spheres touch");
+        (m, u, e)
+    }
+
+    /// With [`Preconditioner::Coupled`] the preconditioner factorises
+    /// `K_D + K_X` itself: GMRES solves the unshifted tangent of two
+    /// touching spheres in one iteration, the shifted one in at most
+    /// `3N + 1` (the shift has rank 3N), both to the tightest tolerance;
+    /// with the sphere blocks it takes more.
+    #[test]
+    fn the_coupled_factor_leaves_gmres_only_the_translation_shift() {
+        use super::super::coupled::Preconditioner;
+        let (mut m, u, e) = pressed_pair();
         let mut solver = LinearSolver::new(&m.problem).unwrap();
         m.linear.force_scale = 0.0; // the tightest tolerance
         // In f64, so that the coupled factor is exact.
@@ -1273,32 +1284,8 @@ mod tests {
     /// solve against its own operator.
     #[test]
     fn coupled_tangent_matches_finite_differences_of_the_residual() {
-        let mesh = coarse_sphere();
-        let packing = Packing {
-            positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.1, 0.05, 1.0])],
-            radii: vec![1.0, 1.0],
-            domain: Domain::walls(Vec3([-2.0, -2.0, -2.0]), Vec3([2.0, 2.0, 2.0])),
-        };
-        let mut m = PackingModel::new(
-            &packing,
-            &mesh,
-            COMMITTED_RADIUS,
-            &crate::testing::lead(),
-            LoadMode::Die,
-            // With the drag: its spring is in the residual and the tangent.
-            PackingSettings {
-                drag: 1e-3,
-                ..PackingSettings::default()
-            },
-        )
-        .unwrap();
-        let t = 0.02;
-        m.set_load(t, &[]);
-        let u = m.first_predictor(t).unwrap();
-        m.predicted(&u);
+        let (mut m, u, e) = pressed_pair();
         let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
-        let e = m.evaluate(&u, &[], &old, true).unwrap();
-        assert!(!m.linear.cross.is_empty(), "the spheres touch");
         let mut solver = LinearSolver::new(&m.problem).unwrap();
         m.factorize(&mut solver, &u, &[], &e).unwrap();
         let n = m.problem.dofs.free();
