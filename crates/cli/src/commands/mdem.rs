@@ -17,10 +17,10 @@ use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{packing_file, BoundaryKind, LoadMode};
 use densify_fem::output::{write_json, write_log};
+use densify_fem::packing::coupled::Preconditioner;
 use densify_fem::packing::run::{
     compact, compact_from, Checkpoint, PackingWriter, CHECKPOINT_FORMAT,
 };
-use densify_fem::packing::coupled::Preconditioner;
 use densify_fem::packing::{PackingModel, PackingSettings, Passes};
 use densify_fem::solve::{SolverSettings, Stop};
 use densify_law::{fit_power_law, Material, PowerFitRange};
@@ -642,7 +642,8 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     }
     check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
-    let header = "case,preconditioner,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
+    let header =
+        "case,preconditioner,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
                   gmres_per_solve,s_per_iter_per_sphere,peak_MiB,stop";
     println!("{header}");

@@ -106,15 +106,15 @@ fn embed(
     for c in 0..pattern.ncols() {
         let (a0, a1) = (into.col_ptr()[c], into.col_ptr()[c + 1]);
         let mut k = a0;
-        for p in pattern.col_ptr()[c]..pattern.col_ptr()[c + 1] {
-            let r = pattern.row_idx()[p];
+        let range = pattern.col_ptr()[c]..pattern.col_ptr()[c + 1];
+        for (&r, &v) in pattern.row_idx()[range.clone()].iter().zip(&values[range]) {
             while k < a1 && into.row_idx()[k] < r {
                 k += 1;
             }
             if k == a1 || into.row_idx()[k] != r {
                 return None;
             }
-            out[k] = values[p];
+            out[k] = v;
         }
     }
     Some(out)
@@ -193,7 +193,10 @@ fn coupled_lower(
     for (c, ex) in extra.iter_mut().enumerate() {
         ex.sort_by_key(|&(r, _)| r);
         let range = pat.col_ptr()[c]..pat.col_ptr()[c + 1];
-        let own = pat.row_idx()[range.clone()].iter().copied().zip(values[range].iter().copied());
+        let own = pat.row_idx()[range.clone()]
+            .iter()
+            .copied()
+            .zip(values[range].iter().copied());
         let mut own = own.peekable();
         let mut ex = ex.iter().copied().peekable();
         loop {
@@ -213,7 +216,10 @@ fn coupled_lower(
         }
         col_ptr.push(rows.len());
     }
-    (SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows), vals)
+    (
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows),
+        vals,
+    )
 }
 
 /// The coupling of a slave face and a master face of different spheres:

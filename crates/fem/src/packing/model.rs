@@ -1253,8 +1253,9 @@ mod tests {
         use super::super::coupled::Preconditioner;
         let (mut m, u, e) = pressed_pair();
         let mut solver = LinearSolver::new(&m.problem).unwrap();
-        m.linear.force_scale = 0.0; // the tightest tolerance
-        // In f64, so that the coupled factor is exact.
+        // The tightest tolerance, and f64, so that the coupled factor is
+        // exact.
+        m.linear.force_scale = 0.0;
         m.linear.precision = crate::solve::linear::FactorPrecision::Double;
         let mut iterations = |m: &mut PackingModel, pc, shift| {
             m.linear.preconditioner = pc;
