@@ -120,6 +120,30 @@ fn embed(
     Some(out)
 }
 
+/// The coupled tangent's `values` on `pattern`, placed for the factor:
+/// on the `held` pattern when it holds `pattern` (no new analysis);
+/// else on the union of both, unless that has grown past `UNION_GROWTH`
+/// of `pattern`; else on `pattern` itself. Returns the values and the
+/// pattern to analyse, if any.
+fn placed(
+    held: Option<SymbolicSparseColMatRef<'_, usize>>,
+    pattern: SymbolicSparseColMat<usize>,
+    values: Vec<f64>,
+) -> (Vec<f64>, Option<SymbolicSparseColMat<usize>>) {
+    let Some(held) = held else {
+        return (values, Some(pattern));
+    };
+    if let Some(v) = embed(held, pattern.as_ref(), &values) {
+        return (v, None);
+    }
+    let u = union(held, pattern.as_ref());
+    if u.row_idx().len() as f64 > UNION_GROWTH * pattern.row_idx().len() as f64 {
+        return (values, Some(pattern));
+    }
+    let v = embed(u.as_ref(), pattern.as_ref(), &values).expect("the union holds the pattern");
+    (v, Some(u))
+}
+
 /// The union of two patterns of the same size (rows sorted).
 fn union(
     a: SymbolicSparseColMatRef<'_, usize>,
@@ -370,34 +394,8 @@ impl CoupledSolver {
             }
             Preconditioner::Coupled => {
                 let (pattern, lower) = coupled_lower(problem, values, &self.cross);
-                // Reuse the held analysis when its pattern holds the new
-                // one; else analyse the union of both, unless that has
-                // grown past `UNION_GROWTH` of the new pattern.
-                let held = self
-                    .coupled
-                    .as_ref()
-                    .and_then(|f| embed(f.pattern.as_ref(), pattern.as_ref(), &lower));
-                let (lower, analyse) = match held {
-                    Some(v) => (v, None),
-                    None => {
-                        let union = self
-                            .coupled
-                            .as_ref()
-                            .map(|f| union(f.pattern.as_ref(), pattern.as_ref()))
-                            .filter(|u| {
-                                (u.row_idx().len() as f64)
-                                    <= UNION_GROWTH * pattern.row_idx().len() as f64
-                            });
-                        match union {
-                            Some(u) => {
-                                let v = embed(u.as_ref(), pattern.as_ref(), &lower)
-                                    .expect("the union holds the pattern");
-                                (v, Some(u))
-                            }
-                            None => (lower, Some(pattern)),
-                        }
-                    }
-                };
+                let held = self.coupled.as_ref().map(|f| f.pattern.as_ref());
+                let (lower, analyse) = placed(held, pattern, lower);
                 if let Some(pattern) = analyse {
                     self.coupled = None;
                     let solver = LinearSolver::reordered(pattern.as_ref())?;
