@@ -605,13 +605,7 @@ mod tests {
 
     /// A 3 × 3 lower-triangle pattern from its columns' rows.
     fn pattern(cols: &[&[usize]]) -> SymbolicSparseColMat<usize> {
-        let mut col_ptr = vec![0];
-        let mut rows = Vec::new();
-        for c in cols {
-            rows.extend_from_slice(c);
-            col_ptr.push(rows.len());
-        }
-        SymbolicSparseColMat::new_checked(cols.len(), cols.len(), col_ptr, None, rows)
+        crate::solve::linear::pattern_from_columns(cols.len(), cols)
     }
 
     #[test]

@@ -322,13 +322,22 @@ fn transpose_pattern(p: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseCol
             cols[r].push(c);
         }
     }
+    pattern_from_columns(p.ncols(), &cols)
+}
+
+/// The pattern of `nrows` rows whose column `c` holds the (sorted) rows
+/// `cols[c]`.
+pub fn pattern_from_columns<C: AsRef<[usize]>>(
+    nrows: usize,
+    cols: &[C],
+) -> SymbolicSparseColMat<usize> {
     let mut col_ptr = vec![0];
     let mut row_idx = Vec::new();
     for c in cols {
-        row_idx.extend(c);
+        row_idx.extend_from_slice(c.as_ref());
         col_ptr.push(row_idx.len());
     }
-    SymbolicSparseColMat::new_checked(p.ncols(), p.nrows(), col_ptr, None, row_idx)
+    SymbolicSparseColMat::new_checked(nrows, cols.len(), col_ptr, None, row_idx)
 }
 
 #[cfg(test)]
