@@ -17,7 +17,7 @@ use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{packing_file, BoundaryKind, LoadMode};
 use densify_fem::output::{write_json, write_log};
-use densify_fem::packing::coupled::Preconditioner;
+use densify_fem::packing::coupled::{Preconditioner, DEFAULT_REUSE_BELOW};
 use densify_fem::packing::run::{
     compact, compact_from, Checkpoint, PackingWriter, CHECKPOINT_FORMAT,
 };
@@ -86,6 +86,10 @@ pub struct BenchArgs {
     /// `--preconditioner`).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "coupled")]
     preconditioners: Vec<PreconditionerArg>,
+    /// The `--factor-reuse` values to time, each a row per case and
+    /// preconditioner.
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    factor_reuses: Vec<usize>,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -227,6 +231,12 @@ pub struct CompactionArgs {
     /// What the preconditioner of the coupled linear solves factorises.
     #[arg(long, value_enum, default_value_t = PreconditionerArg::Coupled)]
     preconditioner: PreconditionerArg,
+    /// Keep the preconditioner's factor for the next Newton correction
+    /// while the last linear solve took at most this many GMRES iterations
+    /// (0: factorise at every correction; densify_fem::packing::coupled,
+    /// "Reuse of the factor").
+    #[arg(long, default_value_t = DEFAULT_REUSE_BELOW)]
+    factor_reuse: usize,
     /// Do not write the VTU series.
     #[arg(long)]
     no_vtu: bool,
@@ -320,6 +330,12 @@ struct RunJson {
     coupled_analyses: usize,
     /// The most entries a preconditioner factor held.
     largest_factor_entries: usize,
+    /// Newton corrections that kept the held factor (`--factor-reuse`).
+    factor_reuses: usize,
+    /// Of those, solves that renewed the factor after all.
+    factor_refreshes: usize,
+    /// Seconds of the renewals (within `timings.solve`).
+    refresh_seconds: f64,
     max_penetration_over_R: f64,
     max_net_force_ratio: f64,
     max_moment_ratio: f64,
@@ -419,6 +435,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
         .map_err(CliError::input)?;
     model.linear.preconditioner = args.preconditioner.into();
+    model.linear.reuse_below = args.factor_reuse;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
     if let Some(path) = &args.newton_trace {
@@ -559,6 +576,9 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         coupled_solves: model.linear.solves,
         coupled_analyses: model.linear.analyses,
         largest_factor_entries: model.linear.largest_factor,
+        factor_reuses: model.linear.reuses,
+        factor_refreshes: model.linear.refreshes,
+        refresh_seconds: model.linear.refresh_seconds,
         max_penetration_over_R: fold(&|r| r.max_penetration),
         max_net_force_ratio: fold(&|r| r.max_net_force_ratio),
         max_moment_ratio: fold(&|r| r.max_moment_ratio),
@@ -643,7 +663,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
     let header =
-        "case,preconditioner,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
+        "case,preconditioner,factor_reuse,reuses,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
                   gmres_per_solve,s_per_iter_per_sphere,peak_MiB,stop";
     println!("{header}");
@@ -651,11 +671,13 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     for level in &args.meshes {
         let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, *level))
             .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", level.name())))?;
-        for (case, &pc) in args
-            .cases
-            .iter()
-            .flat_map(|c| args.preconditioners.iter().map(move |p| (c, p)))
-        {
+        let (preconditioners, reuses) = (&args.preconditioners, &args.factor_reuses);
+        let runs = args.cases.iter().flat_map(|c| {
+            preconditioners
+                .iter()
+                .flat_map(move |p| reuses.iter().map(move |r| (c, *p, *r)))
+        });
+        for (case, pc, reuse) in runs {
             let packing = bench_packing(case, args.radius, args.seed)?;
             let mut model = PackingModel::new(
                 &packing,
@@ -674,6 +696,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
             )
             .map_err(CliError::input)?;
             model.linear.preconditioner = pc.into();
+            model.linear.reuse_below = reuse;
             // The compaction's iteration limits (`compaction`'s defaults).
             let solver = SolverSettings {
                 initial_step: args.step,
@@ -696,8 +719,9 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 other => other.to_string().replace(',', ";"),
             };
             let row = format!(
-                "{case},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
+                "{case},{},{reuse},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
                 pc.name(),
+                model.linear.reuses,
                 model.spheres.len(),
                 level.name(),
                 model.problem.dofs.free(),

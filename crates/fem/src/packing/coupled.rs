@@ -42,10 +42,23 @@
 //! the converged state is the unshifted equilibrium. `S` is in `E` (`E =
 //! ZᵀKZ + μ I`) and `KZ` exactly; `B` stays the factor of the unshifted tangent.
 //!
+//! # Reuse of the factor
+//! `B` only preconditions: GMRES solves with the current tangent `K`
+//! whatever `B` is, so a factor of an earlier iterate of the same attempt
+//! leaves the Newton correction as it is (to GMRES's tolerance) and only
+//! costs GMRES iterations. [`CoupledSolver::reuse_below`] keeps the held
+//! factor for the next correction while the last solve with it took at
+//! most that many iterations; a slower solve (the tangent has moved away
+//! from the factor's: plastic zones or contact patches grew) factorises
+//! afresh. `KZ`, `E` and the operator are always the current tangent's.
+//! Each attempt at an increment starts with its own factor
+//! ([`CoupledSolver::forget_analysis`]), so a resumed run repeats the
+//! uninterrupted one.
+//!
 //! # Algorithm
 //! 1. Factorise ([`CoupledSolver::factorize`]): `K_D` or `K_D + K_X`
 //!    ([`coupled_lower`]; a new symbolic analysis when its pattern is not
-//!    the last one) by `LDLᵀ`; `KZ`
+//!    the last one) by `LDLᵀ`, unless the held factor is reused; `KZ`
 //!    (n × 3N) from the stored values of `K_D`, the cross blocks and `S`;
 //!    `E = ZᵀKZ` and its pseudo-inverse (eigenvalues below 1e-12 of the largest
 //!    dropped).
@@ -264,6 +277,14 @@ pub struct CrossBlock {
 /// iterations.)
 pub const LOOSEST_FORCING: f64 = 0.1;
 
+/// [`CoupledSolver::reuse_below`] of a new solver.
+pub const DEFAULT_REUSE_BELOW: usize = 0;
+
+/// A reused factor's solve may take this many times
+/// [`CoupledSolver::reuse_below`] GMRES iterations before the factor is
+/// renewed within the solve (module docs, "Reuse of the factor").
+pub const STALE_LIMIT: usize = 2;
+
 /// GMRES on the coupled tangent with the preconditioner of the module docs.
 pub struct CoupledSolver {
     /// `3s + k` of every equation (sphere, component).
@@ -310,6 +331,22 @@ pub struct CoupledSolver {
     pub analyses: usize,
     /// The most entries a factor held so far (`K_D`'s or `K_D + K_X`'s).
     pub largest_factor: usize,
+    /// Keep the held factor `B` for the next correction while the last
+    /// solve with it took at most this many GMRES iterations (module docs,
+    /// "Reuse of the factor"; 0: factorise at every correction).
+    pub reuse_below: usize,
+    /// Corrections that kept the held factor instead of factorising.
+    pub reuses: usize,
+    /// Solves whose reused factor was too slow and was factorised afresh
+    /// within the solve.
+    pub refreshes: usize,
+    /// Seconds of those factorisations (within the solver's solve time).
+    pub refresh_seconds: f64,
+    /// GMRES iterations of the last solve with the held factor, `None`
+    /// while no factor of this attempt is held.
+    last_iterations: Option<usize>,
+    /// Whether the held factor is one of an earlier tangent.
+    stale: bool,
     /// `μ` of the factorised tangent.
     shift: f64,
     /// `m_c`: equations of each coarse column (sphere, component).
@@ -346,15 +383,30 @@ impl CoupledSolver {
             coupled: None,
             analyses: 0,
             largest_factor: 0,
+            reuse_below: DEFAULT_REUSE_BELOW,
+            reuses: 0,
+            refreshes: 0,
+            refresh_seconds: 0.0,
+            last_iterations: None,
+            stale: false,
             shift: 0.0,
             counts,
         }
     }
 
     /// Drop the held factor and analysis of the coupled tangent: the next
-    /// factorisation analyses its own pattern.
+    /// factorisation analyses its own pattern and factorises, whatever
+    /// [`Self::reuse_below`] says.
     pub fn forget_analysis(&mut self) {
         self.coupled = None;
+        self.last_iterations = None;
+    }
+
+    /// Whether the next [`Self::factorize`] keeps the held factor: one is
+    /// held for this attempt and its last solve took at most
+    /// [`Self::reuse_below`] GMRES iterations.
+    fn reuse(&self) -> bool {
+        self.reuse_below > 0 && self.last_iterations.is_some_and(|k| k <= self.reuse_below)
     }
 
     /// `μ` of the factorised tangent's translation shift, N/mm.
@@ -379,8 +431,35 @@ impl CoupledSolver {
     }
 
     /// Step 1 for the sphere-diagonal values `values` of `problem` and the
-    /// held [`Self::cross`]; whether the factorisation needed LU.
+    /// held [`Self::cross`] (`B` kept instead when [`Self::reuse_below`]
+    /// allows); whether the factorisation needed LU.
     pub fn factorize(
+        &mut self,
+        problem: &Problem,
+        solver: &mut LinearSolver,
+        values: &[f64],
+    ) -> Result<bool, String> {
+        let held = match self.preconditioner {
+            Preconditioner::Blocks => solver.has_factor(),
+            Preconditioner::Coupled => self.coupled.is_some(),
+        };
+        self.stale = held && self.reuse();
+        let used_lu = if self.stale {
+            self.reuses += 1;
+            false
+        } else {
+            self.factorize_b(problem, solver, values)?
+        };
+        self.values.clear();
+        self.values.extend_from_slice(values);
+        self.shift = self.pending_shift;
+        self.coarse_space(problem);
+        Ok(used_lu)
+    }
+
+    /// `B`'s factor of `values` and the held [`Self::cross`]; whether it
+    /// needed LU.
+    fn factorize_b(
         &mut self,
         problem: &Problem,
         solver: &mut LinearSolver,
@@ -412,10 +491,14 @@ impl CoupledSolver {
             None => solver.factor_len(),
         };
         self.largest_factor = self.largest_factor.max(entries);
-        self.values.clear();
-        self.values.extend_from_slice(values);
-        self.shift = self.pending_shift;
+        Ok(used_lu)
+    }
+
+    /// `KZ` of the held [`Self::values`], [`Self::cross`] and shift, and
+    /// `E⁺` (step 1).
+    fn coarse_space(&mut self, problem: &Problem) {
         let (n, c) = (self.owner.len(), self.coarse);
+        let values = &self.values;
         let mut kz = vec![0.0; n * c];
         // S Z = μ Z M⁻¹.
         for (r, &o) in self.owner.iter().enumerate() {
@@ -463,7 +546,6 @@ impl CoupledSolver {
         }
         self.kz = kz;
         self.e_plus = e_plus;
-        Ok(used_lu)
     }
 
     /// `K x = K_D x + K_X x + S x`.
@@ -548,25 +630,33 @@ impl CoupledSolver {
         } else {
             self.tol_min
         };
-        let (restart, max) = (self.restart, self.max_iterations);
-        let mut coupled = self.coupled.take();
-        let this = &*self;
-        let factor = match coupled.as_mut() {
-            Some(f) => &mut f.solver,
-            None => solver,
-        };
-        let info = gmres(
-            &mut |x| this.apply(problem, x),
-            &mut |r| this.precondition(factor, r),
-            &rhs,
-            b,
-            tol,
-            restart,
-            max,
-        );
-        self.coupled = coupled;
+        let mut spent = 0;
+        if self.stale {
+            // A reused factor gets `STALE_LIMIT × reuse_below` iterations;
+            // short of the tolerance by then, `B` is factorised afresh and
+            // GMRES goes on from the iterate reached.
+            self.stale = false;
+            let limit = STALE_LIMIT * self.reuse_below;
+            match self.gmres(problem, solver, &rhs, b, tol, limit) {
+                Ok(iterations) => {
+                    self.record(iterations);
+                    return Ok(());
+                }
+                Err(_) => {
+                    spent = limit;
+                    self.refreshes += 1;
+                    let t0 = std::time::Instant::now();
+                    let values = std::mem::take(&mut self.values);
+                    let factorized = self.factorize_b(problem, solver, &values);
+                    self.values = values;
+                    self.refresh_seconds += t0.elapsed().as_secs_f64();
+                    factorized?;
+                }
+            }
+        }
+        let info = self.gmres(problem, solver, &rhs, b, tol, self.max_iterations);
         let iterations = match info {
-            Ok(info) => info.iterations,
+            Ok(iterations) => iterations,
             Err(e) => {
                 // Out of iterations: the last iterate still serves when its
                 // true residual is within `LOOSEST_FORCING`.
@@ -577,14 +667,52 @@ impl CoupledSolver {
                     .map(|(a, k)| (a - k).powi(2))
                     .sum::<f64>();
                 if r.sqrt() > LOOSEST_FORCING * b_norm {
+                    self.last_iterations = None;
                     return Err(e);
                 }
                 self.max_iterations
             }
         };
+        self.iterations += spent;
+        self.record(iterations);
+        Ok(())
+    }
+
+    /// GMRES on `K x = rhs` from `x` with the held factor, to `tol` within
+    /// `max` iterations; the iterations taken.
+    fn gmres(
+        &mut self,
+        problem: &Problem,
+        solver: &mut LinearSolver,
+        rhs: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        max: usize,
+    ) -> Result<usize, String> {
+        let mut coupled = self.coupled.take();
+        let this = &*self;
+        let factor = match coupled.as_mut() {
+            Some(f) => &mut f.solver,
+            None => solver,
+        };
+        let info = gmres(
+            &mut |x| this.apply(problem, x),
+            &mut |r| this.precondition(factor, r),
+            rhs,
+            x,
+            tol,
+            self.restart,
+            max,
+        );
+        self.coupled = coupled;
+        info.map(|i| i.iterations)
+    }
+
+    /// Count a solve of `iterations` GMRES iterations with the held factor.
+    fn record(&mut self, iterations: usize) {
         self.iterations += iterations;
         self.solves += 1;
-        Ok(())
+        self.last_iterations = Some(iterations);
     }
 }
 

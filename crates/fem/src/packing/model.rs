@@ -1279,6 +1279,69 @@ mod tests {
         assert_eq!(m.linear.analyses, 1, "one pattern, one analysis");
     }
 
+    /// A factor kept from the last iterate ([`CoupledSolver::reuse_below`])
+    /// only preconditions: after a tenth of a Newton correction of the pressed
+    /// pair, the solve with the reused factor gives the fresh factor's
+    /// correction to GMRES's tolerance in more iterations; a reuse limit
+    /// below what the stale factor needs renews the factor within the
+    /// solve, with the same correction; and a new attempt
+    /// ([`CoupledSolver::forget_analysis`]) factorises whatever the limit.
+    ///
+    /// [`CoupledSolver::reuse_below`]: super::super::coupled::CoupledSolver::reuse_below
+    /// [`CoupledSolver::forget_analysis`]: super::super::coupled::CoupledSolver::forget_analysis
+    #[test]
+    fn a_reused_factor_changes_the_gmres_iterations_not_the_correction() {
+        let (mut m, u, e) = pressed_pair();
+        let mut solver = LinearSolver::new(&m.problem).unwrap();
+        m.linear.precision = crate::solve::linear::FactorPrecision::Double;
+        // The correction at (u, e) with the limit `reuse_below`, and its
+        // GMRES iterations.
+        let correction = |m: &mut PackingModel,
+                          solver: &mut LinearSolver,
+                          (u, e): (&[f64], &Evaluation),
+                          reuse_below: usize| {
+            m.linear.reuse_below = reuse_below;
+            // The tightest tolerance (the evaluation set the force scale).
+            m.linear.force_scale = 0.0;
+            m.factorize(solver, u, &[], e).unwrap();
+            let before = m.linear.iterations;
+            let mut x = e.residual.clone();
+            m.solve(solver, &mut x).unwrap();
+            (x, m.linear.iterations - before)
+        };
+        let (x, _) = correction(&mut m, &mut solver, (&u, &e), 50);
+        assert_eq!(m.linear.reuses, 0, "the first factorisation of an attempt");
+        let mut u2 = u.clone();
+        m.problem.dofs.add_scaled(&mut u2, &x, 0.1);
+        let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
+        let e2 = m.evaluate(&u2, &[], &old, true).unwrap();
+        // Fresh at u2 (a limit of 0 never reuses).
+        let (fresh, fresh_its) = correction(&mut m, &mut solver, (&u2, &e2), 0);
+        assert_eq!(m.linear.reuses, 0);
+        // Hold u's factor again, then reuse it at u2 with room.
+        correction(&mut m, &mut solver, (&u, &e), 0);
+        let (reused, reused_its) = correction(&mut m, &mut solver, (&u2, &e2), 50);
+        assert_eq!((m.linear.reuses, m.linear.refreshes), (1, 0));
+        assert!(
+            reused_its > fresh_its,
+            "stale factor: {reused_its} iterations, fresh {fresh_its}"
+        );
+        let gap = relative_gap(&reused, &fresh);
+        assert!(
+            gap < 1e-8,
+            "reused against fresh: {gap:e} ({reused_its} vs {fresh_its} iterations)"
+        );
+        // Reuse it with too little room: renewed within the solve.
+        correction(&mut m, &mut solver, (&u, &e), 0);
+        let limit = ((reused_its - 1) / super::super::coupled::STALE_LIMIT).max(1);
+        let (renewed, _) = correction(&mut m, &mut solver, (&u2, &e2), limit);
+        assert_eq!((m.linear.reuses, m.linear.refreshes), (2, 1));
+        assert!(relative_gap(&renewed, &fresh) < 1e-8);
+        m.linear.forget_analysis();
+        correction(&mut m, &mut solver, (&u2, &e2), 50);
+        assert_eq!(m.linear.reuses, 2, "a new attempt factorises");
+    }
+
     /// Two coarse spheres pressed into each other and a wall: the coupled
     /// tangent `K_D + K_X` ([`super::super::coupled`]) against central
     /// differences of the residual along a random direction, and the GMRES
