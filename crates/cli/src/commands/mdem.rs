@@ -17,7 +17,7 @@ use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{packing_file, BoundaryKind, LoadMode};
 use densify_fem::output::{write_json, write_log};
-use densify_fem::packing::coupled::{Preconditioner, DEFAULT_REUSE_BELOW};
+use densify_fem::packing::coupled::{FactorReuse, Preconditioner};
 use densify_fem::packing::run::{
     compact, compact_from, Checkpoint, PackingWriter, CHECKPOINT_FORMAT,
 };
@@ -86,10 +86,10 @@ pub struct BenchArgs {
     /// `--preconditioner`).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "coupled")]
     preconditioners: Vec<PreconditionerArg>,
-    /// The `--factor-reuse` values to time, each a row per case and
-    /// preconditioner.
-    #[arg(long, value_delimiter = ',', default_value = "0")]
-    factor_reuses: Vec<usize>,
+    /// The `--factor-reuse` values to time (auto, off or a threshold),
+    /// each a row per case and preconditioner.
+    #[arg(long, value_delimiter = ',', default_value = "auto")]
+    factor_reuses: Vec<FactorReuse>,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -232,11 +232,12 @@ pub struct CompactionArgs {
     #[arg(long, value_enum, default_value_t = PreconditionerArg::Coupled)]
     preconditioner: PreconditionerArg,
     /// Keep the preconditioner's factor for the next Newton correction
-    /// while the last linear solve took at most this many GMRES iterations
-    /// (0: factorise at every correction; densify_fem::packing::coupled,
-    /// "Reuse of the factor").
-    #[arg(long, default_value_t = DEFAULT_REUSE_BELOW)]
-    factor_reuse: usize,
+    /// while the last linear solve took at most a threshold of GMRES
+    /// iterations: auto (the factor's entries per equation over 40), off,
+    /// or the threshold (densify_fem::packing::coupled, "Reuse of the
+    /// factor").
+    #[arg(long, default_value = "auto")]
+    factor_reuse: FactorReuse,
     /// Do not write the VTU series.
     #[arg(long)]
     no_vtu: bool,
@@ -330,7 +331,9 @@ struct RunJson {
     coupled_analyses: usize,
     /// The most entries a preconditioner factor held.
     largest_factor_entries: usize,
-    /// Newton corrections that kept the held factor (`--factor-reuse`).
+    /// `--factor-reuse`.
+    factor_reuse: FactorReuse,
+    /// Newton corrections that kept the held factor.
     factor_reuses: usize,
     /// Of those, solves that renewed the factor after all.
     factor_refreshes: usize,
@@ -435,7 +438,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
         .map_err(CliError::input)?;
     model.linear.preconditioner = args.preconditioner.into();
-    model.linear.reuse_below = args.factor_reuse;
+    model.linear.reuse = args.factor_reuse;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
     if let Some(path) = &args.newton_trace {
@@ -576,6 +579,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         coupled_solves: model.linear.solves,
         coupled_analyses: model.linear.analyses,
         largest_factor_entries: model.linear.largest_factor,
+        factor_reuse: model.linear.reuse,
         factor_reuses: model.linear.reuses,
         factor_refreshes: model.linear.refreshes,
         refresh_seconds: model.linear.refresh_seconds,
@@ -696,7 +700,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
             )
             .map_err(CliError::input)?;
             model.linear.preconditioner = pc.into();
-            model.linear.reuse_below = reuse;
+            model.linear.reuse = reuse;
             // The compaction's iteration limits (`compaction`'s defaults).
             let solver = SolverSettings {
                 initial_step: args.step,

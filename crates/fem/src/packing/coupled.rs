@@ -46,9 +46,11 @@
 //! `B` only preconditions: GMRES solves with the current tangent `K`
 //! whatever `B` is, so a factor of an earlier iterate of the same attempt
 //! leaves the Newton correction as it is (to GMRES's tolerance) and only
-//! costs GMRES iterations. [`CoupledSolver::reuse_below`] keeps the held
+//! costs GMRES iterations. [`CoupledSolver::reuse`] keeps the held
 //! factor for the next correction while the last solve with it took at
-//! most that many iterations; a slower solve (the tangent has moved away
+//! most a threshold of iterations ([`FactorReuse`]: by default the
+//! factor's entries per equation over 40, the iterations a factorisation
+//! is worth); a slower solve (the tangent has moved away
 //! from the factor's: plastic zones or contact patches grew) factorises
 //! afresh. `KZ`, `E` and the operator are always the current tangent's.
 //! Each attempt at an increment starts with its own factor
@@ -277,12 +279,75 @@ pub struct CrossBlock {
 /// iterations.)
 pub const LOOSEST_FORCING: f64 = 0.1;
 
-/// [`CoupledSolver::reuse_below`] of a new solver.
-pub const DEFAULT_REUSE_BELOW: usize = 0;
+/// When the held factor `B` serves the next Newton correction too (module
+/// docs, "Reuse of the factor"): while the last solve with it took at most
+/// a threshold of GMRES iterations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FactorReuse {
+    /// Factorise at every correction.
+    Off,
+    /// The threshold is this many iterations.
+    Below(usize),
+    /// The threshold is the factor's stored entries per equation over
+    /// [`AUTO_FILL_PER_ITERATION`].
+    #[default]
+    Auto,
+}
 
-/// A reused factor's solve may take this many times
-/// [`CoupledSolver::reuse_below`] GMRES iterations before the factor is
-/// renewed within the solve (module docs, "Reuse of the factor").
+impl FactorReuse {
+    /// The threshold for a factor of `entries` stored entries of an
+    /// `equations`-equation tangent.
+    pub fn threshold(self, entries: usize, equations: usize) -> usize {
+        match self {
+            Self::Off => 0,
+            Self::Below(k) => k,
+            Self::Auto => entries / equations.max(1) / AUTO_FILL_PER_ITERATION,
+        }
+    }
+}
+
+impl std::fmt::Display for FactorReuse {
+    /// As [`FactorReuse::from_str`] reads it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Off => write!(f, "off"),
+            Self::Below(k) => write!(f, "{k}"),
+            Self::Auto => write!(f, "auto"),
+        }
+    }
+}
+
+impl std::str::FromStr for FactorReuse {
+    type Err = String;
+    /// `off`, `auto` or a threshold (`0` is `off`).
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "off" => Ok(Self::Off),
+            "auto" => Ok(Self::Auto),
+            _ => match s.parse::<usize>() {
+                Ok(0) => Ok(Self::Off),
+                Ok(k) => Ok(Self::Below(k)),
+                Err(_) => Err(format!(
+                    "{s:?} is not off, auto or a number of GMRES iterations"
+                )),
+            },
+        }
+    }
+}
+
+/// [`FactorReuse::Auto`]: one GMRES iteration per this many stored factor
+/// entries per equation. A factorisation costs as much as `fill / 24`
+/// GMRES iterations on the 15-sphere packing at ρ 0.94 (8 s against
+/// 0.17 s, fill 1150 entries per equation), and reuse pays while the extra
+/// iterations stay below that; 40 keeps a margin. At the packing's start
+/// (a factorisation of 0.62 s against 0.059 s an iteration) the threshold
+/// is then single-digit, and the factor is rarely kept.
+pub const AUTO_FILL_PER_ITERATION: usize = 40;
+
+/// A reused factor's solve may take this many times the threshold of
+/// [`FactorReuse`] in GMRES iterations before the factor is renewed within
+/// the solve (module docs, "Reuse of the factor").
 pub const STALE_LIMIT: usize = 2;
 
 /// GMRES on the coupled tangent with the preconditioner of the module docs.
@@ -331,10 +396,10 @@ pub struct CoupledSolver {
     pub analyses: usize,
     /// The most entries a factor held so far (`K_D`'s or `K_D + K_X`'s).
     pub largest_factor: usize,
-    /// Keep the held factor `B` for the next correction while the last
-    /// solve with it took at most this many GMRES iterations (module docs,
-    /// "Reuse of the factor"; 0: factorise at every correction).
-    pub reuse_below: usize,
+    /// When the held factor `B` serves the next correction too.
+    pub reuse: FactorReuse,
+    /// Stored entries of the held factor.
+    held_entries: usize,
     /// Corrections that kept the held factor instead of factorising.
     pub reuses: usize,
     /// Solves whose reused factor was too slow and was factorised afresh
@@ -383,7 +448,8 @@ impl CoupledSolver {
             coupled: None,
             analyses: 0,
             largest_factor: 0,
-            reuse_below: DEFAULT_REUSE_BELOW,
+            reuse: FactorReuse::default(),
+            held_entries: 0,
             reuses: 0,
             refreshes: 0,
             refresh_seconds: 0.0,
@@ -396,17 +462,23 @@ impl CoupledSolver {
 
     /// Drop the held factor and analysis of the coupled tangent: the next
     /// factorisation analyses its own pattern and factorises, whatever
-    /// [`Self::reuse_below`] says.
+    /// [`Self::reuse`] says.
     pub fn forget_analysis(&mut self) {
         self.coupled = None;
         self.last_iterations = None;
     }
 
     /// Whether the next [`Self::factorize`] keeps the held factor: one is
-    /// held for this attempt and its last solve took at most
-    /// [`Self::reuse_below`] GMRES iterations.
-    fn reuse(&self) -> bool {
-        self.reuse_below > 0 && self.last_iterations.is_some_and(|k| k <= self.reuse_below)
+    /// held for this attempt and its last solve took at most the
+    /// threshold of [`Self::reuse`] in GMRES iterations.
+    fn keep(&self) -> bool {
+        let threshold = self.threshold();
+        threshold > 0 && self.last_iterations.is_some_and(|k| k <= threshold)
+    }
+
+    /// The threshold of [`Self::reuse`] for the held factor.
+    fn threshold(&self) -> usize {
+        self.reuse.threshold(self.held_entries, self.owner.len())
     }
 
     /// `μ` of the factorised tangent's translation shift, N/mm.
@@ -431,7 +503,7 @@ impl CoupledSolver {
     }
 
     /// Step 1 for the sphere-diagonal values `values` of `problem` and the
-    /// held [`Self::cross`] (`B` kept instead when [`Self::reuse_below`]
+    /// held [`Self::cross`] (`B` kept instead when [`Self::reuse`]
     /// allows); whether the factorisation needed LU.
     pub fn factorize(
         &mut self,
@@ -443,7 +515,7 @@ impl CoupledSolver {
             Preconditioner::Blocks => solver.has_factor(),
             Preconditioner::Coupled => self.coupled.is_some(),
         };
-        self.stale = held && self.reuse();
+        self.stale = held && self.keep();
         let used_lu = if self.stale {
             self.reuses += 1;
             false
@@ -491,6 +563,7 @@ impl CoupledSolver {
             None => solver.factor_len(),
         };
         self.largest_factor = self.largest_factor.max(entries);
+        self.held_entries = entries;
         Ok(used_lu)
     }
 
@@ -632,11 +705,11 @@ impl CoupledSolver {
         };
         let mut spent = 0;
         if self.stale {
-            // A reused factor gets `STALE_LIMIT × reuse_below` iterations;
+            // A reused factor gets `STALE_LIMIT × threshold` iterations;
             // short of the tolerance by then, `B` is factorised afresh and
             // GMRES goes on from the iterate reached.
             self.stale = false;
-            let limit = STALE_LIMIT * self.reuse_below;
+            let limit = STALE_LIMIT * self.threshold();
             match self.gmres(problem, solver, &rhs, b, tol, limit) {
                 Ok(iterations) => {
                     self.record(iterations);
@@ -796,6 +869,28 @@ mod tests {
         let (sa, sb) = (c.shift_times(&a), c.shift_times(&b));
         assert!((dot(&b, &sa) - dot(&a, &sb)).abs() < 1e-14);
         assert!(dot(&a, &sa) >= 0.0 && dot(&b, &sb) >= 0.0);
+    }
+
+    /// `--factor-reuse` reads off, auto and a threshold and writes them
+    /// back; auto's threshold is the fill over 40 (the 15-sphere factor
+    /// at ρ 0.94: 77 117 697 entries, 67 050 equations, fill 1150: 28).
+    #[test]
+    fn factor_reuse_reads_what_it_writes_and_scales_auto_with_the_fill() {
+        for (text, reuse) in [
+            ("off", FactorReuse::Off),
+            ("0", FactorReuse::Off),
+            ("auto", FactorReuse::Auto),
+            ("30", FactorReuse::Below(30)),
+        ] {
+            assert_eq!(text.parse::<FactorReuse>(), Ok(reuse));
+            assert_eq!(reuse.to_string().parse::<FactorReuse>(), Ok(reuse));
+        }
+        let err = "often".parse::<FactorReuse>().unwrap_err();
+        assert!(err.contains("\"often\""), "{err}");
+        assert_eq!(FactorReuse::Auto.threshold(77_117_697, 67_050), 28);
+        assert_eq!(FactorReuse::Auto.threshold(1000, 100), 0);
+        assert_eq!(FactorReuse::Off.threshold(77_117_697, 67_050), 0);
+        assert_eq!(FactorReuse::Below(7).threshold(0, 1), 7);
     }
 
     #[test]

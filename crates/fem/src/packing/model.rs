@@ -1279,7 +1279,7 @@ mod tests {
         assert_eq!(m.linear.analyses, 1, "one pattern, one analysis");
     }
 
-    /// A factor kept from the last iterate ([`CoupledSolver::reuse_below`])
+    /// A factor kept from the last iterate ([`CoupledSolver::reuse`])
     /// only preconditions: after a tenth of a Newton correction of the pressed
     /// pair, the solve with the reused factor gives the fresh factor's
     /// correction to GMRES's tolerance in more iterations; a reuse limit
@@ -1287,20 +1287,20 @@ mod tests {
     /// solve, with the same correction; and a new attempt
     /// ([`CoupledSolver::forget_analysis`]) factorises whatever the limit.
     ///
-    /// [`CoupledSolver::reuse_below`]: super::super::coupled::CoupledSolver::reuse_below
+    /// [`CoupledSolver::reuse`]: super::super::coupled::CoupledSolver::reuse
     /// [`CoupledSolver::forget_analysis`]: super::super::coupled::CoupledSolver::forget_analysis
     #[test]
     fn a_reused_factor_changes_the_gmres_iterations_not_the_correction() {
         let (mut m, u, e) = pressed_pair();
         let mut solver = LinearSolver::new(&m.problem).unwrap();
         m.linear.precision = crate::solve::linear::FactorPrecision::Double;
-        // The correction at (u, e) with the limit `reuse_below`, and its
+        // The correction at (u, e) with the threshold `below`, and its
         // GMRES iterations.
         let correction = |m: &mut PackingModel,
                           solver: &mut LinearSolver,
                           (u, e): (&[f64], &Evaluation),
-                          reuse_below: usize| {
-            m.linear.reuse_below = reuse_below;
+                          below: usize| {
+            m.linear.reuse = format!("{below}").parse().unwrap();
             // The tightest tolerance (the evaluation set the force scale).
             m.linear.force_scale = 0.0;
             m.factorize(solver, u, &[], e).unwrap();
