@@ -230,3 +230,97 @@ fn an_interrupted_mdem_run_resumes_from_its_checkpoint_to_the_same_files() {
     let pvd = std::fs::read_to_string(cut.join("snapshots.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), states);
 }
+
+/// The value of column `column` of a curve.csv text at `rho`, by linear
+/// interpolation between the rows around it (written here, apart from
+/// `densify_dem::validation`, to check the command's table).
+fn column_at(text: &str, column: &str, rho: f64) -> f64 {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let c = header.iter().position(|h| *h == column).unwrap();
+    let rows: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse().unwrap(), f[c].parse().unwrap())
+        })
+        .collect();
+    let k = rows
+        .windows(2)
+        .position(|w| w[0].0 <= rho && rho <= w[1].0)
+        .unwrap_or_else(|| panic!("rho {rho} outside the curve"));
+    let ((r0, v0), (r1, v1)) = (rows[k], rows[k + 1]);
+    v0 + (rho - r0) / (r1 - r0) * (v1 - v0)
+}
+
+/// `densify mdem compare` on one sphere in a box: the DEM of each law
+/// from the run's start file, and a table whose DEM/MDEM − 1 is the ratio
+/// of the two curve files at each density; a material other than the
+/// run's is refused naming run.json and K2.
+#[test]
+fn mdem_compare_tables_each_law_against_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let o = mdem(&run, "sc", "0.56");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run_s = run.to_str().unwrap();
+    let args = [
+        "mdem",
+        "compare",
+        "--run",
+        run_s,
+        "--material",
+        LEAD,
+        "--at",
+        "0.54,0.55,0.9",
+        "--from",
+        "0.54",
+    ];
+    let o = densify(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = run.join("compare");
+    let mdem_curve = std::fs::read_to_string(run.join("curve.csv")).unwrap();
+    let table = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    let mut lines = table.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "rho,MDEM_F_wall_over_K2R2,paper_F_wall_over_K2R2,paper_rel_diff,\
+         storakers_F_wall_over_K2R2,storakers_rel_diff"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3);
+    for (row, rho) in rows.iter().zip([0.54, 0.55]) {
+        let m = column_at(&mdem_curve, "F_wall_over_K2R2", rho);
+        assert!((row[1].parse::<f64>().unwrap() - m).abs() < 1e-5 * m);
+        for (k, law) in ["paper", "storakers"].iter().enumerate() {
+            let dem = std::fs::read_to_string(out.join(law).join("curve.csv")).unwrap();
+            let d = column_at(&dem, "F_wall_over_K2R2", rho) / m - 1.0;
+            let got: f64 = row[3 + 2 * k].parse().unwrap();
+            assert!((got - d).abs() < 1e-5, "{law} at {rho}: {got} against {d}");
+        }
+    }
+    // ρ 0.9 is past the run: empty fields, not a number made up.
+    assert_eq!(rows[2][1..], ["", "", "", "", ""]);
+    let valid = std::fs::read_to_string(out.join("valid_to.csv")).unwrap();
+    assert_eq!(valid.lines().count(), 3, "{valid}");
+    assert!(out.join("force.png").exists() && out.join("compare.md").exists());
+    // Another material's K2 is refused.
+    let mut wrong = args;
+    wrong[5] = "calibration/materials/copper_ofhc.toml";
+    let o = densify(&wrong);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("run.json has K2 ="), "{}", stderr(&o));
+    let o = densify(&[
+        "mdem",
+        "compare",
+        "--run",
+        "no/such/run",
+        "--material",
+        LEAD,
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no/such/run/curve.csv"),
+        "{}",
+        stderr(&o)
+    );
+}

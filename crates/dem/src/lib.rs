@@ -15,6 +15,7 @@
 //! | [`contact`] | contact history; Harthong (Eqs. 6–10), Storåkers (Eq. 14), linear, Hertz |
 //! | [`output`] | `curve.csv`, contact appearances, VTK point files |
 //! | [`solver`] | quasi-static strain-controlled compaction; jammed random starts |
+//! | [`validation`] | a DEM curve against a reference of the same packing (Fig. 12): relative difference, valid-to density |
 //! | [`bench`](mod@bench) | throughput measurements (cells/s, steps/s) |
 //!
 //! Conventions (docs/design.md §2): units mm, N, MPa; approach `h = r_i + r_j − d`;
@@ -28,6 +29,7 @@ pub mod output;
 pub mod packing;
 pub mod packing_file;
 pub mod solver;
+pub mod validation;
 pub mod vec3;
 pub mod voronoi;
 

@@ -261,12 +261,18 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
 
 /// K2, n2 and the S2 cap: from `--material`, else from `--k2`, `--n2` and
 /// `--cap` (default: lead's bulk modulus).
+/// K2 and n2 of a material file's power-law fit (Eq. 2) and the S2 cap of
+/// its bulk modulus.
+pub fn material_file_constants(path: &Path) -> Result<(f64, f64, StiffnessCap), CliError> {
+    let m = Material::read(path).map_err(CliError::input)?;
+    let fit = fit_power_law(&m, PowerFitRange::default()).map_err(CliError::input)?;
+    let cap = StiffnessCap::bulk_modulus(m.elastic.young, m.elastic.poisson, fit.k2);
+    Ok((fit.k2, fit.n2, cap))
+}
+
 fn material_constants(args: &CompactionArgs) -> Result<(f64, f64, StiffnessCap), CliError> {
     if let Some(path) = &args.material {
-        let m = Material::read(path).map_err(CliError::input)?;
-        let fit = fit_power_law(&m, PowerFitRange::default()).map_err(CliError::input)?;
-        let cap = StiffnessCap::bulk_modulus(m.elastic.young, m.elastic.poisson, fit.k2);
-        return Ok((fit.k2, fit.n2, cap));
+        return material_file_constants(path);
     }
     let cap = match args.cap {
         Some(c) => StiffnessCap::Scaled(c),

@@ -43,6 +43,13 @@ pub enum MdemCmd {
     ///
     /// Example: densify mdem bench --cases sc2x1x1,sc2x2x2,random15 --meshes coarse,default
     Bench(BenchArgs),
+    /// The DEM with the paper's law, a fitted law and Storåkers' law from
+    /// an MDEM run's start packing, under its wall motion, against its
+    /// curve (Fig. 12a): DEM/MDEM − 1 at chosen densities and the density
+    /// up to which each law stays within a tolerance.
+    ///
+    /// Example: densify mdem compare --run D --material calibration/materials/lead.toml --coeffs out/law.toml
+    Compare(super::mdem_compare::CompareArgs),
 }
 
 #[derive(Args)]
@@ -301,6 +308,7 @@ pub fn run(cmd: MdemCmd) -> Result<(), CliError> {
     match cmd {
         MdemCmd::Compaction(args) => compaction(args),
         MdemCmd::Bench(args) => bench(args),
+        MdemCmd::Compare(args) => super::mdem_compare::compare(args),
     }
 }
 

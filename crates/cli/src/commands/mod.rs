@@ -7,5 +7,6 @@ pub mod fit;
 pub mod law;
 pub mod material;
 pub mod mdem;
+pub mod mdem_compare;
 pub mod mesh;
 pub mod start;

@@ -1,0 +1,263 @@
+//! `densify mdem compare`: the paper's Fig. 12 check for one MDEM run. The
+//! DEM with the paper's law (Eq. 11 at the material's n2), a fitted law
+//! (`--coeffs`, a `law.toml` of `densify calibrate`) and Storåkers' law
+//! (Eq. 14) starts from the run's `start_packing.csv` under the run's wall
+//! motion (`run.json`'s `mode`, or `checkpoint.json`'s while the run
+//! goes on), and each law's `F_wall_over_K2R2` is
+//! compared with the run's ([`densify_dem::validation`]).
+//!
+//! Output under `--out` (default `RUN/compare`, created):
+//! * `<law>/curve.csv`: the DEM curve of each law (`paper`, `fitted`,
+//!   `storakers`), the columns of `densify dem compaction`;
+//! * `compare.csv`: per `--at` density, MDEM's `F_wall_over_K2R2`, then
+//!   per law its value and `rel_diff` (DEM/MDEM − 1), empty where a curve
+//!   does not reach the density;
+//! * `valid_to.csv`: per law the density from `--from` up to which
+//!   `|DEM/MDEM − 1| ≤ --within` (empty: outside already at `--from`);
+//! * `compare.md`: both tables in Markdown (also printed);
+//! * `force.png`: F_wall/(K2R²) against ρ, MDEM and the laws.
+
+use super::dem::material_file_constants;
+use crate::plot::{LineChart, Series, Style};
+use crate::CliError;
+use clap::Args;
+use densify_dem::output::{self, curve_csv};
+use densify_dem::validation::{relative_difference, valid_to, Curve};
+use densify_dem::{packing_file, Compaction, ContactLaw, LoadMode, Simulation, SolverOptions};
+use densify_law::{Harthong, HarthongCoefficients, LawFile, Storakers};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The column both curves are compared on.
+const FORCE: &str = "F_wall_over_K2R2";
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// The MDEM run's folder (`densify mdem compaction --out`): its
+    /// curve.csv, start_packing.csv and run.json.
+    #[arg(long)]
+    run: PathBuf,
+    /// The run's material file: K2, n2 and the S2 cap of the DEM laws (as
+    /// `densify dem compaction --material`); its K2 must be the run's.
+    #[arg(long)]
+    material: PathBuf,
+    /// A law.toml of fitted Harthong coefficients (`densify calibrate`),
+    /// compared as `fitted`.
+    #[arg(long)]
+    coeffs: Option<PathBuf>,
+    /// Densities of the comparison table.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.6,0.7,0.8,0.85,0.9,0.95"
+    )]
+    at: Vec<f64>,
+    /// Density from which `valid_to.csv` scans up.
+    #[arg(long, default_value_t = 0.6)]
+    from: f64,
+    /// The relative difference a law is valid within.
+    #[arg(long, default_value_t = 0.1)]
+    within: f64,
+    /// Output folder (default: RUN/compare).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn input(flag: &str, value: impl std::fmt::Display, why: &str) -> CliError {
+    CliError::Input(format!("{flag} {value}: {why}"))
+}
+
+fn read(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
+}
+
+/// The run's wall motion from `run.json` (written when the run stops) or,
+/// while it still runs, from `checkpoint.json`'s `model.mode`; and the
+/// run's K2 where `run.json` gives it.
+fn run_mode_and_k2(run: &Path) -> Result<(LoadMode, Option<f64>), CliError> {
+    let (path, done) = match run.join("run.json") {
+        p if p.exists() => (p, true),
+        _ => (run.join("checkpoint.json"), false),
+    };
+    let json: serde_json::Value = serde_json::from_str(&read(&path)?)
+        .map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
+    let mode = if done {
+        json.get("mode")
+    } else {
+        json.pointer("/model/mode")
+    };
+    let mode = match mode.and_then(|m| m.as_str()) {
+        Some("hydrostatic") => LoadMode::Hydrostatic,
+        Some("die") => LoadMode::Die,
+        other => {
+            return Err(CliError::Input(format!(
+                "{}: field {} is {other:?}, expected \"hydrostatic\" or \"die\" (not an MDEM run)",
+                path.display(),
+                if done { "mode" } else { "model.mode" }
+            )))
+        }
+    };
+    let k2 = match json.get("K2") {
+        Some(v) if done => Some(v.as_f64().ok_or_else(|| {
+            CliError::Input(format!("{}: field K2 is {v}, not a number", path.display()))
+        })?),
+        _ => None,
+    };
+    Ok((mode, k2))
+}
+
+fn check(args: &CompareArgs) -> Result<(), CliError> {
+    if let Some(&rho) = args.at.iter().find(|r| !(**r > 0.0 && **r < 1.0)) {
+        return Err(input("--at", rho, "densities must lie in (0, 1)"));
+    }
+    if !(args.from > 0.0 && args.from < 1.0) {
+        return Err(input("--from", args.from, "must lie in (0, 1)"));
+    }
+    if !(args.within > 0.0 && args.within.is_finite()) {
+        return Err(input("--within", args.within, "must be > 0"));
+    }
+    Ok(())
+}
+
+/// An empty field for a missing value.
+fn cell(v: Option<f64>, digits: usize) -> String {
+    v.map_or(String::new(), |v| format!("{v:.digits$}"))
+}
+
+fn percent(v: Option<f64>) -> String {
+    v.map_or("–".into(), |v| format!("{:+.1} %", 100.0 * v))
+}
+
+pub fn compare(args: CompareArgs) -> Result<(), CliError> {
+    check(&args)?;
+    let out = args.out.clone().unwrap_or_else(|| args.run.join("compare"));
+    // 1. The run: its curve, start packing, wall motion and K2.
+    let curve_path = args.run.join("curve.csv");
+    let mdem = Curve::from_csv(
+        &read(&curve_path)?,
+        FORCE,
+        &curve_path.display().to_string(),
+    )
+    .map_err(CliError::input)?;
+    let packing_path = args.run.join("start_packing.csv");
+    let packing = packing_file::read(&packing_path).map_err(CliError::input)?;
+    let (mode, run_k2) = run_mode_and_k2(&args.run)?;
+    // 2. The laws, from the material as `densify dem compaction --material`.
+    let (k2, n2, cap) = material_file_constants(&args.material)?;
+    if let Some(run_k2) = run_k2.filter(|r| (k2 - r).abs() > 1e-9 * r.abs()) {
+        return Err(CliError::Input(format!(
+            "--material {}: K2 = {k2} MPa, but {} has K2 = {run_k2} (not the run's material)",
+            args.material.display(),
+            args.run.join("run.json").display()
+        )));
+    }
+    let harthong = |coefficients| ContactLaw::Harthong {
+        law: Harthong::new(coefficients, cap),
+        k2,
+    };
+    let mut laws = vec![("paper", harthong(HarthongCoefficients::paper(n2)))];
+    if let Some(p) = &args.coeffs {
+        let coefficients = LawFile::read(p).map_err(CliError::input)?.coefficients;
+        laws.push(("fitted", harthong(coefficients)));
+    }
+    laws.push(("storakers", ContactLaw::Storakers(Storakers { k2, n2 })));
+    // 3. Each law's DEM from the same start, a little past the run's end.
+    let rho_max = (mdem.range().1 + 0.005).min(0.99);
+    let r_mean = packing.mean_radius();
+    let mut dem = Vec::new();
+    for (name, law) in &laws {
+        eprintln!("DEM with the {name} law to rho = {rho_max:.4} ...");
+        let mut sim = Simulation::new(packing.clone(), *law, SolverOptions::default())
+            .map_err(CliError::failed)?;
+        let mut records = Vec::new();
+        sim.compact::<CliError>(&Compaction { mode, rho_max }, |_, r| {
+            records.push(r.clone());
+            Ok(())
+        })?;
+        let text = curve_csv(&records, law.stress_scale(), r_mean);
+        let path = out.join(name).join("curve.csv");
+        output::write(&path, &text).map_err(CliError::failed)?;
+        let curve =
+            Curve::from_csv(&text, FORCE, &path.display().to_string()).map_err(CliError::failed)?;
+        eprintln!(
+            "  {} states to rho = {:.4} -> {}",
+            records.len(),
+            curve.range().1,
+            path.display()
+        );
+        dem.push((*name, curve));
+    }
+    // 4. The tables.
+    let mut csv = format!("rho,MDEM_{FORCE}");
+    let mut md = format!(
+        "DEM against MDEM ({}), F_wall/(K2R²) and DEM/MDEM − 1\n\n| ρ | MDEM |",
+        args.run.display()
+    );
+    for (name, _) in &dem {
+        let _ = write!(csv, ",{name}_{FORCE},{name}_rel_diff");
+        let _ = write!(md, " {name} |");
+    }
+    csv.push('\n');
+    md.push_str("\n|---|---|");
+    md.push_str(&"---|".repeat(dem.len()));
+    md.push('\n');
+    for &rho in &args.at {
+        let _ = write!(csv, "{rho},{}", cell(mdem.at(rho), 6));
+        let _ = write!(
+            md,
+            "| {rho} | {} |",
+            mdem.at(rho).map_or("–".into(), |v| format!("{v:.3}"))
+        );
+        for (_, curve) in &dem {
+            let d = relative_difference(&mdem, curve, rho);
+            let _ = write!(csv, ",{},{}", cell(curve.at(rho), 6), cell(d, 6));
+            let _ = write!(md, " {} |", percent(d));
+        }
+        csv.push('\n');
+        md.push('\n');
+    }
+    let mut valid = String::from("law,from,within,valid_to_rho\n");
+    let _ = write!(
+        md,
+        "\nValid to ρ (|DEM/MDEM − 1| ≤ {} from ρ {}; MDEM to ρ {:.4}):\n\n| law | valid to ρ |\n|---|---|\n",
+        args.within,
+        args.from,
+        mdem.range().1
+    );
+    for (name, curve) in &dem {
+        let v = valid_to(&mdem, curve, args.from, args.within);
+        let _ = writeln!(valid, "{name},{},{},{}", args.from, args.within, cell(v, 4));
+        let _ = writeln!(
+            md,
+            "| {name} | {} |",
+            v.map_or(format!("outside at {}", args.from), |v| format!("{v:.4}"))
+        );
+    }
+    for (file, text) in [
+        ("compare.csv", &csv),
+        ("valid_to.csv", &valid),
+        ("compare.md", &md),
+    ] {
+        output::write(&out.join(file), text).map_err(CliError::failed)?;
+    }
+    print!("{md}");
+    // 5. The plot.
+    let points = |c: &Curve| {
+        c.densities()
+            .iter()
+            .map(|&r| (r, c.at(r).expect("a sample of the curve")))
+            .collect::<Vec<_>>()
+    };
+    let mut series = vec![Series::new("MDEM", points(&mdem), Style::Markers)];
+    for (name, curve) in &dem {
+        series.push(Series::new(*name, points(curve), Style::Line));
+    }
+    LineChart {
+        title: "DEM against MDEM of the same packing".into(),
+        x_label: "relative density".into(),
+        y_label: "F_wall/(K2 R²)".into(),
+        series,
+    }
+    .write_png(&out.join("force.png"), 800, 600)
+    .map_err(CliError::Failed)
+}
