@@ -303,6 +303,41 @@ fn mdem_compare_tables_each_law_against_the_run() {
     let valid = std::fs::read_to_string(out.join("valid_to.csv")).unwrap();
     assert_eq!(valid.lines().count(), 3, "{valid}");
     assert!(out.join("force.png").exists() && out.join("compare.md").exists());
+    // Two runs (here the same one twice): the summary's mean, smallest and
+    // largest of each law are that run's DEM/MDEM − 1.
+    let summary = dir.path().join("summary");
+    let both = format!("{run_s},{run_s}");
+    let o = densify(&[
+        "mdem",
+        "compare",
+        "--run",
+        &both,
+        "--material",
+        LEAD,
+        "--at",
+        "0.54,0.55,0.9",
+        "--from",
+        "0.54",
+        "--out",
+        summary.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let over = std::fs::read_to_string(summary.join("summary.csv")).unwrap();
+    let over: Vec<Vec<&str>> = over
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(over.len(), 6, "three densities, two laws");
+    for (row, line) in over.iter().take(4).zip([(0, 3), (0, 5), (1, 3), (1, 5)]) {
+        let single: f64 = rows[line.0][line.1].parse().unwrap();
+        assert_eq!(row[2], "2");
+        for k in 3..6 {
+            let v: f64 = row[k].parse().unwrap();
+            assert!((v - single).abs() < 2e-6, "{row:?} against {single}");
+        }
+    }
+    assert_eq!(over[4][2..], ["0", "", "", ""]);
     // Another material's K2 is refused.
     let mut wrong = args;
     wrong[5] = "calibration/materials/copper_ofhc.toml";

@@ -1,4 +1,4 @@
-//! `densify mdem compare`: the paper's Fig. 12 check for one MDEM run. The
+//! `densify mdem compare`: the paper's Fig. 12 check for MDEM runs. The
 //! DEM with the paper's law (Eq. 11 at the material's n2), a fitted law
 //! (`--coeffs`, a `law.toml` of `densify calibrate`) and Storåkers' law
 //! (Eq. 14) starts from the run's `start_packing.csv` under the run's wall
@@ -16,6 +16,12 @@
 //!   `|DEM/MDEM − 1| ≤ --within` (empty: outside already at `--from`);
 //! * `compare.md`: both tables in Markdown (also printed);
 //! * `force.png`: F_wall/(K2R²) against ρ, MDEM and the laws.
+//!
+//! With several `--run`s each writes its files into `RUN/compare`, and a
+//! summary over the runs (per density and law: the runs that reach it,
+//! the mean, smallest and largest DEM/MDEM − 1; per run the valid-to
+//! densities) is printed and, with `--out`, written as `summary.csv` and
+//! `summary.md`.
 
 use super::dem::material_file_constants;
 use crate::plot::{LineChart, Series, Style};
@@ -34,9 +40,10 @@ const FORCE: &str = "F_wall_over_K2R2";
 #[derive(Args)]
 pub struct CompareArgs {
     /// The MDEM run's folder (`densify mdem compaction --out`): its
-    /// curve.csv, start_packing.csv and run.json.
-    #[arg(long)]
-    run: PathBuf,
+    /// curve.csv, start_packing.csv and run.json. Several (comma-separated
+    /// or repeated): each is compared in turn, then summarised over runs.
+    #[arg(long, value_delimiter = ',', required = true)]
+    run: Vec<PathBuf>,
     /// The run's material file: K2, n2 and the S2 cap of the DEM laws (as
     /// `densify dem compaction --material`); its K2 must be the run's.
     #[arg(long)]
@@ -58,7 +65,9 @@ pub struct CompareArgs {
     /// The relative difference a law is valid within.
     #[arg(long, default_value_t = 0.1)]
     within: f64,
-    /// Output folder (default: RUN/compare).
+    /// Output folder of one run's files (default: RUN/compare); with
+    /// several runs each writes RUN/compare, and this folder (if given)
+    /// gets summary.csv and summary.md.
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -128,27 +137,122 @@ fn percent(v: Option<f64>) -> String {
     v.map_or("–".into(), |v| format!("{:+.1} %", 100.0 * v))
 }
 
+/// One law's comparison with one run: DEM/MDEM − 1 at each `--at`
+/// density and the valid-to density.
+struct LawResult {
+    name: &'static str,
+    rel: Vec<Option<f64>>,
+    valid_to: Option<f64>,
+    /// The law stayed within to the end of both curves.
+    to_the_end: bool,
+}
+
+/// A valid-to density as the tables show it.
+fn valid_cell(v: Option<f64>, to_the_end: bool, from: f64) -> String {
+    match v {
+        None => format!("outside at {from}"),
+        Some(v) if to_the_end => format!("≥ {v:.4}"),
+        Some(v) => format!("{v:.4}"),
+    }
+}
+
 pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     check(&args)?;
-    let out = args.out.clone().unwrap_or_else(|| args.run.join("compare"));
+    let mut results = Vec::new();
+    for run in &args.run {
+        let out = match (&args.out, args.run.len()) {
+            (Some(out), 1) => out.clone(),
+            _ => run.join("compare"),
+        };
+        results.push(compare_run(&args, run, &out)?);
+    }
+    if results.len() < 2 {
+        return Ok(());
+    }
+    // Over runs: the mean, smallest and largest DEM/MDEM − 1 per law and
+    // density, over the runs that reach it.
+    let names: Vec<&str> = results[0].iter().map(|l| l.name).collect();
+    let mut csv = String::from("rho,law,runs,rel_diff_mean,rel_diff_min,rel_diff_max\n");
+    let mut md = format!(
+        "DEM/MDEM − 1 over {} runs: mean (smallest, largest)\n\n| ρ |",
+        results.len()
+    );
+    for name in &names {
+        let _ = write!(md, " {name} |");
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|".repeat(names.len()));
+    md.push('\n');
+    for (k, &rho) in args.at.iter().enumerate() {
+        let _ = write!(md, "| {rho} |");
+        for (l, name) in names.iter().enumerate() {
+            let values: Vec<f64> = results.iter().filter_map(|r| r[l].rel[k]).collect();
+            if values.is_empty() {
+                let _ = writeln!(csv, "{rho},{name},0,,,");
+                md.push_str(" – |");
+                continue;
+            }
+            let mean = values.iter().sum::<f64>() / values.len() as f64;
+            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let _ = writeln!(
+                csv,
+                "{rho},{name},{},{mean:.6},{lo:.6},{hi:.6}",
+                values.len()
+            );
+            let _ = write!(
+                md,
+                " {} ({}, {}) [{}] |",
+                percent(Some(mean)),
+                percent(Some(lo)),
+                percent(Some(hi)),
+                values.len()
+            );
+        }
+        md.push('\n');
+    }
+    md.push_str("\nValid to ρ per run:\n\n| run |");
+    for name in &names {
+        let _ = write!(md, " {name} |");
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|".repeat(names.len()));
+    md.push('\n');
+    for (run, r) in args.run.iter().zip(&results) {
+        let _ = write!(md, "| {} |", run.display());
+        for l in r {
+            let _ = write!(md, " {} |", valid_cell(l.valid_to, l.to_the_end, args.from));
+        }
+        md.push('\n');
+    }
+    if let Some(out) = &args.out {
+        output::write(&out.join("summary.csv"), &csv).map_err(CliError::failed)?;
+        output::write(&out.join("summary.md"), &md).map_err(CliError::failed)?;
+    }
+    print!("\n{md}");
+    Ok(())
+}
+
+/// Steps 1–5 for one run, its files written into `out`.
+fn compare_run(args: &CompareArgs, run: &Path, out: &Path) -> Result<Vec<LawResult>, CliError> {
     // 1. The run: its curve, start packing, wall motion and K2.
-    let curve_path = args.run.join("curve.csv");
+    let curve_path = run.join("curve.csv");
     let mdem = Curve::from_csv(
         &read(&curve_path)?,
         FORCE,
         &curve_path.display().to_string(),
     )
     .map_err(CliError::input)?;
-    let packing_path = args.run.join("start_packing.csv");
+    let packing_path = run.join("start_packing.csv");
     let packing = packing_file::read(&packing_path).map_err(CliError::input)?;
-    let (mode, run_k2) = run_mode_and_k2(&args.run)?;
+    let (mode, run_k2) = run_mode_and_k2(run)?;
     // 2. The laws, from the material as `densify dem compaction --material`.
     let (k2, n2, cap) = material_file_constants(&args.material)?;
     if let Some(run_k2) = run_k2.filter(|r| (k2 - r).abs() > 1e-9 * r.abs()) {
         return Err(CliError::Input(format!(
             "--material {}: K2 = {k2} MPa, but {} has K2 = {run_k2} (not the run's material)",
             args.material.display(),
-            args.run.join("run.json").display()
+            run.join("run.json").display()
         )));
     }
     let harthong = |coefficients| ContactLaw::Harthong {
@@ -191,7 +295,7 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     let mut csv = format!("rho,MDEM_{FORCE}");
     let mut md = format!(
         "DEM against MDEM ({}), F_wall/(K2R²) and DEM/MDEM − 1\n\n| ρ | MDEM |",
-        args.run.display()
+        run.display()
     );
     for (name, _) in &dem {
         let _ = write!(csv, ",{name}_{FORCE},{name}_rel_diff");
@@ -201,6 +305,15 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     md.push_str("\n|---|---|");
     md.push_str(&"---|".repeat(dem.len()));
     md.push('\n');
+    let mut results: Vec<LawResult> = dem
+        .iter()
+        .map(|(name, _)| LawResult {
+            name,
+            rel: Vec::new(),
+            valid_to: None,
+            to_the_end: false,
+        })
+        .collect();
     for &rho in &args.at {
         let _ = write!(csv, "{rho},{}", cell(mdem.at(rho), 6));
         let _ = write!(
@@ -208,30 +321,36 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
             "| {rho} | {} |",
             mdem.at(rho).map_or("–".into(), |v| format!("{v:.3}"))
         );
-        for (_, curve) in &dem {
+        for ((_, curve), result) in dem.iter().zip(&mut results) {
             let d = relative_difference(&mdem, curve, rho);
+            result.rel.push(d);
             let _ = write!(csv, ",{},{}", cell(curve.at(rho), 6), cell(d, 6));
             let _ = write!(md, " {} |", percent(d));
         }
         csv.push('\n');
         md.push('\n');
     }
-    let mut valid = String::from("law,from,within,valid_to_rho\n");
+    let mut valid = String::from("law,from,within,valid_to_rho,to_the_end\n");
     let _ = write!(
         md,
-        "\nValid to ρ (|DEM/MDEM − 1| ≤ {} from ρ {}; MDEM to ρ {:.4}):\n\n| law | valid to ρ |\n|---|---|\n",
+        "\nValid to ρ (|DEM/MDEM − 1| ≤ {} from ρ {}; MDEM to ρ {:.4}; ≥: within to the end of both curves):\n\n| law | valid to ρ |\n|---|---|\n",
         args.within,
         args.from,
         mdem.range().1
     );
-    for (name, curve) in &dem {
+    for ((name, curve), result) in dem.iter().zip(&mut results) {
         let v = valid_to(&mdem, curve, args.from, args.within);
-        let _ = writeln!(valid, "{name},{},{},{}", args.from, args.within, cell(v, 4));
+        let end = v == Some(mdem.range().1.min(curve.range().1));
+        result.valid_to = v;
+        result.to_the_end = end;
         let _ = writeln!(
-            md,
-            "| {name} | {} |",
-            v.map_or(format!("outside at {}", args.from), |v| format!("{v:.4}"))
+            valid,
+            "{name},{},{},{},{end}",
+            args.from,
+            args.within,
+            cell(v, 4)
         );
+        let _ = writeln!(md, "| {name} | {} |", valid_cell(v, end, args.from));
     }
     for (file, text) in [
         ("compare.csv", &csv),
@@ -259,5 +378,6 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
         series,
     }
     .write_png(&out.join("force.png"), 800, 600)
-    .map_err(CliError::Failed)
+    .map_err(CliError::Failed)?;
+    Ok(results)
 }
