@@ -303,6 +303,8 @@ fn mdem_compare_tables_each_law_against_the_run() {
     let valid = std::fs::read_to_string(out.join("valid_to.csv")).unwrap();
     assert_eq!(valid.lines().count(), 3, "{valid}");
     assert!(out.join("force.png").exists() && out.join("compare.md").exists());
+    let h = std::fs::read_to_string(out.join("overlaps.csv")).unwrap();
+    assert_eq!(h.lines().count(), 4, "MDEM and two laws: {h}");
     // Two runs (here the same one twice): the summary's mean, smallest and
     // largest of each law are that run's DEM/MDEM − 1.
     let summary = dir.path().join("summary");

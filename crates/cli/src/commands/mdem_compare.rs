@@ -14,7 +14,9 @@
 //!   does not reach the density;
 //! * `valid_to.csv`: per law the density from `--from` up to which
 //!   `|DEM/MDEM − 1| ≤ --within` (empty: outside already at `--from`);
-//! * `compare.md`: both tables in Markdown (also printed);
+//! * `overlaps.csv`: h_max/R and h_av/R at `--report-rho` (0.85) of MDEM
+//!   and each law, walls by the mirror convention;
+//! * `compare.md`: the three tables in Markdown (also printed);
 //! * `force.png`: F_wall/(K2R²) against ρ, MDEM and the laws.
 //!
 //! With several `--run`s each writes its files into `RUN/compare`, and a
@@ -65,6 +67,10 @@ pub struct CompareArgs {
     /// The relative difference a law is valid within.
     #[arg(long, default_value_t = 0.1)]
     within: f64,
+    /// Density of the overlap table (the paper quotes h_max/R and h_av/R
+    /// at 0.85).
+    #[arg(long, default_value_t = 0.85)]
+    report_rho: f64,
     /// Output folder of one run's files (default: RUN/compare); with
     /// several runs each writes RUN/compare, and this folder (if given)
     /// gets summary.csv and summary.md.
@@ -122,10 +128,27 @@ fn check(args: &CompareArgs) -> Result<(), CliError> {
     if !(args.from > 0.0 && args.from < 1.0) {
         return Err(input("--from", args.from, "must lie in (0, 1)"));
     }
+    if !(args.report_rho > 0.0 && args.report_rho < 1.0) {
+        return Err(input("--report-rho", args.report_rho, "must lie in (0, 1)"));
+    }
     if !(args.within > 0.0 && args.within.is_finite()) {
         return Err(input("--within", args.within, "must be > 0"));
     }
     Ok(())
+}
+
+/// `h_max_over_R` and `h_av_over_R` of a curve.csv text at `rho` (`None`
+/// outside the curve).
+fn overlaps_at(text: &str, file: &str, rho: f64) -> Result<Option<[f64; 2]>, CliError> {
+    let mut v = [0.0; 2];
+    for (k, column) in ["h_max_over_R", "h_av_over_R"].iter().enumerate() {
+        let curve = Curve::from_csv(text, column, file).map_err(CliError::input)?;
+        match curve.at(rho) {
+            Some(x) => v[k] = x,
+            None => return Ok(None),
+        }
+    }
+    Ok(Some(v))
 }
 
 /// An empty field for a missing value.
@@ -237,12 +260,13 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
 fn compare_run(args: &CompareArgs, run: &Path, out: &Path) -> Result<Vec<LawResult>, CliError> {
     // 1. The run: its curve, start packing, wall motion and K2.
     let curve_path = run.join("curve.csv");
-    let mdem = Curve::from_csv(
-        &read(&curve_path)?,
-        FORCE,
-        &curve_path.display().to_string(),
-    )
-    .map_err(CliError::input)?;
+    let mdem_text = read(&curve_path)?;
+    let mdem_name = curve_path.display().to_string();
+    let mdem = Curve::from_csv(&mdem_text, FORCE, &mdem_name).map_err(CliError::input)?;
+    let mut overlaps = vec![(
+        "MDEM",
+        overlaps_at(&mdem_text, &mdem_name, args.report_rho)?,
+    )];
     let packing_path = run.join("start_packing.csv");
     let packing = packing_file::read(&packing_path).map_err(CliError::input)?;
     let (mode, run_k2) = run_mode_and_k2(run)?;
@@ -290,6 +314,8 @@ fn compare_run(args: &CompareArgs, run: &Path, out: &Path) -> Result<Vec<LawResu
             path.display()
         );
         dem.push((*name, curve));
+        let file = path.display().to_string();
+        overlaps.push((name, overlaps_at(&text, &file, args.report_rho)?));
     }
     // 4. The tables.
     let mut csv = format!("rho,MDEM_{FORCE}");
@@ -352,9 +378,28 @@ fn compare_run(args: &CompareArgs, run: &Path, out: &Path) -> Result<Vec<LawResu
         );
         let _ = writeln!(md, "| {name} | {} |", valid_cell(v, end, args.from));
     }
+    let mut h = String::from("source,rho,h_max_over_R,h_av_over_R\n");
+    let _ = write!(
+        md,
+        "\nOverlaps at ρ {} (walls by the mirror convention h = 2δ):\n\n| | h_max/R | h_av/R |\n|---|---|---|\n",
+        args.report_rho
+    );
+    for (name, hv) in &overlaps {
+        let (hmax, hav) = (hv.map(|v| v[0]), hv.map(|v| v[1]));
+        let _ = writeln!(
+            h,
+            "{name},{},{},{}",
+            args.report_rho,
+            cell(hmax, 4),
+            cell(hav, 4)
+        );
+        let show = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.3}"));
+        let _ = writeln!(md, "| {name} | {} | {} |", show(hmax), show(hav));
+    }
     for (file, text) in [
         ("compare.csv", &csv),
         ("valid_to.csv", &valid),
+        ("overlaps.csv", &h),
         ("compare.md", &md),
     ] {
         output::write(&out.join(file), text).map_err(CliError::failed)?;
