@@ -22,6 +22,10 @@
 
 use std::fmt;
 
+/// How far outside its first or last density a [`Curve`] is still read,
+/// as its end value (densities are O(1)).
+pub const END_TOLERANCE: f64 = 1e-9;
+
 /// Why a curve cannot be built or read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurveError(pub String);
@@ -120,9 +124,17 @@ impl Curve {
         &self.rho
     }
 
-    /// `y(ρ)` by linear interpolation; `None` outside the samples.
+    /// `y(ρ)` by linear interpolation; `None` outside the samples. A
+    /// density within [`END_TOLERANCE`] of an end reads the end's value: a
+    /// run to ρ 0.95 may end at 0.9499999999999995.
     pub fn at(&self, rho: f64) -> Option<f64> {
         let (lo, hi) = self.range();
+        if (lo - END_TOLERANCE..lo).contains(&rho) {
+            return Some(self.value[0]);
+        }
+        if rho > hi && rho <= hi + END_TOLERANCE {
+            return Some(self.value[self.value.len() - 1]);
+        }
         if !(lo..=hi).contains(&rho) {
             return None;
         }
@@ -196,6 +208,10 @@ mod tests {
         }
         assert_eq!(c.at(0.49), None);
         assert_eq!(c.at(0.91), None);
+        // A run to 0.95 that ends at 0.9499999999999995 is read at 0.95.
+        let d = Curve::new(vec![0.5, 0.9499999999999995], vec![1.0, 2.0]).unwrap();
+        assert_eq!(d.at(0.95), Some(2.0));
+        assert_eq!(d.at(0.95 + 1e-6), None);
     }
 
     #[test]
