@@ -160,6 +160,31 @@ fn percent(v: Option<f64>) -> String {
     v.map_or("–".into(), |v| format!("{:+.1} %", 100.0 * v))
 }
 
+/// The laws compared, from the material as `densify dem compaction
+/// --material`: the paper's (Eq. 11 at the material's n2), the fitted one
+/// of `--coeffs` and Storåkers'.
+struct Laws {
+    k2: f64,
+    laws: Vec<(&'static str, ContactLaw)>,
+}
+
+impl Laws {
+    fn of(args: &CompareArgs) -> Result<Self, CliError> {
+        let (k2, n2, cap) = material_file_constants(&args.material)?;
+        let harthong = |coefficients| ContactLaw::Harthong {
+            law: Harthong::new(coefficients, cap),
+            k2,
+        };
+        let mut laws = vec![("paper", harthong(HarthongCoefficients::paper(n2)))];
+        if let Some(p) = &args.coeffs {
+            let coefficients = LawFile::read(p).map_err(CliError::input)?.coefficients;
+            laws.push(("fitted", harthong(coefficients)));
+        }
+        laws.push(("storakers", ContactLaw::Storakers(Storakers { k2, n2 })));
+        Ok(Self { k2, laws })
+    }
+}
+
 /// One law's comparison with one run: DEM/MDEM − 1 at each `--at`
 /// density and the valid-to density.
 struct LawResult {
@@ -181,13 +206,14 @@ fn valid_cell(v: Option<f64>, to_the_end: bool, from: f64) -> String {
 
 pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     check(&args)?;
+    let laws = Laws::of(&args)?;
     let mut results = Vec::new();
     for run in &args.run {
         let out = match (&args.out, args.run.len()) {
             (Some(out), 1) => out.clone(),
             _ => run.join("compare"),
         };
-        results.push(compare_run(&args, run, &out)?);
+        results.push(compare_run(&args, &laws, run, &out)?);
     }
     if results.len() < 2 {
         return Ok(());
@@ -257,7 +283,12 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
 }
 
 /// Steps 1–5 for one run, its files written into `out`.
-fn compare_run(args: &CompareArgs, run: &Path, out: &Path) -> Result<Vec<LawResult>, CliError> {
+fn compare_run(
+    args: &CompareArgs,
+    laws: &Laws,
+    run: &Path,
+    out: &Path,
+) -> Result<Vec<LawResult>, CliError> {
     // 1. The run: its curve, start packing, wall motion and K2.
     let curve_path = run.join("curve.csv");
     let mdem_text = read(&curve_path)?;
@@ -270,30 +301,20 @@ fn compare_run(args: &CompareArgs, run: &Path, out: &Path) -> Result<Vec<LawResu
     let packing_path = run.join("start_packing.csv");
     let packing = packing_file::read(&packing_path).map_err(CliError::input)?;
     let (mode, run_k2) = run_mode_and_k2(run)?;
-    // 2. The laws, from the material as `densify dem compaction --material`.
-    let (k2, n2, cap) = material_file_constants(&args.material)?;
-    if let Some(run_k2) = run_k2.filter(|r| (k2 - r).abs() > 1e-9 * r.abs()) {
+    // 2. The laws (built once for all runs), for the run's K2.
+    if let Some(run_k2) = run_k2.filter(|r| (laws.k2 - r).abs() > 1e-9 * r.abs()) {
         return Err(CliError::Input(format!(
-            "--material {}: K2 = {k2} MPa, but {} has K2 = {run_k2} (not the run's material)",
+            "--material {}: K2 = {} MPa, but {} has K2 = {run_k2} (not the run's material)",
             args.material.display(),
+            laws.k2,
             run.join("run.json").display()
         )));
     }
-    let harthong = |coefficients| ContactLaw::Harthong {
-        law: Harthong::new(coefficients, cap),
-        k2,
-    };
-    let mut laws = vec![("paper", harthong(HarthongCoefficients::paper(n2)))];
-    if let Some(p) = &args.coeffs {
-        let coefficients = LawFile::read(p).map_err(CliError::input)?.coefficients;
-        laws.push(("fitted", harthong(coefficients)));
-    }
-    laws.push(("storakers", ContactLaw::Storakers(Storakers { k2, n2 })));
     // 3. Each law's DEM from the same start, a little past the run's end.
     let rho_max = (mdem.range().1 + 0.005).min(0.99);
     let r_mean = packing.mean_radius();
     let mut dem = Vec::new();
-    for (name, law) in &laws {
+    for (name, law) in &laws.laws {
         eprintln!("DEM with the {name} law to rho = {rho_max:.4} ...");
         let mut sim = Simulation::new(packing.clone(), *law, SolverOptions::default())
             .map_err(CliError::failed)?;
