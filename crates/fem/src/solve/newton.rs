@@ -34,6 +34,14 @@
 //! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (and,
 //!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), else
 //!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
+//!    Only the residual decides on a trial, so a trial is assembled without
+//!    its tangent ([`Equations::evaluate`] with `tangent = false`, about a
+//!    quarter of the cost), except the full step `α = 1` of a Newton
+//!    correction after a correction whose full step was accepted: that
+//!    trial is usually the next iterate, whose tangent step 2 needs. An
+//!    iterate without its tangent gets it in step 2 when it is not
+//!    converged. The tangent of an iterate is the same whichever trial
+//!    assembled it, so this changes the cost, never the iterates.
 //!
 //! A non-finite residual, an inverted element or a singular tangent fails
 //! the solve with its reason, which the path driver turns into a cut-back.
@@ -218,8 +226,9 @@ impl Corrector {
         }
     }
 
-    /// Whether line-search evaluations need the tangent (Newton may
-    /// factorise at the next iterate; L-BFGS only at a refactorisation).
+    /// Whether the full step's line-search trial should carry the tangent
+    /// (Newton factorises at the next iterate; L-BFGS only at a
+    /// refactorisation).
     fn tangents(&self) -> bool {
         matches!(self, Corrector::Newton { .. })
     }
@@ -363,6 +372,7 @@ impl<'a> Newton<'a> {
         let mut residuals = Vec::new();
         let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
         let (mut lu_fallbacks, mut factorizations) = (0, 0);
+        let mut full_steps = true;
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
@@ -386,8 +396,9 @@ impl<'a> Newton<'a> {
             }
             let du = corrector.direction(&eval.residual, |b| self.solve_held(m, b))?;
             let s0 = dot(&du, &eval.residual);
-            let (alpha, next) =
-                self.line_search(m, (&u, &extra), &du, (s0, r), old, corrector.tangents())?;
+            let tangent = corrector.tangents() && full_steps;
+            let (alpha, next) = self.line_search(m, (&u, &extra), &du, (s0, r), old, tangent)?;
+            full_steps = alpha == 1.0;
             advance(m.problem(), (&mut u, &mut extra), &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
@@ -434,7 +445,8 @@ impl<'a> Newton<'a> {
     }
 
     /// The backtracking line search of step 3 from `at = (u, extra)` along
-    /// `du`, with `s0 = Δu·R(u)` and `r0 = ‖R(u)‖`.
+    /// `du`, with `s0 = Δu·R(u)` and `r0 = ‖R(u)‖`; the full step's trial
+    /// with the tangent when `tangent` holds, every other without.
     fn line_search<M: Equations + ?Sized>(
         &mut self,
         m: &mut M,
@@ -450,7 +462,7 @@ impl<'a> Newton<'a> {
         for ls in 0..=self.settings.line_search {
             let (mut trial, mut trial_extra) = (at.0.to_vec(), at.1.to_vec());
             advance(m.problem(), (&mut trial, &mut trial_extra), du, alpha);
-            match self.evaluate(m, &trial, &trial_extra, old, tangent) {
+            match self.evaluate(m, &trial, &trial_extra, old, tangent && ls == 0) {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
                     let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
@@ -493,4 +505,106 @@ fn body_size(p: &Problem) -> f64 {
         }
     }
     (0..3).map(|i| (hi[i] - lo[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The box of [`crate::testing::free_box`] pressed 0.06 mm deep on every
+    /// side (plastic, lead), each free displacement also held by a
+    /// hardening spring `c u³` (`c` = 1e9 N/mm³): its tangent vanishes at
+    /// `u = 0`, so Newton's first full step overshoots and the line search
+    /// cuts. Each evaluation's `tangent` flag is recorded, and with `always`
+    /// every evaluation builds the tangent.
+    struct Recorded {
+        problem: Problem,
+        always: bool,
+        flags: Vec<bool>,
+    }
+
+    impl Recorded {
+        fn new(always: bool) -> Self {
+            let (mut problem, _) = crate::testing::free_box();
+            for plane in &mut problem.planes {
+                plane.offset = 0.44;
+            }
+            Self {
+                problem,
+                always,
+                flags: Vec::new(),
+            }
+        }
+    }
+
+    impl Equations for Recorded {
+        fn problem(&self) -> &Problem {
+            &self.problem
+        }
+
+        fn evaluate(
+            &mut self,
+            u: &[f64],
+            _extra: &[f64],
+            old: &[[PlasticState; 4]],
+            tangent: bool,
+        ) -> Result<Evaluation, String> {
+            self.flags.push(tangent);
+            let mut e = self
+                .problem
+                .evaluate(u, old, tangent || self.always)
+                .map_err(|e| e.to_string())?;
+            const C: f64 = 1e9;
+            for dof in 0..u.len() {
+                if let Some(eq) = self.problem.dofs.equation(dof) {
+                    e.residual[eq] += C * u[dof].powi(3);
+                    if let Some(values) = e.matrix.as_deref_mut() {
+                        values[self.problem.diagonal_slot(eq)] += 3.0 * C * u[dof].powi(2);
+                    }
+                }
+            }
+            Ok(e)
+        }
+    }
+
+    fn solve(m: &mut Recorded) -> Converged {
+        let settings = SolverSettings {
+            max_iterations: 40,
+            ..SolverSettings::default()
+        };
+        let solver = LinearSolver::new(&m.problem).unwrap();
+        let mut newton = Newton::new(&settings, solver, &m.problem);
+        let u = vec![0.0; 3 * m.problem.nodes.len()];
+        let old = vec![[PlasticState::default(); 4]; m.problem.elements.len()];
+        newton.solve(m, u, Vec::new(), &old).unwrap()
+    }
+
+    /// Step 3: the cut trials are assembled without their tangent, and the
+    /// iterates are bit for bit those of a Newton whose every evaluation
+    /// builds it (the tangent of an iterate does not depend on which
+    /// evaluation assembled it).
+    #[test]
+    fn line_search_trials_without_the_tangent_leave_the_iterates_unchanged() {
+        let mut lean = Recorded::new(false);
+        let mut full = Recorded::new(true);
+        let (a, b) = (solve(&mut lean), solve(&mut full));
+        assert_eq!(a.residuals, b.residuals);
+        assert_eq!(a.u, b.u);
+        let without = lean.flags.iter().filter(|t| !**t).count();
+        assert!(
+            without > 0,
+            "no cut trial: the test does not reach step 3's cuts ({:?})",
+            lean.flags
+        );
+        assert!(
+            a.residuals.len() > 2,
+            "{} residuals: not a nonlinear solve",
+            a.residuals.len()
+        );
+        println!(
+            "{} evaluations, {without} without the tangent, {} iterations",
+            lean.flags.len(),
+            a.residuals.len() - 1
+        );
+    }
 }
