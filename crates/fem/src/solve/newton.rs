@@ -555,11 +555,11 @@ mod tests {
                 .evaluate(u, old, tangent || self.always)
                 .map_err(|e| e.to_string())?;
             const C: f64 = 1e9;
-            for dof in 0..u.len() {
+            for (dof, ud) in u.iter().enumerate() {
                 if let Some(eq) = self.problem.dofs.equation(dof) {
-                    e.residual[eq] += C * u[dof].powi(3);
+                    e.residual[eq] += C * ud.powi(3);
                     if let Some(values) = e.matrix.as_deref_mut() {
-                        values[self.problem.diagonal_slot(eq)] += 3.0 * C * u[dof].powi(2);
+                        values[self.problem.diagonal_slot(eq)] += 3.0 * C * ud.powi(2);
                     }
                 }
             }
