@@ -316,23 +316,20 @@ pub fn write(path: &Path, text: &str) -> io::Result<()> {
 }
 
 /// A record linearly interpolated at packing density `rho` between the
-/// recorded states around it (`None` outside the recorded range). Only the
-/// continuous fields are interpolated; counts come from the state below.
+/// recorded states around it ([`crate::validation::bracket`]; `None`
+/// outside the recorded range). Only the continuous fields are
+/// interpolated; counts come from the state at the interval's start.
 pub fn at_density(records: &[Record], rho: f64) -> Option<Record> {
-    let k = records
-        .windows(2)
-        .position(|w| w[0].rho <= rho && rho <= w[1].rho)?;
+    let densities: Vec<f64> = records.iter().map(|r| r.rho).collect();
+    let (k, t) = crate::validation::bracket(&densities, rho)?;
     let (a, b) = (&records[k], &records[k + 1]);
-    let t = if b.rho > a.rho {
-        (rho - a.rho) / (b.rho - a.rho)
-    } else {
-        0.0
-    };
-    let lerp = |x: f64, y: f64| x + t * (y - x);
+    let lerp = |x: f64, y: f64| crate::validation::lerp(x, y, t);
     Some(Record {
         rho,
         wall_force: lerp(a.wall_force, b.wall_force),
-        axis_force: a.axis_force + (b.axis_force - a.axis_force) * t,
+        axis_force: crate::Vec3(std::array::from_fn(|k| {
+            lerp(a.axis_force[k], b.axis_force[k])
+        })),
         h_max: lerp(a.h_max, b.h_max),
         h_av: lerp(a.h_av, b.h_av),
         h_max_pair: lerp(a.h_max_pair, b.h_max_pair),

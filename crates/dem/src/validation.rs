@@ -138,13 +138,32 @@ impl Curve {
         if !(lo..=hi).contains(&rho) {
             return None;
         }
-        let k = self.rho.partition_point(|&r| r < rho);
-        if self.rho[k] == rho {
-            return Some(self.value[k]);
-        }
-        let (r0, r1) = (self.rho[k - 1], self.rho[k]);
-        let (v0, v1) = (self.value[k - 1], self.value[k]);
-        Some(v0 + (rho - r0) / (r1 - r0) * (v1 - v0))
+        let (k, t) = bracket(&self.rho, rho)?;
+        Some(lerp(self.value[k], self.value[k + 1], t))
+    }
+}
+
+/// The interval `[ρ_k, ρ_{k+1}]` of the nondecreasing densities `rho`
+/// holding `at` and the fraction `t = (at − ρ_k) / (ρ_{k+1} − ρ_k)` of it
+/// (0 on an interval of zero length); a density equal to a sample's is at
+/// the start of the interval after it (`t = 0`), the last sample's at the
+/// end of the last interval (`t = 1`). `None` outside the samples.
+pub fn bracket(rho: &[f64], at: f64) -> Option<(usize, f64)> {
+    let n = rho.len();
+    if n < 2 || !(rho[0] <= at && at <= rho[n - 1]) {
+        return None;
+    }
+    let k = rho.partition_point(|&r| r <= at).clamp(1, n - 1) - 1;
+    let (r0, r1) = (rho[k], rho[k + 1]);
+    Some((k, if r1 > r0 { (at - r0) / (r1 - r0) } else { 0.0 }))
+}
+
+/// `a + t (b − a)`, exactly `a` at `t = 0` and `b` at `t = 1`.
+pub fn lerp(a: f64, b: f64, t: f64) -> f64 {
+    if t == 1.0 {
+        b
+    } else {
+        a + t * (b - a)
     }
 }
 
@@ -191,6 +210,28 @@ pub fn valid_to(reference: &Curve, other: &Curve, from: f64, within: f64) -> Opt
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each density's interval and fraction: interior, at samples (the
+    /// interval after, the last at its end), over a repeated density, and
+    /// outside; `lerp` is exact at both ends.
+    #[test]
+    fn bracket_finds_the_interval_and_its_fraction() {
+        let rho = [0.5, 0.6, 0.6, 0.8];
+        let (k, t) = bracket(&rho, 0.55).unwrap();
+        assert!(k == 0 && (t - 0.5).abs() < 1e-12, "{k} {t}");
+        assert_eq!(bracket(&rho, 0.5), Some((0, 0.0)));
+        assert_eq!(bracket(&rho, 0.6), Some((2, 0.0)));
+        assert_eq!(bracket(&rho, 0.7).map(|(k, _)| k), Some(2));
+        assert!((bracket(&rho, 0.7).unwrap().1 - 0.5).abs() < 1e-12);
+        assert_eq!(bracket(&rho, 0.8), Some((2, 1.0)));
+        assert_eq!(bracket(&rho, 0.4999), None);
+        assert_eq!(bracket(&rho, 0.8001), None);
+        assert_eq!(bracket(&rho[..1], 0.5), None);
+        let (a, b) = (0.1, 0.7);
+        assert_eq!(lerp(a, b, 0.0), a);
+        assert_eq!(lerp(a, b, 1.0), b);
+        assert!((lerp(a, b, 0.25) - 0.25).abs() < 1e-15);
+    }
 
     fn sampled(f: impl Fn(f64) -> f64, from: f64, to: f64, n: usize) -> Curve {
         let rho: Vec<f64> = (0..n)

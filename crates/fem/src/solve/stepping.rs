@@ -61,11 +61,12 @@ impl<'s> StepControl<'s> {
     }
 
     /// The control of a path resumed at the converged level `t` with the
-    /// next increment `dt` ([`Self::step`] of the run that stopped there).
+    /// next increment `dt` ([`Self::step`] of the run that stopped there),
+    /// at most the `max_step` of `settings` (a resume may lower it).
     pub fn resumed(settings: &'s SolverSettings, t_end: f64, t: f64, dt: f64) -> Self {
         Self {
             t,
-            dt,
+            dt: dt.min(settings.max_step),
             ..Self::new(settings, t_end)
         }
     }
@@ -169,5 +170,22 @@ mod tests {
         }
         c.accept(0.0025, false);
         assert_eq!(c.cutbacks, 0, "a converged increment resets the count");
+    }
+
+    /// A path resumed with a lower `max_step` than the run that wrote the
+    /// increment proposes at most the new one; with the same settings it
+    /// goes on with the increment it was given.
+    #[test]
+    fn a_resumed_path_keeps_to_its_own_max_step() {
+        let s = settings();
+        let c = StepControl::resumed(&s, 1.0, 0.3, 0.035);
+        assert_eq!(c.propose(), Some(0.3 + 0.035));
+        let lower = SolverSettings {
+            max_step: 0.01,
+            ..settings()
+        };
+        let c = StepControl::resumed(&lower, 1.0, 0.3, 0.035);
+        assert_eq!(c.step(), 0.01);
+        assert!((c.propose().unwrap() - 0.31).abs() < 1e-15);
     }
 }
