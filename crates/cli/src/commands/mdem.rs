@@ -212,11 +212,6 @@ pub struct CompactionArgs {
     /// densify_fem::solve::newton, step 3).
     #[arg(long, default_value_t = 0.0)]
     line_search_growth: f64,
-    /// Halvings of the line search beyond its 4 while no trial could be
-    /// evaluated (an element inverted), before the attempt fails and the
-    /// increment is cut back (densify_fem::solve::newton, step 3).
-    #[arg(long, default_value_t = 0)]
-    line_search_inverted: usize,
     /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
     #[arg(long, value_enum, default_value = "both")]
     passes: PassesArg,
@@ -486,7 +481,6 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         max_step: args.max_step,
         easy_iterations: args.easy_iterations,
         line_search_growth: args.line_search_growth,
-        line_search_inverted: args.line_search_inverted,
         max_iterations: args.max_iterations,
         ..SolverSettings::default()
     };

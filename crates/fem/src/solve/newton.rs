@@ -33,9 +33,7 @@
 //!    than `refactor_ratio`, or after `refactor_every` iterations.
 //! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (and,
 //!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), else
-//!    halve `α` (at most `line_search` times; while no trial could be
-//!    evaluated at all, an inverted element say, `line_search_inverted`
-//!    times more); `u ← u + α Δu`, back to 1.
+//!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
 //!    Only the residual decides on a trial, so a trial is assembled without
 //!    its tangent ([`Equations::evaluate`] with `tangent = false`, about a
 //!    quarter of the cost), except the full step `α = 1` of a Newton
@@ -459,29 +457,20 @@ impl<'a> Newton<'a> {
         tangent: bool,
     ) -> Result<(f64, Evaluation), String> {
         let growth = self.settings.line_search_growth;
-        let (halvings, more) = (
-            self.settings.line_search,
-            self.settings.line_search_inverted,
-        );
         let mut alpha = 1.0;
         let mut last_err = String::new();
-        let mut evaluated = false;
-        for ls in 0.. {
+        for ls in 0..=self.settings.line_search {
             let (mut trial, mut trial_extra) = (at.0.to_vec(), at.1.to_vec());
             advance(m.problem(), (&mut trial, &mut trial_extra), du, alpha);
             match self.evaluate(m, &trial, &trial_extra, old, tangent && ls == 0) {
                 Ok(e) => {
-                    evaluated = true;
                     let s = dot(du, &e.residual);
                     let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
-                    if (s.abs() <= 0.8 * s0.abs() && bounded) || ls >= halvings {
+                    if (s.abs() <= 0.8 * s0.abs() && bounded) || ls == self.settings.line_search {
                         return Ok((alpha, e));
                     }
                 }
                 Err(e) => last_err = e,
-            }
-            if ls >= halvings + if evaluated { 0 } else { more } {
-                break;
             }
             alpha *= 0.5;
         }
@@ -532,9 +521,6 @@ mod tests {
         problem: Problem,
         always: bool,
         flags: Vec<bool>,
-        /// Fail an evaluation whose largest displacement exceeds this, as an
-        /// element inverted by too long a step would.
-        fail_beyond: f64,
     }
 
     impl Recorded {
@@ -547,7 +533,6 @@ mod tests {
                 problem,
                 always,
                 flags: Vec::new(),
-                fail_beyond: f64::INFINITY,
             }
         }
     }
@@ -565,10 +550,6 @@ mod tests {
             tangent: bool,
         ) -> Result<Evaluation, String> {
             self.flags.push(tangent);
-            let largest = u.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            if largest > self.fail_beyond {
-                return Err(format!("displacement {largest:e} inverts an element"));
-            }
             let mut e = self
                 .problem
                 .evaluate(u, old, tangent || self.always)
@@ -625,44 +606,5 @@ mod tests {
             lean.flags.len(),
             a.residuals.len() - 1
         );
-    }
-
-    /// Step 3 with `line_search_inverted`: a correction 100 times longer
-    /// than what the body can take (every trial down to `α = 1/16`
-    /// fails to evaluate) fails the line
-    /// search with the trials' reason, and with 3 further halvings is
-    /// taken at `α = 1/128`, the first trial that can be evaluated.
-    #[test]
-    fn inverted_trials_are_halved_further_when_allowed() {
-        let run = |more: usize| {
-            let settings = SolverSettings {
-                line_search_inverted: more,
-                ..SolverSettings::default()
-            };
-            let mut m = Recorded::new(false);
-            let n = 3 * m.problem.nodes.len();
-            let (u, old) = (
-                vec![0.0; n],
-                vec![[PlasticState::default(); 4]; m.problem.elements.len()],
-            );
-            let r = m.evaluate(&u, &[], &old, false).unwrap().residual;
-            // Along −R, scaled to move a node by at most 0.01 mm.
-            let largest = r.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-            let du: Vec<f64> = r.iter().map(|x| -0.01 * x / largest).collect();
-            m.fail_beyond = 0.01 / 100.0;
-            let solver = LinearSolver::new(&m.problem).unwrap();
-            let mut newton = Newton::new(&settings, solver, &m.problem);
-            let s0 = dot(&du, &r);
-            newton
-                .line_search(&mut m, (&u, &[]), &du, (s0, norm(&r)), &old, false)
-                .map(|(alpha, _)| alpha)
-        };
-        let failed = run(0).unwrap_err();
-        assert!(
-            failed.contains("line search failed") && failed.contains("inverts"),
-            "{failed}"
-        );
-        assert!(run(2).is_err(), "1/64 still inverts");
-        assert_eq!(run(3), Ok(1.0 / 128.0));
     }
 }

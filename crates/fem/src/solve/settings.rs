@@ -33,11 +33,6 @@ pub struct SolverSettings {
     pub energy_tol: f64,
     /// Maximum halvings in the line search.
     pub line_search: usize,
-    /// Further halvings, beyond `line_search`, while every trial so far
-    /// failed (an inverted element, a failed return): a step too long for
-    /// the mesh is cut until it fits instead of failing the attempt
-    /// ([`super::newton`], step 3). 0: none.
-    pub line_search_inverted: usize,
     /// With `c > 0` the line search also rejects a step that grows `‖R‖`
     /// beyond `c` times its value (0: the energy test alone;
     /// [`super::newton`], step 3).
@@ -87,7 +82,6 @@ impl Default for SolverSettings {
             residual_tol: 1e-6,
             energy_tol: 1e-10,
             line_search: 4,
-            line_search_inverted: 0,
             line_search_growth: 0.0,
             reuse_ratio: 0.0,
             reuse_first: false,
