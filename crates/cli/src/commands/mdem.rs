@@ -9,8 +9,11 @@
 //! `snapshots/step_NNNN.vtu` with `snapshots.pvd` (all spheres, for
 //! ParaView; off with `--no-vtu`), `run.log` (Newton per increment, and the
 //! reason of every rejected attempt) and
-//! `run.json` (counts, stop reason, timings). The files are rewritten after
-//! every converged state, so a run that stops early keeps its states.
+//! `run.json` (counts, stop reason, timings). `curve.csv`, `contacts.csv`,
+//! the snapshots, `run.log` and `checkpoint.json` are rewritten after every
+//! converged state, so a run that stops early, or is stopped from outside,
+//! keeps its states; `run.json` is written when the run ends (its timings
+//! are the process's, so a resumed run's cover the resumed part).
 
 use super::start::StartArgs;
 use crate::CliError;
