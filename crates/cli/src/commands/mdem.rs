@@ -289,22 +289,47 @@ fn run_identity(
     }))
 }
 
+/// The packing settings a resume may change: the regularisations that hold
+/// the spheres' rigid-body modes while Newton converges (the drag and its
+/// relaxations, the translation shift, the tangent's stabilisation), whose
+/// effect on a result is what a resume with other values measures
+/// (docs/design.md §10, "Checkpoints and resume").
+const RESUMABLE_SETTINGS: [&str; 4] = ["drag", "drag_relaxations", "trust_length", "stabilisation"];
+
 /// A checkpoint resumes only the run it was written by: the first field of
-/// [`run_identity`] that differs is refused, naming the file.
+/// [`run_identity`] that differs is refused, naming the file (and, for the
+/// packing settings, the setting), except the [`RESUMABLE_SETTINGS`].
 fn check_identity(
     path: &std::path::Path,
     saved: &serde_json::Value,
     now: &serde_json::Value,
 ) -> Result<(), CliError> {
-    for field in ["start_packing", "material", "mesh", "mode", "settings"] {
+    let refuse = |field: &str| {
+        CliError::Input(format!(
+            "--resume: {}: field model.{field} differs from this run's (resume with the start, material, mesh, mode and packing options of the checkpoint's run)",
+            path.display()
+        ))
+    };
+    for field in ["start_packing", "material", "mesh", "mode"] {
         if saved.get(field) != now.get(field) {
-            return Err(CliError::Input(format!(
-                "--resume: {}: field model.{field} differs from this run's (resume with the start, material, mesh, mode and packing options of the checkpoint's run)",
-                path.display()
-            )));
+            return Err(refuse(field));
         }
     }
-    Ok(())
+    let settings = |v: &serde_json::Value| -> Option<serde_json::Map<String, serde_json::Value>> {
+        let mut m = v.get("settings")?.as_object()?.clone();
+        m.retain(|k, _| !RESUMABLE_SETTINGS.contains(&k.as_str()));
+        Some(m)
+    };
+    match (settings(saved), settings(now)) {
+        (Some(a), Some(b)) => {
+            let keys = a.keys().chain(b.keys());
+            if let Some(k) = keys.into_iter().find(|k| a.get(*k) != b.get(*k)) {
+                return Err(refuse(&format!("settings.{k}")));
+            }
+            Ok(())
+        }
+        _ => Err(refuse("settings")),
+    }
 }
 
 pub fn run(cmd: MdemCmd) -> Result<(), CliError> {
@@ -772,5 +797,54 @@ fn check_subdivision(k: usize) -> Result<(), CliError> {
         Ok(())
     } else {
         Err(input("--contact-subdivision", k, "must be 1 to 8"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn identity(settings: PackingSettings) -> serde_json::Value {
+        serde_json::json!({
+            "start_packing": "# packing",
+            "material": "name = \"lead\"",
+            "mesh": "coarse",
+            "mode": "hydrostatic",
+            "settings": settings,
+        })
+    }
+
+    /// A resume may change the regularisations, not the contact model or
+    /// anything else of the run; the refusal names the file and the field.
+    #[test]
+    fn a_resume_may_change_the_regularisations_only() {
+        let path = std::path::Path::new("run/checkpoint.json");
+        let base = PackingSettings::default();
+        let saved = identity(base);
+        let regularised = PackingSettings {
+            drag: base.drag + 1e-4,
+            drag_relaxations: base.drag_relaxations + 2,
+            trust_length: base.trust_length + 1e-2,
+            stabilisation: 2.0 * base.stabilisation,
+            ..base
+        };
+        assert!(check_identity(path, &saved, &identity(regularised)).is_ok());
+        let stiffer = PackingSettings {
+            penalty: 2.0 * base.penalty,
+            ..base
+        };
+        let e = check_identity(path, &saved, &identity(stiffer))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("run/checkpoint.json") && e.contains("model.settings.penalty"),
+            "{e}"
+        );
+        let mut other_mesh = identity(base);
+        other_mesh["mesh"] = "default".into();
+        let e = check_identity(path, &saved, &other_mesh)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.mesh"), "{e}");
     }
 }
