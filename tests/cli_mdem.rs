@@ -229,6 +229,14 @@ fn an_interrupted_mdem_run_resumes_from_its_checkpoint_to_the_same_files() {
     );
     let pvd = std::fs::read_to_string(cut.join("snapshots.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), states);
+    // The resumed run's cost counts the stopped process's too.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cut.join("run.json")).unwrap()).unwrap();
+    let (this, all) = (
+        json["wall_seconds"].as_f64().unwrap(),
+        json["wall_seconds_all_processes"].as_f64().unwrap(),
+    );
+    assert!(all > this && this > 0.0, "{all} s in all, {this} s resumed");
 }
 
 /// The value of column `column` of a curve.csv text at `rho`, by linear

@@ -382,6 +382,10 @@ struct RunJson {
     mean_radius: f64,
     timings: densify_fem::solve::Timings,
     wall_seconds: f64,
+    /// `wall_seconds` plus the wall time of the earlier processes that
+    /// computed the states this run resumed from (their checkpoint's
+    /// `wall_seconds`): the run's cost from its start over all resumes.
+    wall_seconds_all_processes: f64,
     /// The packing model's and the solver's settings of the run.
     settings: PackingSettings,
     solver: SolverSettings,
@@ -517,17 +521,20 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let mut writer = PackingWriter::new(&args.out, &model, k2, !args.no_vtu)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let mut log = Vec::new();
+    let mut wall_before = 0.0;
     let resume = if args.resume {
         let c = Checkpoint::read(&checkpoint_path).map_err(CliError::Input)?;
         check_identity(&checkpoint_path, &c.model, &identity)?;
         eprintln!(
-            "resuming at t = {:.6} (rho {:.4}) after {} states",
+            "resuming at t = {:.6} (rho {:.4}) after {} states and {:.0} s",
             c.path.t,
             model.rho(c.path.t),
-            c.written.rows.len()
+            c.written.rows.len(),
+            c.wall_seconds
         );
         writer.resume(c.written);
         log = c.log;
+        wall_before = c.wall_seconds;
         Some(c.path)
     } else {
         None
@@ -544,6 +551,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             path: r.clone(),
             written: writer.written(),
             log: log.clone(),
+            wall_seconds: wall_before + started.elapsed().as_secs_f64(),
         };
         if let Err(e) = c.write(&checkpoint_path) {
             error.get_or_insert(e.to_string());
@@ -626,6 +634,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         mean_radius: model.mean_radius,
         timings: outcome.timings,
         wall_seconds: started.elapsed().as_secs_f64(),
+        wall_seconds_all_processes: wall_before + started.elapsed().as_secs_f64(),
         settings: *model.settings(),
         solver: solver.clone(),
     };

@@ -279,6 +279,7 @@ pub struct Written {
 /// | `path` | the path's state ([`Resume`]: load level, next increment, displacements, Gauss points, the predictor's history, the contact faces and drag anchors) |
 /// | `written` | the files' contents so far ([`Written`]) |
 /// | `log` | the converged steps so far (`run.log`) |
+/// | `wall_seconds` | wall time of the processes that computed the states so far, s (0 in a checkpoint written before the field existed) |
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Checkpoint {
     pub format: u32,
@@ -286,6 +287,8 @@ pub struct Checkpoint {
     pub path: Resume,
     pub written: Written,
     pub log: Vec<StepRecord>,
+    #[serde(default)]
+    pub wall_seconds: f64,
 }
 
 /// The version of the [`Checkpoint`] layout.
