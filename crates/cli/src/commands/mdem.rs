@@ -306,7 +306,7 @@ fn check_identity(
 ) -> Result<(), CliError> {
     let refuse = |field: &str| {
         CliError::Input(format!(
-            "--resume: {}: field model.{field} differs from this run's (resume with the start, material, mesh, mode and packing options of the checkpoint's run)",
+            "--resume: {}: field model.{field} differs from this run's (resume with the start, material, mesh, mode and contact options of the checkpoint's run)",
             path.display()
         ))
     };
@@ -322,8 +322,7 @@ fn check_identity(
     };
     match (settings(saved), settings(now)) {
         (Some(a), Some(b)) => {
-            let keys = a.keys().chain(b.keys());
-            if let Some(k) = keys.into_iter().find(|k| a.get(*k) != b.get(*k)) {
+            if let Some(k) = a.keys().chain(b.keys()).find(|k| a.get(*k) != b.get(*k)) {
                 return Err(refuse(&format!("settings.{k}")));
             }
             Ok(())
@@ -601,6 +600,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let fold = |f: &dyn Fn(&densify_fem::packing::run::CurveRow) -> f64| {
         rows.iter().map(f).fold(0.0, f64::max)
     };
+    let wall = started.elapsed().as_secs_f64();
     let summary = RunJson {
         spheres: model.spheres.len(),
         nodes: model.problem.nodes.len(),
@@ -633,8 +633,8 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         K2: k2,
         mean_radius: model.mean_radius,
         timings: outcome.timings,
-        wall_seconds: started.elapsed().as_secs_f64(),
-        wall_seconds_all_processes: wall_before + started.elapsed().as_secs_f64(),
+        wall_seconds: wall,
+        wall_seconds_all_processes: wall_before + wall,
         settings: *model.settings(),
         solver: solver.clone(),
     };
