@@ -118,7 +118,7 @@ fn input_hash(job: &FeJob) -> Result<String, String> {
 /// FNV-1a of the running executable's bytes, read once per process: FE
 /// results of another build of the solver (whose curves may differ at the
 /// same version number) are not reused.
-fn executable_digest() -> Result<u64, String> {
+pub(crate) fn executable_digest() -> Result<u64, String> {
     static DIGEST: OnceLock<Result<u64, String>> = OnceLock::new();
     DIGEST
         .get_or_init(|| {
@@ -133,7 +133,7 @@ fn executable_digest() -> Result<u64, String> {
 }
 
 /// The 64-bit FNV-1a hash (Fowler–Noll–Vo), stable across platforms and Rust versions.
-struct Fnv1a(u64);
+pub(crate) struct Fnv1a(pub(crate) u64);
 
 impl Default for Fnv1a {
     fn default() -> Self {
@@ -150,7 +150,7 @@ impl Fnv1a {
     }
 
     /// One input: its length, then its bytes, so that ("ab", "c") and ("a", "bc") differ.
-    fn write(&mut self, bytes: &[u8]) {
+    pub(crate) fn write(&mut self, bytes: &[u8]) {
         self.update(&(bytes.len() as u64).to_le_bytes());
         self.update(bytes);
     }

@@ -9,6 +9,7 @@ mod commands;
 mod error;
 mod fe_batch;
 mod files;
+mod mdem_batch;
 mod plot;
 mod progress;
 

@@ -9,16 +9,23 @@
 //! samples by linear interpolation and undefined outside them.
 //!
 //! * [`relative_difference`]: `d(ρ) = y(ρ) / y_ref(ρ) − 1`.
-//! * [`valid_to`]: the highest density up to which `|d| ≤ w`, scanning up
-//!   from `ρ_from`:
+//! * [`valid_range`]: the first density interval `[ρ_in, ρ_out]` from
+//!   `ρ_from` on which `|d| ≤ w`; `ρ_out` is the "valid to ρ" of the
+//!   Fig. 12 check, the density where the law leaves the band for the
+//!   first time once in it. Near jamming the wall forces are small and a
+//!   law may start outside the band and enter it (docs/design.md §11), so
+//!   the scan reports where it entered rather than finding it valid
+//!   nowhere:
 //!   1. take the reference's samples `ρ_k ≥ ρ_from` inside both curves'
 //!      ranges, with `ρ_from` itself first;
-//!   2. if `|d(ρ_from)| > w`, the law is valid nowhere from `ρ_from`
-//!      (`None`);
-//!   3. at the first sample with `|d(ρ_k)| > w`, return the density where
-//!      `|d|` reaches `w` by linear interpolation of `d` between `ρ_{k−1}`
-//!      and `ρ_k`;
-//!   4. if no sample exceeds `w`, return the last density of step 1.
+//!   2. `ρ_in`: `ρ_from` if `|d(ρ_from)| ≤ w`, else the density where `|d|`
+//!      comes down to `w` between the last sample outside and the first
+//!      inside (linear interpolation of `d`); no sample inside: `None`;
+//!   3. `ρ_out`: from there, at the first sample with `|d(ρ_k)| > w`, the
+//!      density where `|d|` reaches `w` between `ρ_{k−1}` and `ρ_k`, by
+//!      the side it leaves by;
+//!   4. if no sample leaves the band, `ρ_out` is the last density of
+//!      step 1.
 
 use std::fmt;
 
@@ -175,11 +182,11 @@ pub fn relative_difference(reference: &Curve, other: &Curve, rho: f64) -> Option
     (r != 0.0).then(|| o / r - 1.0)
 }
 
-/// The highest density from `from` up to which `other` stays within the
-/// relative difference `within` of `reference` (module docs, steps 1–4);
-/// `None` if it is outside already at `from` or `from` lies outside either
-/// curve.
-pub fn valid_to(reference: &Curve, other: &Curve, from: f64, within: f64) -> Option<f64> {
+/// The first interval `[ρ_in, ρ_out]` from `from` on which `other` stays
+/// within the relative difference `within` of `reference` (module docs,
+/// steps 1–4); `None` if it never comes within, or `from` lies outside
+/// either curve.
+pub fn valid_range(reference: &Curve, other: &Curve, from: f64, within: f64) -> Option<(f64, f64)> {
     let top = reference.range().1.min(other.range().1);
     let mut samples = vec![from];
     samples.extend(
@@ -189,22 +196,71 @@ pub fn valid_to(reference: &Curve, other: &Curve, from: f64, within: f64) -> Opt
             .copied()
             .filter(|&r| r > from && r <= top),
     );
-    let mut last = (from, relative_difference(reference, other, from)?);
-    if last.1.abs() > within {
-        return None;
+    let d: Vec<f64> = samples
+        .iter()
+        .map(|&r| relative_difference(reference, other, r))
+        .collect::<Option<_>>()?;
+    // Where d, linear between samples k − 1 and k, reaches ±within by the
+    // side of `toward` (the sample outside the band).
+    let crossing = |k: usize, toward: f64| {
+        let target = within.copysign(toward);
+        let t = (target - d[k - 1]) / (d[k] - d[k - 1]);
+        samples[k - 1] + t * (samples[k] - samples[k - 1])
+    };
+    let first_in = d.iter().position(|x| x.abs() <= within)?;
+    let rho_in = if first_in == 0 {
+        from
+    } else {
+        crossing(first_in, d[first_in - 1])
+    };
+    let rho_out = match (first_in + 1..d.len()).find(|&k| d[k].abs() > within) {
+        Some(k) => crossing(k, d[k]),
+        None => *samples.last().expect("from is a sample"),
+    };
+    Some((rho_in, rho_out))
+}
+
+/// A curve against a reference ([`agreement`]): `d(ρ)` at each density
+/// asked for (`None` outside either curve), the [`valid_range`], and
+/// whether the law stayed within to the end of both curves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Agreement {
+    pub rel_diff: Vec<Option<f64>>,
+    /// `[ρ_in, ρ_out]` of [`valid_range`].
+    pub valid: Option<(f64, f64)>,
+    pub to_the_end: bool,
+}
+
+impl Agreement {
+    /// "Valid to ρ": where the law leaves the band (`ρ_out`).
+    pub fn valid_to(&self) -> Option<f64> {
+        self.valid.map(|v| v.1)
     }
-    for &rho in &samples[1..] {
-        let d = relative_difference(reference, other, rho)?;
-        if d.abs() > within {
-            // |d| goes from ≤ w at last.0 to > w at rho: the crossing of the
-            // side it leaves by.
-            let target = within.copysign(d);
-            let t = (target - last.1) / (d - last.1);
-            return Some(last.0 + t * (rho - last.0));
-        }
-        last = (rho, d);
+
+    /// Where the scan found the law within the band first (`ρ_in`).
+    pub fn valid_from(&self) -> Option<f64> {
+        self.valid.map(|v| v.0)
     }
-    Some(last.0)
+}
+
+/// [`relative_difference`] at each of `at`, and [`valid_range`] from `from`
+/// within `within`: the table row of one law in the Fig. 12 check.
+pub fn agreement(
+    reference: &Curve,
+    other: &Curve,
+    at: &[f64],
+    from: f64,
+    within: f64,
+) -> Agreement {
+    let valid = valid_range(reference, other, from, within);
+    Agreement {
+        rel_diff: at
+            .iter()
+            .map(|&rho| relative_difference(reference, other, rho))
+            .collect(),
+        to_the_end: valid.map(|v| v.1) == Some(reference.range().1.min(other.range().1)),
+        valid,
+    }
 }
 
 #[cfg(test)]
@@ -265,15 +321,15 @@ mod tests {
             // samples 0.05 apart is at most 0.05²/8, relative 1e-3 here.
             assert!((d - 0.05).abs() < 2e-3, "rho {rho}: {d}");
         }
-        assert_eq!(valid_to(&reference, &other, 0.6, 0.1), Some(0.95));
-        assert_eq!(valid_to(&reference, &other, 0.6, 0.04), None);
+        assert_eq!(valid_range(&reference, &other, 0.6, 0.1), Some((0.6, 0.95)));
+        assert_eq!(valid_range(&reference, &other, 0.6, 0.04), None);
     }
 
     /// `other = reference · (1 + 2(ρ − 0.6))` leaves 10 % at ρ = 0.65, and
     /// `1 − 2(ρ − 0.6)` by the lower side at the same density; linear `d`
     /// between samples makes the crossing exact.
     #[test]
-    fn valid_to_finds_the_crossing_on_either_side() {
+    fn valid_range_finds_the_crossing_on_either_side() {
         let reference = sampled(|r| 2.0 + r, 0.5, 0.95, 91);
         for sign in [1.0, -1.0] {
             let other = sampled(
@@ -282,9 +338,26 @@ mod tests {
                 0.95,
                 91,
             );
-            let v = valid_to(&reference, &other, 0.6, 0.1).unwrap();
-            assert!((v - 0.65).abs() < 1e-9, "sign {sign}: {v}");
+            let (a, b) = valid_range(&reference, &other, 0.6, 0.1).unwrap();
+            assert!(a == 0.6 && (b - 0.65).abs() < 1e-9, "sign {sign}: {a} {b}");
         }
+    }
+
+    /// `other = reference · (1 + 2(0.7 − ρ))` starts 20 % high at ρ 0.6,
+    /// comes within 10 % at ρ 0.65, crosses 0 at 0.7 and leaves by the
+    /// lower side at 0.75; one that also starts outside and never comes in
+    /// is valid nowhere.
+    #[test]
+    fn a_law_outside_at_the_start_is_valid_from_where_it_enters() {
+        let reference = sampled(|r| 2.0 + r, 0.5, 0.95, 91);
+        let through = sampled(|r| (2.0 + r) * (1.0 + 2.0 * (0.7 - r)), 0.5, 0.95, 91);
+        let (a, b) = valid_range(&reference, &through, 0.6, 0.1).unwrap();
+        assert!(
+            (a - 0.65).abs() < 1e-9 && (b - 0.75).abs() < 1e-9,
+            "{a} {b}"
+        );
+        let far = sampled(|r| 1.5 * (2.0 + r), 0.5, 0.95, 91);
+        assert_eq!(valid_range(&reference, &far, 0.6, 0.1), None);
     }
 
     #[test]
@@ -309,5 +382,30 @@ mod tests {
             e.0.contains("run/curve.csv: line 3: column \"F_wall_over_K2R2\" is \"x\""),
             "{e}"
         );
+    }
+
+    /// A law 5 % low to ρ 0.8 and then 1 % lower per 0.01: the table's
+    /// differences, a crossing of −10 % at ρ 0.85, and a law that stays
+    /// within to the end of both curves.
+    #[test]
+    fn agreement_is_the_table_row_of_a_law() {
+        let rho: Vec<f64> = (0..=40).map(|k| 0.6 + 0.01 * k as f64).collect();
+        let mdem = Curve::new(rho.clone(), rho.iter().map(|r| 10.0 * r).collect()).unwrap();
+        let low = |r: f64| 0.95 - (r - 0.8).max(0.0);
+        let dem = Curve::new(
+            rho.clone(),
+            rho.iter().map(|&r| 10.0 * r * low(r)).collect(),
+        )
+        .unwrap();
+        let a = agreement(&mdem, &dem, &[0.7, 0.9, 1.5], 0.6, 0.1);
+        assert!((a.rel_diff[0].unwrap() + 0.05).abs() < 1e-12);
+        assert!((a.rel_diff[1].unwrap() + 0.15).abs() < 1e-9);
+        assert_eq!(a.rel_diff[2], None);
+        assert!((a.valid_to().unwrap() - 0.85).abs() < 1e-9, "{:?}", a.valid);
+        assert_eq!(a.valid_from(), Some(0.6));
+        assert!(!a.to_the_end);
+        let close = agreement(&mdem, &mdem, &[0.7], 0.6, 0.1);
+        assert_eq!(close.rel_diff, [Some(0.0)]);
+        assert!(close.to_the_end && close.valid == Some((0.6, 1.0)));
     }
 }

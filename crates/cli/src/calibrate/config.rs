@@ -14,8 +14,20 @@
 //! radius = 0.19                      # mm
 //! seeds = [1, 2, 3]
 //! rho_max = 0.95
+//!
+//! [validation]                       # DEM against MDEM of the same packings
+//! enabled = true
+//! spheres = 15
+//! radius = 0.19                      # mm
+//! seeds = [5]
+//! mesh = "coarse"                    # whole-sphere mesh of the MDEM
+//! mode = "hydrostatic"               # hydrostatic | die
+//! rho_max = 0.95
+//! within = 0.1                       # "valid to ρ": |DEM/MDEM − 1| ≤ within
+//! valid_from = 0.6                   # ... scanning up from this density
 //! ```
 
+use densify_mesh::models::Level;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -53,25 +65,6 @@ impl Cell {
 
     fn parse(s: &str) -> Option<Cell> {
         Cell::ALL.into_iter().find(|c| c.name() == s)
-    }
-}
-
-/// Mesh refinement level of the FE cells.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum MeshLevel {
-    Coarse,
-    Default,
-    Fine,
-}
-
-impl MeshLevel {
-    pub fn name(self) -> &'static str {
-        match self {
-            MeshLevel::Coarse => "coarse",
-            MeshLevel::Default => "default",
-            MeshLevel::Fine => "fine",
-        }
     }
 }
 
@@ -117,6 +110,94 @@ impl Default for DemCheck {
     }
 }
 
+/// The validation of the DEM laws against MDEM of the same packings (paper
+/// §5, Fig. 12; docs/design.md §11).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Validation {
+    /// Run the stage (default true).
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// Number of spheres of each random packing.
+    #[serde(default = "default_spheres")]
+    pub spheres: usize,
+    /// Sphere radius, mm.
+    #[serde(default = "default_dem_radius")]
+    pub radius: f64,
+    /// Packing seeds: one MDEM run and three DEM runs per seed. The default,
+    /// 5, is a seed whose MDEM runs to ρ 0.95 with the default settings
+    /// (docs/design.md §10).
+    #[serde(default = "default_validation_seeds")]
+    pub seeds: Vec<u64>,
+    /// Whole-sphere mesh level of the MDEM.
+    #[serde(default = "default_validation_mesh")]
+    pub mesh: Level,
+    /// Wall motion.
+    #[serde(default)]
+    pub mode: Mode,
+    /// Final relative density of the MDEM.
+    #[serde(default = "default_rho_max")]
+    pub rho_max: f64,
+    /// A law is valid while |DEM/MDEM − 1| ≤ this.
+    #[serde(default = "default_within")]
+    pub within: f64,
+    /// ... scanning up from this density.
+    #[serde(default = "default_valid_from")]
+    pub valid_from: f64,
+}
+
+/// The wall motion of the validation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// All six walls move in.
+    #[default]
+    Hydrostatic,
+    /// One axis moves, the others are fixed.
+    Die,
+}
+
+impl Mode {
+    pub fn load_mode(self) -> densify_dem::LoadMode {
+        match self {
+            Mode::Hydrostatic => densify_dem::LoadMode::Hydrostatic,
+            Mode::Die => densify_dem::LoadMode::Die,
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_validation_seeds() -> Vec<u64> {
+    vec![5]
+}
+fn default_validation_mesh() -> Level {
+    Level::Coarse
+}
+fn default_within() -> f64 {
+    0.1
+}
+fn default_valid_from() -> f64 {
+    0.6
+}
+
+impl Default for Validation {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            spheres: default_spheres(),
+            radius: default_dem_radius(),
+            seeds: default_validation_seeds(),
+            mesh: default_validation_mesh(),
+            mode: Mode::default(),
+            rho_max: default_rho_max(),
+            within: default_within(),
+            valid_from: default_valid_from(),
+        }
+    }
+}
+
 /// The config file as written.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -126,18 +207,20 @@ struct RawConfig {
     #[serde(default = "default_fe_radius")]
     radius: f64,
     #[serde(default = "default_level")]
-    mesh_level: MeshLevel,
+    mesh_level: Level,
     #[serde(default = "default_cells")]
     cells: Vec<String>,
     #[serde(default)]
     dem: DemCheck,
+    #[serde(default)]
+    validation: Validation,
 }
 
 fn default_fe_radius() -> f64 {
     5.0
 }
-fn default_level() -> MeshLevel {
-    MeshLevel::Default
+fn default_level() -> Level {
+    Level::Default
 }
 fn default_cells() -> Vec<String> {
     Cell::ALL.iter().map(|c| c.name().to_string()).collect()
@@ -152,9 +235,10 @@ pub struct CalibrationConfig {
     /// The material file, resolved against the config's folder.
     pub material: PathBuf,
     pub radius: f64,
-    pub mesh_level: MeshLevel,
+    pub mesh_level: Level,
     pub cells: Vec<Cell>,
     pub dem: DemCheck,
+    pub validation: Validation,
 }
 
 /// A config error: one line naming file, field and value.
@@ -226,7 +310,35 @@ impl CalibrationConfig {
                 dem.rho_max
             ));
         }
+        let v = raw.validation;
+        if v.enabled {
+            if v.spheres < 2 {
+                return Err(format!(
+                    "field `validation.spheres` = {}: needs at least 2",
+                    v.spheres
+                ));
+            }
+            positive("validation.radius", v.radius)?;
+            if v.seeds.is_empty() {
+                return Err("field `validation.seeds` = []: needs at least one seed".into());
+            }
+            for (field, x) in [
+                ("validation.rho_max", v.rho_max),
+                ("validation.valid_from", v.valid_from),
+            ] {
+                if !(x > 0.0 && x < 1.0) {
+                    return Err(format!("field `{field}` = {x}: must lie in (0, 1)"));
+                }
+            }
+            if !(v.within > 0.0 && v.within.is_finite()) {
+                return Err(format!(
+                    "field `validation.within` = {}: must be > 0",
+                    v.within
+                ));
+            }
+        }
         Ok(Self {
+            validation: v,
             path: path.to_path_buf(),
             name: raw.name,
             material,
@@ -264,8 +376,9 @@ mod tests {
         let p = write_config(dir.path(), "name = 'x'\nmaterial = 'materials/m.toml'\n");
         let c = CalibrationConfig::read(&p).unwrap();
         assert_eq!(c.cells, Cell::ALL.to_vec());
-        assert_eq!((c.radius, c.mesh_level), (5.0, MeshLevel::Default));
+        assert_eq!((c.radius, c.mesh_level), (5.0, Level::Default));
         assert_eq!(c.dem, DemCheck::default());
+        assert_eq!(c.validation, Validation::default());
         assert_eq!(c.material, dir.path().join("materials/m.toml"));
     }
 
@@ -320,5 +433,29 @@ mod tests {
         );
         let e = CalibrationConfig::read(&p).unwrap_err().to_string();
         assert!(e.contains("radios"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_validation_field_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        for (body, needle) in [
+            ("seeds = []", "`validation.seeds` = []"),
+            ("valid_from = 1.2", "`validation.valid_from` = 1.2"),
+            ("within = 0", "`validation.within` = 0"),
+            ("mesh = 'finest'", "finest"),
+            ("mode = 'shear'", "shear"),
+        ] {
+            let p = write_config(
+                dir.path(),
+                &format!("name = 'x'\nmaterial = 'materials/m.toml'\n[validation]\n{body}\n"),
+            );
+            let e = CalibrationConfig::read(&p).unwrap_err().to_string();
+            assert!(e.contains("cal.toml") && e.contains(needle), "{e}");
+        }
+        let p = write_config(
+            dir.path(),
+            "name = 'x'\nmaterial = 'materials/m.toml'\n[validation]\nenabled = false\nseeds = []\n",
+        );
+        assert!(!CalibrationConfig::read(&p).unwrap().validation.enabled);
     }
 }

@@ -12,8 +12,12 @@
 //! 5. `fit`: fit θ of Eq. 10 to the SC curves; write `law.toml`.
 //! 6. `dem`: hydrostatic compaction of random packings with the fitted law,
 //!    the paper's law and Storåkers'.
-//! 7. `report`: `summary.json`, plots, `report.md`, `report.html`.
-//! 8. With `--check EXPECTED.json`, compare the summary key by key and exit 1
+//! 7. `validation` (unless off): MDEM of the configured packings and the
+//!    DEM of the three laws from the same packing files, compared
+//!    ([`validation`]; the MDEM reused when cached or committed as a
+//!    reference run of the same inputs).
+//! 8. `report`: `summary.json`, plots, `report.md`, `report.html`.
+//! 9. With `--check EXPECTED.json`, compare the summary key by key and exit 1
 //!    on drift. The file is an expected file (values and tolerances, from
 //!    `--write-expected`) or an earlier run's `summary.json`, checked with
 //!    the tolerances `--write-expected` would state.
@@ -23,6 +27,7 @@ mod config;
 mod document;
 mod report;
 mod stages;
+mod validation;
 
 use crate::progress::Progress;
 use crate::CliError;
@@ -56,6 +61,13 @@ pub struct CalibrateArgs {
     /// Rerun FE cells even when their inputs are unchanged.
     #[arg(long)]
     force: bool,
+    /// Rerun the validation's MDEM even when a cached or committed
+    /// reference run has its inputs.
+    #[arg(long)]
+    force_mdem: bool,
+    /// Skip the validation stage (as `[validation] enabled = false`).
+    #[arg(long)]
+    no_validation: bool,
     /// Only notices, warnings and the final result on stderr.
     #[arg(long)]
     quiet: bool,
@@ -71,12 +83,25 @@ pub struct CalibrateArgs {
 ///   cost without the law changing); `fit.std_errors.*` and correlations: 25 %;
 ///   other `fit.*`: 2 %;
 /// * `dem.*`: 2 % (standard deviations over seeds: 25 %);
+/// * `validation.mdem.*`: 1e-3 relative (an FE result, as `fe.*`);
+///   `validation.dem.*.rel_diff*`: 0.01 absolute (one percentage point of
+///   DEM/MDEM − 1); `validation.dem.*.valid_to_rho*` and `within_from_rho*`:
+///   0.01 absolute; other
+///   `validation.dem.*`: 2 %;
 /// * everything else: 1e-6 relative; always at least 1e-9 absolute.
 fn drift_tolerance(
     key: &str,
     flat: &std::collections::BTreeMap<String, f64>,
 ) -> Option<(f64, f64)> {
-    let unchecked = ["timings_s.", "iterations", "capped", "steps", "cost"];
+    let unchecked = [
+        "timings_s.",
+        "iterations",
+        "capped",
+        "steps",
+        "cost",
+        "states",
+        "wall_seconds_all_processes",
+    ];
     if unchecked
         .iter()
         .any(|u| key.starts_with(u) || key.ends_with(u))
@@ -84,6 +109,13 @@ fn drift_tolerance(
         return None;
     }
     let floor = 1e-9_f64;
+    if key.starts_with("validation.dem.")
+        && (key.contains(".rel_diff")
+            || key.contains(".valid_to_rho")
+            || key.contains(".within_from_rho"))
+    {
+        return Some((0.01, 0.0));
+    }
     if let Some(name) = key.strip_prefix("fit.coefficients.") {
         let se = flat
             .get(&format!("fit.std_errors.{name}"))
@@ -93,14 +125,17 @@ fn drift_tolerance(
     }
     let rel = if key.starts_with("power_fit.") {
         1e-6
-    } else if key.starts_with("fe.") {
+    } else if key.starts_with("fe.") || key.starts_with("validation.mdem.") {
         1e-3
     } else if key.starts_with("fit.std_errors.")
         || key.contains("correlation")
         || key.ends_with("_sd")
     {
         0.25
-    } else if key.starts_with("fit.") || key.starts_with("dem.") {
+    } else if key.starts_with("fit.")
+        || key.starts_with("dem.")
+        || key.starts_with("validation.dem.")
+    {
         2e-2
     } else {
         1e-6
@@ -299,6 +334,23 @@ fn run_stages(
     }
     timed("dem", t);
 
+    let validation = if config.validation.enabled && !args.no_validation {
+        progress.stage("validation");
+        let v = validation::run(
+            config,
+            &material,
+            &fit.calibration.coefficients,
+            out,
+            args.jobs,
+            args.force_mdem,
+            progress,
+        )
+        .map_err(CliError::failed)?;
+        Some(v)
+    } else {
+        None
+    };
+
     progress.stage("report");
     let t = Instant::now();
     let mut summary = json!({
@@ -319,7 +371,15 @@ fn run_stages(
         );
     }
     blocks.extend(report::dem_blocks(&dem, &config.dem, out).map_err(CliError::Failed)?);
+    if let Some(v) = &validation {
+        summary["validation"] = validation::summary(v, &config.validation);
+        blocks.extend(validation::blocks(v, &config.validation, out).map_err(CliError::Failed)?);
+    }
     timed("report", t);
+    if let Some(v) = &validation {
+        timings.insert("validation_mdem".into(), json!(v.mdem_seconds));
+        timings.insert("validation_dem".into(), json!(v.dem_seconds));
+    }
     timings.insert("total".into(), json!(total.elapsed().as_secs_f64()));
     summary["timings_s"] = Value::Object(timings);
     write_report(out, &config.name, &blocks, &summary)?;

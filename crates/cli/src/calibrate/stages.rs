@@ -3,13 +3,13 @@
 //! folder of the output directory and returns what the next stages and the
 //! report need; a failing stage is named and leaves the earlier outputs.
 
-use super::config::{CalibrationConfig, Cell, MeshLevel};
+use super::config::{CalibrationConfig, Cell};
 use crate::fe_batch::{run_batch, FeJob, FeOutcome};
 use crate::progress::Progress;
 use densify_fit::{calibrate, write_outputs, Calibration, CurveRow, FeCurve, FitSettings};
 use densify_law::{fit_power_law, Material, PowerFit, PowerFitRange};
 use densify_mesh::gmsh::Gmsh;
-use densify_mesh::models::{committed_mesh, fem_models_dir, generate, Level, MeshParams, Model};
+use densify_mesh::models::{committed_mesh, fem_models_dir, generate, MeshParams, Model};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -49,14 +49,6 @@ pub struct MeshStage {
     pub origin: &'static str,
 }
 
-fn level(l: MeshLevel) -> Level {
-    match l {
-        MeshLevel::Coarse => Level::Coarse,
-        MeshLevel::Default => Level::Default,
-        MeshLevel::Fine => Level::Fine,
-    }
-}
-
 /// With gmsh the mesh is generated from the template (at the committed
 /// radius; the cells scale it to the configured one); without it the
 /// committed mesh of the level is used, with a one-line notice.
@@ -66,7 +58,7 @@ pub fn mesh(
     progress: &Progress,
 ) -> Result<MeshStage, StageError> {
     let err = fail("mesh");
-    let lvl = level(config.mesh_level);
+    let lvl = config.mesh_level;
     match Gmsh::locate() {
         Ok(gmsh) => {
             let path = out
@@ -247,7 +239,7 @@ pub fn dem(
     runs.into_iter().collect::<Result<Vec<_>, _>>().map_err(err)
 }
 
-fn dem_law(
+pub fn dem_law(
     material: &MaterialStage,
     fitted: &densify_law::HarthongCoefficients,
     law: DemLaw,

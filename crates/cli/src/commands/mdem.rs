@@ -16,19 +16,16 @@
 //! are the process's, so a resumed run's cover the resumed part).
 
 use super::start::StartArgs;
+use crate::mdem_batch::{execute, MdemRun};
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
-use densify_dem::{packing_file, BoundaryKind, LoadMode};
-use densify_fem::output::{write_json, write_log};
+use densify_dem::{BoundaryKind, LoadMode, Packing};
 use densify_fem::packing::coupled::{FactorReuse, Preconditioner};
-use densify_fem::packing::run::{
-    compact, compact_from, Checkpoint, PackingWriter, CHECKPOINT_FORMAT,
-};
+use densify_fem::packing::run::compact;
 use densify_fem::packing::{PackingModel, PackingSettings, Passes};
 use densify_fem::solve::{SolverSettings, Stop};
-use densify_law::{fit_power_law, Material, PowerFitRange};
+use densify_law::Material;
 use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
-use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -268,69 +265,6 @@ pub struct CompactionArgs {
     out: PathBuf,
 }
 
-/// What a resumed run must share with the run of its checkpoint
-/// (`Checkpoint::model`): the start packing file's and the material file's
-/// text, the mesh level, the load mode and the packing settings.
-fn run_identity(
-    args: &CompactionArgs,
-    mode: LoadMode,
-    settings: &PackingSettings,
-) -> Result<serde_json::Value, CliError> {
-    let read = |path: &std::path::Path| {
-        std::fs::read_to_string(path)
-            .map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))
-    };
-    Ok(serde_json::json!({
-        "start_packing": read(&args.out.join("start_packing.csv"))?,
-        "material": read(&args.material)?,
-        "mesh": args.mesh.name(),
-        "mode": if mode == LoadMode::Die { "die" } else { "hydrostatic" },
-        "settings": settings,
-    }))
-}
-
-/// The packing settings a resume may change: the regularisations that hold
-/// the spheres' rigid-body modes while Newton converges (the drag and its
-/// relaxations, the translation shift, the tangent's stabilisation), whose
-/// effect on a result is what a resume with other values measures
-/// (docs/design.md §10, "Checkpoints and resume").
-const RESUMABLE_SETTINGS: [&str; 4] = ["drag", "drag_relaxations", "trust_length", "stabilisation"];
-
-/// A checkpoint resumes only the run it was written by: the first field of
-/// [`run_identity`] that differs is refused, naming the file (and, for the
-/// packing settings, the setting), except the [`RESUMABLE_SETTINGS`].
-fn check_identity(
-    path: &std::path::Path,
-    saved: &serde_json::Value,
-    now: &serde_json::Value,
-) -> Result<(), CliError> {
-    let refuse = |field: &str| {
-        CliError::Input(format!(
-            "--resume: {}: field model.{field} differs from this run's (resume with the start, material, mesh, mode and contact options of the checkpoint's run)",
-            path.display()
-        ))
-    };
-    for field in ["start_packing", "material", "mesh", "mode"] {
-        if saved.get(field) != now.get(field) {
-            return Err(refuse(field));
-        }
-    }
-    let settings = |v: &serde_json::Value| -> Option<serde_json::Map<String, serde_json::Value>> {
-        let mut m = v.get("settings")?.as_object()?.clone();
-        m.retain(|k, _| !RESUMABLE_SETTINGS.contains(&k.as_str()));
-        Some(m)
-    };
-    match (settings(saved), settings(now)) {
-        (Some(a), Some(b)) => {
-            if let Some(k) = a.keys().chain(b.keys()).find(|k| a.get(*k) != b.get(*k)) {
-                return Err(refuse(&format!("settings.{k}")));
-            }
-            Ok(())
-        }
-        _ => Err(refuse("settings")),
-    }
-}
-
 pub fn run(cmd: MdemCmd) -> Result<(), CliError> {
     match cmd {
         MdemCmd::Compaction(args) => compaction(args),
@@ -343,55 +277,7 @@ fn input(flag: &str, value: impl std::fmt::Display, why: &str) -> CliError {
     CliError::Input(format!("{flag} {value}: {why}"))
 }
 
-/// What `run.json` holds.
-#[derive(Serialize)]
-#[allow(non_snake_case)]
-struct RunJson {
-    spheres: usize,
-    nodes: usize,
-    elements: usize,
-    equations: usize,
-    mesh: String,
-    mode: &'static str,
-    start_rho: f64,
-    rho_max: f64,
-    rho_reached: f64,
-    states: usize,
-    stop: String,
-    completed: bool,
-    newton_iterations: usize,
-    gmres_iterations: usize,
-    coupled_solves: usize,
-    /// Symbolic analyses of the coupled tangent (`--preconditioner coupled`).
-    coupled_analyses: usize,
-    /// The most entries a preconditioner factor held.
-    largest_factor_entries: usize,
-    /// `--factor-reuse`.
-    factor_reuse: FactorReuse,
-    /// Newton corrections that kept the held factor.
-    factor_reuses: usize,
-    /// Of those, solves that renewed the factor after all.
-    factor_refreshes: usize,
-    /// Seconds of the renewals (within `timings.solve`).
-    refresh_seconds: f64,
-    max_penetration_over_R: f64,
-    max_net_force_ratio: f64,
-    max_moment_ratio: f64,
-    K2: f64,
-    mean_radius: f64,
-    timings: densify_fem::solve::Timings,
-    wall_seconds: f64,
-    /// `wall_seconds` plus the wall time of the earlier processes that
-    /// computed the states this run resumed from (their checkpoint's
-    /// `wall_seconds`): the run's cost from its start over all resumes.
-    wall_seconds_all_processes: f64,
-    /// The packing model's and the solver's settings of the run.
-    settings: PackingSettings,
-    solver: SolverSettings,
-}
-
 fn compaction(args: CompactionArgs) -> Result<(), CliError> {
-    let started = Instant::now();
     args.start.check()?;
     for (flag, v) in [
         ("--penalty", Some(args.penalty)),
@@ -429,10 +315,6 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             "must not exceed --max-step",
         ));
     }
-    let material = Material::read(&args.material).map_err(CliError::input)?;
-    let k2 = fit_power_law(&material, PowerFitRange::default())
-        .map_err(CliError::input)?
-        .k2;
     let (packing, note) = args
         .start
         .packing(BoundaryKind::Walls, false, args.start.seed)?;
@@ -450,213 +332,92 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         ));
     }
     eprintln!("{note}");
-    let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, args.mesh))
-        .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", args.mesh.name())))?;
-    let mode = match args.mode {
-        ModeArg::Hydrostatic => LoadMode::Hydrostatic,
-        ModeArg::Die => LoadMode::Die,
-    };
-    let start = PackingSettings::for_start(&packing, mode);
-    let settings = PackingSettings {
-        penalty: args.penalty,
-        smoothing: args.smoothing.unwrap_or(start.smoothing),
-        stabilisation: args.stabilisation,
-        trust_length: args.trust_length.unwrap_or(start.trust_length),
-        drag: args.drag.unwrap_or(start.drag),
-        drag_relaxations: args.drag_relaxations,
-        face_memory: !args.no_face_memory,
-        latest_face_memory: args.latest_face_memory.unwrap_or(start.latest_face_memory),
-        contact_subdivision: args.contact_subdivision,
-        passes: match args.passes {
-            PassesArg::Both => Passes::Both,
-            PassesArg::LowerSlave => Passes::LowerSlave,
-            PassesArg::HigherSlave => Passes::HigherSlave,
-        },
-        ..PackingSettings::default()
-    };
-    let mut model = PackingModel::new(&packing, &mesh, COMMITTED_RADIUS, &material, mode, settings)
-        .map_err(CliError::input)?;
-    model.linear.preconditioner = args.preconditioner.into();
-    model.linear.reuse = args.factor_reuse;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError::Failed(format!("{}: {e}", args.out.display())))?;
-    if let Some(path) = &args.newton_trace {
-        let file = std::fs::File::create(path)
-            .map_err(|e| CliError::Failed(format!("--newton-trace {}: {e}", path.display())))?;
-        model
-            .trace_to(Box::new(std::io::BufWriter::new(file)))
-            .map_err(|e| CliError::Failed(format!("--newton-trace {}: {e}", path.display())))?;
-    }
-    packing_file::write(&args.out.join("start_packing.csv"), &packing)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
-    let p = &model.problem;
-    eprintln!(
-        "{} spheres, {} nodes, {} TET10, {} equations ({} mesh), {} to rho = {}",
-        model.spheres.len(),
-        p.nodes.len(),
-        p.elements.len(),
-        p.dofs.free(),
-        args.mesh.name(),
-        if mode == LoadMode::Die {
-            "die"
-        } else {
-            "hydrostatic"
-        },
-        args.rho_max
-    );
-    // Contact patches change their active points at the edges, so Newton
-    // takes 6–10 iterations per increment on the coarse mesh: up to 8 still
-    // lets the increment grow.
-    let solver = SolverSettings {
-        initial_step: args.initial_step,
-        max_step: args.max_step,
-        easy_iterations: args.easy_iterations,
-        line_search_growth: args.line_search_growth,
-        max_iterations: args.max_iterations,
-        ..SolverSettings::default()
-    };
-    let identity = run_identity(&args, mode, model.settings())?;
-    let checkpoint_path = args.out.join("checkpoint.json");
-    let mut writer = PackingWriter::new(&args.out, &model, k2, !args.no_vtu)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
-    let mut log = Vec::new();
-    let mut wall_before = 0.0;
-    let resume = if args.resume {
-        let c = Checkpoint::read(&checkpoint_path).map_err(CliError::Input)?;
-        check_identity(&checkpoint_path, &c.model, &identity)?;
+    let run = args.to_run(packing);
+    let summary = execute(&run, &mut |row, seconds| {
         eprintln!(
-            "resuming at t = {:.6} (rho {:.4}) after {} states and {:.0} s",
-            c.path.t,
-            model.rho(c.path.t),
-            c.written.rows.len(),
-            c.wall_seconds
+            "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
+            row.rho,
+            row.f_scaled,
+            row.h_av,
+            row.contacts,
+            row.max_penetration,
+            row.iterations,
+            seconds
         );
-        writer.resume(c.written);
-        log = c.log;
-        wall_before = c.wall_seconds;
-        Some(c.path)
-    } else {
-        None
-    };
-    // The observer writes the files, the checkpointer the checkpoint after
-    // them; both see the writer and the log.
-    let files = std::cell::RefCell::new((writer, log, None::<String>));
-    let mut checkpointer = |r: &densify_fem::solve::path::Resume| {
-        let mut f = files.borrow_mut();
-        let (writer, log, error) = &mut *f;
-        let c = Checkpoint {
-            format: CHECKPOINT_FORMAT,
-            model: identity.clone(),
-            path: r.clone(),
-            written: writer.written(),
-            log: log.clone(),
-            wall_seconds: wall_before + started.elapsed().as_secs_f64(),
-        };
-        if let Err(e) = c.write(&checkpoint_path) {
-            error.get_or_insert(e.to_string());
-        }
-    };
-    let outcome = compact_from(
-        &mut model,
-        args.rho_max,
-        &solver,
-        &mut |r, step, state| {
-            let mut f = files.borrow_mut();
-            let (writer, log, error) = &mut *f;
-            if let Err(e) = writer.push(r, step, state) {
-                error.get_or_insert(e.to_string());
-            }
-            // run.log too, so that a run stopped from outside keeps its log.
-            log.push(r.clone());
-            if let Err(e) = write_log(&args.out, log, "running") {
-                error.get_or_insert(e.to_string());
-            }
-            let row = writer.rows.last().expect("just pushed");
-            eprintln!(
-                "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
-                row.rho,
-                row.f_scaled,
-                row.h_av,
-                row.contacts,
-                row.max_penetration,
-                row.iterations,
-                started.elapsed().as_secs_f64()
-            );
-        },
-        resume,
-        (!args.no_checkpoint).then_some(&mut checkpointer as &mut _),
-    )
-    .map_err(CliError::input)?;
-    let (writer, log, error) = files.into_inner();
-    if let Some(e) = error {
-        return Err(CliError::Failed(e));
-    }
-    let stop = match &outcome.stop {
-        Stop::Completed => "completed".to_string(),
-        other => other.to_string(),
-    };
-    write_log(&args.out, &log, &stop).map_err(|e| CliError::Failed(e.to_string()))?;
-    let rows = &writer.rows;
-    let fold = |f: &dyn Fn(&densify_fem::packing::run::CurveRow) -> f64| {
-        rows.iter().map(f).fold(0.0, f64::max)
-    };
-    let wall = started.elapsed().as_secs_f64();
-    let summary = RunJson {
-        spheres: model.spheres.len(),
-        nodes: model.problem.nodes.len(),
-        elements: model.problem.elements.len(),
-        equations: model.problem.dofs.free(),
-        mesh: args.mesh.name().to_string(),
-        mode: if mode == LoadMode::Die {
-            "die"
-        } else {
-            "hydrostatic"
-        },
-        start_rho: rho0,
-        rho_max: args.rho_max,
-        rho_reached: rows.last().map_or(rho0, |r| r.rho),
-        states: rows.len(),
-        stop: stop.clone(),
-        completed: matches!(outcome.stop, Stop::Completed),
-        newton_iterations: outcome.total_iterations,
-        gmres_iterations: model.linear.iterations,
-        coupled_solves: model.linear.solves,
-        coupled_analyses: model.linear.analyses,
-        largest_factor_entries: model.linear.largest_factor,
-        factor_reuse: model.linear.reuse,
-        factor_reuses: model.linear.reuses,
-        factor_refreshes: model.linear.refreshes,
-        refresh_seconds: model.linear.refresh_seconds,
-        max_penetration_over_R: fold(&|r| r.max_penetration),
-        max_net_force_ratio: fold(&|r| r.max_net_force_ratio),
-        max_moment_ratio: fold(&|r| r.max_moment_ratio),
-        K2: k2,
-        mean_radius: model.mean_radius,
-        timings: outcome.timings,
-        wall_seconds: wall,
-        wall_seconds_all_processes: wall_before + wall,
-        settings: *model.settings(),
-        solver: solver.clone(),
-    };
-    write_json(&args.out.join("run.json"), &summary)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    })?;
     println!(
         "{}: {} states to rho = {:.4} ({}), {:.1} s",
         args.out.display(),
-        rows.len(),
+        summary.states,
         summary.rho_reached,
-        stop,
+        summary.stop,
         summary.wall_seconds
     );
     if !summary.completed {
         return Err(CliError::Failed(format!(
-            "the compaction stopped at rho = {:.4} before rho_max = {}: {stop}; the converged states are in {}",
+            "the compaction stopped at rho = {:.4} before rho_max = {}: {}; the converged states are in {}",
             summary.rho_reached,
             args.rho_max,
+            summary.stop,
             args.out.display()
         )));
     }
     Ok(())
+}
+
+impl CompactionArgs {
+    /// The run these options ask for, from `packing` (the options checked).
+    fn to_run(&self, packing: Packing) -> MdemRun {
+        let mode = match self.mode {
+            ModeArg::Hydrostatic => LoadMode::Hydrostatic,
+            ModeArg::Die => LoadMode::Die,
+        };
+        let start = PackingSettings::for_start(&packing, mode);
+        let settings = PackingSettings {
+            penalty: self.penalty,
+            smoothing: self.smoothing.unwrap_or(start.smoothing),
+            stabilisation: self.stabilisation,
+            trust_length: self.trust_length.unwrap_or(start.trust_length),
+            drag: self.drag.unwrap_or(start.drag),
+            drag_relaxations: self.drag_relaxations,
+            face_memory: !self.no_face_memory,
+            latest_face_memory: self.latest_face_memory.unwrap_or(start.latest_face_memory),
+            contact_subdivision: self.contact_subdivision,
+            passes: match self.passes {
+                PassesArg::Both => Passes::Both,
+                PassesArg::LowerSlave => Passes::LowerSlave,
+                PassesArg::HigherSlave => Passes::HigherSlave,
+            },
+            ..PackingSettings::default()
+        };
+        // Contact patches change their active points at the edges, so Newton
+        // takes 6–10 iterations per increment on the coarse mesh: up to 15
+        // still lets the increment grow.
+        let solver = SolverSettings {
+            initial_step: self.initial_step,
+            max_step: self.max_step,
+            easy_iterations: self.easy_iterations,
+            line_search_growth: self.line_search_growth,
+            max_iterations: self.max_iterations,
+            ..SolverSettings::default()
+        };
+        MdemRun {
+            packing,
+            material: self.material.clone(),
+            mesh: self.mesh,
+            mode,
+            rho_max: self.rho_max,
+            settings,
+            solver,
+            preconditioner: self.preconditioner.into(),
+            factor_reuse: self.factor_reuse,
+            out: self.out.clone(),
+            vtu: !self.no_vtu,
+            resume: self.resume,
+            checkpoint: !self.no_checkpoint,
+            trace: self.newton_trace.clone(),
+        }
+    }
 }
 
 /// A bench case's packing from its name (`scAxBxC`, `randomN`).
@@ -812,48 +573,58 @@ fn check_subdivision(k: usize) -> Result<(), CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use clap::Parser;
 
-    fn identity(settings: PackingSettings) -> serde_json::Value {
-        serde_json::json!({
-            "start_packing": "# packing",
-            "material": "name = \"lead\"",
-            "mesh": "coarse",
-            "mode": "hydrostatic",
-            "settings": settings,
-        })
+    #[derive(Parser)]
+    struct Cli {
+        #[command(subcommand)]
+        cmd: MdemCmd,
     }
 
-    /// A resume may change the regularisations, not the contact model or
-    /// anything else of the run; the refusal names the file and the field.
+    /// `MdemRun::with_defaults` (the validation stage of `densify
+    /// calibrate`) is the run of `densify mdem compaction` with no options:
+    /// a reference run made by the command is the stage's run.
     #[test]
-    fn a_resume_may_change_the_regularisations_only() {
-        let path = std::path::Path::new("run/checkpoint.json");
-        let base = PackingSettings::default();
-        let saved = identity(base);
-        let regularised = PackingSettings {
-            drag: base.drag + 1e-4,
-            drag_relaxations: base.drag_relaxations + 2,
-            trust_length: base.trust_length + 1e-2,
-            stabilisation: 2.0 * base.stabilisation,
-            ..base
+    fn the_command_defaults_are_the_library_defaults() {
+        let Cli {
+            cmd: MdemCmd::Compaction(args),
+        } = Cli::try_parse_from(["mdem", "compaction", "--material", "m.toml", "--out", "o"])
+            .unwrap()
+        else {
+            panic!("parsed another command")
         };
-        assert!(check_identity(path, &saved, &identity(regularised)).is_ok());
-        let stiffer = PackingSettings {
-            penalty: 2.0 * base.penalty,
-            ..base
-        };
-        let e = check_identity(path, &saved, &identity(stiffer))
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("run/checkpoint.json") && e.contains("model.settings.penalty"),
-            "{e}"
+        let packing = densify_dem::lattice(
+            densify_dem::Lattice::Sc,
+            0.19,
+            [2, 1, 1],
+            BoundaryKind::Walls,
+        )
+        .unwrap();
+        let mut a = args.to_run(packing.clone());
+        a.vtu = false;
+        let b = MdemRun::with_defaults(
+            packing,
+            "m.toml".into(),
+            Level::Coarse,
+            LoadMode::Hydrostatic,
+            0.95,
+            "o".into(),
         );
-        let mut other_mesh = identity(base);
-        other_mesh["mesh"] = "default".into();
-        let e = check_identity(path, &saved, &other_mesh)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("model.mesh"), "{e}");
+        assert_eq!(
+            serde_json::to_value(a.settings).unwrap(),
+            serde_json::to_value(b.settings).unwrap()
+        );
+        assert_eq!(
+            serde_json::to_value(&a.solver).unwrap(),
+            serde_json::to_value(&b.solver).unwrap()
+        );
+        assert_eq!(
+            (a.mesh, a.mode, a.rho_max, a.preconditioner, a.factor_reuse),
+            (b.mesh, b.mode, b.rho_max, b.preconditioner, b.factor_reuse)
+        );
+        assert_eq!(
+            (a.resume, a.checkpoint, a.trace.is_none()),
+            (b.resume, b.checkpoint, true)
+        );
     }
 }

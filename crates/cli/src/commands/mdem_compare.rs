@@ -12,8 +12,10 @@
 //! * `compare.csv`: per `--at` density, MDEM's `F_wall_over_K2R2`, then
 //!   per law its value and `rel_diff` (DEM/MDEM − 1), empty where a curve
 //!   does not reach the density;
-//! * `valid_to.csv`: per law the density from `--from` up to which
-//!   `|DEM/MDEM − 1| ≤ --within` (empty: outside already at `--from`);
+//! * `valid_to.csv`: per law the first density interval from `--from` on
+//!   which `|DEM/MDEM − 1| ≤ --within` (`valid_from_rho`, where the scan
+//!   found it within first; `valid_to_rho`, where it leaves; empty: never
+//!   within; [`densify_dem::validation::valid_range`]);
 //! * `overlaps.csv`: h_max/R and h_av/R at `--report-rho` (0.85) of MDEM
 //!   and each law, walls by the mirror convention;
 //! * `compare.md`: the three tables in Markdown (also printed);
@@ -30,7 +32,7 @@ use crate::plot::{LineChart, Series, Style};
 use crate::CliError;
 use clap::Args;
 use densify_dem::output::{self, curve_csv};
-use densify_dem::validation::{relative_difference, valid_to, Curve};
+use densify_dem::validation::{agreement, relative_difference, Curve};
 use densify_dem::{packing_file, Compaction, ContactLaw, LoadMode, Simulation, SolverOptions};
 use densify_law::{Harthong, HarthongCoefficients, LawFile, Storakers};
 use std::fmt::Write as _;
@@ -190,17 +192,27 @@ impl Laws {
 struct LawResult {
     name: &'static str,
     rel: Vec<Option<f64>>,
-    valid_to: Option<f64>,
+    valid: Option<(f64, f64)>,
     /// The law stayed within to the end of both curves.
     to_the_end: bool,
 }
 
-/// A valid-to density as the tables show it.
-fn valid_cell(v: Option<f64>, to_the_end: bool, from: f64) -> String {
-    match v {
-        None => format!("outside at {from}"),
-        Some(v) if to_the_end => format!("≥ {v:.4}"),
-        Some(v) => format!("{v:.4}"),
+/// A valid range as the tables show it: the valid-to density (≥ when the
+/// law stayed within to the end of both curves), and where the law came
+/// within when that was above `from`.
+pub(crate) fn valid_cell(v: Option<(f64, f64)>, to_the_end: bool, from: f64) -> String {
+    let Some((a, b)) = v else {
+        return format!("never within from {from}");
+    };
+    let to = if to_the_end {
+        format!("≥ {b:.4}")
+    } else {
+        format!("{b:.4}")
+    };
+    if a > from {
+        format!("{to} (within from {a:.4})")
+    } else {
+        to
     }
 }
 
@@ -270,7 +282,7 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     for (run, r) in args.run.iter().zip(&results) {
         let _ = write!(md, "| {} |", run.display());
         for l in r {
-            let _ = write!(md, " {} |", valid_cell(l.valid_to, l.to_the_end, args.from));
+            let _ = write!(md, " {} |", valid_cell(l.valid, l.to_the_end, args.from));
         }
         md.push('\n');
     }
@@ -280,6 +292,26 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     }
     print!("\n{md}");
     Ok(())
+}
+
+/// The DEM of `law` from `packing` under the wall motion `mode` to
+/// `rho_max`: its state count and its `curve.csv` text (the columns of
+/// `densify dem compaction`).
+pub(crate) fn dem_curve(
+    packing: &densify_dem::Packing,
+    law: ContactLaw,
+    mode: LoadMode,
+    rho_max: f64,
+) -> Result<(usize, String), CliError> {
+    let mut sim = Simulation::new(packing.clone(), law, SolverOptions::default())
+        .map_err(CliError::failed)?;
+    let mut records = Vec::new();
+    sim.compact::<CliError>(&Compaction { mode, rho_max }, |_, r| {
+        records.push(r.clone());
+        Ok(())
+    })?;
+    let text = curve_csv(&records, law.stress_scale(), packing.mean_radius());
+    Ok((records.len(), text))
 }
 
 /// Steps 1–5 for one run, its files written into `out`.
@@ -312,25 +344,17 @@ fn compare_run(
     }
     // 3. Each law's DEM from the same start, a little past the run's end.
     let rho_max = (mdem.range().1 + 0.005).min(0.99);
-    let r_mean = packing.mean_radius();
     let mut dem = Vec::new();
     for (name, law) in &laws.laws {
         eprintln!("DEM with the {name} law to rho = {rho_max:.4} ...");
-        let mut sim = Simulation::new(packing.clone(), *law, SolverOptions::default())
-            .map_err(CliError::failed)?;
-        let mut records = Vec::new();
-        sim.compact::<CliError>(&Compaction { mode, rho_max }, |_, r| {
-            records.push(r.clone());
-            Ok(())
-        })?;
-        let text = curve_csv(&records, law.stress_scale(), r_mean);
+        let (states, text) = dem_curve(&packing, *law, mode, rho_max)?;
         let path = out.join(name).join("curve.csv");
         output::write(&path, &text).map_err(CliError::failed)?;
         let curve =
             Curve::from_csv(&text, FORCE, &path.display().to_string()).map_err(CliError::failed)?;
         eprintln!(
             "  {} states to rho = {:.4} -> {}",
-            records.len(),
+            states,
             curve.range().1,
             path.display()
         );
@@ -357,7 +381,7 @@ fn compare_run(
         .map(|(name, _)| LawResult {
             name,
             rel: Vec::new(),
-            valid_to: None,
+            valid: None,
             to_the_end: false,
         })
         .collect();
@@ -377,27 +401,32 @@ fn compare_run(
         csv.push('\n');
         md.push('\n');
     }
-    let mut valid = String::from("law,from,within,valid_to_rho,to_the_end\n");
+    let mut valid = String::from("law,from,within,valid_from_rho,valid_to_rho,to_the_end\n");
     let _ = write!(
         md,
-        "\nValid to ρ (|DEM/MDEM − 1| ≤ {} from ρ {}; MDEM to ρ {:.4}; ≥: within to the end of both curves):\n\n| law | valid to ρ |\n|---|---|\n",
+        "\nValid to ρ (|DEM/MDEM − 1| ≤ {}, scanning up from ρ {}; MDEM to ρ {:.4}; ≥: within to the end of both curves):\n\n| law | valid to ρ |\n|---|---|\n",
         args.within,
         args.from,
         mdem.range().1
     );
     for ((name, curve), result) in dem.iter().zip(&mut results) {
-        let v = valid_to(&mdem, curve, args.from, args.within);
-        let end = v == Some(mdem.range().1.min(curve.range().1));
-        result.valid_to = v;
-        result.to_the_end = end;
+        let a = agreement(&mdem, curve, &[], args.from, args.within);
+        result.valid = a.valid;
+        result.to_the_end = a.to_the_end;
         let _ = writeln!(
             valid,
-            "{name},{},{},{},{end}",
+            "{name},{},{},{},{},{}",
             args.from,
             args.within,
-            cell(v, 4)
+            cell(a.valid_from(), 4),
+            cell(a.valid_to(), 4),
+            a.to_the_end
         );
-        let _ = writeln!(md, "| {name} | {} |", valid_cell(v, end, args.from));
+        let _ = writeln!(
+            md,
+            "| {name} | {} |",
+            valid_cell(a.valid, a.to_the_end, args.from)
+        );
     }
     let mut h = String::from("source,rho,h_max_over_R,h_av_over_R\n");
     let _ = write!(

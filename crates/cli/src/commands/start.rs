@@ -71,6 +71,22 @@ fn input(flag: &str, value: impl std::fmt::Display, why: &str) -> CliError {
 }
 
 impl StartArgs {
+    /// `--packing random --n n --seed seed --radius radius` with the other
+    /// options at their defaults (a test checks them against the parser's).
+    pub fn random(n: usize, seed: u64, radius: f64) -> Self {
+        Self {
+            packing: PackingArg::Random,
+            n,
+            seed,
+            radius,
+            spread: 0.0,
+            cells: 1,
+            jam_tol: 1e-3,
+            jam_pressure: JamOptions::default().pressure,
+            jam_overshoot: 1.0,
+        }
+    }
+
     /// Each option in its range; errors name the flag and the value.
     pub fn check(&self) -> Result<(), CliError> {
         if !(self.radius > 0.0 && self.radius.is_finite()) {
@@ -157,5 +173,27 @@ impl StartArgs {
             p.density()
         );
         Ok((p, note))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        start: StartArgs,
+    }
+
+    /// `StartArgs::random` is what the parser makes of `--n --seed --radius`.
+    #[test]
+    fn random_has_the_parser_defaults() {
+        let parsed = Cli::try_parse_from(["x", "--n", "9", "--seed", "4", "--radius", "0.2"])
+            .unwrap()
+            .start;
+        let made = StartArgs::random(9, 4, 0.2);
+        assert_eq!(format!("{parsed:?}"), format!("{made:?}"));
     }
 }

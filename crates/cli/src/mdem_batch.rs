@@ -1,0 +1,581 @@
+//! One MDEM packing compaction into a folder ([`execute`]), shared by
+//! `densify mdem compaction` and the validation stage of `densify
+//! calibrate`; and the reuse of a finished run ([`run_or_reuse`]) by the
+//! content hash of its inputs, as [`crate::fe_batch`] does for the FE cells.
+//!
+//! # Files of a run folder
+//! `start_packing.csv` (the start as a packing file), `curve.csv`,
+//! `contacts.csv` ([`densify_fem::packing::run`]), `snapshots/` (VTU/PVD,
+//! unless `vtu` is off), `run.log`, `checkpoint.json` (after every
+//! converged state), `run.json` ([`RunJson`]) when the run ends, and
+//! `inputs.hash` (written at the start: the [`inputs_hash`] and the
+//! executable's digest, on one line).
+//!
+//! # Reuse (docs/design.md §11)
+//! 1. The inputs' hash [`inputs_hash`]: FNV-1a of the start packing file's
+//!    text, the material file's text, the mesh level, the load mode, ρ_max
+//!    and the packing and solver settings (as JSON).
+//! 2. A run folder whose `inputs.hash` holds this hash and the densify
+//!    executable's digest, and whose `run.json` exists, is reused
+//!    (`cached`): the same build computed it from the same inputs.
+//! 3. Otherwise a reference run of `data/mdem/` whose `inputs.hash` starts
+//!    with the inputs' hash is copied in (`reference`): a committed run of
+//!    these inputs, by the build its `run.json` names, kept because a
+//!    15-sphere run takes hours (docs/design.md §11 lists them and the
+//!    command that made each).
+//! 4. Otherwise the run is computed (`computed`).
+
+use crate::CliError;
+use densify_dem::{packing_file, LoadMode, Packing};
+use densify_fem::output::{write_json, write_log};
+use densify_fem::packing::coupled::{FactorReuse, Preconditioner};
+use densify_fem::packing::run::{
+    compact_from, Checkpoint, CurveRow, PackingWriter, CHECKPOINT_FORMAT,
+};
+use densify_fem::packing::{PackingModel, PackingSettings};
+use densify_fem::solve::{SolverSettings, Stop};
+use densify_law::{fit_power_law, Material, PowerFitRange};
+use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One packing compaction to run: its start, material, mesh, wall motion,
+/// the model's and the solver's settings, and where its files go.
+pub struct MdemRun {
+    pub packing: Packing,
+    pub material: PathBuf,
+    pub mesh: Level,
+    pub mode: LoadMode,
+    pub rho_max: f64,
+    pub settings: PackingSettings,
+    pub solver: SolverSettings,
+    pub preconditioner: Preconditioner,
+    pub factor_reuse: FactorReuse,
+    pub out: PathBuf,
+    /// Write the VTU series.
+    pub vtu: bool,
+    /// Continue from `out/checkpoint.json`.
+    pub resume: bool,
+    /// Write `out/checkpoint.json` after every converged state.
+    pub checkpoint: bool,
+    /// One line per Newton evaluation into this file.
+    pub trace: Option<PathBuf>,
+}
+
+/// The solver settings of an MDEM run by default (`densify mdem
+/// compaction`'s defaults; a test there checks that they agree).
+pub fn default_solver() -> SolverSettings {
+    SolverSettings {
+        initial_step: 0.001,
+        max_step: 0.004,
+        easy_iterations: 15,
+        line_search_growth: 0.0,
+        max_iterations: 30,
+        ..SolverSettings::default()
+    }
+}
+
+impl MdemRun {
+    /// The run of `densify mdem compaction` with its default options, from
+    /// `packing`: the settings of [`PackingSettings::for_start`], the
+    /// [`default_solver`], the coupled preconditioner with automatic factor
+    /// reuse, checkpoints, no VTU series.
+    pub fn with_defaults(
+        packing: Packing,
+        material: PathBuf,
+        mesh: Level,
+        mode: LoadMode,
+        rho_max: f64,
+        out: PathBuf,
+    ) -> Self {
+        let start = PackingSettings::for_start(&packing, mode);
+        Self {
+            settings: PackingSettings {
+                smoothing: start.smoothing,
+                trust_length: start.trust_length,
+                drag: start.drag,
+                latest_face_memory: start.latest_face_memory,
+                ..PackingSettings::default()
+            },
+            packing,
+            material,
+            mesh,
+            mode,
+            rho_max,
+            solver: default_solver(),
+            preconditioner: Preconditioner::Coupled,
+            factor_reuse: FactorReuse::Auto,
+            out,
+            vtu: false,
+            resume: false,
+            checkpoint: true,
+            trace: None,
+        }
+    }
+}
+
+/// The name of a load mode in run files.
+pub fn mode_name(mode: LoadMode) -> &'static str {
+    if mode == LoadMode::Die {
+        "die"
+    } else {
+        "hydrostatic"
+    }
+}
+
+/// What `run.json` holds.
+#[derive(Serialize)]
+#[allow(non_snake_case)]
+pub struct RunJson {
+    pub spheres: usize,
+    pub nodes: usize,
+    pub elements: usize,
+    pub equations: usize,
+    pub mesh: String,
+    pub mode: &'static str,
+    pub start_rho: f64,
+    pub rho_max: f64,
+    pub rho_reached: f64,
+    pub states: usize,
+    pub stop: String,
+    pub completed: bool,
+    pub newton_iterations: usize,
+    pub gmres_iterations: usize,
+    pub coupled_solves: usize,
+    /// Symbolic analyses of the coupled tangent (`--preconditioner coupled`).
+    pub coupled_analyses: usize,
+    /// The most entries a preconditioner factor held.
+    pub largest_factor_entries: usize,
+    /// `--factor-reuse`.
+    pub factor_reuse: FactorReuse,
+    /// Newton corrections that kept the held factor.
+    pub factor_reuses: usize,
+    /// Of those, solves that renewed the factor after all.
+    pub factor_refreshes: usize,
+    /// Seconds of the renewals (within `timings.solve`).
+    pub refresh_seconds: f64,
+    pub max_penetration_over_R: f64,
+    pub max_net_force_ratio: f64,
+    pub max_moment_ratio: f64,
+    pub K2: f64,
+    pub mean_radius: f64,
+    pub timings: densify_fem::solve::Timings,
+    pub wall_seconds: f64,
+    /// `wall_seconds` plus the wall time of the earlier processes that
+    /// computed the states this run resumed from (their checkpoint's
+    /// `wall_seconds`): the run's cost from its start over all resumes.
+    pub wall_seconds_all_processes: f64,
+    /// The packing model's and the solver's settings of the run.
+    pub settings: PackingSettings,
+    pub solver: SolverSettings,
+}
+
+fn failed(path: &Path, e: impl std::fmt::Display) -> CliError {
+    CliError::Failed(format!("{}: {e}", path.display()))
+}
+
+/// What a resumed run must share with the run of its checkpoint
+/// (`Checkpoint::model`): the start packing file's and the material file's
+/// text, the mesh level, the load mode and the packing settings.
+pub fn run_identity(
+    out: &Path,
+    material: &Path,
+    mesh: Level,
+    mode: LoadMode,
+    settings: &PackingSettings,
+) -> Result<serde_json::Value, CliError> {
+    let read = |path: &Path| std::fs::read_to_string(path).map_err(|e| failed(path, e));
+    Ok(serde_json::json!({
+        "start_packing": read(&out.join("start_packing.csv"))?,
+        "material": read(material)?,
+        "mesh": mesh.name(),
+        "mode": mode_name(mode),
+        "settings": settings,
+    }))
+}
+
+/// The packing settings a resume may change: the regularisations that hold
+/// the spheres' rigid-body modes while Newton converges (the drag and its
+/// relaxations, the translation shift, the tangent's stabilisation), whose
+/// effect on a result is what a resume with other values measures
+/// (docs/design.md §10, "Checkpoints and resume").
+pub const RESUMABLE_SETTINGS: [&str; 4] =
+    ["drag", "drag_relaxations", "trust_length", "stabilisation"];
+
+/// A checkpoint resumes only the run it was written by: the first field of
+/// [`run_identity`] that differs is refused, naming the file (and, for the
+/// packing settings, the setting), except the [`RESUMABLE_SETTINGS`].
+pub fn check_identity(
+    path: &Path,
+    saved: &serde_json::Value,
+    now: &serde_json::Value,
+) -> Result<(), CliError> {
+    let refuse = |field: &str| {
+        CliError::Input(format!(
+            "--resume: {}: field model.{field} differs from this run's (resume with the start, material, mesh, mode and contact options of the checkpoint's run)",
+            path.display()
+        ))
+    };
+    for field in ["start_packing", "material", "mesh", "mode"] {
+        if saved.get(field) != now.get(field) {
+            return Err(refuse(field));
+        }
+    }
+    let settings = |v: &serde_json::Value| -> Option<serde_json::Map<String, serde_json::Value>> {
+        let mut m = v.get("settings")?.as_object()?.clone();
+        m.retain(|k, _| !RESUMABLE_SETTINGS.contains(&k.as_str()));
+        Some(m)
+    };
+    match (settings(saved), settings(now)) {
+        (Some(a), Some(b)) => {
+            if let Some(k) = a.keys().chain(b.keys()).find(|k| a.get(*k) != b.get(*k)) {
+                return Err(refuse(&format!("settings.{k}")));
+            }
+            Ok(())
+        }
+        _ => Err(refuse("settings")),
+    }
+}
+
+/// A converged state as [`execute`] shows it: the curve row and the
+/// seconds since the process started the run.
+pub type OnState<'a> = &'a mut dyn FnMut(&CurveRow, f64);
+
+/// Run `run` into `run.out`, writing the files of the module docs, and
+/// return its `run.json`. A run that stops before `rho_max` returns its
+/// `run.json` too (`completed` false, `stop` says why): the caller decides
+/// whether that is an error.
+///
+/// 1. Read the material (K2 of the scaled force from Eq. 2) and the sphere
+///    mesh; build the model; write `start_packing.csv`.
+/// 2. With `resume`, read the checkpoint and refuse one of another run
+///    ([`check_identity`]).
+/// 3. Follow the compaction path, rewriting the files and the checkpoint
+///    after every converged state.
+/// 4. Write `run.log`'s stop line and `run.json`.
+pub fn execute(run: &MdemRun, on_state: OnState) -> Result<RunJson, CliError> {
+    let started = Instant::now();
+    let material = Material::read(&run.material).map_err(CliError::input)?;
+    let k2 = fit_power_law(&material, PowerFitRange::default())
+        .map_err(CliError::input)?
+        .k2;
+    let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, run.mesh))
+        .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", run.mesh.name())))?;
+    let mut model = PackingModel::new(
+        &run.packing,
+        &mesh,
+        COMMITTED_RADIUS,
+        &material,
+        run.mode,
+        run.settings,
+    )
+    .map_err(CliError::input)?;
+    model.linear.preconditioner = run.preconditioner;
+    model.linear.reuse = run.factor_reuse;
+    std::fs::create_dir_all(&run.out).map_err(|e| failed(&run.out, e))?;
+    if let Some(path) = &run.trace {
+        let file = std::fs::File::create(path)
+            .map_err(|e| CliError::Failed(format!("--newton-trace {}: {e}", path.display())))?;
+        model
+            .trace_to(Box::new(std::io::BufWriter::new(file)))
+            .map_err(|e| CliError::Failed(format!("--newton-trace {}: {e}", path.display())))?;
+    }
+    packing_file::write(&run.out.join("start_packing.csv"), &run.packing)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let hash_file = run.out.join("inputs.hash");
+    std::fs::write(&hash_file, cache_key(run)? + "\n").map_err(|e| failed(&hash_file, e))?;
+    let p = &model.problem;
+    eprintln!(
+        "{} spheres, {} nodes, {} TET10, {} equations ({} mesh), {} to rho = {}",
+        model.spheres.len(),
+        p.nodes.len(),
+        p.elements.len(),
+        p.dofs.free(),
+        run.mesh.name(),
+        mode_name(run.mode),
+        run.rho_max
+    );
+    let identity = run_identity(
+        &run.out,
+        &run.material,
+        run.mesh,
+        run.mode,
+        model.settings(),
+    )?;
+    let checkpoint_path = run.out.join("checkpoint.json");
+    let mut writer = PackingWriter::new(&run.out, &model, k2, run.vtu)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let mut log = Vec::new();
+    let mut wall_before = 0.0;
+    let resume = if run.resume {
+        let c = Checkpoint::read(&checkpoint_path).map_err(CliError::Input)?;
+        check_identity(&checkpoint_path, &c.model, &identity)?;
+        eprintln!(
+            "resuming at t = {:.6} (rho {:.4}) after {} states and {:.0} s",
+            c.path.t,
+            model.rho(c.path.t),
+            c.written.rows.len(),
+            c.wall_seconds
+        );
+        writer.resume(c.written);
+        log = c.log;
+        wall_before = c.wall_seconds;
+        Some(c.path)
+    } else {
+        None
+    };
+    // The observer writes the files, the checkpointer the checkpoint after
+    // them; both see the writer and the log.
+    let files = std::cell::RefCell::new((writer, log, None::<String>));
+    let mut checkpointer = |r: &densify_fem::solve::path::Resume| {
+        let mut f = files.borrow_mut();
+        let (writer, log, error) = &mut *f;
+        let c = Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            model: identity.clone(),
+            path: r.clone(),
+            written: writer.written(),
+            log: log.clone(),
+            wall_seconds: wall_before + started.elapsed().as_secs_f64(),
+        };
+        if let Err(e) = c.write(&checkpoint_path) {
+            error.get_or_insert(e.to_string());
+        }
+    };
+    let outcome = compact_from(
+        &mut model,
+        run.rho_max,
+        &run.solver,
+        &mut |r, step, state| {
+            let mut f = files.borrow_mut();
+            let (writer, log, error) = &mut *f;
+            if let Err(e) = writer.push(r, step, state) {
+                error.get_or_insert(e.to_string());
+            }
+            // run.log too, so that a run stopped from outside keeps its log.
+            log.push(r.clone());
+            if let Err(e) = write_log(&run.out, log, "running") {
+                error.get_or_insert(e.to_string());
+            }
+            on_state(
+                writer.rows.last().expect("just pushed"),
+                started.elapsed().as_secs_f64(),
+            );
+        },
+        resume,
+        run.checkpoint.then_some(&mut checkpointer as &mut _),
+    )
+    .map_err(CliError::input)?;
+    let (writer, log, error) = files.into_inner();
+    if let Some(e) = error {
+        return Err(CliError::Failed(e));
+    }
+    let stop = match &outcome.stop {
+        Stop::Completed => "completed".to_string(),
+        other => other.to_string(),
+    };
+    write_log(&run.out, &log, &stop).map_err(|e| CliError::Failed(e.to_string()))?;
+    let rows = &writer.rows;
+    let fold = |f: &dyn Fn(&CurveRow) -> f64| rows.iter().map(f).fold(0.0, f64::max);
+    let rho0 = run.packing.density();
+    let wall = started.elapsed().as_secs_f64();
+    let summary = RunJson {
+        spheres: model.spheres.len(),
+        nodes: model.problem.nodes.len(),
+        elements: model.problem.elements.len(),
+        equations: model.problem.dofs.free(),
+        mesh: run.mesh.name().to_string(),
+        mode: mode_name(run.mode),
+        start_rho: rho0,
+        rho_max: run.rho_max,
+        rho_reached: rows.last().map_or(rho0, |r| r.rho),
+        states: rows.len(),
+        stop,
+        completed: matches!(outcome.stop, Stop::Completed),
+        newton_iterations: outcome.total_iterations,
+        gmres_iterations: model.linear.iterations,
+        coupled_solves: model.linear.solves,
+        coupled_analyses: model.linear.analyses,
+        largest_factor_entries: model.linear.largest_factor,
+        factor_reuse: model.linear.reuse,
+        factor_reuses: model.linear.reuses,
+        factor_refreshes: model.linear.refreshes,
+        refresh_seconds: model.linear.refresh_seconds,
+        max_penetration_over_R: fold(&|r| r.max_penetration),
+        max_net_force_ratio: fold(&|r| r.max_net_force_ratio),
+        max_moment_ratio: fold(&|r| r.max_moment_ratio),
+        K2: k2,
+        mean_radius: model.mean_radius,
+        timings: outcome.timings,
+        wall_seconds: wall,
+        wall_seconds_all_processes: wall_before + wall,
+        settings: *model.settings(),
+        solver: run.solver.clone(),
+    };
+    write_json(&run.out.join("run.json"), &summary).map_err(|e| CliError::Failed(e.to_string()))?;
+    Ok(summary)
+}
+
+/// How [`run_or_reuse`] came by a run's files.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Origin {
+    /// Computed by this process.
+    Computed,
+    /// This build's earlier run of the same inputs, in the run's folder.
+    Cached,
+    /// The committed reference run of this folder (under `data/mdem/`).
+    Reference(PathBuf),
+}
+
+impl std::fmt::Display for Origin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Origin::Computed => f.write_str("computed"),
+            Origin::Cached => f.write_str("cached"),
+            Origin::Reference(p) => write!(f, "reference {}", p.display()),
+        }
+    }
+}
+
+/// The reference runs' folder: `data/mdem` of the repository (the working
+/// directory's, else the source tree's).
+pub fn reference_dir() -> PathBuf {
+    let here = PathBuf::from("data/mdem");
+    if here.is_dir() {
+        here
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/mdem")
+    }
+}
+
+/// Step 1 of the module docs: FNV-1a of the run's inputs, as hex.
+pub fn inputs_hash(run: &MdemRun) -> Result<String, CliError> {
+    let mut h = crate::fe_batch::Fnv1a::default();
+    let text = packing_file::to_text(&run.packing, "start packing")
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    h.write(text.as_bytes());
+    h.write(&std::fs::read(&run.material).map_err(|e| failed(&run.material, e))?);
+    h.write(run.mesh.name().as_bytes());
+    h.write(mode_name(run.mode).as_bytes());
+    h.write(&run.rho_max.to_le_bytes());
+    let json = serde_json::json!({"settings": run.settings, "solver": run.solver});
+    h.write(json.to_string().as_bytes());
+    Ok(format!("{:016x}", h.0))
+}
+
+/// The files a reference run keeps (and a reused run must have).
+pub const REFERENCE_FILES: [&str; 5] = [
+    "curve.csv",
+    "start_packing.csv",
+    "run.json",
+    "run.log",
+    "inputs.hash",
+];
+
+/// `inputs.hash`'s line: the [`inputs_hash`] and the executable's digest.
+fn cache_key(run: &MdemRun) -> Result<String, CliError> {
+    let exe = crate::fe_batch::executable_digest().map_err(CliError::Failed)?;
+    Ok(format!("{} {exe:016x}", inputs_hash(run)?))
+}
+
+/// The steps of the module docs for `run`: reuse, copy a reference, or
+/// compute. `force` computes anyway.
+pub fn run_or_reuse(
+    run: &MdemRun,
+    force: bool,
+    on_state: OnState,
+) -> Result<(Origin, serde_json::Value), CliError> {
+    let key = cache_key(run)?;
+    let hash = key.split(' ').next().expect("a line of two words");
+    let run_json = run.out.join("run.json");
+    let read_json = |p: &Path| -> Result<serde_json::Value, CliError> {
+        let text = std::fs::read_to_string(p).map_err(|e| failed(p, e))?;
+        serde_json::from_str(&text).map_err(|e| failed(p, e))
+    };
+    let stored = std::fs::read_to_string(run.out.join("inputs.hash")).ok();
+    if !force && run_json.is_file() && stored.as_deref().map(str::trim) == Some(key.as_str()) {
+        return Ok((Origin::Cached, read_json(&run_json)?));
+    }
+    if !force {
+        if let Some(reference) = find_reference(&reference_dir(), hash) {
+            std::fs::create_dir_all(&run.out).map_err(|e| failed(&run.out, e))?;
+            let _ = std::fs::remove_file(run.out.join("checkpoint.json"));
+            for file in REFERENCE_FILES {
+                let to = run.out.join(file);
+                std::fs::copy(reference.join(file), &to).map_err(|e| failed(&to, e))?;
+            }
+            return Ok((Origin::Reference(reference), read_json(&run_json)?));
+        }
+    }
+    let summary = execute(run, on_state)?;
+    Ok((
+        Origin::Computed,
+        serde_json::to_value(summary).expect("plain data serialises"),
+    ))
+}
+
+/// The folder under `dir` whose `inputs.hash` starts with `hash` and which
+/// holds every [`REFERENCE_FILES`] (the first in name order).
+pub fn find_reference(dir: &Path, hash: &str) -> Option<PathBuf> {
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    dirs.into_iter().find(|d| {
+        std::fs::read_to_string(d.join("inputs.hash"))
+            .is_ok_and(|h| h.split_whitespace().next() == Some(hash))
+            && REFERENCE_FILES.iter().all(|f| d.join(f).is_file())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn identity(settings: PackingSettings) -> serde_json::Value {
+        serde_json::json!({
+            "start_packing": "# packing",
+            "material": "name = \"lead\"",
+            "mesh": "coarse",
+            "mode": "hydrostatic",
+            "settings": settings,
+        })
+    }
+
+    /// A resume may change the regularisations, not the contact model or
+    /// anything else of the run; the refusal names the file and the field.
+    #[test]
+    fn a_resume_may_change_the_regularisations_only() {
+        let path = std::path::Path::new("run/checkpoint.json");
+        let base = PackingSettings::default();
+        let saved = identity(base);
+        let regularised = PackingSettings {
+            drag: base.drag + 1e-4,
+            drag_relaxations: base.drag_relaxations + 2,
+            trust_length: base.trust_length + 1e-2,
+            stabilisation: 2.0 * base.stabilisation,
+            ..base
+        };
+        assert!(check_identity(path, &saved, &identity(regularised)).is_ok());
+        let stiffer = PackingSettings {
+            penalty: 2.0 * base.penalty,
+            ..base
+        };
+        let e = check_identity(path, &saved, &identity(stiffer))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("run/checkpoint.json") && e.contains("model.settings.penalty"),
+            "{e}"
+        );
+        let mut other_mesh = identity(base);
+        other_mesh["mesh"] = "default".into();
+        let e = check_identity(path, &saved, &other_mesh)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.mesh"), "{e}");
+    }
+}
