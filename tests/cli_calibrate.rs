@@ -87,11 +87,13 @@ fn bad_configs_fail_before_any_computation_naming_the_field() {
     }
 }
 
-/// The coarsest calibration, with one DEM seed: every output file exists,
-/// `--check` passes against its own summary and fails (exit 1, key named)
-/// against an expectation with one perturbed coefficient. The FE cells of the
-/// second run are reused from the first (input hash); a different build of
-/// densify reruns them.
+/// The coarsest calibration, with one DEM seed and a small validation (an
+/// MDEM of 4 spheres to ρ 0.75, computed): every output file exists, the
+/// validation's DEM/MDEM − 1 is that of its curve files, `--check` passes
+/// against its own summary and fails (exit 1, key named) against an
+/// expectation with one perturbed coefficient. The FE cells and the MDEM of
+/// the second run are reused from the first (input hash); a different build
+/// of densify reruns the cells.
 #[test]
 #[cfg_attr(debug_assertions, ignore = "runs the FE cells: release only")]
 fn coarse_lead_calibration_writes_everything_and_checks_drift() {
@@ -99,7 +101,8 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
     let out = dir.path().join("out");
     let cfg = config(
         dir.path(),
-        "mesh_level = \"coarse\"\ncells = [\"sc-simple\", \"sc-die\", \"sc-hydro\"]\n[dem]\nseeds = [1]\n",
+        "mesh_level = \"coarse\"\ncells = [\"sc-simple\", \"sc-die\", \"sc-hydro\"]\n[dem]\nseeds = [1]\n\
+         [validation]\nspheres = 4\nseeds = [1]\nrho_max = 0.75\n",
     );
     // In a folder that does not exist yet (the command creates it).
     let expected = dir.path().join("expected/expected.json");
@@ -129,6 +132,15 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         "dem/seed_1/fitted/curve.csv",
         "dem/seed_1/paper/curve.csv",
         "dem/seed_1/storakers/curve.csv",
+        "validation/seed_1/mdem/curve.csv",
+        "validation/seed_1/mdem/start_packing.csv",
+        "validation/seed_1/mdem/run.json",
+        "validation/seed_1/mdem/inputs.hash",
+        "validation/seed_1/fitted/curve.csv",
+        "validation/seed_1/paper/curve.csv",
+        "validation/seed_1/storakers/curve.csv",
+        "validation_rho.png",
+        "validation_hav.png",
     ] {
         assert!(out.join(file).is_file(), "missing {file}");
     }
@@ -143,6 +155,41 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
     assert!(
         html.contains("data:image/png;base64,"),
         "images are embedded"
+    );
+    // The validation: computed here, each law's DEM/MDEM − 1 at ρ 0.7 that
+    // of the two curve files, read independently.
+    let v = &summary["validation"];
+    assert_eq!(v["mdem"]["by_seed"]["1"]["origin"], "computed", "{v}");
+    assert!(v["mdem"]["rho_reached"].as_f64().unwrap() > 0.7499, "{v}");
+    let column_at = |file: &Path, rho: f64| -> f64 {
+        let text = std::fs::read_to_string(file).unwrap();
+        let rows: Vec<(f64, f64)> = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<f64> = l.split(',').take(2).map(|x| x.parse().unwrap()).collect();
+                (f[0], f[1])
+            })
+            .collect();
+        let k = rows.iter().position(|r| r.0 >= rho).unwrap();
+        let ((r0, f0), (r1, f1)) = (rows[k - 1], rows[k]);
+        f0 + (f1 - f0) * (rho - r0) / (r1 - r0)
+    };
+    let mdem = column_at(&out.join("validation/seed_1/mdem/curve.csv"), 0.7);
+    for law in ["fitted", "paper", "storakers"] {
+        let dem = column_at(&out.join(format!("validation/seed_1/{law}/curve.csv")), 0.7);
+        let got = v["dem"][law]["at"]["0.7"]["rel_diff"].as_f64().unwrap();
+        assert!(
+            (got - (dem / mdem - 1.0)).abs() < 1e-9,
+            "{law}: {got} against {}",
+            dem / mdem - 1.0
+        );
+        assert!(v["dem"][law].get("valid_to_rho").is_some(), "{law}: {v}");
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Validation against MDEM") && md.contains("Valid to ρ"),
+        "{md}"
     );
 
     // `densify calibrate CFG --out OUT` with more arguments.
@@ -160,6 +207,12 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         stderr(&o)
     );
     assert!(stderr(&o).contains("sc-simple: reused"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("mdem seed 1: seed 1: jammed start"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stderr(&o).contains("; cached, "), "{}", stderr(&o));
 
     // An earlier run's summary.json is a valid --check file (default
     // tolerances); a summary copied elsewhere so this run cannot overwrite it.
@@ -185,7 +238,13 @@ fn coarse_lead_calibration_writes_everything_and_checks_drift() {
         std::fs::set_permissions(&rebuilt, std::fs::Permissions::from_mode(0o755)).unwrap();
     }
     let o = std::process::Command::new(&rebuilt)
-        .args(["calibrate", &cfg, "--out", out.to_str().unwrap()])
+        .args([
+            "calibrate",
+            &cfg,
+            "--out",
+            out.to_str().unwrap(),
+            "--no-validation",
+        ])
         .current_dir(repo())
         .output()
         .unwrap();

@@ -23,7 +23,10 @@
 //!    these inputs, by the build its `run.json` names, kept because a
 //!    15-sphere run takes hours (docs/design.md §11 lists them and the
 //!    command that made each).
-//! 4. Otherwise the run is computed (`computed`).
+//! 4. Otherwise the run is computed (`computed`); a folder with a
+//!    `checkpoint.json` and the inputs' hash in `inputs.hash` but no
+//!    `run.json` (a run stopped from outside) is resumed from its
+//!    checkpoint instead of started afresh.
 
 use crate::CliError;
 use densify_dem::{packing_file, LoadMode, Packing};
@@ -508,7 +511,26 @@ pub fn run_or_reuse(
             return Ok((Origin::Reference(reference), read_json(&run_json)?));
         }
     }
-    let summary = execute(run, on_state)?;
+    let stopped = !force
+        && !run_json.is_file()
+        && run.out.join("checkpoint.json").is_file()
+        && stored
+            .as_deref()
+            .is_some_and(|h| h.split_whitespace().next() == Some(hash));
+    let summary = if stopped {
+        let resumed = MdemRun {
+            resume: true,
+            packing: run.packing.clone(),
+            material: run.material.clone(),
+            trace: run.trace.clone(),
+            out: run.out.clone(),
+            solver: run.solver.clone(),
+            ..*run
+        };
+        execute(&resumed, on_state)?
+    } else {
+        execute(run, on_state)?
+    };
     Ok((
         Origin::Computed,
         serde_json::to_value(summary).expect("plain data serialises"),
@@ -577,5 +599,76 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("model.mesh"), "{e}");
+    }
+
+    /// One sphere in a box, run, reused, resumed after a stop from outside
+    /// (run.json gone, the checkpoint kept), and forced; a reference run
+    /// is found by the inputs' hash alone.
+    #[test]
+    fn a_run_is_reused_resumed_or_recomputed_by_its_inputs() {
+        let dir = tempfile::tempdir().unwrap();
+        let material = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../calibration/materials/lead.toml");
+        let packing = densify_dem::lattice(
+            densify_dem::Lattice::Sc,
+            0.19,
+            [1, 1, 1],
+            densify_dem::BoundaryKind::Walls,
+        )
+        .unwrap();
+        let out = dir.path().join("run");
+        let run = MdemRun::with_defaults(
+            packing,
+            material,
+            Level::Coarse,
+            LoadMode::Hydrostatic,
+            0.56,
+            out.clone(),
+        );
+        let mut states = 0;
+        let (origin, first) = run_or_reuse(&run, false, &mut |_, _| states += 1).unwrap();
+        assert_eq!(origin, Origin::Computed);
+        assert!(
+            first["completed"].as_bool().unwrap() && states >= 2,
+            "{first}"
+        );
+        let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+        let (origin, again) = run_or_reuse(&run, false, &mut |_, _| panic!("reused")).unwrap();
+        assert_eq!((origin, &again), (Origin::Cached, &first));
+        // A stop from outside: the checkpoint of the last state, no run.json.
+        std::fs::remove_file(out.join("run.json")).unwrap();
+        let (origin, resumed) = run_or_reuse(&run, false, &mut |_, _| {}).unwrap();
+        assert_eq!(origin, Origin::Computed);
+        let all = resumed["wall_seconds_all_processes"].as_f64().unwrap();
+        assert!(all > resumed["wall_seconds"].as_f64().unwrap(), "{resumed}");
+        assert_eq!(resumed["states"], first["states"]);
+        assert_eq!(
+            std::fs::read_to_string(out.join("curve.csv")).unwrap(),
+            curve
+        );
+        let (origin, forced) = run_or_reuse(&run, true, &mut |_, _| {}).unwrap();
+        assert_eq!(origin, Origin::Computed);
+        assert_eq!(forced["wall_seconds_all_processes"], forced["wall_seconds"]);
+        // A reference: the five files, found by the inputs' hash whatever
+        // build made it.
+        let refs = dir.path().join("refs");
+        let hash = inputs_hash(&run).unwrap();
+        for (name, line) in [
+            ("a_other", "0123456789abcdef x".to_string()),
+            ("b_this", format!("{hash} another-build")),
+        ] {
+            std::fs::create_dir_all(refs.join(name)).unwrap();
+            for f in REFERENCE_FILES {
+                std::fs::copy(out.join(f), refs.join(name).join(f)).unwrap();
+            }
+            std::fs::write(refs.join(name).join("inputs.hash"), line).unwrap();
+        }
+        assert_eq!(find_reference(&refs, &hash), Some(refs.join("b_this")));
+        std::fs::remove_file(refs.join("b_this/run.log")).unwrap();
+        assert_eq!(
+            find_reference(&refs, &hash),
+            None,
+            "a reference needs all its files"
+        );
     }
 }

@@ -84,10 +84,10 @@ pub struct CalibrateArgs {
 ///   other `fit.*`: 2 %;
 /// * `dem.*`: 2 % (standard deviations over seeds: 25 %);
 /// * `validation.mdem.*`: 1e-3 relative (an FE result, as `fe.*`);
-///   `validation.dem.*.rel_diff*`: 0.01 absolute (one percentage point of
-///   DEM/MDEM − 1); `validation.dem.*.valid_to_rho*` and `within_from_rho*`:
-///   0.01 absolute; other
-///   `validation.dem.*`: 2 %;
+///   `validation.dem.*.rel_diff*` (DEM/MDEM − 1 = d): 0.02 (1 + |d|)
+///   absolute, what 2 % on the DEM force makes of d;
+///   `validation.dem.*.valid_to_rho*` and `within_from_rho*`: 0.02
+///   absolute; other `validation.dem.*`: 2 %;
 /// * everything else: 1e-6 relative; always at least 1e-9 absolute.
 fn drift_tolerance(
     key: &str,
@@ -109,12 +109,17 @@ fn drift_tolerance(
         return None;
     }
     let floor = 1e-9_f64;
-    if key.starts_with("validation.dem.")
-        && (key.contains(".rel_diff")
-            || key.contains(".valid_to_rho")
-            || key.contains(".within_from_rho"))
-    {
-        return Some((0.01, 0.0));
+    if key.starts_with("validation.dem.") {
+        // DEM/MDEM − 1 moves by 2 % of 1 + itself when the DEM force moves
+        // by the 2 % of `dem.*`; a crossing density by about 0.02 where d
+        // changes by 1 per unit of ρ.
+        if key.contains(".rel_diff") {
+            let v = flat.get(key).copied().unwrap_or(0.0);
+            return Some((0.02 * (1.0 + v.abs()), 0.0));
+        }
+        if key.contains(".valid_to_rho") || key.contains(".within_from_rho") {
+            return Some((0.02, 0.0));
+        }
     }
     if let Some(name) = key.strip_prefix("fit.coefficients.") {
         let se = flat
@@ -591,5 +596,36 @@ mod tests {
         assert!(e.contains("found top-level keys [dem, fit]"), "{e}");
         let e = expected_from_value(json!([1, 2])).unwrap_err();
         assert!(e.contains("found an array"), "{e}");
+    }
+
+    /// The validation's keys: MDEM as an FE result, DEM/MDEM − 1 by what 2 %
+    /// on the DEM force makes of it, crossings 0.02, the run's cost not at
+    /// all.
+    #[test]
+    fn validation_keys_have_their_tolerances() {
+        let v = json!({"validation": {
+            "mdem": {"at": {"0.9": {"F_wall_over_K2R2": 14.8}},
+                     "by_seed": {"5": {"states": 151, "wall_seconds_all_processes": 5941.0}}},
+            "dem": {"fitted": {"at": {"0.95": {"rel_diff": 0.39, "F_wall_over_K2R2": 29.0}},
+                               "valid_to_rho": 0.905, "within_from_rho_by_seed": {"4": 0.628}}}}});
+        let e = check::expected_from_summary(&v, drift_tolerance);
+        let tol = |k: &str| (e.keys[k].abs, e.keys[k].rel);
+        assert_eq!(tol("validation.mdem.at.0.9.F_wall_over_K2R2"), (1e-9, 1e-3));
+        let (abs, rel) = tol("validation.dem.fitted.at.0.95.rel_diff");
+        assert!((abs - 0.02 * 1.39).abs() < 1e-15 && rel == 0.0);
+        assert_eq!(
+            tol("validation.dem.fitted.at.0.95.F_wall_over_K2R2"),
+            (1e-9, 2e-2)
+        );
+        assert_eq!(tol("validation.dem.fitted.valid_to_rho"), (0.02, 0.0));
+        assert_eq!(
+            tol("validation.dem.fitted.within_from_rho_by_seed.4"),
+            (0.02, 0.0)
+        );
+        assert!(
+            !e.keys.keys().any(|k| k.contains("by_seed.5.")),
+            "{:?}",
+            e.keys.keys()
+        );
     }
 }

@@ -26,6 +26,9 @@
 //!   `paper`, `storakers`): `rho_reached_min`, `capped`, `at.<ρ>` for ρ = 0.8,
 //!   0.85, 0.9: mean and standard deviation over the seeds of
 //!   `F_wall_over_K2R2`, `h_max_pair_over_R`, `h_av_pair_over_R`}
+//! * `validation` (when the stage ran): the DEM of the three laws against
+//!   MDEM of the same packings, keys in docs/design.md §11
+//!   (crates/cli/src/calibrate/validation.rs)
 //! * `timings_s` {one key per stage, `total`} (not part of drift checks)
 
 use super::config::DemCheck;

@@ -163,20 +163,17 @@ pub fn run(
     })
 }
 
-/// Steps 1–2 for one seed: the seed, its MDEM folder, origin, run.json and
-/// curves.
-fn mdem_run(
+/// Step 1 and the run of step 2 for one seed, into
+/// `out/validation/seed_S/mdem`, and the start's one-line description.
+pub fn mdem_run_of(
     config: &CalibrationConfig,
     seed: u64,
     out: &Path,
-    force: bool,
-    progress: &Progress,
-) -> Result<(u64, PathBuf, Origin, Value, Curves), StageError> {
+) -> Result<(MdemRun, String), StageError> {
     let v = &config.validation;
-    let label = format!("mdem seed {seed}");
     let (packing, note) = StartArgs::random(v.spheres, seed, v.radius)
         .packing(BoundaryKind::Walls, false, seed)
-        .map_err(|e| fail(format!("{label}: {e}")))?;
+        .map_err(|e| fail(format!("mdem seed {seed}: {e}")))?;
     let rho0 = packing.density();
     if v.rho_max <= rho0 {
         return Err(fail(format!(
@@ -195,9 +192,33 @@ fn mdem_run(
         v.mesh,
         v.mode.load_mode(),
         v.rho_max,
-        dir.clone(),
+        dir,
     );
+    Ok((run, note))
+}
+
+/// Steps 1–2 for one seed: the seed, its MDEM folder, origin, run.json and
+/// curves.
+fn mdem_run(
+    config: &CalibrationConfig,
+    seed: u64,
+    out: &Path,
+    force: bool,
+    progress: &Progress,
+) -> Result<(u64, PathBuf, Origin, Value, Curves), StageError> {
+    let label = format!("mdem seed {seed}");
+    let (run, note) = mdem_run_of(config, seed, out)?;
+    let dir = run.out.clone();
+    let mut announced = false;
     let (origin, run_json) = run_or_reuse(&run, force, &mut |row, seconds| {
+        if !announced {
+            announced = true;
+            progress.notice(&format!(
+                "{label}: computing the MDEM ({} spheres, {} mesh; no cached or reference run of these inputs; docs/design.md §11 gives the cost)",
+                config.validation.spheres,
+                config.validation.mesh.name()
+            ));
+        }
         progress.update(
             &label,
             format!(
@@ -599,4 +620,33 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
         rows,
     ));
     Ok(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mdem_batch::{find_reference, inputs_hash, reference_dir};
+
+    /// The worked example's validation runs are committed: each seed of
+    /// `calibration/lead.toml` has a reference run of the same inputs
+    /// (without it the main job would compute a 15-sphere MDEM for hours).
+    #[test]
+    fn the_lead_validation_runs_are_committed_references() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let config = CalibrationConfig::read(&root.join("calibration/lead.toml")).unwrap();
+        assert!(config.validation.enabled && !config.validation.seeds.is_empty());
+        for &seed in &config.validation.seeds {
+            let (run, _) = mdem_run_of(&config, seed, std::path::Path::new("unused")).unwrap();
+            let hash = inputs_hash(&run).unwrap();
+            let found = find_reference(&reference_dir(), &hash)
+                .unwrap_or_else(|| panic!("seed {seed}: no reference run with inputs hash {hash}"));
+            let start = std::fs::read_to_string(found.join("start_packing.csv")).unwrap();
+            assert_eq!(
+                start,
+                densify_dem::packing_file::to_text(&run.packing, "start").unwrap(),
+                "seed {seed}: {}",
+                found.display()
+            );
+        }
+    }
 }
