@@ -426,24 +426,48 @@ fn chart_rho(stage: &ValidationStage, v: &Validation) -> LineChart {
         .map(|s| s.mdem.force.range().1)
         .fold(1.0, f64::min);
     let grid: Vec<f64> = (0..=80).map(|i| lo + (hi - lo) * i as f64 / 80.0).collect();
-    let mean = |pick: &dyn Fn(&SeedRun) -> &Curves| -> Vec<(f64, f64)> {
+    // The mean (k = 0), smallest (1) and largest (2) over the seeds.
+    let over_seeds = |pick: &dyn Fn(&SeedRun) -> &Curves, k: usize| -> Vec<(f64, f64)> {
         grid.iter()
             .filter_map(|&rho| {
-                let y = all_seeds(stage, |s| pick(s).force.at(rho))?;
-                Some((rho, stats(&y).0))
+                let y = stats(&all_seeds(stage, |s| pick(s).force.at(rho))?);
+                Some((rho, [y.0, y.1, y.2][k]))
             })
             .collect()
     };
-    let mut series = vec![Series::new("MDEM", mean(&|s| &s.mdem), Style::Markers).colour(0)];
+    let several = stage.seeds.len() > 1;
+    let mut series =
+        vec![Series::new("MDEM", over_seeds(&|s| &s.mdem, 0), Style::Markers).colour(0)];
     for (k, law) in DemLaw::ALL.into_iter().enumerate() {
         series.push(
             Series::new(
                 format!("DEM, {} law", law.name()),
-                mean(&|s| &law_of(s, law).curves),
+                over_seeds(&|s| &law_of(s, law).curves, 0),
                 Style::Line,
             )
             .colour(k + 1),
         );
+    }
+    if several {
+        // The spread: each source's smallest and largest over the seeds.
+        for k in [1, 2] {
+            series.push(Series::new("", over_seeds(&|s| &s.mdem, k), Style::Dashed).colour(0));
+            for (j, law) in DemLaw::ALL.into_iter().enumerate() {
+                let label = if k == 1 && j == 0 {
+                    "smallest and largest over the seeds"
+                } else {
+                    ""
+                };
+                series.push(
+                    Series::new(
+                        label,
+                        over_seeds(&|s| &law_of(s, law).curves, k),
+                        Style::Dashed,
+                    )
+                    .colour(j + 1),
+                );
+            }
+        }
     }
     let seeds = if v.seeds.len() > 1 {
         format!(", mean over seeds {:?}", v.seeds)
