@@ -85,6 +85,8 @@ pub struct LawRun {
 /// One seed: its MDEM and the three laws' DEM.
 pub struct SeedRun {
     pub seed: u64,
+    /// The MDEM's folder.
+    pub dir: PathBuf,
     pub origin: Origin,
     /// The MDEM's run.json.
     pub run_json: Value,
@@ -119,9 +121,9 @@ pub fn run(
 ) -> Result<ValidationStage, StageError> {
     let v = &config.validation;
     let t = Instant::now();
-    let mut mdem = Vec::new();
+    let mut seeds = Vec::new();
     for &seed in &v.seeds {
-        mdem.push(mdem_run(config, seed, out, force_mdem, progress)?);
+        seeds.push(mdem_run(config, seed, out, force_mdem, progress)?);
     }
     let mdem_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
@@ -129,32 +131,24 @@ pub fn run(
         .num_threads(jobs)
         .build()
         .map_err(|e| fail(e.to_string()))?;
-    let tasks: Vec<(usize, DemLaw)> = (0..mdem.len())
+    let tasks: Vec<(usize, DemLaw)> = (0..seeds.len())
         .flat_map(|k| DemLaw::ALL.map(|l| (k, l)))
         .collect();
     let runs: Vec<Result<LawRun, String>> = pool.install(|| {
         tasks
             .par_iter()
             .map(|&(k, law)| {
-                let (seed, dir, _, _, curves) = &mdem[k];
-                law_run(v, material, fitted, *seed, dir, curves, law, out, progress)
+                let s = &seeds[k];
+                law_run(v, material, fitted, s, law, out, progress)
             })
             .collect()
     });
     let mut runs = runs.into_iter();
-    let mut seeds = Vec::new();
-    for (seed, _, origin, run_json, curves) in mdem {
-        let laws = (0..DemLaw::ALL.len())
+    for s in &mut seeds {
+        s.laws = (0..DemLaw::ALL.len())
             .map(|_| runs.next().expect("one per task"))
             .collect::<Result<Vec<_>, _>>()
             .map_err(fail)?;
-        seeds.push(SeedRun {
-            seed,
-            origin,
-            run_json,
-            mdem: curves,
-            laws,
-        });
     }
     Ok(ValidationStage {
         seeds,
@@ -197,15 +191,14 @@ pub fn mdem_run_of(
     Ok((run, note))
 }
 
-/// Steps 1–2 for one seed: the seed, its MDEM folder, origin, run.json and
-/// curves.
+/// Steps 1–2 for one seed (its laws still to run).
 fn mdem_run(
     config: &CalibrationConfig,
     seed: u64,
     out: &Path,
     force: bool,
     progress: &Progress,
-) -> Result<(u64, PathBuf, Origin, Value, Curves), StageError> {
+) -> Result<SeedRun, StageError> {
     let label = format!("mdem seed {seed}");
     let (run, note) = mdem_run_of(config, seed, out)?;
     let dir = run.out.clone();
@@ -246,7 +239,14 @@ fn mdem_run(
     let text =
         std::fs::read_to_string(&path).map_err(|e| fail(format!("{}: {e}", path.display())))?;
     let curves = Curves::from_csv(&text, &path).map_err(fail)?;
-    Ok((seed, dir, origin, run_json, curves))
+    Ok(SeedRun {
+        seed,
+        dir,
+        origin,
+        run_json,
+        mdem: curves,
+        laws: Vec::new(),
+    })
 }
 
 /// Steps 3–4 for one seed and law.
@@ -255,15 +255,14 @@ fn law_run(
     v: &Validation,
     material: &MaterialStage,
     fitted: &HarthongCoefficients,
-    seed: u64,
-    mdem_dir: &Path,
-    mdem: &Curves,
+    s: &SeedRun,
     law: DemLaw,
     out: &Path,
     progress: &Progress,
 ) -> Result<LawRun, String> {
+    let (seed, mdem) = (s.seed, &s.mdem);
     let label = format!("validation seed {seed} {}", law.name());
-    let packing = packing_file::read(&mdem_dir.join("start_packing.csv"))
+    let packing = packing_file::read(&s.dir.join("start_packing.csv"))
         .map_err(|e| format!("{label}: {e}"))?;
     progress.update(&label, "DEM".into());
     let rho_max = (mdem.force.range().1 + 0.005).min(0.99);
