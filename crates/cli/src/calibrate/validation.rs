@@ -250,7 +250,6 @@ fn mdem_run(
 }
 
 /// Steps 3–4 for one seed and law.
-#[allow(clippy::too_many_arguments)]
 fn law_run(
     v: &Validation,
     material: &MaterialStage,
