@@ -263,6 +263,19 @@ pub fn agreement(
     }
 }
 
+/// The mean, smallest and largest of `values` (over the seeds of a
+/// validation); NaN for none.
+pub fn mean_min_max(values: &[f64]) -> (f64, f64, f64) {
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if values.is_empty() {
+        (f64::NAN, f64::NAN, f64::NAN)
+    } else {
+        (mean, lo, hi)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -407,5 +420,11 @@ mod tests {
         let close = agreement(&mdem, &mdem, &[0.7], 0.6, 0.1);
         assert_eq!(close.rel_diff, [Some(0.0)]);
         assert!(close.to_the_end && close.valid == Some((0.6, 1.0)));
+    }
+
+    #[test]
+    fn mean_min_max_of_a_few_values() {
+        assert_eq!(mean_min_max(&[1.0, -2.0, 4.0]), (1.0, -2.0, 4.0));
+        assert!(mean_min_max(&[]).0.is_nan());
     }
 }

@@ -34,7 +34,7 @@ use crate::commands::start::StartArgs;
 use crate::mdem_batch::{run_or_reuse, MdemRun, Origin};
 use crate::plot::{LineChart, Series, Style};
 use crate::progress::Progress;
-use densify_dem::validation::{agreement, Agreement, Curve};
+use densify_dem::validation::{agreement, mean_min_max as stats, Agreement, Curve};
 use densify_dem::{packing_file, BoundaryKind};
 use densify_law::HarthongCoefficients;
 use rayon::prelude::*;
@@ -291,14 +291,6 @@ fn law_run(
         ),
         curves,
     })
-}
-
-/// Mean, smallest and largest of `values`.
-fn stats(values: &[f64]) -> (f64, f64, f64) {
-    let mean = values.iter().sum::<f64>() / values.len() as f64;
-    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    (mean, lo, hi)
 }
 
 /// `f` of every seed, or `None` unless all seeds give a value.

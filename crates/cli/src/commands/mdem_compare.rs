@@ -32,7 +32,7 @@ use crate::plot::{LineChart, Series, Style};
 use crate::CliError;
 use clap::Args;
 use densify_dem::output::{self, curve_csv};
-use densify_dem::validation::{agreement, relative_difference, Curve};
+use densify_dem::validation::{agreement, mean_min_max, relative_difference, Curve};
 use densify_dem::{packing_file, Compaction, ContactLaw, LoadMode, Simulation, SolverOptions};
 use densify_law::{Harthong, HarthongCoefficients, LawFile, Storakers};
 use std::fmt::Write as _;
@@ -253,9 +253,7 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
                 md.push_str(" – |");
                 continue;
             }
-            let mean = values.iter().sum::<f64>() / values.len() as f64;
-            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let (mean, lo, hi) = mean_min_max(&values);
             let _ = writeln!(
                 csv,
                 "{rho},{name},{},{mean:.6},{lo:.6},{hi:.6}",
