@@ -518,17 +518,21 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
         .iter()
         .map(|s| {
             let r = &s.run_json;
+            let cost = match (
+                r["wall_seconds_all_processes"].as_f64(),
+                r["wall_seconds"].as_f64(),
+            ) {
+                (Some(all), _) => format!("{all:.0} s of wall time over its processes"),
+                (None, Some(last)) => format!("{last:.0} s of wall time in its last process"),
+                _ => "wall time not recorded".into(),
+            };
             format!(
-                "seed {}: {} ({} states to ρ = {:.4}, {}; {:.0} s of wall time when computed)",
+                "seed {}: {} ({} states to ρ = {:.4}, {}; {cost})",
                 s.seed,
                 s.origin,
                 r["states"],
                 r["rho_reached"].as_f64().unwrap_or(f64::NAN),
                 r["stop"].as_str().unwrap_or("?"),
-                r["wall_seconds_all_processes"]
-                    .as_f64()
-                    .or(r["wall_seconds"].as_f64())
-                    .unwrap_or(f64::NAN)
             )
         })
         .collect();
