@@ -9,11 +9,14 @@
 //! `snapshots/step_NNNN.vtu` with `snapshots.pvd` (all spheres, for
 //! ParaView; off with `--no-vtu`), `run.log` (Newton per increment, and the
 //! reason of every rejected attempt) and
-//! `run.json` (counts, stop reason, timings). `curve.csv`, `contacts.csv`,
+//! `run.json` (counts, stop reason, timings), `inputs.hash` (what the run
+//! was computed from, [`crate::mdem_batch`]). `curve.csv`, `contacts.csv`,
 //! the snapshots, `run.log` and `checkpoint.json` are rewritten after every
 //! converged state, so a run that stops early, or is stopped from outside,
 //! keeps its states; `run.json` is written when the run ends (its timings
-//! are the process's, so a resumed run's cover the resumed part).
+//! are the process's, so a resumed run's cover the resumed part). The run
+//! itself, shared with the validation stage of `densify calibrate`, is
+//! [`crate::mdem_batch::execute`]; this module maps the options onto it.
 
 use super::start::StartArgs;
 use crate::mdem_batch::{execute, MdemRun};
