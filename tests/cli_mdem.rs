@@ -369,3 +369,53 @@ fn mdem_compare_tables_each_law_against_the_run() {
         stderr(&o)
     );
 }
+
+/// `mdem diff`: a run whose force is 1.05 times another's differs by +5 %
+/// at every density both reach, and the fields past either run are empty.
+#[test]
+fn mdem_diff_tables_one_run_against_another() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, scale, top) in [("a", 1.0, 0.9), ("b", 1.05, 0.8)] {
+        let run = dir.path().join(name);
+        std::fs::create_dir_all(&run).unwrap();
+        let mut text = String::from("rho,F_wall_over_K2R2\n");
+        for k in 0..=10 {
+            let rho = 0.5 + (top - 0.5) * k as f64 / 10.0;
+            text.push_str(&format!("{rho},{}\n", scale * 20.0 * rho * rho));
+        }
+        std::fs::write(run.join("curve.csv"), text).unwrap();
+    }
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let o = densify(&[
+        "mdem",
+        "diff",
+        "--run",
+        a.to_str().unwrap(),
+        "--against",
+        b.to_str().unwrap(),
+        "--at",
+        "0.6,0.7,0.85",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let rows: Vec<Vec<&str>> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    for row in &rows[..2] {
+        let d: f64 = row[3].parse().unwrap();
+        assert!((d - 0.05).abs() < 1e-3, "{out}");
+    }
+    assert_eq!(rows[2][2..], ["", ""], "{out}");
+    let o = densify(&[
+        "mdem",
+        "diff",
+        "--run",
+        a.to_str().unwrap(),
+        "--against",
+        "nowhere",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nowhere/curve.csv"), "{}", stderr(&o));
+}

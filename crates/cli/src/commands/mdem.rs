@@ -53,6 +53,11 @@ pub enum MdemCmd {
     ///
     /// Example: densify mdem compare --run D --material calibration/materials/lead.toml --coeffs out/law.toml
     Compare(super::mdem_compare::CompareArgs),
+    /// Two runs of one packing against each other (mesh levels, settings):
+    /// a curve.csv column of each at chosen densities and B/A − 1.
+    ///
+    /// Example: densify mdem diff --run runs/coarse --against runs/default
+    Diff(super::mdem_diff::DiffArgs),
 }
 
 #[derive(Args)]
@@ -273,6 +278,7 @@ pub fn run(cmd: MdemCmd) -> Result<(), CliError> {
         MdemCmd::Compaction(args) => compaction(args),
         MdemCmd::Bench(args) => bench(args),
         MdemCmd::Compare(args) => super::mdem_compare::compare(args),
+        MdemCmd::Diff(args) => super::mdem_diff::diff(args),
     }
 }
 

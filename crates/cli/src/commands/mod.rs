@@ -8,5 +8,6 @@ pub mod law;
 pub mod material;
 pub mod mdem;
 pub mod mdem_compare;
+pub mod mdem_diff;
 pub mod mesh;
 pub mod start;
