@@ -31,7 +31,7 @@ use super::report::image;
 use super::stages::{dem_law, DemLaw, MaterialStage, StageError};
 use crate::commands::mdem_compare::{dem_curve, valid_cell};
 use crate::commands::start::StartArgs;
-use crate::mdem_batch::{run_or_reuse, MdemRun, Origin};
+use crate::mdem_batch::{mode_name, run_or_reuse, MdemRun, Origin};
 use crate::plot::{LineChart, Series, Style};
 use crate::progress::Progress;
 use densify_dem::validation::{agreement, mean_min_max as stats, Agreement, Curve};
@@ -391,7 +391,7 @@ pub fn summary(stage: &ValidationStage, v: &Validation) -> Value {
     }
     json!({
         "seeds": v.seeds, "spheres": v.spheres, "radius": v.radius, "mesh": v.mesh.name(),
-        "mode": match v.mode { super::config::Mode::Hydrostatic => "hydrostatic", super::config::Mode::Die => "die" },
+        "mode": mode_name(v.mode.load_mode()),
         "rho_max": v.rho_max, "within": v.within, "valid_from": v.valid_from,
         "mdem": {"rho_reached": reached, "at": mdem_at, "by_seed": by_seed},
         "dem": dem,
@@ -543,7 +543,7 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
             v.spheres,
             v.radius,
             v.mesh.name(),
-            match v.mode { super::config::Mode::Hydrostatic => "hydrostatic", super::config::Mode::Die => "die" },
+            mode_name(v.mode.load_mode()),
             v.rho_max,
             origins.join("; "),
             if several { " Tables give the mean over the seeds (smallest, largest)." } else { "" }
