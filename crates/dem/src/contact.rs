@@ -28,7 +28,7 @@
 //! `h = 2δ`, pair radius `R = r_i`, Storåkers' `R0 = R/2`, `ρ_ij = ρ_i`.
 
 use crate::cell_list::Shift;
-use densify_law::{Harthong, Storakers};
+use densify_law::{Harthong, HarthongCoefficients, LawConstants, Storakers};
 
 /// A normal contact law.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +44,25 @@ pub enum ContactLaw {
 }
 
 impl ContactLaw {
+    /// Eq. 10 with `coefficients` for the material of `constants` (its K2
+    /// and S2 cap).
+    pub fn harthong(constants: &LawConstants, coefficients: HarthongCoefficients) -> Self {
+        ContactLaw::Harthong {
+            law: constants.harthong(coefficients),
+            k2: constants.k2,
+        }
+    }
+
+    /// Eq. 10 with the paper's coefficients (Eq. 11) at the material's n2.
+    pub fn paper(constants: &LawConstants) -> Self {
+        Self::harthong(constants, HarthongCoefficients::paper(constants.n2))
+    }
+
+    /// Storåkers' law (Eq. 14) for the material's K2 and n2.
+    pub fn storakers(constants: &LawConstants) -> Self {
+        ContactLaw::Storakers(constants.storakers())
+    }
+
     /// Whether the law needs the per-sphere densities (radical cells) at every step.
     pub fn needs_density(&self) -> bool {
         matches!(self, ContactLaw::Harthong { .. })

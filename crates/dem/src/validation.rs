@@ -150,6 +150,42 @@ impl Curve {
     }
 }
 
+/// The `curve.csv` column of the wall force `F_wall/(K2 R̄²)`.
+pub const FORCE_COLUMN: &str = "F_wall_over_K2R2";
+/// The `curve.csv` column of the largest approach `h_max/R`.
+pub const H_MAX_COLUMN: &str = "h_max_over_R";
+/// The `curve.csv` column of the mean approach `h_av/R`.
+pub const H_AV_COLUMN: &str = "h_av_over_R";
+
+/// The three curves of one `curve.csv` (DEM or MDEM) the Fig. 12 check
+/// reads: the wall force (Fig. 12a), the largest and the mean approach
+/// (Fig. 12b and the overlaps the paper quotes at ρ 0.85).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurveSet {
+    pub force: Curve,
+    pub h_max: Curve,
+    pub h_av: Curve,
+}
+
+impl CurveSet {
+    /// The columns [`FORCE_COLUMN`], [`H_MAX_COLUMN`] and [`H_AV_COLUMN`]
+    /// of a `curve.csv` text ([`Curve::from_csv`]; errors name `file`).
+    pub fn from_csv(text: &str, file: &str) -> Result<Self, CurveError> {
+        let curve = |column| Curve::from_csv(text, column, file);
+        Ok(Self {
+            force: curve(FORCE_COLUMN)?,
+            h_max: curve(H_MAX_COLUMN)?,
+            h_av: curve(H_AV_COLUMN)?,
+        })
+    }
+
+    /// `[F_wall/(K2R²), h_max/R, h_av/R]` at `rho`; `None` where a curve
+    /// does not reach it.
+    pub fn at(&self, rho: f64) -> Option<[f64; 3]> {
+        Some([self.force.at(rho)?, self.h_max.at(rho)?, self.h_av.at(rho)?])
+    }
+}
+
 /// The interval `[ρ_k, ρ_{k+1}]` of the nondecreasing densities `rho`
 /// holding `at` and the fraction `t = (at − ρ_k) / (ρ_{k+1} − ρ_k)` of it
 /// (0 on an interval of zero length); a density equal to a sample's is at
@@ -300,6 +336,25 @@ mod tests {
         assert_eq!(lerp(a, b, 0.0), a);
         assert_eq!(lerp(a, b, 1.0), b);
         assert!((lerp(a, b, 0.25) - 0.25).abs() < 1e-15);
+    }
+
+    /// A curve set reads its three columns wherever they stand in the
+    /// header, interpolates each, and names the file and a missing column.
+    #[test]
+    fn a_curve_set_reads_the_three_columns_of_a_curve_file() {
+        let text = "h_av_over_R,rho,contacts,h_max_over_R,F_wall_over_K2R2\n\
+                    0.1,0.6,10,0.3,2.0\n\
+                    0.2,0.8,12,0.5,6.0\n";
+        let set = CurveSet::from_csv(text, "run/curve.csv").unwrap();
+        let v = set.at(0.7).unwrap();
+        for (got, want) in v.iter().zip([4.0, 0.4, 0.15]) {
+            assert!((got - want).abs() < 1e-12, "{v:?}");
+        }
+        assert_eq!(set.at(0.85), None);
+        let e = CurveSet::from_csv("rho,F_wall_over_K2R2\n0.6,1\n0.7,2\n", "a.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a.csv") && e.contains("h_max_over_R"), "{e}");
     }
 
     fn sampled(f: impl Fn(f64) -> f64, from: f64, to: f64, n: usize) -> Curve {

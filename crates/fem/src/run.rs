@@ -24,8 +24,7 @@ use crate::random_planes;
 use crate::solve::path::{solve_path, State, StepRecord};
 use crate::unit_cell::{CellKind, UnitCell};
 use densify_law::{
-    fit_power_law, integrate_path, CellPath, Harthong, HarthongCoefficients, PowerFit,
-    PowerFitRange, StiffnessCap,
+    fit_power_law, integrate_path, CellPath, Harthong, LawConstants, PowerFit, PowerFitRange,
 };
 use std::path::PathBuf;
 
@@ -215,11 +214,7 @@ fn curve_point(cell: &UnitCell, rec: &StepRecord, v0: f64, scale: f64) -> CurveP
 /// Eq. 10 with the Eq. 11 coefficients at the material's n2, S2 capped as in
 /// the DEM.
 pub fn paper_law(cell: &UnitCell, fit: &PowerFit) -> Harthong {
-    let e = &cell.material.elastic;
-    Harthong::new(
-        HarthongCoefficients::paper(fit.n2),
-        StiffnessCap::bulk_modulus(e.young, e.poisson, fit.k2),
-    )
+    LawConstants::of(&cell.material, fit).paper()
 }
 
 /// Step 3: the paper law along the same path.

@@ -16,6 +16,7 @@
 //! Element Method", Int. J. Solids Struct. 46 (2009) 3357–3364.
 
 pub mod coefficients;
+pub mod constants;
 pub mod harthong;
 pub mod integrate;
 pub mod material;
@@ -26,6 +27,7 @@ pub mod roots;
 pub mod storakers;
 
 pub use coefficients::{HarthongCoefficients, LawFile, LawFileError};
+pub use constants::LawConstants;
 pub use harthong::{Harthong, Stiffness, StiffnessCap};
 pub use integrate::{
     integrate_path, storakers_path, IntegrateError, PathCurve, PathPoint, PathStop,

@@ -31,6 +31,13 @@ pub struct MaterialStage {
     pub power_fit: PowerFit,
 }
 
+impl MaterialStage {
+    /// K2, n2 and the S2 cap of every law of the material.
+    pub fn law_constants(&self) -> densify_law::LawConstants {
+        densify_law::LawConstants::of(&self.material, &self.power_fit)
+    }
+}
+
 pub fn material(config: &CalibrationConfig) -> Result<MaterialStage, StageError> {
     let err = fail("material");
     let material = Material::read(&config.material).map_err(|e| err(e.to_string()))?;
@@ -244,18 +251,12 @@ pub fn dem_law(
     fitted: &densify_law::HarthongCoefficients,
     law: DemLaw,
 ) -> densify_dem::ContactLaw {
-    use densify_law::{Harthong, HarthongCoefficients, StiffnessCap, Storakers};
-    let (k2, n2) = (material.power_fit.k2, material.power_fit.n2);
-    let el = &material.material.elastic;
-    let cap = StiffnessCap::bulk_modulus(el.young, el.poisson, k2);
-    let harthong = |c| densify_dem::ContactLaw::Harthong {
-        law: Harthong::new(c, cap),
-        k2,
-    };
+    use densify_dem::ContactLaw;
+    let constants = material.law_constants();
     match law {
-        DemLaw::Fitted => harthong(*fitted),
-        DemLaw::Paper => harthong(HarthongCoefficients::paper(n2)),
-        DemLaw::Storakers => densify_dem::ContactLaw::Storakers(Storakers { k2, n2 }),
+        DemLaw::Fitted => ContactLaw::harthong(&constants, *fitted),
+        DemLaw::Paper => ContactLaw::paper(&constants),
+        DemLaw::Storakers => ContactLaw::storakers(&constants),
     }
 }
 

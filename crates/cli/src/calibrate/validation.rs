@@ -34,7 +34,7 @@ use crate::commands::start::StartArgs;
 use crate::mdem_batch::{mode_name, run_or_reuse, MdemRun, Origin};
 use crate::plot::{LineChart, Series, Style};
 use crate::progress::Progress;
-use densify_dem::validation::{agreement, mean_min_max as stats, Agreement, Curve};
+use densify_dem::validation::{agreement, mean_min_max as stats, Agreement, CurveSet};
 use densify_dem::{packing_file, BoundaryKind};
 use densify_law::HarthongCoefficients;
 use rayon::prelude::*;
@@ -51,34 +51,16 @@ pub const OVERLAP_RHO: f64 = 0.85;
 pub const PAPER_OVERLAPS_EQ10: (f64, f64) = (0.40, 0.22);
 pub const PAPER_OVERLAPS_EQ14: (f64, f64) = (0.44, 0.24);
 
-/// The curve.csv columns compared.
-const FORCE: &str = "F_wall_over_K2R2";
-const H_MAX: &str = "h_max_over_R";
-const H_AV: &str = "h_av_over_R";
-
-/// One source's curves (MDEM or a DEM law) of one seed.
-pub struct Curves {
-    pub force: Curve,
-    pub h_max: Curve,
-    pub h_av: Curve,
-}
-
-impl Curves {
-    fn from_csv(text: &str, file: &Path) -> Result<Self, String> {
-        let name = file.display().to_string();
-        let c = |column| Curve::from_csv(text, column, &name).map_err(|e| e.to_string());
-        Ok(Self {
-            force: c(FORCE)?,
-            h_max: c(H_MAX)?,
-            h_av: c(H_AV)?,
-        })
-    }
+/// One source's curves (MDEM or a DEM law) of one seed, from its
+/// curve.csv.
+fn curves_of(text: &str, file: &Path) -> Result<CurveSet, String> {
+    CurveSet::from_csv(text, &file.display().to_string()).map_err(|e| e.to_string())
 }
 
 /// One law's DEM from one seed's MDEM start.
 pub struct LawRun {
     pub law: DemLaw,
-    pub curves: Curves,
+    pub curves: CurveSet,
     pub agreement: Agreement,
 }
 
@@ -90,7 +72,7 @@ pub struct SeedRun {
     pub origin: Origin,
     /// The MDEM's run.json.
     pub run_json: Value,
-    pub mdem: Curves,
+    pub mdem: CurveSet,
     pub laws: Vec<LawRun>,
 }
 
@@ -238,7 +220,7 @@ fn mdem_run(
     let path = dir.join("curve.csv");
     let text =
         std::fs::read_to_string(&path).map_err(|e| fail(format!("{}: {e}", path.display())))?;
-    let curves = Curves::from_csv(&text, &path).map_err(fail)?;
+    let curves = curves_of(&text, &path).map_err(fail)?;
     Ok(SeedRun {
         seed,
         dir,
@@ -279,7 +261,7 @@ fn law_run(
         .join("curve.csv");
     densify_dem::output::write(&path, &text).map_err(|e| format!("{label}: {e}"))?;
     progress.finish(&label);
-    let curves = Curves::from_csv(&text, &path)?;
+    let curves = curves_of(&text, &path)?;
     Ok(LawRun {
         law,
         agreement: agreement(
@@ -296,10 +278,6 @@ fn law_run(
 /// `f` of every seed, or `None` unless all seeds give a value.
 fn all_seeds(stage: &ValidationStage, f: impl Fn(&SeedRun) -> Option<f64>) -> Option<Vec<f64>> {
     stage.seeds.iter().map(f).collect()
-}
-
-fn curves_at(c: &Curves, rho: f64) -> Option<[f64; 3]> {
-    Some([c.force.at(rho)?, c.h_max.at(rho)?, c.h_av.at(rho)?])
 }
 
 fn law_of(s: &SeedRun, law: DemLaw) -> &LawRun {
@@ -324,10 +302,9 @@ fn valid_from_max(stage: &ValidationStage, law: DemLaw) -> Option<f64> {
 pub fn summary(stage: &ValidationStage, v: &Validation) -> Value {
     let mut mdem_at = Map::new();
     for rho in RHO_TARGETS {
-        if let Some(x) = all_seeds(stage, |s| curves_at(&s.mdem, rho).map(|c| c[0])) {
-            let h = |k: usize| {
-                stats(&all_seeds(stage, |s| curves_at(&s.mdem, rho).map(|c| c[k])).unwrap()).0
-            };
+        if let Some(x) = all_seeds(stage, |s| s.mdem.at(rho).map(|c| c[0])) {
+            let h =
+                |k: usize| stats(&all_seeds(stage, |s| s.mdem.at(rho).map(|c| c[k])).unwrap()).0;
             mdem_at.insert(
                 format!("{rho}"),
                 json!({"F_wall_over_K2R2": stats(&x).0, "h_max_over_R": h(1), "h_av_over_R": h(2)}),
@@ -362,10 +339,8 @@ pub fn summary(stage: &ValidationStage, v: &Validation) -> Value {
             };
             let (mean, lo, hi) = stats(&d);
             let c = |j: usize| {
-                all_seeds(stage, |s| {
-                    curves_at(&law_of(s, law).curves, rho).map(|c| c[j])
-                })
-                .map(|x| stats(&x).0)
+                all_seeds(stage, |s| law_of(s, law).curves.at(rho).map(|c| c[j]))
+                    .map(|x| stats(&x).0)
             };
             at.insert(
                 format!("{rho}"),
@@ -417,7 +392,7 @@ fn chart_rho(stage: &ValidationStage, v: &Validation) -> LineChart {
         .fold(1.0, f64::min);
     let grid: Vec<f64> = (0..=80).map(|i| lo + (hi - lo) * i as f64 / 80.0).collect();
     // The mean (k = 0), smallest (1) and largest (2) over the seeds.
-    let over_seeds = |pick: &dyn Fn(&SeedRun) -> &Curves, k: usize| -> Vec<(f64, f64)> {
+    let over_seeds = |pick: &dyn Fn(&SeedRun) -> &CurveSet, k: usize| -> Vec<(f64, f64)> {
         grid.iter()
             .filter_map(|&rho| {
                 let y = stats(&all_seeds(stage, |s| pick(s).force.at(rho))?);
@@ -477,7 +452,7 @@ fn chart_rho(stage: &ValidationStage, v: &Validation) -> LineChart {
 /// is no mean), the MDEM beside the three laws. h_av/R steps down where a
 /// contact forms, with a small overlap, and joins the average.
 fn chart_h_av(stage: &ValidationStage, v: &Validation) -> LineChart {
-    let points = |c: &Curves| -> Vec<(f64, f64)> {
+    let points = |c: &CurveSet| -> Vec<(f64, f64)> {
         c.force
             .densities()
             .iter()
@@ -606,7 +581,7 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
     )));
     b.push(Block::Table(header, rows));
     let mut rows = Vec::new();
-    let overlap = |c: &dyn Fn(&SeedRun) -> &Curves| {
+    let overlap = |c: &dyn Fn(&SeedRun) -> &CurveSet| {
         let hm = all_seeds(stage, |s| c(s).h_max.at(OVERLAP_RHO)).map(|x| stats(&x).0);
         let ha = all_seeds(stage, |s| c(s).h_av.at(OVERLAP_RHO)).map(|x| stats(&x).0);
         let show = |x: Option<f64>| x.map_or("–".into(), |x| format!("{x:.3}"));

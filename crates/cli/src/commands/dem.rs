@@ -25,10 +25,7 @@ use densify_dem::{
     packing_file, BoundaryKind, Compaction, ContactLaw, DemError, LoadMode, Packing, PairDensity,
     Record, Simulation, SolverOptions, Stop,
 };
-use densify_law::{
-    fit_power_law, Harthong, HarthongCoefficients, LawFile, Material, PowerFitRange, StiffnessCap,
-    Storakers,
-};
+use densify_law::{fit_power_law, LawConstants, LawFile, Material, PowerFitRange, StiffnessCap};
 use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
@@ -263,14 +260,13 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
 /// `--cap` (default: lead's bulk modulus).
 /// K2 and n2 of a material file's power-law fit (Eq. 2) and the S2 cap of
 /// its bulk modulus.
-pub fn material_file_constants(path: &Path) -> Result<(f64, f64, StiffnessCap), CliError> {
+pub fn material_file_constants(path: &Path) -> Result<LawConstants, CliError> {
     let m = Material::read(path).map_err(CliError::input)?;
     let fit = fit_power_law(&m, PowerFitRange::default()).map_err(CliError::input)?;
-    let cap = StiffnessCap::bulk_modulus(m.elastic.young, m.elastic.poisson, fit.k2);
-    Ok((fit.k2, fit.n2, cap))
+    Ok(LawConstants::of(&m, &fit))
 }
 
-fn material_constants(args: &CompactionArgs) -> Result<(f64, f64, StiffnessCap), CliError> {
+fn material_constants(args: &CompactionArgs) -> Result<LawConstants, CliError> {
     if let Some(path) = &args.material {
         return material_file_constants(path);
     }
@@ -278,20 +274,23 @@ fn material_constants(args: &CompactionArgs) -> Result<(f64, f64, StiffnessCap),
         Some(c) => StiffnessCap::Scaled(c),
         None => StiffnessCap::bulk_modulus(10_000.0, 0.435, args.k2),
     };
-    Ok((args.k2, args.n2, cap))
+    Ok(LawConstants {
+        k2: args.k2,
+        n2: args.n2,
+        cap,
+    })
 }
 
 fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
-    let (k2, n2, cap) = material_constants(args)?;
-    let coefficients = match &args.coeffs {
-        Some(p) => LawFile::read(p).map_err(CliError::input)?.coefficients,
-        None => HarthongCoefficients::paper(n2),
+    let constants = material_constants(args)?;
+    let harthong = match &args.coeffs {
+        Some(p) => ContactLaw::harthong(
+            &constants,
+            LawFile::read(p).map_err(CliError::input)?.coefficients,
+        ),
+        None => ContactLaw::paper(&constants),
     };
-    let harthong = ContactLaw::Harthong {
-        law: Harthong::new(coefficients, cap),
-        k2,
-    };
-    let storakers = ContactLaw::Storakers(Storakers { k2, n2 });
+    let storakers = ContactLaw::storakers(&constants);
     Ok(match args.law {
         LawChoice::Harthong => vec![harthong],
         LawChoice::Storakers => vec![storakers],

@@ -32,14 +32,16 @@ use crate::plot::{LineChart, Series, Style};
 use crate::CliError;
 use clap::Args;
 use densify_dem::output::{self, curve_csv};
-use densify_dem::validation::{agreement, mean_min_max, relative_difference, Curve};
+use densify_dem::validation::{
+    agreement, mean_min_max, relative_difference, Curve, CurveSet, FORCE_COLUMN,
+};
 use densify_dem::{packing_file, Compaction, ContactLaw, LoadMode, Simulation, SolverOptions};
-use densify_law::{Harthong, HarthongCoefficients, LawFile, Storakers};
+use densify_law::LawFile;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The column both curves are compared on.
-const FORCE: &str = "F_wall_over_K2R2";
+const FORCE: &str = FORCE_COLUMN;
 
 #[derive(Args)]
 pub struct CompareArgs {
@@ -139,18 +141,9 @@ fn check(args: &CompareArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `h_max_over_R` and `h_av_over_R` of a curve.csv text at `rho` (`None`
-/// outside the curve).
-fn overlaps_at(text: &str, file: &str, rho: f64) -> Result<Option<[f64; 2]>, CliError> {
-    let mut v = [0.0; 2];
-    for (k, column) in ["h_max_over_R", "h_av_over_R"].iter().enumerate() {
-        let curve = Curve::from_csv(text, column, file).map_err(CliError::input)?;
-        match curve.at(rho) {
-            Some(x) => v[k] = x,
-            None => return Ok(None),
-        }
-    }
-    Ok(Some(v))
+/// `[h_max/R, h_av/R]` at `rho`, `None` outside the curves.
+fn overlaps_at(curves: &CurveSet, rho: f64) -> Option<[f64; 2]> {
+    curves.at(rho).map(|[_, h_max, h_av]| [h_max, h_av])
 }
 
 /// An empty field for a missing value.
@@ -172,18 +165,17 @@ struct Laws {
 
 impl Laws {
     fn of(args: &CompareArgs) -> Result<Self, CliError> {
-        let (k2, n2, cap) = material_file_constants(&args.material)?;
-        let harthong = |coefficients| ContactLaw::Harthong {
-            law: Harthong::new(coefficients, cap),
-            k2,
-        };
-        let mut laws = vec![("paper", harthong(HarthongCoefficients::paper(n2)))];
+        let constants = material_file_constants(&args.material)?;
+        let mut laws = vec![("paper", ContactLaw::paper(&constants))];
         if let Some(p) = &args.coeffs {
             let coefficients = LawFile::read(p).map_err(CliError::input)?.coefficients;
-            laws.push(("fitted", harthong(coefficients)));
+            laws.push(("fitted", ContactLaw::harthong(&constants, coefficients)));
         }
-        laws.push(("storakers", ContactLaw::Storakers(Storakers { k2, n2 })));
-        Ok(Self { k2, laws })
+        laws.push(("storakers", ContactLaw::storakers(&constants)));
+        Ok(Self {
+            k2: constants.k2,
+            laws,
+        })
     }
 }
 
@@ -323,11 +315,9 @@ fn compare_run(
     let curve_path = run.join("curve.csv");
     let mdem_text = read(&curve_path)?;
     let mdem_name = curve_path.display().to_string();
-    let mdem = Curve::from_csv(&mdem_text, FORCE, &mdem_name).map_err(CliError::input)?;
-    let mut overlaps = vec![(
-        "MDEM",
-        overlaps_at(&mdem_text, &mdem_name, args.report_rho)?,
-    )];
+    let mdem = CurveSet::from_csv(&mdem_text, &mdem_name).map_err(CliError::input)?;
+    let mut overlaps = vec![("MDEM", overlaps_at(&mdem, args.report_rho))];
+    let mdem = mdem.force;
     let packing_path = run.join("start_packing.csv");
     let packing = packing_file::read(&packing_path).map_err(CliError::input)?;
     let (mode, run_k2) = run_mode_and_k2(run)?;
@@ -348,8 +338,10 @@ fn compare_run(
         let (states, text) = dem_curve(&packing, *law, mode, rho_max)?;
         let path = out.join(name).join("curve.csv");
         output::write(&path, &text).map_err(CliError::failed)?;
-        let curve =
-            Curve::from_csv(&text, FORCE, &path.display().to_string()).map_err(CliError::failed)?;
+        let curves =
+            CurveSet::from_csv(&text, &path.display().to_string()).map_err(CliError::failed)?;
+        overlaps.push((name, overlaps_at(&curves, args.report_rho)));
+        let curve = curves.force;
         eprintln!(
             "  {} states to rho = {:.4} -> {}",
             states,
@@ -357,8 +349,6 @@ fn compare_run(
             path.display()
         );
         dem.push((*name, curve));
-        let file = path.display().to_string();
-        overlaps.push((name, overlaps_at(&text, &file, args.report_rho)?));
     }
     // 4. The tables.
     let mut csv = format!("rho,MDEM_{FORCE}");
