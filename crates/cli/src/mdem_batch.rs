@@ -26,7 +26,10 @@
 //! 4. Otherwise the run is computed (`computed`); a folder with a
 //!    `checkpoint.json` and the inputs' hash in `inputs.hash` but no
 //!    `run.json` (a run stopped from outside) is resumed from its
-//!    checkpoint instead of started afresh.
+//!    checkpoint instead of started afresh. A folder resumed with other
+//!    inputs than its earlier states' (a resume may change the
+//!    regularisations and the solver settings) holds [`MIXED`] in place of
+//!    the hash ([`resumed_key`]) and is neither reused nor resumed.
 
 use crate::CliError;
 use densify_dem::{packing_file, LoadMode, Packing};
@@ -287,7 +290,18 @@ pub fn execute(run: &MdemRun, on_state: OnState) -> Result<RunJson, CliError> {
     packing_file::write(&run.out.join("start_packing.csv"), &run.packing)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let hash_file = run.out.join("inputs.hash");
-    std::fs::write(&hash_file, cache_key(run)? + "\n").map_err(|e| failed(&hash_file, e))?;
+    let mut key = cache_key(run)?;
+    if run.resume {
+        let stored = std::fs::read_to_string(&hash_file).ok();
+        key = resumed_key(stored.as_deref(), &key);
+        if key.starts_with(MIXED) {
+            eprintln!(
+                "{}: the states before this resume were computed from other inputs (or before inputs.hash existed); the folder is marked {MIXED:?} and is never reused as a run of these inputs",
+                hash_file.display()
+            );
+        }
+    }
+    std::fs::write(&hash_file, key + "\n").map_err(|e| failed(&hash_file, e))?;
     let p = &model.problem;
     eprintln!(
         "{} spheres, {} nodes, {} TET10, {} equations ({} mesh), {} to rho = {}",
@@ -482,6 +496,28 @@ fn cache_key(run: &MdemRun) -> Result<String, CliError> {
     Ok(format!("{} {exe:016x}", inputs_hash(run)?))
 }
 
+/// The first word of a resumed run's `inputs.hash` when its states were
+/// not all computed from one set of inputs; no [`inputs_hash`] equals it.
+pub const MIXED: &str = "mixed";
+
+/// `inputs.hash`'s line for a run resumed from a folder whose
+/// `inputs.hash` held `stored`: `key` when the earlier states were computed
+/// from the same inputs (the stored hash is `key`'s), else [`MIXED`] in
+/// place of the hash. A resume may change the regularisations
+/// ([`RESUMABLE_SETTINGS`]) and the solver settings, which the hash covers;
+/// the folder's states then mix two sets of inputs, and neither the cache
+/// nor a later resume may take it for a run of either.
+pub fn resumed_key(stored: Option<&str>, key: &str) -> String {
+    let hash = |line: &str| line.split_whitespace().next().map(str::to_owned);
+    match stored.and_then(hash) {
+        Some(h) if Some(h.as_str()) == key.split_whitespace().next() => key.to_owned(),
+        _ => match key.split_once(' ') {
+            Some((_, exe)) => format!("{MIXED} {exe}"),
+            None => MIXED.to_owned(),
+        },
+    }
+}
+
 /// The steps of the module docs for `run`: reuse, copy a reference, or
 /// compute. `force` computes anyway.
 pub fn run_or_reuse(
@@ -646,6 +682,36 @@ mod tests {
             std::fs::read_to_string(out.join("curve.csv")).unwrap(),
             curve
         );
+        let hash_before = inputs_hash(&run).unwrap();
+        // A resume with another drag mixes two sets of inputs: the folder
+        // is marked and then neither reused nor resumed for either.
+        std::fs::remove_file(out.join("run.json")).unwrap();
+        let other_drag = MdemRun {
+            resume: true,
+            settings: PackingSettings {
+                drag: run.settings.drag + 1e-4,
+                ..run.settings
+            },
+            packing: run.packing.clone(),
+            material: run.material.clone(),
+            out: out.clone(),
+            solver: run.solver.clone(),
+            trace: None,
+            ..run
+        };
+        execute(&other_drag, &mut |_, _| {}).unwrap();
+        let line = std::fs::read_to_string(out.join("inputs.hash")).unwrap();
+        assert!(line.starts_with(&format!("{MIXED} ")), "{line}");
+        // Not resumed (run.json gone), not cached: computed afresh, after
+        // which the folder is a run of these inputs again.
+        std::fs::remove_file(out.join("run.json")).unwrap();
+        let (origin, fresh) = run_or_reuse(&run, false, &mut |_, _| {}).unwrap();
+        assert_eq!(origin, Origin::Computed);
+        assert_eq!(fresh["wall_seconds_all_processes"], fresh["wall_seconds"]);
+        let line = std::fs::read_to_string(out.join("inputs.hash")).unwrap();
+        assert!(line.starts_with(&hash_before), "{line}");
+        assert_eq!(resumed_key(Some(&line), line.trim()), line.trim());
+        assert!(resumed_key(None, line.trim()).starts_with(MIXED));
         let (origin, forced) = run_or_reuse(&run, true, &mut |_, _| {}).unwrap();
         assert_eq!(origin, Origin::Computed);
         assert_eq!(forced["wall_seconds_all_processes"], forced["wall_seconds"]);
