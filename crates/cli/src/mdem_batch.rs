@@ -17,7 +17,8 @@
 //!    and the packing and solver settings (as JSON).
 //! 2. A run folder whose `inputs.hash` holds this hash and the densify
 //!    executable's digest, and whose `run.json` exists, is reused
-//!    (`cached`): the same build computed it from the same inputs.
+//!    (`cached`): this build computed it, or resumed it to its end, from
+//!    the same inputs (a resume may cross builds, §10).
 //! 3. Otherwise a reference run of `data/mdem/` whose `inputs.hash` starts
 //!    with the inputs' hash is copied in (`reference`): a committed run of
 //!    these inputs, by the build its `run.json` names, kept because a
@@ -254,7 +255,8 @@ pub type OnState<'a> = &'a mut dyn FnMut(&CurveRow, f64);
 /// whether that is an error.
 ///
 /// 1. Read the material (K2 of the scaled force from Eq. 2) and the sphere
-///    mesh; build the model; write `start_packing.csv`.
+///    mesh; build the model; unless resuming, remove an earlier run's
+///    files ([`STALE_FILES`]); write `start_packing.csv` and `inputs.hash`.
 /// 2. With `resume`, read the checkpoint and refuse one of another run
 ///    ([`check_identity`]).
 /// 3. Follow the compaction path, rewriting the files and the checkpoint
@@ -286,6 +288,18 @@ pub fn execute(run: &MdemRun, on_state: OnState) -> Result<RunJson, CliError> {
         model
             .trace_to(Box::new(std::io::BufWriter::new(file)))
             .map_err(|e| CliError::Failed(format!("--newton-trace {}: {e}", path.display())))?;
+    }
+    if !run.resume {
+        // A fresh start: no file of an earlier run in the folder may pass
+        // for this one's (a cached run.json beside this run's hash, an old
+        // checkpoint that a later resume would continue).
+        for file in STALE_FILES {
+            let path = run.out.join(file);
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(failed(&path, e)),
+                _ => {}
+            }
+        }
     }
     packing_file::write(&run.out.join("start_packing.csv"), &run.packing)
         .map_err(|e| CliError::Failed(e.to_string()))?;
@@ -480,6 +494,17 @@ pub fn inputs_hash(run: &MdemRun) -> Result<String, CliError> {
     h.write(json.to_string().as_bytes());
     Ok(format!("{:016x}", h.0))
 }
+
+/// The files of an earlier run that a fresh (not resumed) run removes from
+/// its folder before it starts.
+pub const STALE_FILES: [&str; 6] = [
+    "run.json",
+    "checkpoint.json",
+    "curve.csv",
+    "contacts.csv",
+    "run.log",
+    "inputs.hash",
+];
 
 /// The files a reference run keeps (and a reused run must have).
 pub const REFERENCE_FILES: [&str; 5] = [
@@ -736,5 +761,30 @@ mod tests {
             None,
             "a reference needs all its files"
         );
+        // A fresh run of other inputs into the completed folder that dies
+        // at its first state leaves no file of the earlier run behind to
+        // pass for its own: no run.json beside its hash, no checkpoint of
+        // the earlier run; the next call computes.
+        let other = MdemRun {
+            rho_max: 0.57,
+            packing: run.packing.clone(),
+            material: run.material.clone(),
+            out: out.clone(),
+            solver: run.solver.clone(),
+            trace: None,
+            ..run
+        };
+        let died = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            execute(&other, &mut |_, _| panic!("killed at the first state"))
+        }));
+        assert!(died.is_err());
+        assert!(!out.join("run.json").exists());
+        let line = std::fs::read_to_string(out.join("inputs.hash")).unwrap();
+        assert!(line.starts_with(&inputs_hash(&other).unwrap()), "{line}");
+        if out.join("checkpoint.json").exists() {
+            // Written for the dying run's first state, not the earlier run's.
+            let c = Checkpoint::read(&out.join("checkpoint.json")).unwrap();
+            assert_eq!(c.written.rows.len(), 1);
+        }
     }
 }

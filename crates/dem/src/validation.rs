@@ -115,8 +115,22 @@ impl Curve {
                     ))
                 })
             };
-            rho.push(field(ir, "rho")?);
-            value.push(field(iv, column)?);
+            let (r, v) = (field(ir, "rho")?, field(iv, column)?);
+            let at_line = |why: String| CurveError(format!("{file}: line {}: {why}", number + 1));
+            if !r.is_finite() || !v.is_finite() {
+                return Err(at_line(format!(
+                    "rho {r}, column {column:?} {v}: not finite"
+                )));
+            }
+            if let Some(&last) = rho.last() {
+                if r <= last {
+                    return Err(at_line(format!(
+                        "rho {r} does not exceed the previous line's {last}"
+                    )));
+                }
+            }
+            rho.push(r);
+            value.push(v);
         }
         Self::new(rho, value).map_err(|e| CurveError(format!("{file}: column {column:?}: {e}")))
     }
@@ -220,9 +234,23 @@ pub fn relative_difference(reference: &Curve, other: &Curve, rho: f64) -> Option
 
 /// The first interval `[ρ_in, ρ_out]` from `from` on which `other` stays
 /// within the relative difference `within` of `reference` (module docs,
-/// steps 1–4); `None` if it never comes within, or `from` lies outside
-/// either curve.
-pub fn valid_range(reference: &Curve, other: &Curve, from: f64, within: f64) -> Option<(f64, f64)> {
+/// steps 1–4); `Ok(None)` if it never comes within. The scan cannot run,
+/// and says why, when `from` lies outside either curve or the reference
+/// is zero at one of its densities.
+pub fn valid_range(
+    reference: &Curve,
+    other: &Curve,
+    from: f64,
+    within: f64,
+) -> Result<Option<(f64, f64)>, CurveError> {
+    for (name, c) in [("reference", reference), ("other", other)] {
+        let (lo, hi) = c.range();
+        if c.at(from).is_none() {
+            return Err(CurveError(format!(
+                "the scan starts at rho {from}, outside the {name} curve's rho {lo:.4}–{hi:.4}"
+            )));
+        }
+    }
     let top = reference.range().1.min(other.range().1);
     let mut samples = vec![from];
     samples.extend(
@@ -230,12 +258,15 @@ pub fn valid_range(reference: &Curve, other: &Curve, from: f64, within: f64) -> 
             .rho
             .iter()
             .copied()
-            .filter(|&r| r > from && r <= top),
+            .filter(|&r| r > from && r <= top + END_TOLERANCE),
     );
-    let d: Vec<f64> = samples
+    let d = samples
         .iter()
-        .map(|&r| relative_difference(reference, other, r))
-        .collect::<Option<_>>()?;
+        .map(|&r| {
+            relative_difference(reference, other, r)
+                .ok_or_else(|| CurveError(format!("the reference curve is zero at rho {r}")))
+        })
+        .collect::<Result<Vec<f64>, _>>()?;
     // Where d, linear between samples k − 1 and k, reaches ±within by the
     // side of `toward` (the sample outside the band).
     let crossing = |k: usize, toward: f64| {
@@ -243,7 +274,9 @@ pub fn valid_range(reference: &Curve, other: &Curve, from: f64, within: f64) -> 
         let t = (target - d[k - 1]) / (d[k] - d[k - 1]);
         samples[k - 1] + t * (samples[k] - samples[k - 1])
     };
-    let first_in = d.iter().position(|x| x.abs() <= within)?;
+    let Some(first_in) = d.iter().position(|x| x.abs() <= within) else {
+        return Ok(None);
+    };
     let rho_in = if first_in == 0 {
         from
     } else {
@@ -253,12 +286,13 @@ pub fn valid_range(reference: &Curve, other: &Curve, from: f64, within: f64) -> 
         Some(k) => crossing(k, d[k]),
         None => *samples.last().expect("from is a sample"),
     };
-    Some((rho_in, rho_out))
+    Ok(Some((rho_in, rho_out)))
 }
 
 /// A curve against a reference ([`agreement`]): `d(ρ)` at each density
-/// asked for (`None` outside either curve), the [`valid_range`], and
-/// whether the law stayed within to the end of both curves.
+/// asked for (`None` outside either curve), the [`valid_range`] (`None`:
+/// never within), and whether the law stayed within to the end of both
+/// curves (to [`END_TOLERANCE`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Agreement {
     pub rel_diff: Vec<Option<f64>>,
@@ -287,16 +321,17 @@ pub fn agreement(
     at: &[f64],
     from: f64,
     within: f64,
-) -> Agreement {
-    let valid = valid_range(reference, other, from, within);
-    Agreement {
+) -> Result<Agreement, CurveError> {
+    let valid = valid_range(reference, other, from, within)?;
+    let top = reference.range().1.min(other.range().1);
+    Ok(Agreement {
         rel_diff: at
             .iter()
             .map(|&rho| relative_difference(reference, other, rho))
             .collect(),
-        to_the_end: valid.map(|v| v.1) == Some(reference.range().1.min(other.range().1)),
+        to_the_end: valid.is_some_and(|v| (v.1 - top).abs() <= END_TOLERANCE),
         valid,
-    }
+    })
 }
 
 /// The mean, smallest and largest of `values` (over the seeds of a
@@ -389,8 +424,11 @@ mod tests {
             // samples 0.05 apart is at most 0.05²/8, relative 1e-3 here.
             assert!((d - 0.05).abs() < 2e-3, "rho {rho}: {d}");
         }
-        assert_eq!(valid_range(&reference, &other, 0.6, 0.1), Some((0.6, 0.95)));
-        assert_eq!(valid_range(&reference, &other, 0.6, 0.04), None);
+        assert_eq!(
+            valid_range(&reference, &other, 0.6, 0.1),
+            Ok(Some((0.6, 0.95)))
+        );
+        assert_eq!(valid_range(&reference, &other, 0.6, 0.04), Ok(None));
     }
 
     /// `other = reference · (1 + 2(ρ − 0.6))` leaves 10 % at ρ = 0.65, and
@@ -406,7 +444,7 @@ mod tests {
                 0.95,
                 91,
             );
-            let (a, b) = valid_range(&reference, &other, 0.6, 0.1).unwrap();
+            let (a, b) = valid_range(&reference, &other, 0.6, 0.1).unwrap().unwrap();
             assert!(a == 0.6 && (b - 0.65).abs() < 1e-9, "sign {sign}: {a} {b}");
         }
     }
@@ -419,13 +457,15 @@ mod tests {
     fn a_law_outside_at_the_start_is_valid_from_where_it_enters() {
         let reference = sampled(|r| 2.0 + r, 0.5, 0.95, 91);
         let through = sampled(|r| (2.0 + r) * (1.0 + 2.0 * (0.7 - r)), 0.5, 0.95, 91);
-        let (a, b) = valid_range(&reference, &through, 0.6, 0.1).unwrap();
+        let (a, b) = valid_range(&reference, &through, 0.6, 0.1)
+            .unwrap()
+            .unwrap();
         assert!(
             (a - 0.65).abs() < 1e-9 && (b - 0.75).abs() < 1e-9,
             "{a} {b}"
         );
         let far = sampled(|r| 1.5 * (2.0 + r), 0.5, 0.95, 91);
-        assert_eq!(valid_range(&reference, &far, 0.6, 0.1), None);
+        assert_eq!(valid_range(&reference, &far, 0.6, 0.1), Ok(None));
     }
 
     #[test]
@@ -444,6 +484,18 @@ mod tests {
         assert!((c.at(0.65).unwrap() - 3.0).abs() < 1e-12);
         let e = Curve::from_csv(text, "h_av_over_R", "curve.csv").unwrap_err();
         assert!(e.0.contains("curve.csv: no column \"h_av_over_R\""), "{e}");
+        let repeated = "rho,F_wall_over_K2R2\n0.5,1.0\n\n0.6,2.0\n0.6,3.0\n";
+        let e = Curve::from_csv(repeated, "F_wall_over_K2R2", "c.csv").unwrap_err();
+        assert!(
+            e.0.contains("c.csv: line 5: rho 0.6 does not exceed the previous line's 0.6"),
+            "{e}"
+        );
+        let nan = "rho,F_wall_over_K2R2\n0.5,1.0\n0.6,NaN\n";
+        let e = Curve::from_csv(nan, "F_wall_over_K2R2", "c.csv").unwrap_err();
+        assert!(
+            e.0.contains("c.csv: line 3:") && e.0.contains("not finite"),
+            "{e}"
+        );
         let bad = "rho,F_wall_over_K2R2\n0.5,1.0\n0.6,x\n";
         let e = Curve::from_csv(bad, "F_wall_over_K2R2", "run/curve.csv").unwrap_err();
         assert!(
@@ -465,16 +517,41 @@ mod tests {
             rho.iter().map(|&r| 10.0 * r * low(r)).collect(),
         )
         .unwrap();
-        let a = agreement(&mdem, &dem, &[0.7, 0.9, 1.5], 0.6, 0.1);
+        let a = agreement(&mdem, &dem, &[0.7, 0.9, 1.5], 0.6, 0.1).unwrap();
         assert!((a.rel_diff[0].unwrap() + 0.05).abs() < 1e-12);
         assert!((a.rel_diff[1].unwrap() + 0.15).abs() < 1e-9);
         assert_eq!(a.rel_diff[2], None);
         assert!((a.valid_to().unwrap() - 0.85).abs() < 1e-9, "{:?}", a.valid);
         assert_eq!(a.valid_from(), Some(0.6));
         assert!(!a.to_the_end);
-        let close = agreement(&mdem, &mdem, &[0.7], 0.6, 0.1);
+        let close = agreement(&mdem, &mdem, &[0.7], 0.6, 0.1).unwrap();
         assert_eq!(close.rel_diff, [Some(0.0)]);
         assert!(close.to_the_end && close.valid == Some((0.6, 1.0)));
+    }
+
+    /// A DEM that ends a rounding error short of the MDEM's last density
+    /// (0.9499999999999995 against 0.95) still holds to the end; a scan
+    /// that starts outside a curve, or meets a zero reference, says so.
+    #[test]
+    fn the_scan_reads_the_curves_to_their_ends_and_names_what_stops_it() {
+        let rho: Vec<f64> = (0..=7).map(|k| 0.6 + 0.05 * k as f64).collect();
+        let mdem = Curve::new(rho.clone(), rho.iter().map(|r| 10.0 * r).collect()).unwrap();
+        let mut short = rho.clone();
+        *short.last_mut().unwrap() = 0.9499999999999995;
+        let dem = Curve::new(short, rho.iter().map(|r| 10.2 * r).collect()).unwrap();
+        let a = agreement(&mdem, &dem, &[0.95], 0.6, 0.1).unwrap();
+        assert!(a.to_the_end, "{a:?}");
+        assert!((a.valid_to().unwrap() - 0.95).abs() < 1e-9, "{a:?}");
+        assert!((a.rel_diff[0].unwrap() - 0.02).abs() < 1e-9);
+        let e = valid_range(&mdem, &dem, 0.55, 0.1).unwrap_err().to_string();
+        assert!(e.contains("rho 0.55") && e.contains("reference"), "{e}");
+        let late = Curve::new(vec![0.7, 0.9], vec![7.0, 9.0]).unwrap();
+        let e = valid_range(&mdem, &late, 0.6, 0.1).unwrap_err().to_string();
+        assert!(e.contains("other curve's rho 0.7000"), "{e}");
+        let values = (0..rho.len()).map(|k| if k == 2 { 0.0 } else { 1.0 });
+        let zero = Curve::new(rho.clone(), values.collect()).unwrap();
+        let e = valid_range(&zero, &dem, 0.6, 0.1).unwrap_err().to_string();
+        assert!(e.contains("zero at rho 0.7"), "{e}");
     }
 
     #[test]

@@ -198,6 +198,23 @@ impl Default for Validation {
     }
 }
 
+/// The largest `validation.rho_max`: the DEM of a law runs to 0.005 past
+/// the MDEM's end, at most to ρ 0.99.
+pub const VALIDATION_RHO_MAX: f64 = 0.985;
+
+/// An error naming `field` and the first seed it repeats: each seed's runs
+/// have a folder of their own.
+fn distinct(field: &str, seeds: &[u64]) -> Result<(), String> {
+    for (k, s) in seeds.iter().enumerate() {
+        if seeds[..k].contains(s) {
+            return Err(format!(
+                "field `{field}` = {seeds:?}: seed {s} is given twice (each seed has one folder of runs)"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The config file as written.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -304,6 +321,7 @@ impl CalibrationConfig {
         if dem.seeds.is_empty() {
             return Err("field `dem.seeds` = []: needs at least one seed".into());
         }
+        distinct("dem.seeds", &dem.seeds)?;
         if !(dem.rho_max > 0.0 && dem.rho_max < 1.0) {
             return Err(format!(
                 "field `dem.rho_max` = {}: must lie in (0, 1)",
@@ -322,13 +340,18 @@ impl CalibrationConfig {
             if v.seeds.is_empty() {
                 return Err("field `validation.seeds` = []: needs at least one seed".into());
             }
-            for (field, x) in [
-                ("validation.rho_max", v.rho_max),
-                ("validation.valid_from", v.valid_from),
-            ] {
-                if !(x > 0.0 && x < 1.0) {
-                    return Err(format!("field `{field}` = {x}: must lie in (0, 1)"));
-                }
+            distinct("validation.seeds", &v.seeds)?;
+            if !(v.rho_max > 0.0 && v.rho_max <= VALIDATION_RHO_MAX) {
+                return Err(format!(
+                    "field `validation.rho_max` = {}: must lie in (0, {VALIDATION_RHO_MAX}] (the DEM runs 0.005 past the MDEM's end and stops at 0.99)",
+                    v.rho_max
+                ));
+            }
+            if !(v.valid_from > 0.0 && v.valid_from < v.rho_max) {
+                return Err(format!(
+                    "field `validation.valid_from` = {}: must lie in (0, validation.rho_max = {})",
+                    v.valid_from, v.rho_max
+                ));
             }
             if !(v.within > 0.0 && v.within.is_finite()) {
                 return Err(format!(
@@ -422,6 +445,15 @@ mod tests {
         );
         let e = CalibrationConfig::read(&p).unwrap_err().to_string();
         assert!(e.contains("`dem.radius` = -0.19"), "{e}");
+        let p = write_config(
+            dir.path(),
+            "name = 'x'\nmaterial = 'materials/m.toml'\n[dem]\nseeds = [1, 1]\n",
+        );
+        let e = CalibrationConfig::read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("`dem.seeds` = [1, 1]: seed 1 is given twice"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -441,6 +473,12 @@ mod tests {
         for (body, needle) in [
             ("seeds = []", "`validation.seeds` = []"),
             ("valid_from = 1.2", "`validation.valid_from` = 1.2"),
+            (
+                "rho_max = 0.8\nvalid_from = 0.8",
+                "`validation.valid_from` = 0.8",
+            ),
+            ("rho_max = 0.995", "`validation.rho_max` = 0.995"),
+            ("seeds = [4, 5, 4]", "seed 4 is given twice"),
             ("within = 0", "`validation.within` = 0"),
             ("mesh = 'finest'", "finest"),
             ("mode = 'shear'", "shear"),

@@ -121,7 +121,7 @@ pub fn run(
             .par_iter()
             .map(|&(k, law)| {
                 let s = &seeds[k];
-                law_run(v, material, fitted, s, law, out, progress)
+                law_run(config, material, fitted, s, law, out, progress)
             })
             .collect()
     });
@@ -233,7 +233,7 @@ fn mdem_run(
 
 /// Steps 3–4 for one seed and law.
 fn law_run(
-    v: &Validation,
+    config: &CalibrationConfig,
     material: &MaterialStage,
     fitted: &HarthongCoefficients,
     s: &SeedRun,
@@ -241,19 +241,25 @@ fn law_run(
     out: &Path,
     progress: &Progress,
 ) -> Result<LawRun, String> {
+    let (v, config_path) = (&config.validation, &config.path);
     let (seed, mdem) = (s.seed, &s.mdem);
     let label = format!("validation seed {seed} {}", law.name());
     let packing = packing_file::read(&s.dir.join("start_packing.csv"))
         .map_err(|e| format!("{label}: {e}"))?;
     progress.update(&label, "DEM".into());
     let rho_max = (mdem.force.range().1 + 0.005).min(0.99);
-    let (_, text) = dem_curve(
+    let (_, text, short) = dem_curve(
         &packing,
         dem_law(material, fitted, law),
         v.mode.load_mode(),
         rho_max,
     )
     .map_err(|e| format!("{label}: {e}"))?;
+    if let Some(why) = &short {
+        progress.notice(&format!(
+            "warning (validation): {label}: {why}; compared up to there"
+        ));
+    }
     let path = out
         .join("validation")
         .join(format!("seed_{seed}"))
@@ -262,15 +268,24 @@ fn law_run(
     densify_dem::output::write(&path, &text).map_err(|e| format!("{label}: {e}"))?;
     progress.finish(&label);
     let curves = curves_of(&text, &path)?;
+    let agreement = agreement(
+        &mdem.force,
+        &curves.force,
+        &RHO_TARGETS,
+        v.valid_from,
+        v.within,
+    )
+    .map_err(|e| {
+        format!(
+            "{label}: field `validation.valid_from` = {} in {}: {e} (the MDEM in {})",
+            v.valid_from,
+            config_path.display(),
+            s.dir.display()
+        )
+    })?;
     Ok(LawRun {
         law,
-        agreement: agreement(
-            &mdem.force,
-            &curves.force,
-            &RHO_TARGETS,
-            v.valid_from,
-            v.within,
-        ),
+        agreement,
         curves,
     })
 }

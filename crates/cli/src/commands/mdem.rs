@@ -259,6 +259,9 @@ pub struct CompactionArgs {
     /// Continue the run in --out from its checkpoint.json (written after
     /// every converged state): the same start, material, mesh, mode and
     /// packing settings; the solver options and --rho-max may differ.
+    /// Without it the run starts afresh and first removes an earlier run's
+    /// run.json, checkpoint.json, curve.csv, contacts.csv, run.log and
+    /// inputs.hash from --out.
     #[arg(long)]
     resume: bool,
     /// Do not write --out/checkpoint.json after every converged state.

@@ -35,7 +35,9 @@ use densify_dem::output::{self, curve_csv};
 use densify_dem::validation::{
     agreement, mean_min_max, relative_difference, Curve, CurveSet, FORCE_COLUMN,
 };
-use densify_dem::{packing_file, Compaction, ContactLaw, LoadMode, Simulation, SolverOptions};
+use densify_dem::{
+    packing_file, Compaction, ContactLaw, LoadMode, Simulation, SolverOptions, Stop,
+};
 use densify_law::LawFile;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -196,6 +198,10 @@ pub(crate) fn valid_cell(v: Option<(f64, f64)>, to_the_end: bool, from: f64) -> 
     let Some((a, b)) = v else {
         return format!("never within from {from}");
     };
+    if a > b {
+        // Over several seeds: the latest entry lies above the earliest exit.
+        return format!("no range common to the seeds (within from {a:.4}; one leaves at {b:.4})");
+    }
     let to = if to_the_end {
         format!("≥ {b:.4}")
     } else {
@@ -285,23 +291,29 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
 }
 
 /// The DEM of `law` from `packing` under the wall motion `mode` to
-/// `rho_max`: its state count and its `curve.csv` text (the columns of
-/// `densify dem compaction`).
+/// `rho_max`: its state count, its `curve.csv` text (the columns of
+/// `densify dem compaction`) and, when it stopped short of `rho_max`, why.
 pub(crate) fn dem_curve(
     packing: &densify_dem::Packing,
     law: ContactLaw,
     mode: LoadMode,
     rho_max: f64,
-) -> Result<(usize, String), CliError> {
+) -> Result<(usize, String, Option<String>), CliError> {
     let mut sim = Simulation::new(packing.clone(), law, SolverOptions::default())
         .map_err(CliError::failed)?;
     let mut records = Vec::new();
-    sim.compact::<CliError>(&Compaction { mode, rho_max }, |_, r| {
+    let stop = sim.compact::<CliError>(&Compaction { mode, rho_max }, |_, r| {
         records.push(r.clone());
         Ok(())
     })?;
     let text = curve_csv(&records, law.stress_scale(), packing.mean_radius());
-    Ok((records.len(), text))
+    let short = match stop {
+        Stop::Reached => None,
+        Stop::NotQuasiStatic { rho } => Some(format!(
+            "the DEM stopped at rho {rho:.4}, short of {rho_max:.4}: not quasi-static beyond"
+        )),
+    };
+    Ok((records.len(), text, short))
 }
 
 /// Steps 1–5 for one run, its files written into `out`.
@@ -335,7 +347,10 @@ fn compare_run(
     let mut dem = Vec::new();
     for (name, law) in &laws.laws {
         eprintln!("DEM with the {name} law to rho = {rho_max:.4} ...");
-        let (states, text) = dem_curve(&packing, *law, mode, rho_max)?;
+        let (states, text, short) = dem_curve(&packing, *law, mode, rho_max)?;
+        if let Some(why) = short {
+            eprintln!("warning: {name} law: {why}; compared up to there");
+        }
         let path = out.join(name).join("curve.csv");
         output::write(&path, &text).map_err(CliError::failed)?;
         let curves =
@@ -398,7 +413,12 @@ fn compare_run(
         mdem.range().1
     );
     for ((name, curve), result) in dem.iter().zip(&mut results) {
-        let a = agreement(&mdem, curve, &[], args.from, args.within);
+        let a = agreement(&mdem, curve, &[], args.from, args.within).map_err(|e| {
+            CliError::Input(format!(
+                "--from {}: {name} law against {mdem_name}: {e}",
+                args.from
+            ))
+        })?;
         result.valid = a.valid;
         result.to_the_end = a.to_the_end;
         let _ = writeln!(
@@ -463,4 +483,22 @@ fn compare_run(
     .write_png(&out.join("force.png"), 800, 600)
     .map_err(CliError::Failed)?;
     Ok(results)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::valid_cell;
+
+    /// The valid-to cell: to the end (≥), from a later entry, never, and
+    /// the seeds' latest entry above their earliest exit.
+    #[test]
+    fn a_valid_range_reads_as_its_table_cell() {
+        assert_eq!(valid_cell(Some((0.6, 0.95)), true, 0.6), "≥ 0.9500");
+        assert_eq!(
+            valid_cell(Some((0.65, 0.8)), false, 0.6),
+            "0.8000 (within from 0.6500)"
+        );
+        assert_eq!(valid_cell(None, false, 0.6), "never within from 0.6");
+        assert!(valid_cell(Some((0.85, 0.7)), false, 0.6).starts_with("no range common"));
+    }
 }
