@@ -635,26 +635,41 @@ mod tests {
     use super::*;
     use crate::mdem_batch::{find_reference, inputs_hash, reference_dir};
 
-    /// The worked example's validation runs are committed: each seed of
-    /// `calibration/lead.toml` has a reference run of the same inputs
-    /// (without it the main job would compute a 15-sphere MDEM for hours).
+    /// The committed configs' validation runs are committed: each seed of
+    /// `calibration/lead.toml` (the worked example) and of
+    /// `calibration/copper.toml` (the new material) has a reference run of
+    /// the same inputs (without it the calibration would compute a
+    /// 15-sphere MDEM for hours).
     #[test]
-    fn the_lead_validation_runs_are_committed_references() {
+    fn the_committed_configs_validation_runs_are_committed_references() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let config = CalibrationConfig::read(&root.join("calibration/lead.toml")).unwrap();
-        assert!(config.validation.enabled && !config.validation.seeds.is_empty());
-        for &seed in &config.validation.seeds {
-            let (run, _) = mdem_run_of(&config, seed, std::path::Path::new("unused")).unwrap();
-            let hash = inputs_hash(&run).unwrap();
-            let found = find_reference(&reference_dir(), &hash)
-                .unwrap_or_else(|| panic!("seed {seed}: no reference run with inputs hash {hash}"));
-            let start = std::fs::read_to_string(found.join("start_packing.csv")).unwrap();
-            assert_eq!(
-                start,
-                densify_dem::packing_file::to_text(&run.packing, "start").unwrap(),
-                "seed {seed}: {}",
-                found.display()
-            );
+        for name in ["lead", "copper"] {
+            let path = root.join(format!("calibration/{name}.toml"));
+            let config = CalibrationConfig::read(&path).unwrap();
+            assert!(config.validation.enabled && !config.validation.seeds.is_empty());
+            for &seed in &config.validation.seeds {
+                let (run, _) = mdem_run_of(&config, seed, std::path::Path::new("unused")).unwrap();
+                let hash = inputs_hash(&run).unwrap();
+                let found = find_reference(&reference_dir(), &hash).unwrap_or_else(|| {
+                    panic!("{name} seed {seed}: no reference run with inputs hash {hash}")
+                });
+                let start = std::fs::read_to_string(found.join("start_packing.csv")).unwrap();
+                assert_eq!(
+                    start,
+                    densify_dem::packing_file::to_text(&run.packing, "start").unwrap(),
+                    "{name} seed {seed}: {}",
+                    found.display()
+                );
+                let run_json: Value =
+                    serde_json::from_str(&std::fs::read_to_string(found.join("run.json")).unwrap())
+                        .unwrap();
+                assert_eq!(
+                    run_json["completed"],
+                    Value::Bool(true),
+                    "{}",
+                    found.display()
+                );
+            }
         }
     }
 }
