@@ -49,6 +49,7 @@ use std::time::Instant;
 
 /// One packing compaction to run: its start, material, mesh, wall motion,
 /// the model's and the solver's settings, and where its files go.
+#[derive(Clone)]
 pub struct MdemRun {
     pub packing: Packing,
     pub material: PathBuf,
@@ -581,12 +582,7 @@ pub fn run_or_reuse(
     let summary = if stopped {
         let resumed = MdemRun {
             resume: true,
-            packing: run.packing.clone(),
-            material: run.material.clone(),
-            trace: run.trace.clone(),
-            out: run.out.clone(),
-            solver: run.solver.clone(),
-            ..*run
+            ..run.clone()
         };
         execute(&resumed, on_state)?
     } else {
@@ -717,12 +713,7 @@ mod tests {
                 drag: run.settings.drag + 1e-4,
                 ..run.settings
             },
-            packing: run.packing.clone(),
-            material: run.material.clone(),
-            out: out.clone(),
-            solver: run.solver.clone(),
-            trace: None,
-            ..run
+            ..run.clone()
         };
         execute(&other_drag, &mut |_, _| {}).unwrap();
         let line = std::fs::read_to_string(out.join("inputs.hash")).unwrap();
@@ -767,12 +758,7 @@ mod tests {
         // the earlier run; the next call computes.
         let other = MdemRun {
             rho_max: 0.57,
-            packing: run.packing.clone(),
-            material: run.material.clone(),
-            out: out.clone(),
-            solver: run.solver.clone(),
-            trace: None,
-            ..run
+            ..run.clone()
         };
         let died = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             execute(&other, &mut |_, _| panic!("killed at the first state"))
