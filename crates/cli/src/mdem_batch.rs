@@ -40,6 +40,7 @@ use densify_fem::packing::run::{
     compact_from, Checkpoint, CurveRow, PackingWriter, CHECKPOINT_FORMAT,
 };
 use densify_fem::packing::{PackingModel, PackingSettings};
+use densify_fem::solve::path::PathHooks;
 use densify_fem::solve::{SolverSettings, Stop};
 use densify_law::{fit_power_law, Material, PowerFitRange};
 use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
@@ -246,9 +247,19 @@ pub fn check_identity(
     }
 }
 
-/// A converged state as [`execute`] shows it: the curve row and the
-/// seconds since the process started the run.
-pub type OnState<'a> = &'a mut dyn FnMut(&CurveRow, f64);
+/// What [`execute`] shows as a run goes on.
+#[derive(Debug, Clone, Copy)]
+pub enum RunEvent<'r> {
+    /// A converged state: its curve row.
+    State(&'r CurveRow),
+    /// An attempt at the density `rho` failed for `reason`; the path
+    /// retries with a smaller increment or stops.
+    Rejected { rho: f64, reason: &'r str },
+}
+
+/// What sees each [`RunEvent`] with the seconds since the process started
+/// the run.
+pub type OnEvent<'a> = &'a mut dyn FnMut(RunEvent<'_>, f64);
 
 /// Run `run` into `run.out`, writing the files of the module docs, and
 /// return its `run.json`. A run that stops before `rho_max` returns its
@@ -263,7 +274,7 @@ pub type OnState<'a> = &'a mut dyn FnMut(&CurveRow, f64);
 /// 3. Follow the compaction path, rewriting the files and the checkpoint
 ///    after every converged state.
 /// 4. Write `run.log`'s stop line and `run.json`.
-pub fn execute(run: &MdemRun, on_state: OnState) -> Result<RunJson, CliError> {
+pub fn execute(run: &MdemRun, on_event: OnEvent) -> Result<RunJson, CliError> {
     let started = Instant::now();
     let material = Material::read(&run.material).map_err(CliError::input)?;
     let k2 = fit_power_law(&material, PowerFitRange::default())
@@ -358,8 +369,17 @@ pub fn execute(run: &MdemRun, on_state: OnState) -> Result<RunJson, CliError> {
         None
     };
     // The observer writes the files, the checkpointer the checkpoint after
-    // them; both see the writer and the log.
+    // them; both see the writer and the log. The observer and the
+    // rejection hook both tell `on_event`.
     let files = std::cell::RefCell::new((writer, log, None::<String>));
+    let on_event = std::cell::RefCell::new(on_event);
+    let mut rejected = |m: &PackingModel, t: f64, reason: &str| {
+        let rho = m.rho(t);
+        (on_event.borrow_mut())(
+            RunEvent::Rejected { rho, reason },
+            started.elapsed().as_secs_f64(),
+        );
+    };
     let mut checkpointer = |r: &densify_fem::solve::path::Resume| {
         let mut f = files.borrow_mut();
         let (writer, log, error) = &mut *f;
@@ -390,13 +410,16 @@ pub fn execute(run: &MdemRun, on_state: OnState) -> Result<RunJson, CliError> {
             if let Err(e) = write_log(&run.out, log, "running") {
                 error.get_or_insert(e.to_string());
             }
-            on_state(
-                writer.rows.last().expect("just pushed"),
+            (on_event.borrow_mut())(
+                RunEvent::State(writer.rows.last().expect("just pushed")),
                 started.elapsed().as_secs_f64(),
             );
         },
         resume,
-        run.checkpoint.then_some(&mut checkpointer as &mut _),
+        PathHooks {
+            checkpoint: run.checkpoint.then_some(&mut checkpointer as &mut _),
+            rejected: Some(&mut rejected),
+        },
     )
     .map_err(CliError::input)?;
     let (writer, log, error) = files.into_inner();
@@ -549,7 +572,7 @@ pub fn resumed_key(stored: Option<&str>, key: &str) -> String {
 pub fn run_or_reuse(
     run: &MdemRun,
     force: bool,
-    on_state: OnState,
+    on_event: OnEvent,
 ) -> Result<(Origin, serde_json::Value), CliError> {
     let key = cache_key(run)?;
     let hash = key.split(' ').next().expect("a line of two words");
@@ -584,9 +607,9 @@ pub fn run_or_reuse(
             resume: true,
             ..run.clone()
         };
-        execute(&resumed, on_state)?
+        execute(&resumed, on_event)?
     } else {
-        execute(run, on_state)?
+        execute(run, on_event)?
     };
     Ok((
         Origin::Computed,
@@ -683,7 +706,12 @@ mod tests {
             out.clone(),
         );
         let mut states = 0;
-        let (origin, first) = run_or_reuse(&run, false, &mut |_, _| states += 1).unwrap();
+        let (origin, first) = run_or_reuse(&run, false, &mut |e, _| {
+            if let RunEvent::State(_) = e {
+                states += 1
+            }
+        })
+        .unwrap();
         assert_eq!(origin, Origin::Computed);
         assert!(
             first["completed"].as_bool().unwrap() && states >= 2,
@@ -761,7 +789,11 @@ mod tests {
             ..run.clone()
         };
         let died = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            execute(&other, &mut |_, _| panic!("killed at the first state"))
+            execute(&other, &mut |e, _| {
+                if let RunEvent::State(_) = e {
+                    panic!("killed at the first state")
+                }
+            })
         }));
         assert!(died.is_err());
         assert!(!out.join("run.json").exists());

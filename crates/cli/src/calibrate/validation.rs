@@ -31,7 +31,7 @@ use super::report::image;
 use super::stages::{dem_law, DemLaw, MaterialStage, StageError};
 use crate::commands::mdem_compare::{dem_curve, valid_cell};
 use crate::commands::start::StartArgs;
-use crate::mdem_batch::{mode_name, run_or_reuse, MdemRun, Origin};
+use crate::mdem_batch::{mode_name, run_or_reuse, MdemRun, Origin, RunEvent};
 use crate::plot::{LineChart, Series, Style};
 use crate::progress::Progress;
 use densify_dem::validation::{agreement, mean_min_max as stats, Agreement, CurveSet};
@@ -185,7 +185,7 @@ fn mdem_run(
     let (run, note) = mdem_run_of(config, seed, out)?;
     let dir = run.out.clone();
     let mut announced = false;
-    let (origin, run_json) = run_or_reuse(&run, force, &mut |row, seconds| {
+    let (origin, run_json) = run_or_reuse(&run, force, &mut |event, seconds| {
         if !announced {
             announced = true;
             progress.notice(&format!(
@@ -194,13 +194,16 @@ fn mdem_run(
                 config.validation.mesh.name()
             ));
         }
-        progress.update(
-            &label,
-            format!(
+        let status = match event {
+            RunEvent::State(row) => format!(
                 "rho {:.4} F/(K2R²) {:.3} ({seconds:.0} s)",
                 row.rho, row.f_scaled
             ),
-        );
+            RunEvent::Rejected { rho, .. } => {
+                format!("attempt at rho {rho:.4} rejected ({seconds:.0} s)")
+            }
+        };
+        progress.update(&label, status);
     })
     .map_err(|e| fail(format!("{label}: {e}")))?;
     progress.finish(&label);

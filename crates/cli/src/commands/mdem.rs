@@ -17,9 +17,11 @@
 //! are the process's, so a resumed run's cover the resumed part). The run
 //! itself, shared with the validation stage of `densify calibrate`, is
 //! [`crate::mdem_batch::execute`]; this module maps the options onto it.
+//! Progress on stderr: a line per converged state, and a line per rejected
+//! attempt as it fails (one attempt of a dense packing can take minutes).
 
 use super::start::StartArgs;
-use crate::mdem_batch::{execute, MdemRun};
+use crate::mdem_batch::{execute, MdemRun, RunEvent};
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{BoundaryKind, LoadMode, Packing};
@@ -345,8 +347,9 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     }
     eprintln!("{note}");
     let run = args.to_run(packing);
-    let summary = execute(&run, &mut |row, seconds| {
-        eprintln!(
+    let summary = execute(&run, &mut |event, seconds| {
+        match event {
+        RunEvent::State(row) => eprintln!(
             "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
             row.rho,
             row.f_scaled,
@@ -355,7 +358,11 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             row.max_penetration,
             row.iterations,
             seconds
-        );
+        ),
+        RunEvent::Rejected { rho, reason } => {
+            eprintln!("    attempt at rho {rho:.4} rejected after {seconds:.0} s: {reason}")
+        }
+    }
     })?;
     println!(
         "{}: {} states to rho = {:.4} ({}), {:.1} s",

@@ -1071,7 +1071,10 @@ mod tests {
                 &solver,
                 &mut |r, s, st| states.push((r.t, s.wall_reactions, st.u.clone())),
                 resume,
-                Some(&mut |r: &Resume| last = Some(r.clone())),
+                crate::solve::path::PathHooks {
+                    checkpoint: Some(&mut |r: &Resume| last = Some(r.clone())),
+                    ..Default::default()
+                },
             )
             .unwrap();
             assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);

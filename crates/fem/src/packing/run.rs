@@ -28,7 +28,7 @@
 use super::{PackingError, PackingModel, PackingStep};
 use crate::output::{write_columns, OutputError, Snapshots};
 use crate::return_map::J2Hencky;
-use crate::solve::path::{follow_path_from, Checkpointer, PathOutcome, Resume, State, StepRecord};
+use crate::solve::path::{follow_path_from, PathHooks, PathOutcome, Resume, State, StepRecord};
 use crate::solve::settings::SolverSettings;
 use crate::tet10::Tet10;
 use densify_mesh::Mesh;
@@ -43,19 +43,26 @@ pub fn compact(
     settings: &SolverSettings,
     observer: &mut dyn FnMut(&StepRecord, &PackingStep, &State),
 ) -> Result<PathOutcome, PackingError> {
-    compact_from(model, rho_max, settings, observer, None, None)
+    compact_from(
+        model,
+        rho_max,
+        settings,
+        observer,
+        None,
+        PathHooks::default(),
+    )
 }
 
 /// [`compact`] from the converged state `resume` of an earlier run
-/// ([`follow_path_from`]), showing every converged step's [`Resume`] to
-/// `checkpoint`.
+/// ([`follow_path_from`]), telling `hooks` of every converged step's
+/// [`Resume`] and every rejected attempt.
 pub fn compact_from(
     model: &mut PackingModel,
     rho_max: f64,
     settings: &SolverSettings,
     observer: &mut dyn FnMut(&StepRecord, &PackingStep, &State),
     resume: Option<Resume>,
-    checkpoint: Option<&mut Checkpointer<'_>>,
+    hooks: PathHooks<'_, PackingModel>,
 ) -> Result<PathOutcome, PackingError> {
     let rho0 = model.rho(0.0);
     if !(rho_max > rho0 && rho_max < 1.0) {
@@ -68,7 +75,7 @@ pub fn compact_from(
         settings,
         &mut |r, s, _p, st| observer(r, s, st),
         resume,
-        checkpoint,
+        hooks,
     ))
 }
 

@@ -26,7 +26,8 @@
 //!    [`PathModel::displacement`]), and let [`super::stepping`] grow the next
 //!    increment.
 //! 4. On failure (too many iterations, a non-finite residual, an inverted
-//!    element, a singular tangent) drop the factorisation, halve the
+//!    element, a singular tangent) tell the caller ([`PathHooks`]), drop
+//!    the factorisation, halve the
 //!    increment and retry from step 1; below `min_step` stop with the load
 //!    back at the last converged level, keeping every converged step, and
 //!    report why.
@@ -198,6 +199,29 @@ pub trait PathModel: Equations {
 /// What sees every converged step's [`Resume`] (to write a checkpoint).
 pub type Checkpointer<'o> = dyn FnMut(&Resume) + 'o;
 
+/// What sees every rejected attempt as it happens, before the retry or the
+/// stop: the model, the load the attempt tried and why it failed.
+pub type OnRejected<'o, M> = dyn FnMut(&M, f64, &str) + 'o;
+
+/// What a path tells its caller besides the converged steps its
+/// [`Observer`] sees; each hook is optional ([`Default`]: none).
+pub struct PathHooks<'h, M: ?Sized> {
+    /// Every converged step's [`Resume`]; without it none is built.
+    pub checkpoint: Option<&'h mut Checkpointer<'h>>,
+    /// Every rejected attempt (progress through long increments, whose
+    /// cut-backs the [`StepRecord`] reports only once one converges).
+    pub rejected: Option<&'h mut OnRejected<'h, M>>,
+}
+
+impl<M: ?Sized> Default for PathHooks<'_, M> {
+    fn default() -> Self {
+        Self {
+            checkpoint: None,
+            rejected: None,
+        }
+    }
+}
+
 /// What sees every converged step: its record, the model's record `R`, the
 /// problem and the state.
 pub type Observer<'o, R> = dyn FnMut(&StepRecord, &R, &Problem, &State) + 'o;
@@ -210,12 +234,13 @@ pub fn follow_path<M: PathModel + ?Sized>(
     settings: &SolverSettings,
     observer: &mut Observer<'_, M::Record>,
 ) -> PathOutcome {
-    follow_path_from(model, t_end, settings, observer, None, None)
+    follow_path_from(model, t_end, settings, observer, None, PathHooks::default())
 }
 
 /// [`follow_path`] from the converged state `resume` of an earlier run of
-/// the same model and settings (`None`: from the start), showing every
-/// converged step's [`Resume`] to `checkpoint`. A resumed path repeats the
+/// the same model and settings (`None`: from the start), telling `hooks`
+/// of every converged step's [`Resume`] and every rejected attempt. A
+/// resumed path repeats the
 /// uninterrupted one bit for bit; its outcome holds the steps after the
 /// resumed state only.
 pub fn follow_path_from<M: PathModel + ?Sized>(
@@ -224,7 +249,7 @@ pub fn follow_path_from<M: PathModel + ?Sized>(
     settings: &SolverSettings,
     observer: &mut Observer<'_, M::Record>,
     resume: Option<Resume>,
-    mut checkpoint: Option<&mut Checkpointer<'_>>,
+    mut hooks: PathHooks<'_, M>,
 ) -> PathOutcome {
     let started = Instant::now();
     let (mut state, solver) = match path_start(model.problem()) {
@@ -345,7 +370,7 @@ pub fn follow_path_from<M: PathModel + ?Sized>(
                         || factorizations <= settings.easy_factorizations,
                 );
                 steps.push(record);
-                if let Some(write) = checkpoint.as_deref_mut() {
+                if let Some(write) = hooks.checkpoint.as_deref_mut() {
                     write(&Resume {
                         t: control.t,
                         dt: control.step(),
@@ -359,6 +384,9 @@ pub fn follow_path_from<M: PathModel + ?Sized>(
             Err(reason) => {
                 newton.solver.invalidate();
                 rejected.push((t_next, reason.clone()));
+                if let Some(tell) = hooks.rejected.as_deref_mut() {
+                    tell(&*model, t_next, &reason);
+                }
                 if let Err(stop) = control.reject(t_next, &reason) {
                     model.set_load(t, &extra);
                     break stop;
@@ -492,6 +520,97 @@ fn set_offsets(problem: &mut Problem, offsets: &[f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The box of [`crate::testing::free_box`] pressed by its six planes at
+    /// offset `0.49 − t`, whose equations refuse their first evaluation at
+    /// a load above 0.012.
+    struct RefusedOnce {
+        problem: Problem,
+        t: f64,
+        refused: bool,
+    }
+
+    impl Equations for RefusedOnce {
+        fn problem(&self) -> &Problem {
+            &self.problem
+        }
+
+        fn evaluate(
+            &mut self,
+            u: &[f64],
+            _extra: &[f64],
+            old: &[[PlasticState; 4]],
+            tangent: bool,
+        ) -> Result<Evaluation, String> {
+            if self.t > 0.012 && !self.refused {
+                self.refused = true;
+                return Err("refused once".into());
+            }
+            self.problem
+                .evaluate(u, old, tangent)
+                .map_err(|e| e.to_string())
+        }
+    }
+
+    impl PathModel for RefusedOnce {
+        type Record = ();
+
+        fn set_load(&mut self, t: f64, _extra: &[f64]) {
+            self.t = t;
+            set_offsets(&mut self.problem, &[0.49 - t; 6]);
+        }
+
+        fn record(&mut self, _u: &[f64], _extra: &[f64], _eval: &Evaluation) {}
+    }
+
+    /// Step 4: the rejection hook hears a failed attempt when it fails,
+    /// with the load the model was at, and the next converged step's record
+    /// holds the same rejection; the checkpoint hook sees every converged
+    /// step.
+    #[test]
+    fn the_hooks_hear_each_rejection_as_it_happens_and_each_converged_step() {
+        let mut model = RefusedOnce {
+            problem: crate::testing::free_box().0,
+            t: 0.0,
+            refused: false,
+        };
+        let settings = SolverSettings {
+            initial_step: 0.01,
+            max_step: 0.01,
+            landmark_spacing: 0.01,
+            ..SolverSettings::default()
+        };
+        let heard = std::cell::RefCell::new(Vec::new());
+        let mut converged = Vec::new();
+        let mut checkpoints = Vec::new();
+        let outcome = follow_path_from(
+            &mut model,
+            0.03,
+            &settings,
+            &mut |r, _, _, _| converged.push((r.t, heard.borrow().len())),
+            None,
+            PathHooks {
+                checkpoint: Some(&mut |r: &Resume| checkpoints.push(r.t)),
+                rejected: Some(&mut |m: &RefusedOnce, t, reason: &str| {
+                    heard.borrow_mut().push((t, m.t, reason.to_owned()))
+                }),
+            },
+        );
+        let heard = heard.into_inner();
+        assert_eq!(outcome.stop, Stop::Completed, "{:?}", outcome.stop);
+        assert_eq!(heard.len(), 1, "{heard:?}");
+        let (t, at, reason) = &heard[0];
+        assert!((t - 0.02).abs() < 1e-12 && at == t, "{heard:?}");
+        assert_eq!(reason, "refused once");
+        let records: Vec<_> = outcome.steps.iter().map(|r| r.rejected.clone()).collect();
+        assert_eq!(records[0], vec![], "before the refusal");
+        assert_eq!(records[1], vec![(*t, reason.clone())], "{records:?}");
+        // The refusal was heard before the step after it converged.
+        assert_eq!(converged[0].1, 0);
+        assert_eq!(converged[1].1, 1);
+        let ts: Vec<f64> = outcome.steps.iter().map(|r| r.t).collect();
+        assert_eq!(checkpoints, ts);
+    }
 
     #[test]
     fn extrapolation_is_exact_for_polynomials_of_its_order() {
