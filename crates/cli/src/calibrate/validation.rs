@@ -638,6 +638,64 @@ mod tests {
     use super::*;
     use crate::mdem_batch::{find_reference, inputs_hash, reference_dir};
 
+    /// The committed configs' reference runs are what this code computes:
+    /// the first state of each, recomputed from its inputs (a few seconds
+    /// each), matches its `curve.csv` row. References are found by their
+    /// inputs' hash, which does not see the code, so this is what fails
+    /// when a change of the model or the solver leaves them stale (a change
+    /// that acts only at higher density passes it; docs/design.md §11).
+    #[test]
+    fn the_committed_references_reproduce_their_first_state() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let scratch = tempfile::tempdir().unwrap();
+        let row = |line: Option<&str>| -> Vec<f64> {
+            let line = line.expect("a header and a first state");
+            line.split(',').map(|v| v.parse().unwrap()).collect()
+        };
+        for name in ["lead", "copper"] {
+            let path = root.join(format!("calibration/{name}.toml"));
+            let config = CalibrationConfig::read(&path).unwrap();
+            for &seed in &config.validation.seeds {
+                let (run, _) = mdem_run_of(&config, seed, scratch.path()).unwrap();
+                let found = find_reference(&reference_dir(), &inputs_hash(&run).unwrap()).unwrap();
+                let text = std::fs::read_to_string(found.join("curve.csv")).unwrap();
+                let mut lines = text.lines();
+                let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+                let first = row(lines.next());
+                let rho = header.iter().position(|&c| c == "rho").unwrap();
+                let one_state = MdemRun {
+                    rho_max: first[rho],
+                    checkpoint: false,
+                    out: scratch.path().join(format!("{name}_{seed}")),
+                    ..run
+                };
+                let summary = crate::mdem_batch::execute(&one_state, &mut |_, _| {}).unwrap();
+                assert!(
+                    summary.completed && summary.states == 1,
+                    "{}",
+                    found.display()
+                );
+                let text = std::fs::read_to_string(one_state.out.join("curve.csv")).unwrap();
+                let mut lines = text.lines();
+                assert_eq!(lines.next().unwrap().split(',').collect::<Vec<_>>(), header);
+                let again = row(lines.next());
+                for ((column, a), b) in header.iter().zip(&again).zip(&first) {
+                    // The iteration count may differ by one where another
+                    // machine's vector width moves the last bits.
+                    let tolerance = match *column {
+                        "newton_iters" => 1.0,
+                        _ => 1e-6 * b.abs() + 1e-12,
+                    };
+                    assert!(
+                        (a - b).abs() <= tolerance,
+                        "{}: the first state's {column} is {a:e} here, {b:e} in the reference: the reference is stale (recompute it, docs/design.md §11)",
+                        found.display()
+                    );
+                }
+            }
+        }
+    }
+
     /// The committed configs' validation runs are committed: each seed of
     /// `calibration/lead.toml` (the worked example) and of
     /// `calibration/copper.toml` (the new material) has a reference run of
