@@ -272,7 +272,8 @@ pub type OnEvent<'a> = &'a mut dyn FnMut(RunEvent<'_>, f64);
 /// 2. With `resume`, read the checkpoint and refuse one of another run
 ///    ([`check_identity`]).
 /// 3. Follow the compaction path, rewriting the files and the checkpoint
-///    after every converged state.
+///    after every converged state, and telling `on_event` of every
+///    converged state and of every rejected attempt as it fails.
 /// 4. Write `run.log`'s stop line and `run.json`.
 pub fn execute(run: &MdemRun, on_event: OnEvent) -> Result<RunJson, CliError> {
     let started = Instant::now();

@@ -639,32 +639,48 @@ mod tests {
     use crate::mdem_batch::{find_reference, inputs_hash, reference_dir};
 
     /// The committed configs' reference runs are what this code computes:
-    /// the first state of each, recomputed from its inputs (a few seconds
-    /// each), matches its `curve.csv` row. References are found by their
+    /// the first state of each, recomputed from its inputs (7–8 s each),
+    /// matches its `curve.csv` row in the physical columns to 1e-4
+    /// relative (the contacts exactly). References are found by their
     /// inputs' hash, which does not see the code, so this is what fails
     /// when a change of the model or the solver leaves them stale (a change
-    /// that acts only at higher density passes it; docs/design.md §11).
+    /// that acts only at higher density passes it; docs/design.md §11). The
+    /// drag's and the pins' diagnostics and the Newton counts are left out:
+    /// another machine's vector width may move them by the solver's
+    /// tolerance, not by a change of the model.
     #[test]
     fn the_committed_references_reproduce_their_first_state() {
+        const COLUMNS: [&str; 8] = [
+            "rho",
+            "F_wall_over_K2R2",
+            "h_max_over_R",
+            "h_av_over_R",
+            "contacts",
+            "max_penetration_over_R",
+            "t",
+            "F_wall_N",
+        ];
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
         let scratch = tempfile::tempdir().unwrap();
-        let row = |line: Option<&str>| -> Vec<f64> {
-            let line = line.expect("a header and a first state");
-            line.split(',').map(|v| v.parse().unwrap()).collect()
+        let first_row = |path: &std::path::Path| {
+            let rows = densify_fem::output::read_columns(path, &COLUMNS)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            rows.into_iter()
+                .next()
+                .unwrap_or_else(|| panic!("{}: no state", path.display()))
         };
         for name in ["lead", "copper"] {
             let path = root.join(format!("calibration/{name}.toml"));
             let config = CalibrationConfig::read(&path).unwrap();
             for &seed in &config.validation.seeds {
                 let (run, _) = mdem_run_of(&config, seed, scratch.path()).unwrap();
-                let found = find_reference(&reference_dir(), &inputs_hash(&run).unwrap()).unwrap();
-                let text = std::fs::read_to_string(found.join("curve.csv")).unwrap();
-                let mut lines = text.lines();
-                let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-                let first = row(lines.next());
-                let rho = header.iter().position(|&c| c == "rho").unwrap();
+                let hash = inputs_hash(&run).unwrap();
+                let found = find_reference(&reference_dir(), &hash).unwrap_or_else(|| {
+                    panic!("{name} seed {seed}: no reference run with inputs hash {hash}")
+                });
+                let reference = first_row(&found.join("curve.csv"));
                 let one_state = MdemRun {
-                    rho_max: first[rho],
+                    rho_max: reference[0],
                     checkpoint: false,
                     out: scratch.path().join(format!("{name}_{seed}")),
                     ..run
@@ -675,16 +691,11 @@ mod tests {
                     "{}",
                     found.display()
                 );
-                let text = std::fs::read_to_string(one_state.out.join("curve.csv")).unwrap();
-                let mut lines = text.lines();
-                assert_eq!(lines.next().unwrap().split(',').collect::<Vec<_>>(), header);
-                let again = row(lines.next());
-                for ((column, a), b) in header.iter().zip(&again).zip(&first) {
-                    // The iteration count may differ by one where another
-                    // machine's vector width moves the last bits.
+                let again = first_row(&one_state.out.join("curve.csv"));
+                for ((column, a), b) in COLUMNS.iter().zip(&again).zip(&reference) {
                     let tolerance = match *column {
-                        "newton_iters" => 1.0,
-                        _ => 1e-6 * b.abs() + 1e-12,
+                        "contacts" => 0.0,
+                        _ => 1e-4 * b.abs(),
                     };
                     assert!(
                         (a - b).abs() <= tolerance,

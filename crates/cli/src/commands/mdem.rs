@@ -360,7 +360,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             seconds
         ),
         RunEvent::Rejected { rho, reason } => {
-            eprintln!("    attempt at rho {rho:.4} rejected after {seconds:.0} s: {reason}")
+            eprintln!("    attempt at rho {rho:.4} rejected at {seconds:.0} s: {reason}")
         }
     }
     })?;

@@ -26,11 +26,10 @@
 //!    [`PathModel::displacement`]), and let [`super::stepping`] grow the next
 //!    increment.
 //! 4. On failure (too many iterations, a non-finite residual, an inverted
-//!    element, a singular tangent) tell the caller ([`PathHooks`]), drop
-//!    the factorisation, halve the
-//!    increment and retry from step 1; below `min_step` stop with the load
-//!    back at the last converged level, keeping every converged step, and
-//!    report why.
+//!    element, a singular tangent) drop the factorisation, tell the caller
+//!    ([`PathHooks`]), halve the increment and retry from step 1; below
+//!    `min_step` stop with the load back at the last converged level,
+//!    keeping every converged step, and report why.
 
 use super::linear::FactorPrecision;
 use super::linear::LinearSolver;
@@ -240,9 +239,8 @@ pub fn follow_path<M: PathModel + ?Sized>(
 /// [`follow_path`] from the converged state `resume` of an earlier run of
 /// the same model and settings (`None`: from the start), telling `hooks`
 /// of every converged step's [`Resume`] and every rejected attempt. A
-/// resumed path repeats the
-/// uninterrupted one bit for bit; its outcome holds the steps after the
-/// resumed state only.
+/// resumed path repeats the uninterrupted one bit for bit; its outcome
+/// holds the steps after the resumed state only.
 pub fn follow_path_from<M: PathModel + ?Sized>(
     model: &mut M,
     t_end: f64,
