@@ -61,7 +61,13 @@
 //!    start, the exact Hessian `A` or its Gauss–Newton part `m` when `A` is
 //!    not positive definite, steps below `10⁻¹³` in `ζ`, i.e. `10⁻¹³` of the
 //!    face size); the patch is the polynomial extended past its edges.
-//! 4. Choose the face whose projection is inside (within `10⁻⁸`) and closest;
+//! 4. Skip a projection more than the margin behind its face: the margin
+//!    exceeds the largest penetration ([`SearchOptions`]), so such a point
+//!    is not in the master but behind another part of its deformed
+//!    surface (the far side of a flattened contact). Taken as a
+//!    penetration, it would enter with a finite force the moment its face
+//!    became a candidate (docs/design.md §10, the default-mesh stall).
+//!    Then choose the face whose projection is inside (within `10⁻⁸`) and closest;
 //!    if none is inside (a point over a convex edge of the faceted surface),
 //!    the face whose projection lies least outside, up to
 //!    [`MAX_VIOLATION`]; beyond that the point has no master. Using the
@@ -550,7 +556,8 @@ pub fn broad_phase(
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchOptions {
     /// Distance within which a master face is a candidate, mm; must exceed
-    /// the largest penetration.
+    /// the largest penetration, and a point further behind a face is not
+    /// in contact with it (step 4 of the module docs).
     pub margin: f64,
 }
 
@@ -563,6 +570,8 @@ struct FaceGrid {
     start: Vec<usize>,
     faces: Vec<usize>,
     bounds: Aabb,
+    /// The search margin ([`SearchOptions::margin`]), mm.
+    margin: f64,
 }
 
 impl FaceGrid {
@@ -606,6 +615,7 @@ impl FaceGrid {
             start: vec![0; dims[0] * dims[1] * dims[2] + 1],
             faces: Vec::new(),
             bounds,
+            margin,
         };
         // Count, prefix sums, fill: faces in index order within each cell.
         for pass in 0..2 {
@@ -681,7 +691,7 @@ fn select_master(
         let Some(pr) = newton_projection(&y, xs, start) else {
             continue;
         };
-        if pr.violation > MAX_VIOLATION {
+        if pr.violation > MAX_VIOLATION || pr.gap < -grid.margin {
             continue;
         }
         let better = match &best {
@@ -821,7 +831,7 @@ fn pass(
             let remembered = memory.and_then(|m| m.get(&key)).and_then(|&fm| {
                 let y = master.faces[fm].nodes.map(|n| x[n]);
                 let pr = newton_projection(&y, &xs, linear_start(&y, &xs)?)?;
-                (pr.violation <= STICK_VIOLATION).then_some((fm, pr))
+                (pr.violation <= STICK_VIOLATION && pr.gap >= -search.margin).then_some((fm, pr))
             });
             let Some((fm, pr)) = remembered.or_else(|| select_master(master, &grid, x, &xs)) else {
                 continue;
@@ -1585,10 +1595,14 @@ mod tests {
             .unwrap();
         assert_eq!((f, pr.violation), (0, 0.0));
         let (f, pr) = roof
-            .closest_point(&x, &V::new(-0.3, 0.3, -0.2), 0.1)
+            .closest_point(&x, &V::new(-0.3, 0.3, -0.05), 0.1)
             .unwrap();
         assert_eq!((f, pr.violation), (1, 0.0));
         assert!(pr.gap < 0.0);
+        // Further behind the face than the margin: not in contact with it.
+        assert!(roof
+            .closest_point(&x, &V::new(-0.3, 0.3, -0.2), 0.1)
+            .is_none());
         // Beyond the surface's outer edge: no master.
         assert!(roof
             .closest_point(&x, &V::new(1.2, 0.3, -0.1), 0.1)
@@ -1607,6 +1621,40 @@ mod tests {
         assert_eq!(&e.dofs()[..6], &[0, 1, 2, 3, 4, 5]);
         assert_eq!(&e.dofs()[6..9], &[9, 10, 11]);
         assert_eq!(&e.dofs()[33..], &[18, 19, 20]);
+    }
+
+    /// Step 4's margin rule: a point just outside face A's edge (above it)
+    /// that lies, inside the triangle of a face B facing down, 0.3 behind
+    /// B, takes A: B's projection is deeper than the margin 0.1, the back
+    /// of the surface and not a penetration. Without the rule B wins (an
+    /// inside projection beats an outside one), as it does with a margin
+    /// of 0.5, and the point would enter with a penetration of 0.305.
+    #[test]
+    fn a_point_far_behind_a_face_is_not_in_contact_with_it() {
+        let mid = |a: [f64; 3], b: [f64; 3]| std::array::from_fn(|i| 0.5 * (a[i] + b[i]));
+        let tri = |c: [[f64; 3]; 3]| {
+            vec![
+                c[0],
+                c[1],
+                c[2],
+                mid(c[0], c[1]),
+                mid(c[1], c[2]),
+                mid(c[2], c[0]),
+            ]
+        };
+        let mut nodes = tri([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+        nodes.extend(tri([[0.0, 0.0, -0.3], [0.0, 2.0, -0.3], [2.0, 0.0, -0.3]]));
+        let surface =
+            ContactSurface::new(&[[0, 1, 2, 3, 4, 5], [6, 7, 8, 9, 10, 11]], &nodes).unwrap();
+        let x = positions(&nodes);
+        let p = V::new(0.51, 0.51, 0.005);
+        let (f, pr) = surface.closest_point(&x, &p, 0.1).unwrap();
+        assert_eq!(f, 0, "{pr:?}");
+        assert!(pr.violation > 0.0 && pr.violation < MAX_VIOLATION, "{pr:?}");
+        assert!((pr.gap - 0.005).abs() < 1e-12, "{pr:?}");
+        let (f, pr) = surface.closest_point(&x, &p, 0.5).unwrap();
+        assert_eq!((f, pr.violation), (1, 0.0));
+        assert!((pr.gap + 0.305).abs() < 1e-12, "{pr:?}");
     }
 
     #[test]

@@ -710,6 +710,28 @@ impl Equations for PackingModel {
 impl PathModel for PackingModel {
     type Record = PackingStep;
 
+    /// A state whose largest sphere–sphere penetration exceeds half the
+    /// contact margin
+    /// (`contact_margin · R̄`) is refused: a point further behind a face
+    /// than the margin is not in contact with it
+    /// ([`crate::contact::surface`], step 4), so deeper contact would go
+    /// unseen.
+    fn admissible(&self, step: &PackingStep) -> Result<(), String> {
+        let margin = self.settings.contact_margin * self.mean_radius;
+        let deepest = step
+            .pairs
+            .iter()
+            .fold(0.0f64, |a, c| a.max(c.max_penetration));
+        if deepest > 0.5 * margin {
+            return Err(format!(
+                "the largest sphere-sphere penetration, {:.3e} R̄, exceeds half the contact margin (contact_margin = {} R̄), beyond which contact is not seen; raise the penalty or the margin",
+                deepest / self.mean_radius,
+                self.settings.contact_margin
+            ));
+        }
+        Ok(())
+    }
+
     fn set_load(&mut self, t: f64, _extra: &[f64]) {
         self.load = t;
         self.place_walls(t);
@@ -1040,6 +1062,44 @@ mod tests {
             &[(0, 0), (0, 1), (1, 0), (1, 1)],
         )
         .unwrap()
+    }
+
+    /// A state deeper in contact than half the margin ends the path before
+    /// it, with the reason: the stacked pair pressed to t = 0.008 with the
+    /// default margin, then with a margin of 1.5 times its first state's
+    /// largest pair penetration (so that half the margin lies below it).
+    #[test]
+    fn a_penetration_beyond_half_the_margin_stops_the_path() {
+        let solver = SolverSettings {
+            initial_step: 0.004,
+            max_step: 0.004,
+            ..SolverSettings::default()
+        };
+        let run = |contact_margin: f64| {
+            let mut m = stacked_pair(PackingSettings {
+                contact_margin,
+                ..PackingSettings::default()
+            });
+            let rho_max = m.rho(0.008);
+            let mut deepest = Vec::new();
+            let out = super::super::run::compact(&mut m, rho_max, &solver, &mut |_, s, _| {
+                deepest.push(s.pairs.iter().fold(0.0f64, |a, c| a.max(c.max_penetration)))
+            })
+            .unwrap();
+            (out.stop, deepest, m.mean_radius)
+        };
+        let (stop, deepest, radius) = run(PackingSettings::default().contact_margin);
+        assert_eq!(stop, crate::solve::stepping::Stop::Completed);
+        let first = deepest[0];
+        assert!(first > 0.0, "the pair is in contact");
+        let (stop, states, _) = run(1.5 * first / radius);
+        match &stop {
+            crate::solve::stepping::Stop::Refused { reason, .. } => {
+                assert!(reason.contains("contact margin"), "{reason}")
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(states.is_empty(), "{states:?}");
     }
 
     /// A path resumed from the checkpoint of a converged state (written as

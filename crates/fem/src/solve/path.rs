@@ -20,11 +20,12 @@
 //! 2. Newton from the predictor ([`super::newton`]), its factorisations in
 //!    `factor_precision` on the first attempt at an increment and in `f64`
 //!    on every retry.
-//! 3. On convergence commit `u`, the extra unknowns, the Gauss-point states,
-//!    the step record and the model's ([`PathModel::record`]), show them to
-//!    the observer (with the model's displacement,
-//!    [`PathModel::displacement`]), and let [`super::stepping`] grow the next
-//!    increment.
+//! 3. On convergence stop if the model refuses the state
+//!    ([`PathModel::admissible`]), else commit `u`, the extra unknowns, the
+//!    Gauss-point states, the step record and the model's
+//!    ([`PathModel::record`]), show them to the observer (with the model's
+//!    displacement, [`PathModel::displacement`]), and let
+//!    [`super::stepping`] grow the next increment.
 //! 4. On failure (too many iterations, a non-finite residual, an inverted
 //!    element, a singular tangent) drop the factorisation, tell the caller
 //!    ([`PathHooks`]), halve the increment and retry from step 1; below
@@ -150,6 +151,14 @@ pub trait PathModel: Equations {
     /// The record of the converged iterate `(u, extra)` whose evaluation is
     /// `eval`.
     fn record(&mut self, u: &[f64], extra: &[f64], eval: &Evaluation) -> Self::Record;
+
+    /// Whether the converged state of `record` lies where the model holds
+    /// (`Err`: why not). The path then ends before that state with
+    /// [`Stop::Refused`], keeping the states before it. Default: every state.
+    fn admissible(&self, record: &Self::Record) -> Result<(), String> {
+        let _ = record;
+        Ok(())
+    }
 
     /// The predictor of the first increment, to the load `t`, which has no
     /// converged history to extrapolate (`None`: the body at rest).
@@ -332,6 +341,10 @@ pub fn follow_path_from<M: PathModel + ?Sized>(
             Ok(c) => {
                 let factorizations = c.factorizations;
                 let model_record = model.record(&c.u, &c.extra, &c.eval);
+                if let Err(reason) = model.admissible(&model_record) {
+                    model.set_load(t, &extra);
+                    break Stop::Refused { t: t_next, reason };
+                }
                 let record = StepRecord {
                     t: t_next,
                     iterations: c.residuals.len() - 1,

@@ -22,6 +22,10 @@ pub enum Stop {
     Completed,
     /// No increment above `min_step` converged from `t`.
     Failed { t: f64, reason: String },
+    /// The state converged at `t` lies outside what the model holds
+    /// ([`crate::solve::path::PathModel::admissible`]); the path ends
+    /// before it.
+    Refused { t: f64, reason: String },
 }
 
 impl std::fmt::Display for Stop {
@@ -30,6 +34,9 @@ impl std::fmt::Display for Stop {
             Stop::Completed => write!(f, "completed"),
             Stop::Failed { t, reason } => {
                 write!(f, "no convergence beyond t = {t:.6}: {reason}")
+            }
+            Stop::Refused { t, reason } => {
+                write!(f, "the state at t = {t:.6} is refused: {reason}")
             }
         }
     }
