@@ -66,7 +66,9 @@
 //!    is not in the master but behind another part of its deformed
 //!    surface (the far side of a flattened contact). Taken as a
 //!    penetration, it would enter with a finite force the moment its face
-//!    became a candidate (docs/design.md §10, the default-mesh stall).
+//!    became a candidate (docs/design.md §10, the default-mesh stall). A
+//!    spurious projection less deep than the margin is still taken: the
+//!    rule removes the points that enter deeper than it.
 //!    Then choose the face whose projection is inside (within `10⁻⁸`) and closest;
 //!    if none is inside (a point over a convex edge of the faceted surface),
 //!    the face whose projection lies least outside, up to
@@ -79,8 +81,9 @@
 //! With a [`FaceMemory`] of a converged state (the packing's `face_memory`
 //! setting), step 4 first tries the point's remembered master face and keeps
 //! it while the projection on its extended patch lies within
-//! [`STICK_VIOLATION`], so that a point at an edge does not switch faces
-//! from one Newton iteration to the next.
+//! [`STICK_VIOLATION`] and not more than the margin behind it, so that a
+//! point at an edge does not switch faces from one Newton iteration to the
+//! next.
 //!
 //! [`project_clamped`] gives the constrained closest point (the fallback
 //! clamped to an edge, re-solved along it by a 1-D Newton, or a corner) for
@@ -107,7 +110,8 @@ pub type FaceMemory = std::collections::HashMap<(usize, usize, usize), usize>;
 
 /// With a [`FaceMemory`], a point keeps its remembered master face while
 /// its projection on that face's extended patch lies within this violation
-/// (step 4 of the module docs otherwise): a point at an edge between two
+/// and not more than the margin behind it (step 4 of the module docs
+/// otherwise): a point at an edge between two
 /// faces then does not switch between them from one Newton iteration to the
 /// next, where its gap's gradient (the face normal) jumps.
 pub const STICK_VIOLATION: f64 = 0.02;
@@ -1846,7 +1850,8 @@ mod tests {
                 .map(|k| moved[sf.nodes[k]] * sf.points[*qi].shape[k])
                 .sum();
             let y = master.faces[*old].nodes.map(|n| moved[n]);
-            let held = project_extended(&y, &xs).is_some_and(|p| p.violation <= STICK_VIOLATION);
+            let held = project_extended(&y, &xs)
+                .is_some_and(|p| p.violation <= STICK_VIOLATION && p.gap >= -search.margin);
             assert!(
                 !held,
                 "point {pass}/{fs}/{qi} left face {old}, which still holds it"

@@ -27,7 +27,7 @@
 //! packing without overlaps (a touching lattice) has `e = 0`.
 //!
 //! # Sphere–sphere contact
-//! Every pair of spheres whose surfaces' boxes come within the contact
+//! Every pair of spheres whose surfaces' boxes come within twice the contact
 //! margin is a contact pair of [`crate::contact::surface`]: both passes
 //! (each surface slave once, `ε/2` each), the gap of each slave quadrature
 //! point to the closest point of the other sphere's quadratic surface, its
@@ -142,7 +142,11 @@ pub struct PackingSettings {
     /// Quadratic onset of the penalty, `s₀ = smoothing · R̄`.
     pub smoothing: f64,
     /// A master face is a candidate of a slave point within
-    /// `contact_margin · R̄` (must exceed the largest penetration).
+    /// `contact_margin · R̄`, which must exceed the largest penetration: a
+    /// point further behind a face is not in contact with it
+    /// ([`crate::contact::surface`], step 4), and a converged state whose
+    /// sphere–sphere penetration exceeds half of it is refused
+    /// ([`crate::solve::path::PathModel::admissible`]).
     pub contact_margin: f64,
     /// Diagonal shift of the tangent, `stabilisation · E · R̄`, N/mm.
     pub stabilisation: f64,

@@ -718,18 +718,20 @@ impl PathModel for PackingModel {
     /// unseen.
     fn admissible(&self, step: &PackingStep) -> Result<(), String> {
         let margin = self.settings.contact_margin * self.mean_radius;
-        let deepest = step
+        match step
             .pairs
             .iter()
-            .fold(0.0f64, |a, c| a.max(c.max_penetration));
-        if deepest > 0.5 * margin {
-            return Err(format!(
-                "the largest sphere-sphere penetration, {:.3e} R̄, exceeds half the contact margin (contact_margin = {} R̄), beyond which contact is not seen; raise the penalty or the margin",
-                deepest / self.mean_radius,
+            .max_by(|a, b| a.max_penetration.total_cmp(&b.max_penetration))
+        {
+            Some(c) if c.max_penetration > 0.5 * margin => Err(format!(
+                "spheres {} and {} penetrate by {:.3e} R̄, more than half the contact margin ({} R̄), beyond which contact is not seen: a softer penalty than this contact needs (a fresh run with a larger --penalty), or a point taken at the far side of a deformed surface (docs/design.md §10)",
+                c.i,
+                c.j,
+                c.max_penetration / self.mean_radius,
                 self.settings.contact_margin
-            ));
+            )),
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     fn set_load(&mut self, t: f64, _extra: &[f64]) {
@@ -1064,10 +1066,11 @@ mod tests {
         .unwrap()
     }
 
-    /// A state deeper in contact than half the margin ends the path before
-    /// it, with the reason: the stacked pair pressed to t = 0.008 with the
-    /// default margin, then with a margin of 1.5 times its first state's
-    /// largest pair penetration (so that half the margin lies below it).
+    /// A state deeper in contact than half the margin is refused, with the
+    /// reason: the stacked pair pressed to t = 0.008 with the default
+    /// margin, then with a margin of 1.5 times its first state's largest
+    /// pair penetration (so that half the margin lies below it). The path
+    /// driver's handling of a refusal is tested in [`crate::solve::path`].
     #[test]
     fn a_penetration_beyond_half_the_margin_stops_the_path() {
         let solver = SolverSettings {
@@ -1095,6 +1098,7 @@ mod tests {
         let (stop, states, _) = run(1.5 * first / radius);
         match &stop {
             crate::solve::stepping::Stop::Refused { reason, .. } => {
+                assert!(reason.contains("spheres 0 and 1"), "{reason}");
                 assert!(reason.contains("contact margin"), "{reason}")
             }
             other => panic!("{other:?}"),

@@ -154,7 +154,10 @@ pub trait PathModel: Equations {
 
     /// Whether the converged state of `record` lies where the model holds
     /// (`Err`: why not). The path then ends before that state with
-    /// [`Stop::Refused`], keeping the states before it. Default: every state.
+    /// [`Stop::Refused`], keeping the states before it (its outcome's state
+    /// and the last checkpoint are the last accepted state's; the model's
+    /// own memory, which [`Self::record`] updated, is the refused state's,
+    /// and nothing goes on from it). Default: every state.
     fn admissible(&self, record: &Self::Record) -> Result<(), String> {
         let _ = record;
         Ok(())
@@ -572,6 +575,80 @@ mod tests {
         }
 
         fn record(&mut self, _u: &[f64], _extra: &[f64], _eval: &Evaluation) {}
+    }
+
+    /// The box pressed by its planes whose states above the load 0.015 the
+    /// model refuses ([`PathModel::admissible`]).
+    struct RefusedAbove {
+        problem: Problem,
+    }
+
+    impl Equations for RefusedAbove {
+        fn problem(&self) -> &Problem {
+            &self.problem
+        }
+    }
+
+    impl PathModel for RefusedAbove {
+        type Record = f64;
+
+        fn set_load(&mut self, t: f64, _extra: &[f64]) {
+            set_offsets(&mut self.problem, &[0.49 - t; 6]);
+        }
+
+        fn record(&mut self, _u: &[f64], _extra: &[f64], _eval: &Evaluation) -> f64 {
+            0.49 - self.problem.planes[0].offset
+        }
+
+        fn admissible(&self, t: &f64) -> Result<(), String> {
+            if *t > 0.015 {
+                return Err(format!("load {t} above 0.015"));
+            }
+            Ok(())
+        }
+    }
+
+    /// Step 3: a refused state ends the path before it, at its load and
+    /// with the model's reason; the states before it are kept, and the
+    /// outcome's state, the observer's last one and the last checkpoint are
+    /// the last accepted state.
+    #[test]
+    fn a_refused_state_ends_the_path_before_it() {
+        let mut model = RefusedAbove {
+            problem: crate::testing::free_box().0,
+        };
+        let settings = SolverSettings {
+            initial_step: 0.01,
+            max_step: 0.01,
+            landmark_spacing: 0.01,
+            ..SolverSettings::default()
+        };
+        let mut seen = Vec::new();
+        let mut checkpoints = Vec::new();
+        let outcome = follow_path_from(
+            &mut model,
+            0.03,
+            &settings,
+            &mut |r, _, _, st| seen.push((r.t, st.u.clone())),
+            None,
+            PathHooks {
+                checkpoint: Some(&mut |r: &Resume| checkpoints.push(r.t)),
+                ..Default::default()
+            },
+        );
+        match &outcome.stop {
+            Stop::Refused { t, reason } => {
+                assert!((t - 0.02).abs() < 1e-12, "{t}");
+                assert!(reason.contains("above 0.015"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(seen.len(), 1);
+        assert!((seen[0].0 - 0.01).abs() < 1e-12);
+        assert_eq!(outcome.steps.len(), 1);
+        assert_eq!(checkpoints.len(), 1);
+        assert_eq!(outcome.state.u, seen[0].1);
+        assert!(seen[0].1.iter().any(|v| *v != 0.0), "the box deformed");
     }
 
     /// Step 4: the rejection hook hears a failed attempt when it fails,
