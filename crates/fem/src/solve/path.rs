@@ -536,15 +536,30 @@ mod tests {
     use super::*;
 
     /// The box of [`crate::testing::free_box`] pressed by its six planes at
-    /// offset `0.49 − t`, whose equations refuse their first evaluation at
-    /// a load above 0.012.
-    struct RefusedOnce {
+    /// offset `0.49 − t` (its record: `t`), which refuses its first
+    /// evaluation at a load above `refuse_evaluation_above` (once) and every
+    /// converged state above `refuse_state_above`.
+    struct PressedBox {
         problem: Problem,
         t: f64,
+        refuse_evaluation_above: f64,
         refused: bool,
+        refuse_state_above: f64,
     }
 
-    impl Equations for RefusedOnce {
+    impl PressedBox {
+        fn new(refuse_evaluation_above: f64, refuse_state_above: f64) -> Self {
+            Self {
+                problem: crate::testing::free_box().0,
+                t: 0.0,
+                refuse_evaluation_above,
+                refused: false,
+                refuse_state_above,
+            }
+        }
+    }
+
+    impl Equations for PressedBox {
         fn problem(&self) -> &Problem {
             &self.problem
         }
@@ -556,7 +571,7 @@ mod tests {
             old: &[[PlasticState; 4]],
             tangent: bool,
         ) -> Result<Evaluation, String> {
-            if self.t > 0.012 && !self.refused {
+            if self.t > self.refuse_evaluation_above && !self.refused {
                 self.refused = true;
                 return Err("refused once".into());
             }
@@ -566,45 +581,33 @@ mod tests {
         }
     }
 
-    impl PathModel for RefusedOnce {
-        type Record = ();
+    impl PathModel for PressedBox {
+        type Record = f64;
 
         fn set_load(&mut self, t: f64, _extra: &[f64]) {
             self.t = t;
             set_offsets(&mut self.problem, &[0.49 - t; 6]);
         }
 
-        fn record(&mut self, _u: &[f64], _extra: &[f64], _eval: &Evaluation) {}
-    }
-
-    /// The box pressed by its planes whose states above the load 0.015 the
-    /// model refuses ([`PathModel::admissible`]).
-    struct RefusedAbove {
-        problem: Problem,
-    }
-
-    impl Equations for RefusedAbove {
-        fn problem(&self) -> &Problem {
-            &self.problem
-        }
-    }
-
-    impl PathModel for RefusedAbove {
-        type Record = f64;
-
-        fn set_load(&mut self, t: f64, _extra: &[f64]) {
-            set_offsets(&mut self.problem, &[0.49 - t; 6]);
-        }
-
         fn record(&mut self, _u: &[f64], _extra: &[f64], _eval: &Evaluation) -> f64 {
-            0.49 - self.problem.planes[0].offset
+            self.t
         }
 
         fn admissible(&self, t: &f64) -> Result<(), String> {
-            if *t > 0.015 {
-                return Err(format!("load {t} above 0.015"));
+            if *t > self.refuse_state_above {
+                return Err(format!("load {t} above {}", self.refuse_state_above));
             }
             Ok(())
+        }
+    }
+
+    /// Increments of 0.01 for [`PressedBox`].
+    fn steps_of_0_01() -> SolverSettings {
+        SolverSettings {
+            initial_step: 0.01,
+            max_step: 0.01,
+            landmark_spacing: 0.01,
+            ..SolverSettings::default()
         }
     }
 
@@ -614,15 +617,8 @@ mod tests {
     /// the last accepted state.
     #[test]
     fn a_refused_state_ends_the_path_before_it() {
-        let mut model = RefusedAbove {
-            problem: crate::testing::free_box().0,
-        };
-        let settings = SolverSettings {
-            initial_step: 0.01,
-            max_step: 0.01,
-            landmark_spacing: 0.01,
-            ..SolverSettings::default()
-        };
+        let mut model = PressedBox::new(f64::INFINITY, 0.015);
+        let settings = steps_of_0_01();
         let mut seen = Vec::new();
         let mut checkpoints = Vec::new();
         let outcome = follow_path_from(
@@ -657,17 +653,8 @@ mod tests {
     /// step.
     #[test]
     fn the_hooks_hear_each_rejection_as_it_happens_and_each_converged_step() {
-        let mut model = RefusedOnce {
-            problem: crate::testing::free_box().0,
-            t: 0.0,
-            refused: false,
-        };
-        let settings = SolverSettings {
-            initial_step: 0.01,
-            max_step: 0.01,
-            landmark_spacing: 0.01,
-            ..SolverSettings::default()
-        };
+        let mut model = PressedBox::new(0.012, f64::INFINITY);
+        let settings = steps_of_0_01();
         let heard = std::cell::RefCell::new(Vec::new());
         let mut converged = Vec::new();
         let mut checkpoints = Vec::new();
@@ -679,7 +666,7 @@ mod tests {
             None,
             PathHooks {
                 checkpoint: Some(&mut |r: &Resume| checkpoints.push(r.t)),
-                rejected: Some(&mut |m: &RefusedOnce, t, reason: &str| {
+                rejected: Some(&mut |m: &PressedBox, t, reason: &str| {
                     heard.borrow_mut().push((t, m.t, reason.to_owned()))
                 }),
             },
