@@ -99,6 +99,10 @@ pub struct BenchArgs {
     /// Slave points per face, as for `compaction`.
     #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
     contact_subdivision: usize,
+    /// Quadratic onset of the contact penalty, × R̄ (as for `compaction`;
+    /// default: the compaction's for the start).
+    #[arg(long)]
+    smoothing: Option<f64>,
     /// The preconditioners to time, each a row per case (as `compaction`'s
     /// `--preconditioner`).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "coupled")]
@@ -107,6 +111,14 @@ pub struct BenchArgs {
     /// each a row per case and preconditioner.
     #[arg(long, value_delimiter = ',', default_value = "auto")]
     factor_reuses: Vec<FactorReuse>,
+    /// The `--continuation` values to time (0: the translation shift under
+    /// GMRES), each a row per case.
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    continuations: Vec<f64>,
+    /// Accept line-search trials on the energy (densify_fem::solve::newton,
+    /// step 3) instead of on the slope's size.
+    #[arg(long)]
+    energy_line_search: bool,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -200,6 +212,12 @@ pub struct CompactionArgs {
     /// under hydrostatic compaction.
     #[arg(long)]
     drag: Option<f64>,
+    /// Pseudo-transient continuation length, × R̄ (densify_fem::packing,
+    /// "Rigid-body modes"): instead of the translation shift, the tangent
+    /// carries the largest rigid residual over ℓ on each sphere's lumped
+    /// nodes, in the factor, so the linear solve is direct (0: off).
+    #[arg(long)]
+    continuation: Option<f64>,
     /// Re-anchorings of the drag per increment, so that it relaxes away (0:
     /// none).
     #[arg(long, default_value_t = 0)]
@@ -222,6 +240,10 @@ pub struct CompactionArgs {
     /// densify_fem::solve::newton, step 3).
     #[arg(long, default_value_t = 0.0)]
     line_search_growth: f64,
+    /// Accept line-search trials on the energy (densify_fem::solve::newton,
+    /// step 3) instead of on the slope's size.
+    #[arg(long)]
+    energy_line_search: bool,
     /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
     #[arg(long, value_enum, default_value = "both")]
     passes: PassesArg,
@@ -314,6 +336,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     for (flag, v) in [
         ("--drag", args.drag),
         ("--trust-length", args.trust_length),
+        ("--continuation", args.continuation),
         ("--line-search-growth", Some(args.line_search_growth)),
     ] {
         let Some(v) = v else { continue };
@@ -392,12 +415,20 @@ impl CompactionArgs {
             ModeArg::Die => LoadMode::Die,
         };
         let start = PackingSettings::for_start(&packing, mode);
+        let continuation = self.continuation.unwrap_or(start.continuation);
+        // The continuation replaces the translation shift.
+        let shift = if continuation > 0.0 {
+            0.0
+        } else {
+            start.trust_length
+        };
         let settings = PackingSettings {
             penalty: self.penalty,
             smoothing: self.smoothing.unwrap_or(start.smoothing),
             stabilisation: self.stabilisation,
-            trust_length: self.trust_length.unwrap_or(start.trust_length),
+            trust_length: self.trust_length.unwrap_or(shift),
             drag: self.drag.unwrap_or(start.drag),
+            continuation,
             drag_relaxations: self.drag_relaxations,
             face_memory: !self.no_face_memory,
             latest_face_memory: self.latest_face_memory.unwrap_or(start.latest_face_memory),
@@ -417,6 +448,7 @@ impl CompactionArgs {
             max_step: self.max_step,
             easy_iterations: self.easy_iterations,
             line_search_growth: self.line_search_growth,
+            energy_line_search: self.energy_line_search,
             max_iterations: self.max_iterations,
             ..SolverSettings::default()
         };
@@ -492,7 +524,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
     let header =
-        "case,preconditioner,factor_reuse,reuses,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
+        "case,continuation,preconditioner,factor_reuse,reuses,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
                   gmres_per_solve,s_per_iter_per_sphere,peak_MiB,stop";
     println!("{header}");
@@ -501,12 +533,15 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
         let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, *level))
             .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", level.name())))?;
         let (preconditioners, reuses) = (&args.preconditioners, &args.factor_reuses);
+        let continuations = &args.continuations;
         let runs = args.cases.iter().flat_map(|c| {
-            preconditioners
-                .iter()
-                .flat_map(move |p| reuses.iter().map(move |r| (c, *p, *r)))
+            continuations.iter().flat_map(move |l| {
+                preconditioners
+                    .iter()
+                    .flat_map(move |p| reuses.iter().map(move |r| (c, *l, *p, *r)))
+            })
         });
-        for (case, pc, reuse) in runs {
+        for (case, continuation, pc, reuse) in runs {
             let packing = bench_packing(case, args.radius, args.seed)?;
             let mut model = PackingModel::new(
                 &packing,
@@ -518,6 +553,13 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                     let start = PackingSettings::for_start(&packing, LoadMode::Hydrostatic);
                     PackingSettings {
                         drag: args.drag.unwrap_or(start.drag),
+                        trust_length: if continuation > 0.0 {
+                            0.0
+                        } else {
+                            start.trust_length
+                        },
+                        continuation,
+                        smoothing: args.smoothing.unwrap_or(start.smoothing),
                         contact_subdivision: args.contact_subdivision,
                         ..start
                     }
@@ -532,6 +574,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 max_step: args.step,
                 easy_iterations: 15,
                 max_iterations: 30,
+                energy_line_search: args.energy_line_search,
                 ..SolverSettings::default()
             };
             let t_end = model.closing_load() + args.increments as f64 * args.step;
@@ -548,7 +591,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 other => other.to_string().replace(',', ";"),
             };
             let row = format!(
-                "{case},{},{reuse},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
+                "{case},{continuation},{},{reuse},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
                 pc.name(),
                 model.linear.reuses,
                 model.spheres.len(),

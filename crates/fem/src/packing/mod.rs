@@ -74,6 +74,22 @@
 //!   so converged states are those without it. It stops the corrections of
 //!   a floppy packing from throwing spheres through their neighbours
 //!   (docs/design.md §10).
+//! * **Continuation** (`continuation > 0`, instead of the translation
+//!   shift): the tangent carries `μ M`, `M` spreading `1/n` over each
+//!   equation of a sphere's `n` nodes and `μ = s/ℓ` with `s` the larger of
+//!   `‖R‖` and the largest net residual force on a sphere, `ℓ =
+//!   continuation · R̄`: the pseudo-transient continuation of Kelley &
+//!   Keyes (1998) with a lumped unit mass per sphere, whose step grows as
+//!   the residual falls. A rigid translation meets `μ t`, so no correction
+//!   translates a sphere by more than `ℓ`, as with the shift; but `M` is
+//!   diagonal, so it goes into the factor, which then holds the whole
+//!   tangent and is factorised in `f64`: GMRES converges in its first
+//!   iteration. Tangent only, vanishing with the residual: converged states
+//!   are those without it (test
+//!   `continuation_leaves_the_converged_states_unchanged`). Without the
+//!   rotation ties (tried, not kept: docs/notes/packing_solver.md) the
+//!   rotations of spheres held at a few contact points took corrections of
+//!   0.1 R̄ at the surface and Newton did not converge.
 //! * **Drag** (`drag > 0`; on for a jammed start,
 //!   [`PackingSettings::for_start`]). Until a random packing jams on its FE
 //!   surfaces (whose faces lie up to 1e-4 R inside the sphere, so the DEM's
@@ -191,6 +207,22 @@ pub struct PackingSettings {
     /// The slave surfaces of each pair (a single pass swaps the roles for
     /// the check that the force does not depend on them).
     pub passes: Passes,
+    /// Pseudo-transient continuation of the rigid-body modes (module docs,
+    /// "Rigid-body modes"), `ℓ = continuation · R̄`: the tangent (only)
+    /// carries `μ M` with `M` each sphere's nodes lumped to unit total and
+    /// `μ` the largest rigid-body residual of a sphere over `ℓ`, which
+    /// vanishes with the residual; in the factor, unlike the translation
+    /// shift, so that the linear solve is direct. 0: off. Incompatible with
+    /// a translation shift (`trust_length`). Left out of the serialised settings while 0, so
+    /// that the inputs' hash of a run without it is the one it had before
+    /// the field existed.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub continuation: f64,
+}
+
+/// Whether a setting is 0 (serde's `skip_serializing_if`).
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for PackingSettings {
@@ -208,6 +240,7 @@ impl Default for PackingSettings {
             contact_subdivision: 1,
             substep_strain: 0.0,
             passes: Passes::Both,
+            continuation: 0.0,
         }
     }
 }
@@ -269,13 +302,22 @@ impl PackingSettings {
                 });
             }
         }
-        for (name, v) in [("drag", self.drag), ("trust_length", self.trust_length)] {
+        for (name, v) in [
+            ("drag", self.drag),
+            ("trust_length", self.trust_length),
+            ("continuation", self.continuation),
+        ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(PackingError::Setting {
                     field: name,
                     value: v,
                 });
             }
+        }
+        if self.continuation > 0.0 && self.trust_length > 0.0 {
+            return Err(PackingError::Continuation {
+                trust_length: self.trust_length,
+            });
         }
         if !(1..=8).contains(&self.contact_subdivision) {
             return Err(PackingError::Setting {
@@ -302,6 +344,8 @@ pub enum PackingError {
     Periodic,
     #[error("packing setting `{field}` = {value}: must be positive and finite (contact_subdivision: an integer from 1 to 8)")]
     Setting { field: &'static str, value: f64 },
+    #[error("packing settings: continuation > 0 replaces the translation shift, so trust_length (= {trust_length}) must be 0")]
+    Continuation { trust_length: f64 },
     #[error("held translation of sphere {sphere} along axis {axis}: no such sphere or axis")]
     Held { sphere: usize, axis: usize },
     #[error("sphere mesh: {0}")]

@@ -310,7 +310,12 @@ impl PackingModel {
                 }
             }
         }
-        let linear = CoupledSolver::new(owner, spheres.len());
+        let mut linear = CoupledSolver::new(owner, spheres.len());
+        if settings.continuation > 0.0 {
+            // The factor then holds the whole tangent: in f64 GMRES has
+            // nothing left to do after its first iteration.
+            linear.precision = crate::solve::linear::FactorPrecision::Double;
+        }
         let solid_volume = spheres.iter().map(|s| s.volume).sum();
         set_walls(&mut problem, &packing.domain);
         Ok(Self {
@@ -457,6 +462,40 @@ impl PackingModel {
             crate::assembly::norm(residual) / (self.settings.trust_length * self.mean_radius)
         } else {
             0.0
+        }
+    }
+
+    /// The continuation's `μ M` on the tangent `values` with the residual
+    /// `residual` (module docs of [`super`], "Rigid-body modes"): `M` puts
+    /// `1/n` on each equation of a sphere's `n` nodes, so that a rigid
+    /// translation `t` of a sphere meets `μ t`; `μ = s / ℓ` with `ℓ =
+    /// continuation · R̄` and `s` the larger of `‖R‖` and the largest net
+    /// residual force on a sphere. With the contacts' stiffness positive
+    /// semidefinite on the translations, no correction translates a sphere
+    /// by more than `ℓ`; `μ` vanishes with the residual.
+    fn add_continuation(&self, values: &mut [f64], residual: &[f64]) {
+        let mut scale = crate::assembly::norm(residual);
+        for sp in &self.spheres {
+            let mut f = Vector3::<f64>::zeros();
+            for n in sp.nodes.clone() {
+                for k in 0..3 {
+                    if let Some(eq) = self.problem.dofs.equation(3 * n + k) {
+                        f[k] += residual[eq];
+                    }
+                }
+            }
+            scale = scale.max(f.norm());
+        }
+        let mu = scale / (self.settings.continuation * self.mean_radius);
+        for sp in &self.spheres {
+            let share = mu / sp.nodes.len() as f64;
+            for n in sp.nodes.clone() {
+                for k in 0..3 {
+                    if let Some(eq) = self.problem.dofs.equation(3 * n + k) {
+                        values[self.problem.diagonal_slot(eq)] += share;
+                    }
+                }
+            }
         }
     }
 
@@ -640,6 +679,9 @@ impl Equations for PackingModel {
                 * self.problem.model.material.elastic.young
                 * self.mean_radius;
             self.problem.shift_diagonal(values, shift);
+            if self.settings.continuation > 0.0 {
+                self.add_continuation(values, &e.residual);
+            }
             self.linear.cross = cross;
             self.linear.pending_shift = self.translation_shift(&e.residual);
         }
@@ -1196,6 +1238,44 @@ mod tests {
         };
         let (plain, _) = run(0.0);
         let (shifted, _) = run(1e-3);
+        assert_eq!(plain.len(), shifted.len());
+        assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
+        for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
+            assert_eq!(rho, rho_s);
+            assert!((f - f_s).abs() <= 1e-5 * f.abs(), "wall force {f} vs {f_s}");
+            for (a, b) in c.iter().zip(c_s) {
+                assert!((a - b).norm() < 1e-7, "centre {a} vs {b}");
+            }
+        }
+    }
+
+    /// The continuation's shift (`μ M` in the factor) changes the
+    /// corrections, not the converged states: the stacked pair pressed to
+    /// t = 0.01 as in the test above, plain and with `continuation` 1e-2:
+    /// wall forces agree to 1e-5, centres to 1e-7 mm.
+    #[test]
+    fn continuation_leaves_the_converged_states_unchanged() {
+        let run = |continuation: f64| {
+            let mut m = stacked_pair(PackingSettings {
+                continuation,
+                ..PackingSettings::default()
+            });
+            let solver = SolverSettings {
+                initial_step: 0.00125,
+                max_step: 0.00125,
+                landmark_spacing: 0.00125,
+                ..SolverSettings::default()
+            };
+            let mut steps = Vec::new();
+            let rho_max = m.rho(0.01);
+            let out = super::super::run::compact(&mut m, rho_max, &solver, &mut |_, s, _| {
+                steps.push((s.rho, s.wall_force, s.centres.clone()))
+            })
+            .unwrap();
+            assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
+            steps
+        };
+        let (plain, shifted) = (run(0.0), run(1e-2));
         assert_eq!(plain.len(), shifted.len());
         assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
         for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {

@@ -466,7 +466,12 @@ impl<'a> Newton<'a> {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
                     let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
-                    if (s.abs() <= 0.8 * s0.abs() && bounded) || ls == self.settings.line_search {
+                    let slope_ok = if self.settings.energy_line_search && s0 < 0.0 {
+                        s <= 0.8 * s0.abs()
+                    } else {
+                        s.abs() <= 0.8 * s0.abs()
+                    };
+                    if (slope_ok && bounded) || ls == self.settings.line_search {
                         return Ok((alpha, e));
                     }
                 }
