@@ -215,7 +215,7 @@ pub struct CompactionArgs {
     /// Pseudo-transient continuation length, × R̄ (densify_fem::packing,
     /// "Rigid-body modes"): instead of the translation shift, the tangent
     /// carries the largest rigid residual over ℓ on each sphere's lumped
-    /// nodes, in the factor, so the linear solve is direct (0: off).
+    /// nodes, in the preconditioner's factor (0: off).
     #[arg(long)]
     continuation: Option<f64>,
     /// Re-anchorings of the drag per increment, so that it relaxes away (0:

@@ -83,8 +83,9 @@
 //!   the residual falls. A rigid translation meets `μ t`, so no correction
 //!   translates a sphere by more than `ℓ`, as with the shift; but `M` is
 //!   diagonal, so it goes into the factor, which then holds the whole
-//!   tangent and is factorised in `f64`: GMRES converges in its first
-//!   iteration. Tangent only, vanishing with the residual: converged states
+//!   tangent: GMRES is left with the `f32` factor's rounding only (1.1–1.4
+//!   iterations a solve without factor reuse). Tangent only, vanishing
+//!   with the residual: converged states
 //!   are those without it (test
 //!   `continuation_leaves_the_converged_states_unchanged`). Without the
 //!   rotation ties (tried, not kept: docs/notes/packing_solver.md) the
@@ -212,7 +213,7 @@ pub struct PackingSettings {
     /// carries `μ M` with `M` each sphere's nodes lumped to unit total and
     /// `μ` the largest rigid-body residual of a sphere over `ℓ`, which
     /// vanishes with the residual; in the factor, unlike the translation
-    /// shift, so that the linear solve is direct. 0: off. Incompatible with
+    /// shift, which GMRES carries. 0: off. Incompatible with
     /// a translation shift (`trust_length`). Left out of the serialised settings while 0, so
     /// that the inputs' hash of a run without it is the one it had before
     /// the field existed.

@@ -310,12 +310,7 @@ impl PackingModel {
                 }
             }
         }
-        let mut linear = CoupledSolver::new(owner, spheres.len());
-        if settings.continuation > 0.0 {
-            // The factor then holds the whole tangent: in f64 GMRES has
-            // nothing left to do after its first iteration.
-            linear.precision = crate::solve::linear::FactorPrecision::Double;
-        }
+        let linear = CoupledSolver::new(owner, spheres.len());
         let solid_volume = spheres.iter().map(|s| s.volume).sum();
         set_walls(&mut problem, &packing.domain);
         Ok(Self {
