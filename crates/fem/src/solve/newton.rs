@@ -31,7 +31,11 @@
 //!    tangents), and a refactorisation at the start of an increment
 //!    (`refactor_each_increment`), when an iteration reduced `‖R‖` by less
 //!    than `refactor_ratio`, or after `refactor_every` iterations.
-//! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (and,
+//! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (with
+//!    `energy_line_search` and a descent direction, `Δu·R(u + αΔu) ≤ 0.8
+//!    |Δu·R(u)|`: the trapezoid estimate of the energy change along the
+//!    step, `α (s₀ + s(α))/2`, at most `0.1 α s₀`, any steeper descent
+//!    accepted) (and,
 //!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), else
 //!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
 //!    Only the residual decides on a trial, so a trial is assembled without
