@@ -577,8 +577,13 @@ mod tests {
     }
 
     fn solve(m: &mut Recorded) -> Converged {
+        solve_with(m, false)
+    }
+
+    fn solve_with(m: &mut Recorded, energy_line_search: bool) -> Converged {
         let settings = SolverSettings {
             max_iterations: 40,
+            energy_line_search,
             ..SolverSettings::default()
         };
         let solver = LinearSolver::new(&m.problem).unwrap();
@@ -614,6 +619,25 @@ mod tests {
             "{} evaluations, {without} without the tangent, {} iterations",
             lean.flags.len(),
             a.residuals.len() - 1
+        );
+    }
+
+    /// Step 3's energy rule reaches the same equilibrium as the slope rule
+    /// on the stiffening box (a convex energy: every direction is descent),
+    /// to the force tolerance.
+    #[test]
+    fn the_energy_line_search_reaches_the_same_equilibrium() {
+        let (mut a, mut b) = (Recorded::new(false), Recorded::new(false));
+        let (slope, energy) = (solve_with(&mut a, false), solve_with(&mut b, true));
+        let scale = slope.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 0.0, "the box moved");
+        for (x, y) in slope.u.iter().zip(&energy.u) {
+            assert!((x - y).abs() <= 1e-6 * scale, "{x} against {y}");
+        }
+        println!(
+            "iterations: slope rule {}, energy rule {}",
+            slope.residuals.len() - 1,
+            energy.residuals.len() - 1
         );
     }
 }
