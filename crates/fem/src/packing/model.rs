@@ -1201,41 +1201,36 @@ mod tests {
         }
     }
 
-    /// The translation shift (`trust_length`, [`super::super::coupled`])
-    /// is in the tangent only: two coarse spheres pressed head-on between
-    /// two walls (their sideways translations held: the stack is unstable
-    /// sideways) reach the same states with and without it, to Newton's
-    /// tolerance.
-    #[test]
-    fn translation_shift_leaves_the_converged_states_unchanged() {
-        let run = |trust_length: f64| {
-            let mut m = stacked_pair(PackingSettings {
-                trust_length,
-                ..PackingSettings::default()
-            });
-            let solver = SolverSettings {
-                // Steps a cut-back would not split (the wall force grows by
-                // 40 % an increment of 0.0025 at the end; with an exact
-                // linear solve the plain run cut that one back).
-                initial_step: 0.00125,
-                max_step: 0.00125,
-                landmark_spacing: 0.00125,
-                ..SolverSettings::default()
-            };
-            let mut steps = Vec::new();
-            let rho_max = m.rho(0.01);
-            let out = super::super::run::compact(&mut m, rho_max, &solver, &mut |_, s, _| {
-                steps.push((s.rho, s.wall_force, s.centres.clone()))
-            })
-            .unwrap();
-            assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
-            (steps, out.total_iterations)
+    /// The converged states `(ρ, wall force, centres)` of the stacked pair
+    /// with `settings`, pressed to t = 0.01 in steps a cut-back would not
+    /// split (the wall force grows by 40 % an increment of 0.0025 at the
+    /// end; with an exact linear solve the plain run cut that one back).
+    fn pressed_stack(settings: PackingSettings) -> Vec<(f64, f64, Vec<Vector3<f64>>)> {
+        let mut m = stacked_pair(settings);
+        let solver = SolverSettings {
+            initial_step: 0.00125,
+            max_step: 0.00125,
+            landmark_spacing: 0.00125,
+            ..SolverSettings::default()
         };
-        let (plain, _) = run(0.0);
-        let (shifted, _) = run(1e-3);
-        assert_eq!(plain.len(), shifted.len());
+        let mut steps = Vec::new();
+        let rho_max = m.rho(0.01);
+        let out = super::super::run::compact(&mut m, rho_max, &solver, &mut |_, s, _| {
+            steps.push((s.rho, s.wall_force, s.centres.clone()))
+        })
+        .unwrap();
+        assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
+        steps
+    }
+
+    /// The stacked pair with `settings` reaches the plain run's states:
+    /// wall forces to 1e-5, centres to 1e-7 mm.
+    fn assert_same_states_as_plain(settings: PackingSettings) {
+        let plain = pressed_stack(PackingSettings::default());
+        let other = pressed_stack(settings);
+        assert_eq!(plain.len(), other.len());
         assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
-        for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
+        for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&other) {
             assert_eq!(rho, rho_s);
             assert!((f - f_s).abs() <= 1e-5 * f.abs(), "wall force {f} vs {f_s}");
             for (a, b) in c.iter().zip(c_s) {
@@ -1244,42 +1239,28 @@ mod tests {
         }
     }
 
+    /// The translation shift (`trust_length`, [`super::super::coupled`])
+    /// is in the tangent only: two coarse spheres pressed head-on between
+    /// two walls (their sideways translations held: the stack is unstable
+    /// sideways) reach the same states with and without it, to Newton's
+    /// tolerance.
+    #[test]
+    fn translation_shift_leaves_the_converged_states_unchanged() {
+        assert_same_states_as_plain(PackingSettings {
+            trust_length: 1e-3,
+            ..PackingSettings::default()
+        });
+    }
+
     /// The continuation's shift (`μ M` in the factor) changes the
-    /// corrections, not the converged states: the stacked pair pressed to
-    /// t = 0.01 as in the test above, plain and with `continuation` 1e-2:
-    /// wall forces agree to 1e-5, centres to 1e-7 mm.
+    /// corrections, not the converged states: the stacked pair as above
+    /// with `continuation` 1e-2.
     #[test]
     fn continuation_leaves_the_converged_states_unchanged() {
-        let run = |continuation: f64| {
-            let mut m = stacked_pair(PackingSettings {
-                continuation,
-                ..PackingSettings::default()
-            });
-            let solver = SolverSettings {
-                initial_step: 0.00125,
-                max_step: 0.00125,
-                landmark_spacing: 0.00125,
-                ..SolverSettings::default()
-            };
-            let mut steps = Vec::new();
-            let rho_max = m.rho(0.01);
-            let out = super::super::run::compact(&mut m, rho_max, &solver, &mut |_, s, _| {
-                steps.push((s.rho, s.wall_force, s.centres.clone()))
-            })
-            .unwrap();
-            assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
-            steps
-        };
-        let (plain, shifted) = (run(0.0), run(1e-2));
-        assert_eq!(plain.len(), shifted.len());
-        assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
-        for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&shifted) {
-            assert_eq!(rho, rho_s);
-            assert!((f - f_s).abs() <= 1e-5 * f.abs(), "wall force {f} vs {f_s}");
-            for (a, b) in c.iter().zip(c_s) {
-                assert!((a - b).norm() < 1e-7, "centre {a} vs {b}");
-            }
-        }
+        assert_same_states_as_plain(PackingSettings {
+            continuation: 1e-2,
+            ..PackingSettings::default()
+        });
     }
 
     /// With `latest_face_memory` a slave point keeps the master face of the
