@@ -206,11 +206,17 @@ pub fn run_identity(
 
 /// The packing settings a resume may change: the regularisations that hold
 /// the spheres' rigid-body modes while Newton converges (the drag and its
-/// relaxations, the translation shift, the tangent's stabilisation), whose
+/// relaxations, the translation shift, the continuation, the tangent's
+/// stabilisation), whose
 /// effect on a result is what a resume with other values measures
 /// (docs/design.md §10, "Checkpoints and resume").
-pub const RESUMABLE_SETTINGS: [&str; 4] =
-    ["drag", "drag_relaxations", "trust_length", "stabilisation"];
+pub const RESUMABLE_SETTINGS: [&str; 5] = [
+    "drag",
+    "drag_relaxations",
+    "trust_length",
+    "continuation",
+    "stabilisation",
+];
 
 /// A checkpoint resumes only the run it was written by: the first field of
 /// [`run_identity`] that differs is refused, naming the file (and, for the
@@ -663,6 +669,11 @@ mod tests {
             ..base
         };
         assert!(check_identity(path, &saved, &identity(regularised)).is_ok());
+        let continued = PackingSettings {
+            continuation: 1e-2,
+            ..base
+        };
+        assert!(check_identity(path, &saved, &identity(continued)).is_ok());
         let stiffer = PackingSettings {
             penalty: 2.0 * base.penalty,
             ..base
