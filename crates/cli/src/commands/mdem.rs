@@ -345,6 +345,13 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         }
     }
     check_subdivision(args.contact_subdivision)?;
+    if let (Some(l), Some(_)) = (args.continuation.filter(|l| *l > 0.0), args.trust_length) {
+        return Err(input(
+            "--continuation",
+            l,
+            "takes the translation shift's place: leave out --trust-length",
+        ));
+    }
     if args.initial_step > args.max_step {
         return Err(input(
             "--initial-step",
@@ -415,20 +422,12 @@ impl CompactionArgs {
             ModeArg::Die => LoadMode::Die,
         };
         let start = PackingSettings::for_start(&packing, mode);
-        let continuation = self.continuation.unwrap_or(start.continuation);
-        // The continuation replaces the translation shift.
-        let shift = if continuation > 0.0 {
-            0.0
-        } else {
-            start.trust_length
-        };
         let settings = PackingSettings {
             penalty: self.penalty,
             smoothing: self.smoothing.unwrap_or(start.smoothing),
             stabilisation: self.stabilisation,
-            trust_length: self.trust_length.unwrap_or(shift),
+            trust_length: self.trust_length.unwrap_or(start.trust_length),
             drag: self.drag.unwrap_or(start.drag),
-            continuation,
             drag_relaxations: self.drag_relaxations,
             face_memory: !self.no_face_memory,
             latest_face_memory: self.latest_face_memory.unwrap_or(start.latest_face_memory),
@@ -439,6 +438,10 @@ impl CompactionArgs {
                 PassesArg::HigherSlave => Passes::HigherSlave,
             },
             ..PackingSettings::default()
+        };
+        let settings = match self.continuation {
+            Some(l) => settings.continued(l),
+            None => settings,
         };
         // Contact patches change their active points at the edges, so Newton
         // takes 6–10 iterations per increment on the coarse mesh: up to 15
@@ -553,16 +556,11 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                     let start = PackingSettings::for_start(&packing, LoadMode::Hydrostatic);
                     PackingSettings {
                         drag: args.drag.unwrap_or(start.drag),
-                        trust_length: if continuation > 0.0 {
-                            0.0
-                        } else {
-                            start.trust_length
-                        },
-                        continuation,
                         smoothing: args.smoothing.unwrap_or(start.smoothing),
                         contact_subdivision: args.contact_subdivision,
                         ..start
                     }
+                    .continued(continuation)
                 },
             )
             .map_err(CliError::input)?;

@@ -287,6 +287,21 @@ impl PackingSettings {
         }
     }
 
+    /// These settings with the continuation `ℓ` ([`Self::continuation`]),
+    /// which takes the translation shift's place (`trust_length` 0 when
+    /// `ℓ > 0`).
+    pub fn continued(self, continuation: f64) -> Self {
+        Self {
+            continuation,
+            trust_length: if continuation > 0.0 {
+                0.0
+            } else {
+                self.trust_length
+            },
+            ..self
+        }
+    }
+
     /// Every field positive and finite (`drag` and `substep_strain` may be 0).
     pub fn check(&self) -> Result<(), PackingError> {
         let fields = [
@@ -406,5 +421,25 @@ mod tests {
             },
             PackingSettings::default()
         );
+    }
+
+    /// The continuation takes the translation shift's place, and the check
+    /// refuses both at once, naming the shift.
+    #[test]
+    fn the_continuation_replaces_the_translation_shift() {
+        let shifted = PackingSettings {
+            trust_length: 1e-2,
+            ..PackingSettings::default()
+        };
+        let c = shifted.continued(1e-2);
+        assert_eq!((c.continuation, c.trust_length), (1e-2, 0.0));
+        c.check().unwrap();
+        assert_eq!(shifted.continued(0.0), shifted);
+        let both = PackingSettings {
+            continuation: 1e-2,
+            ..shifted
+        };
+        let e = both.check().unwrap_err().to_string();
+        assert!(e.contains("trust_length (= 0.01)"), "{e}");
     }
 }
