@@ -514,14 +514,14 @@ fn one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh() {
 /// (the coarse one is stiffer than the cell above ρ = 0.7, see
 /// [`one_sphere_in_a_box_converges_to_the_sc_hydro_cell_with_the_mesh`])
 /// with face memory (the default; without it the hydrostatic run stalls at
-/// ρ ≈ 0.653 on the coarse mesh: docs/design.md §10).
+/// ρ ≈ 0.653 on the coarse mesh: docs/notes/packing_history.md).
 ///
 /// Die compaction also carries the drag, relaxed away after every increment,
 /// and the translation shift: without them the run crawls from the touching
 /// lattice, whose lateral contacts sit at zero gap, so that the spheres'
 /// lateral translations are held by nothing but the penalty's quadratic
 /// onset (coarse: 21 increments to t = 0.0086 in 231 s; with them, t = 0.136
-/// in 840 s beside two other runs; docs/design.md §10).
+/// in 840 s beside two other runs; docs/notes/packing_history.md).
 fn lattice_settings(mode: LoadMode) -> PackingSettings {
     let memory = PackingSettings {
         face_memory: true,
@@ -569,7 +569,7 @@ fn sc_2x2x2_hydrostatic_contacts_are_the_sc_hydro_cell_to_rho_0_9() {
 }
 
 /// Opt-in (slow: the die run crawls from the touching lattice, whose
-/// lateral contacts sit at zero gap; docs/design.md §10): die compaction
+/// lateral contacts sit at zero gap; docs/notes/packing_history.md): die compaction
 /// against one sphere in a box and against `sc_die`, as the hydrostatic
 /// one.
 #[test]

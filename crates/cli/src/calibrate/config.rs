@@ -126,7 +126,7 @@ pub struct Validation {
     pub radius: f64,
     /// Packing seeds: one MDEM run and three DEM runs per seed. The default,
     /// 5, is a seed whose MDEM runs to ρ 0.95 with the default settings
-    /// (docs/design.md §10).
+    /// (docs/notes/packing_history.md).
     #[serde(default = "default_validation_seeds")]
     pub seeds: Vec<u64>,
     /// Whole-sphere mesh level of the MDEM.

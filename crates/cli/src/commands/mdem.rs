@@ -232,7 +232,7 @@ pub struct CompactionArgs {
     /// grows the next one by 1.5 (densify_fem::solve::stepping). With 8 the
     /// 15-sphere packing stayed at Δt = 1.5e-3 (10–15 iterations per
     /// increment) and stalled at ρ 0.475; with 15 it grew to 3e-3
-    /// (docs/design.md §10).
+    /// (docs/notes/packing_history.md).
     #[arg(long, default_value_t = 15)]
     easy_iterations: usize,
     /// The line search also rejects a step that grows the residual norm by

@@ -1,5 +1,5 @@
 //! `densify mdem diff`: two MDEM runs of one packing against each other, for
-//! a mesh-sensitivity or settings study (docs/design.md §10, "Mesh
+//! a mesh-sensitivity or settings study (docs/notes/packing_history.md, "Mesh
 //! sensitivity"): per density, a `curve.csv` column of each run and
 //! `B/A − 1` ([`densify_dem::validation::relative_difference`], linear
 //! interpolation between states; empty outside either run).

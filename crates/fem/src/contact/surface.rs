@@ -66,7 +66,7 @@
 //!    is not in the master but behind another part of its deformed
 //!    surface (the far side of a flattened contact). Taken as a
 //!    penetration, it would enter with a finite force the moment its face
-//!    became a candidate (docs/design.md §10, the default-mesh stall). A
+//!    became a candidate (docs/notes/packing_history.md, the default-mesh stall). A
 //!    spurious projection less deep than the margin is still taken: the
 //!    rule removes the points that enter deeper than it.
 //!    Then choose the face whose projection is inside (within `10⁻⁸`) and closest;

@@ -73,7 +73,7 @@
 //!   ([`coupled`], "Translation shift"), which vanishes with the residual,
 //!   so converged states are those without it. It stops the corrections of
 //!   a floppy packing from throwing spheres through their neighbours
-//!   (docs/design.md §10).
+//!   (docs/notes/packing_history.md).
 //! * **Continuation** (`continuation > 0`, instead of the translation
 //!   shift): the tangent carries `μ M`, `M` spreading `1/n` over each
 //!   equation of a sphere's `n` nodes and `μ = s/ℓ` with `s` the larger of
@@ -185,7 +185,7 @@ pub struct PackingSettings {
     /// [`crate::contact::surface::STICK_VIOLATION`] of it (the default:
     /// without it the SC 2 × 2 × 2 lattice stalls at ρ ≈ 0.653, slave
     /// points switching faces at TRI6 edges from one iteration to the next;
-    /// docs/design.md §10).
+    /// docs/notes/packing_history.md).
     pub face_memory: bool,
     /// Within an attempt at an increment, also keep each slave point's
     /// master face of the previous evaluation while its projection stays
@@ -197,7 +197,7 @@ pub struct PackingSettings {
     /// attempt switched master faces at every other iteration, and the
     /// residual cycled, on the 15-sphere jammed start (5e-3 to 1.2e-2 N,
     /// seed 7, t = 0.004) and on the SC 2 × 2 × 2 lattice (2e-4 to 9e-3 N
-    /// at ρ ≈ 0.5 with the coupled preconditioner; docs/design.md §10).
+    /// at ρ ≈ 0.5 with the coupled preconditioner; docs/notes/packing_history.md).
     pub latest_face_memory: bool,
     /// Slave quadrature on `k × k` sub-triangles of each face, `7 k²`
     /// points ([`crate::contact::surface::ContactSurface::subdivided`]; 1:
@@ -251,7 +251,7 @@ impl PackingSettings {
     /// `> 0`: a DEM-jammed random packing) under either `mode`, else the
     /// defaults (a touching lattice under hydrostatic compaction; die below). A jammed packing is floppy on the FE surfaces until the box
     /// has closed its network, and its contacts begin on one to four slave
-    /// points (docs/design.md §10), so it runs with
+    /// points (docs/notes/packing_history.md), so it runs with
     /// * `drag = 1e-4`: without it the spheres crawl (Δρ ≈ 1e-4 per
     ///   increment);
     /// * `trust_length = 1e-2`: without it single corrections threw spheres
@@ -266,7 +266,7 @@ impl PackingSettings {
     /// onset alone, and without them the SC 2 × 2 × 2 lattice crawled (21
     /// increments to t = 0.0086 in 231 s on the coarse mesh); with them it
     /// completed to ρ = 0.9 in 115 increments, the drag's reaction at most
-    /// 7e-5 of the largest contact force from ρ = 0.55 (docs/design.md §10).
+    /// 7e-5 of the largest contact force from ρ = 0.55 (docs/notes/packing_history.md).
     pub fn for_start(packing: &densify_dem::Packing, mode: densify_dem::LoadMode) -> Self {
         if opening_strain(packing) == 0.0 && mode == densify_dem::LoadMode::Die {
             return Self {
