@@ -664,3 +664,80 @@ fn a_relaxed_drag_leaves_the_undragged_equilibrium() {
     assert!((rho_p - rho_r).abs() < 1e-12);
     assert!((f_r / f_p - 1.0).abs() < 1e-3, "{f_r} vs {f_p}");
 }
+
+/// A rattler (a sphere that touches nothing) changes nothing: one sphere
+/// pressed between the z walls of a die (its sideways translations held,
+/// as for the stacked pair), with and without a half-size sphere that
+/// touches neither it nor a wall. The loads, the wall forces (to 1e-6, the
+/// force tolerance, whose floor scales with R̄²) and
+/// the pressed sphere's balance are the same, and the rattler stays where
+/// it was and carries nothing.
+#[test]
+fn a_rattler_with_no_contact_changes_nothing() {
+    let domain = Domain::walls(Vec3([-1.5, -1.5, -1.0]), Vec3([4.0, 1.5, 1.0]));
+    let alone = Packing {
+        positions: vec![Vec3([0.0, 0.0, 0.0])],
+        radii: vec![1.0],
+        domain,
+    };
+    let with_rattler = Packing {
+        positions: vec![Vec3([0.0, 0.0, 0.0]), Vec3([3.0, 0.0, 0.0])],
+        radii: vec![1.0, 0.5],
+        domain,
+    };
+    let held = [(0, 0), (0, 1)];
+    // ρ 0.1266 at the start; 0.1305 is t ≈ 0.03.
+    let rho_max = 0.1305;
+    // The settings scale with the mean radius R̄, 1 alone and 0.75 with the
+    // rattler: alone they are rescaled to the same penalty, onset, margin
+    // and stabilisation in mm.
+    let d = PackingSettings::default();
+    let k = 0.75;
+    let same = PackingSettings {
+        penalty: d.penalty / k,
+        smoothing: d.smoothing * k,
+        contact_margin: d.contact_margin * k,
+        stabilisation: d.stabilisation * k,
+        ..d
+    };
+    let a = compact_packing_on(&alone, LoadMode::Die, rho_max, &held, Level::Coarse, same);
+    // The rattler adds an eighth of the pressed sphere's volume.
+    let b = compact_packing_on(
+        &with_rattler,
+        LoadMode::Die,
+        rho_max * 9.0 / 8.0,
+        &held,
+        Level::Coarse,
+        d,
+    );
+    assert!(a.states.len() > 2, "{} states", a.states.len());
+    assert_eq!(a.states.len(), b.states.len());
+    assert!(
+        a.states.last().unwrap().1.wall_force > 0.0,
+        "the sphere is pressed"
+    );
+    for ((ra, sa), (rb, sb)) in a.states.iter().zip(&b.states) {
+        assert!(
+            (ra.t - rb.t).abs() <= 1e-12,
+            "t = {} against {}",
+            ra.t,
+            rb.t
+        );
+        assert!(
+            (sa.wall_force - sb.wall_force).abs() <= 1e-6 * sa.wall_force,
+            "t = {}: wall force {} alone, {} with the rattler",
+            ra.t,
+            sa.wall_force,
+            sb.wall_force
+        );
+        assert!(sb.pairs.is_empty() && sb.walls.iter().all(|w| w.sphere == 0));
+        let moved = sb.centres[1] - nalgebra::Vector3::new(3.0, 0.0, 0.0);
+        assert!(
+            moved.norm() < 1e-12,
+            "the rattler moved by {:e}",
+            moved.norm()
+        );
+        assert_eq!(sb.net_forces[1].norm(), 0.0);
+    }
+    check_balance(&b, &held);
+}
