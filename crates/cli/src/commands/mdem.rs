@@ -115,10 +115,6 @@ pub struct BenchArgs {
     /// GMRES), each a row per case.
     #[arg(long, value_delimiter = ',', default_value = "0")]
     continuations: Vec<f64>,
-    /// Accept line-search trials on the energy (densify_fem::solve::newton,
-    /// step 3) instead of on the slope's size.
-    #[arg(long)]
-    energy_line_search: bool,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -214,8 +210,8 @@ pub struct CompactionArgs {
     drag: Option<f64>,
     /// Pseudo-transient continuation length, × R̄ (densify_fem::packing,
     /// "Rigid-body modes"): instead of the translation shift, the tangent
-    /// carries the largest rigid residual over ℓ on each sphere's lumped
-    /// nodes, in the preconditioner's factor (0: off).
+    /// carries ‖R‖/ℓ on each sphere's lumped nodes, in the preconditioner's
+    /// factor (0: off).
     #[arg(long)]
     continuation: Option<f64>,
     /// Re-anchorings of the drag per increment, so that it relaxes away (0:
@@ -240,10 +236,6 @@ pub struct CompactionArgs {
     /// densify_fem::solve::newton, step 3).
     #[arg(long, default_value_t = 0.0)]
     line_search_growth: f64,
-    /// Accept line-search trials on the energy (densify_fem::solve::newton,
-    /// step 3) instead of on the slope's size.
-    #[arg(long)]
-    energy_line_search: bool,
     /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
     #[arg(long, value_enum, default_value = "both")]
     passes: PassesArg,
@@ -451,7 +443,6 @@ impl CompactionArgs {
             max_step: self.max_step,
             easy_iterations: self.easy_iterations,
             line_search_growth: self.line_search_growth,
-            energy_line_search: self.energy_line_search,
             max_iterations: self.max_iterations,
             ..SolverSettings::default()
         };
@@ -572,7 +563,6 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 max_step: args.step,
                 easy_iterations: 15,
                 max_iterations: 30,
-                energy_line_search: args.energy_line_search,
                 ..SolverSettings::default()
             };
             let t_end = model.closing_load() + args.increments as f64 * args.step;

@@ -76,19 +76,16 @@
 //!   (docs/notes/packing_history.md).
 //! * **Continuation** (`continuation > 0`, instead of the translation
 //!   shift): the tangent carries `μ M`, `M` spreading `1/n` over each
-//!   equation of a sphere's `n` nodes and `μ = s/ℓ` with `s` the larger of
-//!   `‖R‖` and the largest net residual force on a sphere, `ℓ =
-//!   continuation · R̄`: the pseudo-transient continuation of Kelley &
-//!   Keyes (1998) with a lumped unit mass per sphere, whose step grows as
-//!   the residual falls. A rigid translation meets `μ t`, so no correction
-//!   translates a sphere by more than `ℓ`, as with the shift; but `M` is
-//!   diagonal, so it goes into the factor, which then holds the whole
-//!   tangent: GMRES is left with the `f32` factor's rounding only (1.1–1.4
-//!   iterations a solve without factor reuse). Tangent only, vanishing
-//!   with the residual: converged states
-//!   are those without it (test
-//!   `continuation_leaves_the_converged_states_unchanged`). Without the
-//!   rotation ties (tried, not kept: docs/notes/packing_solver.md) the
+//!   equation of a sphere's `n` nodes, `μ = ‖R‖/ℓ`, `ℓ = continuation ·
+//!   R̄`: the pseudo-transient continuation of Kelley & Keyes (1998) with a
+//!   lumped unit mass per sphere, whose pseudo-time step grows as the
+//!   residual falls. A rigid translation meets `μ t`, so no correction
+//!   translates a sphere by more than `ℓ`, as under the shift; but `M` is
+//!   diagonal, so it goes into the preconditioner's factor and GMRES only
+//!   has that factor's f32 rounding and its reuse left. Tangent only,
+//!   vanishing with the residual: converged states are those without it
+//!   (test `continuation_leaves_the_converged_states_unchanged`). Without
+//!   the rotation ties (tried, not kept: docs/notes/packing_solver.md) the
 //!   rotations of spheres held at a few contact points took corrections of
 //!   0.1 R̄ at the surface and Newton did not converge.
 //! * **Drag** (`drag > 0`; on for a jammed start,
@@ -211,8 +208,7 @@ pub struct PackingSettings {
     /// Pseudo-transient continuation of the rigid-body modes (module docs,
     /// "Rigid-body modes"), `ℓ = continuation · R̄`: the tangent (only)
     /// carries `μ M` with `M` each sphere's nodes lumped to unit total and
-    /// `μ` the largest rigid-body residual of a sphere over `ℓ`, which
-    /// vanishes with the residual; in the factor, unlike the translation
+    /// `μ = ‖R‖ / ℓ`, which vanishes with the residual; in the factor, unlike the translation
     /// shift, which GMRES carries. 0: off. Incompatible with
     /// a translation shift (`trust_length`). Left out of the serialised settings while 0, so
     /// that the inputs' hash of a run without it is the one it had before

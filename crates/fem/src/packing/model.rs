@@ -463,25 +463,12 @@ impl PackingModel {
     /// The continuation's `μ M` on the tangent `values` with the residual
     /// `residual` (module docs of [`super`], "Rigid-body modes"): `M` puts
     /// `1/n` on each equation of a sphere's `n` nodes, so that a rigid
-    /// translation `t` of a sphere meets `μ t`; `μ = s / ℓ` with `ℓ =
-    /// continuation · R̄` and `s` the larger of `‖R‖` and the largest net
-    /// residual force on a sphere. With the contacts' stiffness positive
+    /// translation `t` of a sphere meets `μ t`, with `μ = ‖R‖ / ℓ`, `ℓ =
+    /// continuation · R̄`. With the contacts' stiffness positive
     /// semidefinite on the translations, no correction translates a sphere
     /// by more than `ℓ`; `μ` vanishes with the residual.
     fn add_continuation(&self, values: &mut [f64], residual: &[f64]) {
-        let mut scale = crate::assembly::norm(residual);
-        for sp in &self.spheres {
-            let mut f = Vector3::<f64>::zeros();
-            for n in sp.nodes.clone() {
-                for k in 0..3 {
-                    if let Some(eq) = self.problem.dofs.equation(3 * n + k) {
-                        f[k] += residual[eq];
-                    }
-                }
-            }
-            scale = scale.max(f.norm());
-        }
-        let mu = scale / (self.settings.continuation * self.mean_radius);
+        let mu = crate::assembly::norm(residual) / (self.settings.continuation * self.mean_radius);
         for sp in &self.spheres {
             let share = mu / sp.nodes.len() as f64;
             for n in sp.nodes.clone() {

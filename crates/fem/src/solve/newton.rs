@@ -31,11 +31,7 @@
 //!    tangents), and a refactorisation at the start of an increment
 //!    (`refactor_each_increment`), when an iteration reduced `‖R‖` by less
 //!    than `refactor_ratio`, or after `refactor_every` iterations.
-//! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (with
-//!    `energy_line_search` and a descent direction, `Δu·R(u + αΔu) ≤ 0.8
-//!    |Δu·R(u)|`: the trapezoid estimate of the energy change along the
-//!    step, `α (s₀ + s(α))/2`, at most `0.1 α s₀`, any steeper descent
-//!    accepted) (and,
+//! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (and,
 //!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), else
 //!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
 //!    Only the residual decides on a trial, so a trial is assembled without
@@ -470,12 +466,7 @@ impl<'a> Newton<'a> {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
                     let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
-                    let slope_ok = if self.settings.energy_line_search && s0 < 0.0 {
-                        s <= 0.8 * s0.abs()
-                    } else {
-                        s.abs() <= 0.8 * s0.abs()
-                    };
-                    if (slope_ok && bounded) || ls == self.settings.line_search {
+                    if (s.abs() <= 0.8 * s0.abs() && bounded) || ls == self.settings.line_search {
                         return Ok((alpha, e));
                     }
                 }
@@ -577,13 +568,8 @@ mod tests {
     }
 
     fn solve(m: &mut Recorded) -> Converged {
-        solve_with(m, false)
-    }
-
-    fn solve_with(m: &mut Recorded, energy_line_search: bool) -> Converged {
         let settings = SolverSettings {
             max_iterations: 40,
-            energy_line_search,
             ..SolverSettings::default()
         };
         let solver = LinearSolver::new(&m.problem).unwrap();
@@ -619,25 +605,6 @@ mod tests {
             "{} evaluations, {without} without the tangent, {} iterations",
             lean.flags.len(),
             a.residuals.len() - 1
-        );
-    }
-
-    /// Step 3's energy rule reaches the same equilibrium as the slope rule
-    /// on the stiffening box (a convex energy: every direction is descent),
-    /// to the force tolerance.
-    #[test]
-    fn the_energy_line_search_reaches_the_same_equilibrium() {
-        let (mut a, mut b) = (Recorded::new(false), Recorded::new(false));
-        let (slope, energy) = (solve_with(&mut a, false), solve_with(&mut b, true));
-        let scale = slope.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(scale > 0.0, "the box moved");
-        for (x, y) in slope.u.iter().zip(&energy.u) {
-            assert!((x - y).abs() <= 1e-6 * scale, "{x} against {y}");
-        }
-        println!(
-            "iterations: slope rule {}, energy rule {}",
-            slope.residuals.len() - 1,
-            energy.residuals.len() - 1
         );
     }
 }

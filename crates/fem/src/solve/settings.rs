@@ -37,15 +37,6 @@ pub struct SolverSettings {
     /// beyond `c` times its value (0: the energy test alone;
     /// [`super::newton`], step 3).
     pub line_search_growth: f64,
-    /// Accept a line-search trial on the energy (`true`: the slope `Δu·R`
-    /// at the trial at most 0.8 `|Δu·R(u)|`, any steeper descent accepted)
-    /// instead of on the slope's size (`false`: `|Δu·R|` at most 0.8 of the
-    /// start's, which also rejects a trial where the energy falls faster
-    /// than at the start); [`super::newton`], step 3. Left out of the
-    /// serialised settings while false, so that the inputs' hash of a run
-    /// without it is the one it had before the field existed.
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    pub energy_line_search: bool,
     /// Reuse the factorisation for the next correction when the last one
     /// reduced `‖R‖` by at least this factor (0: full Newton).
     pub reuse_ratio: f64,
@@ -92,7 +83,6 @@ impl Default for SolverSettings {
             energy_tol: 1e-10,
             line_search: 4,
             line_search_growth: 0.0,
-            energy_line_search: false,
             reuse_ratio: 0.0,
             reuse_first: false,
             predictor_order: 1,
