@@ -342,3 +342,71 @@ fn dem_commands_create_their_output_folders() {
     assert!(text.starts_with("spheres,threads,"), "{text}");
     assert_eq!(text.lines().count(), 2);
 }
+
+/// A random 15-sphere compaction to ρ = 0.6 with `extra` arguments.
+fn random_run(out: &Path, extra: &[&str]) -> std::process::Output {
+    let dir = out.to_str().unwrap();
+    let mut args = vec![
+        "dem",
+        "compaction",
+        "--seed",
+        "2",
+        "--rho-max",
+        "0.6",
+        "--out",
+        dir,
+    ];
+    args.extend_from_slice(extra);
+    densify(&args)
+}
+
+#[test]
+fn the_form_of_a_law_file_sets_the_pair_density_of_the_run() {
+    // The same coefficients as eq10 and as eq10-neighbourhood: the second
+    // runs as `--pair-density neighbourhood` does, and differs from the
+    // first on a random packing (on a lattice the rules agree).
+    let tmp = tempfile::tempdir().unwrap();
+    let law = |form: &str| {
+        let p = tmp.path().join(format!("{form}.toml"));
+        let c = "alpha1 = 0.83\nbeta1 = 1.96\ngamma1 = 4.72\ndelta1 = 8.0\nalpha2 = 13.2";
+        std::fs::write(&p, format!("form = \"{form}\"\n[coefficients]\n{c}\n")).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let (eq10, nbr) = (law("eq10"), law("eq10-neighbourhood"));
+    let curve = |name: &str, extra: &[&str]| {
+        let out = tmp.path().join(name);
+        let o = random_run(&out, extra);
+        assert!(o.status.success(), "{}", stderr(&o));
+        wall_forces(&out)
+    };
+    let by_form = curve("form", &["--coeffs", &nbr]);
+    let by_flag = curve(
+        "flag",
+        &["--coeffs", &eq10, "--pair-density", "neighbourhood"],
+    );
+    let mean = curve("mean", &["--coeffs", &eq10]);
+    assert_eq!(by_form, by_flag);
+    assert!(by_form.len() > 10);
+    let last = |c: &[f64]| *c.last().unwrap();
+    assert!(
+        (last(&by_form) / last(&mean) - 1.0).abs() > 1e-3,
+        "{} vs {}",
+        last(&by_form),
+        last(&mean)
+    );
+}
+
+#[test]
+fn a_law_file_of_an_unknown_form_is_refused_naming_the_file_and_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("law_from_the_future.toml");
+    let c = "alpha1 = 0.83\nbeta1 = 1.96\ngamma1 = 4.72\ndelta1 = 8.0\nalpha2 = 13.2";
+    std::fs::write(&p, format!("form = \"eq12\"\n[coefficients]\n{c}\n")).unwrap();
+    let o = random_run(&tmp.path().join("out"), &["--coeffs", p.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("law_from_the_future.toml") && e.contains("`form` = \"eq12\""),
+        "{e}"
+    );
+}

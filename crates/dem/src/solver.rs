@@ -10,8 +10,9 @@
 //!    - (a) refresh the Verlet candidate list if the spheres or the box moved by
 //!      more than half the skin since it was built (cell list, O(N));
 //!    - (b) for the Harthong law, compute the radical cells and ρ_i of every
-//!      sphere, and the pair densities ρ_ij (Eq. 5, or the pair-volume
-//!      variant);
+//!      sphere, and the pair densities ρ_ij (Eq. 5, or the pair-volume or
+//!      neighbourhood rule of `densify_law::form`; the neighbourhood of a
+//!      sphere is the spheres it overlaps in the current positions);
 //!    - (c) update every contact (Eqs. 6–7 or a total law), in parallel into an
 //!      index-ordered vector, then sum the forces on the spheres and walls
 //!      serially, so the result does not depend on the number of threads;
@@ -65,14 +66,9 @@ use crate::{Domain, LoadMode, Packing, PackingError, Vec3};
 use rayon::prelude::*;
 use std::collections::HashMap;
 
-/// How a contact's density ρ_ij is formed from the spheres' cells.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PairDensity {
-    /// `(ρ_i + ρ_j)/2`, Eq. 5.
-    Mean,
-    /// `(V_i + V_j)/(V_ci + V_cj)`.
-    PairVolume,
-}
+/// How a contact's density ρ_ij is formed from the spheres' cells: part of
+/// the law's form (`densify_law::form`).
+pub use densify_law::PairDensity;
 
 /// Solver parameters (defaults in [`SolverOptions::default`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,6 +202,10 @@ struct Evaluation {
 /// Per-evaluation buffers, reused so that a relaxation step does not allocate.
 #[derive(Debug, Clone, Default)]
 struct Buffers {
+    /// Approach, unit normal and branch length of each contact.
+    geometry: Vec<(f64, Vec3, f64)>,
+    /// ρ̄_i of each sphere ([`PairDensity::Neighbourhood`]).
+    neighbourhood: Vec<f64>,
     rhos: Vec<f64>,
     /// Update, unit normal and branch length (0 for walls) of each contact.
     results: Vec<(Update, Vec3, f64)>,
@@ -285,10 +285,18 @@ impl Simulation {
         sim.rebuild_candidates();
         sim.update_densities()?;
         let at = sim.moment();
-        for k in 0..sim.contacts.len() {
-            let (h, _, _) = geometry(&sim.packing, &sim.contacts[k]);
+        let start: Vec<_> = sim
+            .contacts
+            .iter()
+            .map(|c| geometry(&sim.packing, c))
+            .collect();
+        let mut neighbourhood = Vec::new();
+        if sim.options.pair_density == PairDensity::Neighbourhood {
+            sim.neighbourhood_densities(&start, &mut neighbourhood);
+        }
+        for (k, &(h, _, _)) in start.iter().enumerate() {
             if h >= 0.0 {
-                let rho = sim.pair_rho(&sim.contacts[k]);
+                let rho = sim.pair_rho(&sim.contacts[k], &neighbourhood);
                 sim.contacts[k].preload(&law, h, rho, at);
             }
         }
@@ -349,22 +357,29 @@ impl Simulation {
         }
         let at = self.moment();
         let mut buf = std::mem::take(&mut self.buffers);
+        let packing = &self.packing;
+        self.contacts
+            .par_iter()
+            .with_min_len(1024)
+            .map(|c| geometry(packing, c))
+            .collect_into_vec(&mut buf.geometry);
         buf.rhos.clear();
         if self.law.needs_density() {
+            if self.options.pair_density == PairDensity::Neighbourhood {
+                self.neighbourhood_densities(&buf.geometry, &mut buf.neighbourhood);
+            }
+            let nbr = &buf.neighbourhood;
             buf.rhos
-                .extend(self.contacts.iter().map(|c| self.pair_rho(c)));
+                .extend(self.contacts.iter().map(|c| self.pair_rho(c, nbr)));
         } else {
             buf.rhos.resize(self.contacts.len(), 0.0);
         }
-        let (packing, law) = (&self.packing, &self.law);
+        let law = &self.law;
         self.contacts
             .par_iter_mut()
             .with_min_len(1024)
-            .zip(buf.rhos.par_iter())
-            .map(|(c, &rho)| {
-                let (h, n, dist) = geometry(packing, c);
-                (c.update(law, h, rho, at), n, dist)
-            })
+            .zip(buf.rhos.par_iter().zip(buf.geometry.par_iter()))
+            .map(|(c, (&rho, &(h, n, dist)))| (c.update(law, h, rho, at), n, dist))
             .collect_into_vec(&mut buf.results);
         let ev = self.accumulate(&mut buf);
         self.buffers = buf;
@@ -542,13 +557,39 @@ impl Simulation {
             .collect())
     }
 
-    /// ρ_ij of a contact (Eq. 5 or the pair-volume variant; ρ_i for a wall).
-    fn pair_rho(&self, c: &Contact) -> f64 {
+    /// `ρ̄_i = (V_i + Σ_k V_k)/(V_ci + Σ_k V_ck)` over the spheres `k` that
+    /// overlap sphere `i` by `geometry` (a sphere's overlap with its own
+    /// periodic image aside), summed in contact order.
+    fn neighbourhood_densities(&self, geometry: &[(f64, Vec3, f64)], out: &mut Vec<f64>) {
+        let solid = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let radii = &self.packing.radii;
+        let mut solids: Vec<f64> = radii.iter().map(|&r| solid(r)).collect();
+        let mut cells = self.cell_volumes.clone();
+        for (c, &(h, _, _)) in self.contacts.iter().zip(geometry) {
+            if let Partner::Sphere { j, .. } = c.partner {
+                if h > 0.0 && j != c.i {
+                    solids[c.i] += solid(radii[j]);
+                    cells[c.i] += self.cell_volumes[j];
+                    solids[j] += solid(radii[c.i]);
+                    cells[j] += self.cell_volumes[c.i];
+                }
+            }
+        }
+        out.clear();
+        out.extend(solids.iter().zip(&cells).map(|(s, v)| s / v));
+    }
+
+    /// ρ_ij of a contact (`densify_law::form`; ρ_i, or ρ̄_i from
+    /// `neighbourhood`, for a wall).
+    fn pair_rho(&self, c: &Contact, neighbourhood: &[f64]) -> f64 {
         let (rho, v, vc) = (&self.densities, &self.packing.radii, &self.cell_volumes);
+        let rule = self.options.pair_density;
         match c.partner {
+            Partner::Wall(_) if rule == PairDensity::Neighbourhood => neighbourhood[c.i],
             Partner::Wall(_) => rho[c.i],
-            Partner::Sphere { j, .. } => match self.options.pair_density {
+            Partner::Sphere { j, .. } => match rule {
                 PairDensity::Mean => 0.5 * (rho[c.i] + rho[j]),
+                PairDensity::Neighbourhood => 0.5 * (neighbourhood[c.i] + neighbourhood[j]),
                 PairDensity::PairVolume => {
                     let vol = |k: usize| v[k].powi(3);
                     let solid = 4.0 / 3.0 * std::f64::consts::PI * (vol(c.i) + vol(j));
@@ -1089,6 +1130,122 @@ mod tests {
             );
             assert!(e < 5e-3, "{}: {e}", law.name());
         }
+    }
+
+    /// The wall force of an SC 2 × 2 × 2 hydrostatic compaction with the
+    /// pair density `rule`.
+    fn sc2_curve(boundary: BoundaryKind, rule: PairDensity) -> Vec<(f64, f64)> {
+        let p = lattice(Lattice::Sc, R, [2, 2, 2], boundary).unwrap();
+        let options = SolverOptions {
+            pair_density: rule,
+            ..SolverOptions::default()
+        };
+        let mut sim = Simulation::new(p, harthong(), options).unwrap();
+        let mut curve = vec![];
+        let spec = Compaction {
+            mode: LoadMode::Hydrostatic,
+            rho_max: 0.9,
+        };
+        sim.compact::<DemError>(&spec, |_, r| {
+            curve.push((r.rho, r.wall_force.max(r.axis_force.0[0])));
+            Ok(())
+        })
+        .unwrap();
+        curve
+    }
+
+    #[test]
+    fn every_pair_density_gives_the_sc_lattice_its_path_integral() {
+        // On a lattice every cell is the same, so the three rules give the
+        // same ρ_ij (densify_law::form) and the curve of the law crate's
+        // path integral (8 spheres: 4 contacts per face, wall or periodic).
+        let (kind, per_face) = (CellPath::ScHydro, 4.0);
+        for boundary in [BoundaryKind::Periodic, BoundaryKind::Walls] {
+            let mean = sc2_curve(boundary, PairDensity::Mean);
+            for rule in [PairDensity::PairVolume, PairDensity::Neighbourhood] {
+                let other = sc2_curve(boundary, rule);
+                assert_eq!(mean.len(), other.len(), "{boundary} {}", rule.name());
+                for (a, b) in mean.iter().zip(&other) {
+                    assert!(
+                        (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() <= 1e-9 * a.1.abs(),
+                        "{boundary} {}: {a:?} vs {b:?}",
+                        rule.name()
+                    );
+                }
+            }
+            let law = match harthong() {
+                ContactLaw::Harthong { law, .. } => law,
+                _ => unreachable!(),
+            };
+            // h/R of the SC cell at ρ: side a = 2R − h, ρ = (4/3)π R³/a³.
+            let xs: Vec<f64> = mean
+                .iter()
+                .map(|&(rho, _)| 2.0 - (4.0 / 3.0 * std::f64::consts::PI / rho).cbrt())
+                .collect();
+            let reference = integrate_path(&law, kind, &xs, 0.999).unwrap();
+            for ((rho, f), p) in mean.iter().zip(&reference.points) {
+                let dem = f / (20.5 * R * R) / per_face;
+                if p.force > 1e-2 {
+                    assert!(
+                        (dem - p.force).abs() < 5e-3 * p.force,
+                        "{boundary} rho {rho}: {dem} vs {}",
+                        p.force
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_neighbourhood_density_pools_the_cells_of_overlapping_spheres() {
+        // Two overlapping spheres and a third apart in a box of walls:
+        // ρ̄ of the pair is their solid over their two cells, the third
+        // keeps its own ρ_i, and a wall contact of the pair reads ρ̄.
+        let lo = Vec3::ZERO;
+        let hi = Vec3::new(8.0 * R, 2.2 * R, 2.2 * R);
+        let packing = Packing {
+            positions: vec![
+                Vec3::new(1.1 * R, 1.1 * R, 1.1 * R),
+                Vec3::new(2.9 * R, 1.1 * R, 1.1 * R),
+                Vec3::new(6.5 * R, 1.1 * R, 1.1 * R),
+            ],
+            radii: vec![R; 3],
+            domain: Domain::walls(lo, hi),
+        };
+        let options = SolverOptions {
+            pair_density: PairDensity::Neighbourhood,
+            ..SolverOptions::default()
+        };
+        let sim = Simulation::new(packing.clone(), harthong(), options).unwrap();
+        let geometry: Vec<_> = sim.contacts.iter().map(|c| geometry(&packing, c)).collect();
+        let mut nbr = vec![];
+        sim.neighbourhood_densities(&geometry, &mut nbr);
+        let v = 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+        let vc = &sim.cell_volumes;
+        let pair = 2.0 * v / (vc[0] + vc[1]);
+        assert!((nbr[0] - pair).abs() < 1e-14 && (nbr[1] - pair).abs() < 1e-14);
+        assert!((nbr[2] - v / vc[2]).abs() < 1e-14);
+        assert!(sim.densities[0] != sim.densities[1], "the cells differ");
+        let mut seen = (false, false);
+        for c in &sim.contacts {
+            let rho = sim.pair_rho(c, &nbr);
+            match c.partner {
+                Partner::Sphere { j, .. } => {
+                    assert_eq!((c.i.min(j), c.i.max(j)), (0, 1));
+                    assert!((rho - pair).abs() < 1e-14);
+                    seen.0 = true;
+                }
+                Partner::Wall(_) if c.i == 2 => {
+                    assert!((rho - v / vc[2]).abs() < 1e-14);
+                    seen.1 = true;
+                }
+                Partner::Wall(_) => assert!((rho - pair).abs() < 1e-14),
+            }
+        }
+        assert!(
+            seen.0 && seen.1,
+            "the pair and the third sphere's walls are candidates"
+        );
     }
 
     #[test]

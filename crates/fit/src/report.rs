@@ -22,7 +22,7 @@ use crate::calibrate::{Calibration, CaseStats, FitSettings, StartReport};
 use crate::curves::FeCurve;
 use crate::family::{Family, FormFit, Reference, ScaleComparison};
 use crate::model::{s2_integral, scaled_force};
-use densify_law::{HarthongCoefficients, LawFile, Storakers};
+use densify_law::{HarthongCoefficients, LawFile, LawForm, Storakers};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -226,10 +226,20 @@ pub fn curves_csv(rows: &[CurveRow]) -> String {
     out
 }
 
-/// The `law.toml` of a calibration; `date` is that of the FE data.
-pub fn law_file(cal: &Calibration, material: Option<String>, date: Option<String>) -> LawFile {
+/// The `law.toml` of a calibration as `form` (the coefficients are the
+/// same for every form: the forms differ only in the pair density, which is
+/// the same on every unit cell, `densify_law::form`); `date` is that of the
+/// FE data.
+pub fn law_file(
+    cal: &Calibration,
+    form: LawForm,
+    material: Option<String>,
+    date: Option<String>,
+) -> LawFile {
     let cases: Vec<&str> = cal.cases.iter().map(|c| c.case.name()).collect();
     LawFile {
+        form,
+        form_version: form.version(),
         material,
         n2: Some(cal.n2),
         source: Some(format!(
@@ -290,18 +300,19 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (yoe + era * 400 + i64::from(m <= 2), m, d)
 }
 
-/// Write `fit.json`, `law.toml` and `curves.csv` into `dir`; returns the rows
-/// (for plotting) and the paths written.
+/// Write `fit.json`, `law.toml` (of `form`) and `curves.csv` into `dir`;
+/// returns the rows (for plotting) and the paths written.
 pub fn write_outputs(
     dir: &Path,
     cal: &Calibration,
     curves: &[FeCurve],
     material: Option<String>,
+    form: LawForm,
 ) -> Result<(Vec<CurveRow>, Vec<PathBuf>), ReportError> {
     let rows = curve_rows(cal, curves)?;
     let json = serde_json::to_string_pretty(&FitJson::new(cal, material.clone()))
         .expect("fit.json content always serialises");
-    let law = law_file(cal, material, data_date(curves));
+    let law = law_file(cal, form, material, data_date(curves));
     let written = vec![
         write_text(dir, "fit.json", &(json + "\n"))?,
         write_text(dir, "law.toml", &law.to_toml())?,
@@ -426,7 +437,7 @@ pub fn write_family_outputs(
         // -3e-31): its directory is named after it to 1e-3, without -0.
         let nominal = (m.n2 * 1000.0).round() / 1000.0 + 0.0;
         let sub = dir.join(format!("n2_{nominal}"));
-        let (rows, _) = write_outputs(&sub, &m.calibration, &m.curves, material)?;
+        let (rows, _) = write_outputs(&sub, &m.calibration, &m.curves, material, LawForm::Eq10)?;
         for line in curves_csv(&rows).lines().skip(1) {
             csv.push_str(&format!("{},{line}\n", m.n2));
         }
@@ -451,8 +462,14 @@ mod tests {
         let curves = all_cases(truth(), 0.01);
         let cal = calibrate(&curves, &FitSettings::default()).unwrap();
         let tmp = tempfile::tempdir().unwrap();
-        let (rows, written) =
-            write_outputs(tmp.path(), &cal, &curves, Some("lead".into())).unwrap();
+        let (rows, written) = write_outputs(
+            tmp.path(),
+            &cal,
+            &curves,
+            Some("lead".into()),
+            LawForm::Eq10,
+        )
+        .unwrap();
         assert_eq!(written.len(), 3);
         assert_eq!(rows.len(), 120);
 

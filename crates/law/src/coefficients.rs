@@ -1,7 +1,8 @@
 //! The five coefficients θ = (α1, β1, γ1, δ1, α2) of the Harthong stiffness
 //! (Eq. 10), the paper's values as functions of n2 (Eq. 11), and the `law.toml`
-//! file that carries a fitted set.
+//! file that carries a fitted set with its form ([`crate::form`]).
 
+use crate::form::LawForm;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -67,9 +68,12 @@ impl HarthongCoefficients {
     }
 }
 
-/// A `law.toml` file: fitted (or paper) coefficients with their provenance.
+/// A `law.toml` file: the law's form, its fitted (or paper) coefficients and
+/// their provenance. A file without `form` is `eq10` version 1.
 ///
 /// ```toml
+/// form = "eq10"
+/// form_version = 1
 /// material = "lead"
 /// n2 = 0.24
 /// source = "densify fit of SC simple/die/hydro FE curves"
@@ -85,6 +89,12 @@ impl HarthongCoefficients {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LawFile {
+    /// The law form ([`crate::form`]): which stiffness and which pair density.
+    #[serde(default)]
+    pub form: LawForm,
+    /// The version of the form, checked against the one this densify knows.
+    #[serde(default = "first_version")]
+    pub form_version: u32,
     /// Name of the material the coefficients belong to.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub material: Option<String>,
@@ -124,6 +134,7 @@ impl LawFile {
             message,
         };
         let file: LawFile = toml::from_str(&text).map_err(|e| parse(one_line(&e)))?;
+        LawForm::parse(file.form.name(), file.form_version).map_err(|e| parse(e.to_string()))?;
         file.coefficients.validate().map_err(parse)?;
         Ok(file)
     }
@@ -131,6 +142,28 @@ impl LawFile {
     /// The file as TOML text.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a LawFile always serialises")
+    }
+}
+
+fn first_version() -> u32 {
+    1
+}
+
+impl Serialize for LawForm {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for LawForm {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        LawForm::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| {
+                serde::de::Error::custom(crate::form::FormError::UnknownForm(name).to_string())
+            })
     }
 }
 
@@ -179,6 +212,8 @@ mod tests {
     #[test]
     fn law_file_round_trips_through_toml_and_json() {
         let f = LawFile {
+            form: LawForm::Eq10Neighbourhood,
+            form_version: 1,
             material: Some("lead".into()),
             n2: Some(0.24),
             source: Some("paper Eq. 11".into()),
@@ -205,5 +240,46 @@ mod tests {
         let e = LawFile::read(&p).unwrap_err().to_string();
         assert!(e.contains("bad_law.toml") && e.contains("alpha2"), "{e}");
         assert!(!e.contains('\n'), "one line: {e}");
+    }
+
+    fn read_text(name: &str, text: &str) -> Result<LawFile, LawFileError> {
+        let dir = std::env::temp_dir().join(format!("densify-law-form-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        LawFile::read(&p)
+    }
+
+    const COEFFICIENTS: &str =
+        "[coefficients]\nalpha1 = 1\nbeta1 = 1\ngamma1 = 1\ndelta1 = 8\nalpha2 = 13\n";
+
+    #[test]
+    fn a_law_file_without_form_is_eq10_version_1() {
+        let f = read_text("old_law.toml", COEFFICIENTS).unwrap();
+        assert_eq!((f.form, f.form_version), (LawForm::Eq10, 1));
+    }
+
+    #[test]
+    fn a_law_file_of_an_unknown_form_or_version_is_refused_naming_file_field_and_value() {
+        let e = read_text(
+            "future_law.toml",
+            &format!("form = \"eq12\"\n{COEFFICIENTS}"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("future_law.toml") && e.contains("`form` = \"eq12\""),
+            "{e}"
+        );
+        let e = read_text(
+            "future_version.toml",
+            &format!("form = \"eq10-neighbourhood\"\nform_version = 3\n{COEFFICIENTS}"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("future_version.toml") && e.contains("`form_version` = 3"),
+            "{e}"
+        );
     }
 }

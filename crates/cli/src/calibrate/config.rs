@@ -9,6 +9,9 @@
 //! mesh_level = "default"             # coarse | default | fine
 //! cells = ["sc-simple", "sc-die", "sc-hydro", "bcc-hydro"]
 //!
+//! [law]
+//! form = "eq10"                      # the form law.toml carries (densify_law::form)
+//!
 //! [dem]
 //! spheres = 15
 //! radius = 0.19                      # mm
@@ -27,6 +30,7 @@
 //! valid_from = 0.6                   # ... scanning up from this density
 //! ```
 
+use densify_law::LawForm;
 use densify_mesh::models::Level;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -66,6 +70,27 @@ impl Cell {
     fn parse(s: &str) -> Option<Cell> {
         Cell::ALL.into_iter().find(|c| c.name() == s)
     }
+}
+
+/// The `[law]` table as written: the form of the `law.toml` the calibration
+/// writes (every form is validated side by side whatever this says).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLaw {
+    #[serde(default = "default_form")]
+    form: String,
+}
+
+impl Default for RawLaw {
+    fn default() -> Self {
+        Self {
+            form: default_form(),
+        }
+    }
+}
+
+fn default_form() -> String {
+    LawForm::default().name().into()
 }
 
 /// The DEM check of the fitted law (paper §5, Fig. 12).
@@ -228,6 +253,8 @@ struct RawConfig {
     #[serde(default = "default_cells")]
     cells: Vec<String>,
     #[serde(default)]
+    law: RawLaw,
+    #[serde(default)]
     dem: DemCheck,
     #[serde(default)]
     validation: Validation,
@@ -254,6 +281,8 @@ pub struct CalibrationConfig {
     pub radius: f64,
     pub mesh_level: Level,
     pub cells: Vec<Cell>,
+    /// The form of the `law.toml` written (`law.form`).
+    pub form: LawForm,
     pub dem: DemCheck,
     pub validation: Validation,
 }
@@ -310,6 +339,16 @@ impl CalibrationConfig {
         if cells.is_empty() {
             return Err("field `cells` = []: needs at least one cell".into());
         }
+        let form = LawForm::ALL
+            .into_iter()
+            .find(|f| f.name() == raw.law.form)
+            .ok_or_else(|| {
+                format!(
+                    "field `law.form` = {:?}: not a law form (known: {})",
+                    raw.law.form,
+                    LawForm::ALL.map(LawForm::name).join(", ")
+                )
+            })?;
         let dem = raw.dem;
         if dem.spheres < 2 {
             return Err(format!(
@@ -368,6 +407,7 @@ impl CalibrationConfig {
             radius: raw.radius,
             mesh_level: raw.mesh_level,
             cells,
+            form,
             dem,
         })
     }
@@ -403,6 +443,28 @@ mod tests {
         assert_eq!(c.dem, DemCheck::default());
         assert_eq!(c.validation, Validation::default());
         assert_eq!(c.material, dir.path().join("materials/m.toml"));
+    }
+
+    #[test]
+    fn the_law_form_defaults_to_eq10_and_an_unknown_one_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let base = "name = 'x'\nmaterial = 'materials/m.toml'\n";
+        let c = CalibrationConfig::read(&write_config(dir.path(), base)).unwrap();
+        assert_eq!(c.form, LawForm::Eq10);
+        let p = write_config(
+            dir.path(),
+            &format!("{base}[law]\nform = 'eq10-neighbourhood'\n"),
+        );
+        assert_eq!(
+            CalibrationConfig::read(&p).unwrap().form,
+            LawForm::Eq10Neighbourhood
+        );
+        let p = write_config(dir.path(), &format!("{base}[law]\nform = 'eq11'\n"));
+        let e = CalibrationConfig::read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("cal.toml") && e.contains("`law.form` = \"eq11\"") && e.contains("eq10"),
+            "{e}"
+        );
     }
 
     #[test]

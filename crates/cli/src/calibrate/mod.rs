@@ -9,11 +9,13 @@
 //!    one when gmsh is absent (one-line notice).
 //! 4. `fe`: run the FE cells in parallel (`--jobs`), reusing any cell whose
 //!    input hash matches unless `--force`.
-//! 5. `fit`: fit θ of Eq. 10 to the SC curves; write `law.toml`.
-//! 6. `dem`: hydrostatic compaction of random packings with the fitted law,
-//!    the paper's law and Storåkers'.
+//! 5. `fit`: fit θ of Eq. 10 to the SC curves; write `law.toml` in the
+//!    config's `law.form`.
+//! 6. `dem`: hydrostatic compaction of random packings with the fitted
+//!    coefficients in every law form (`densify_law::form`), the paper's law
+//!    and Storåkers'.
 //! 7. `validation` (unless off): MDEM of the configured packings and the
-//!    DEM of the three laws from the same packing files, compared
+//!    DEM of those laws from the same packing files, compared
 //!    ([`validation`]; the MDEM reused when cached or committed as a
 //!    reference run of the same inputs).
 //! 8. `report`: `summary.json`, plots, `report.md`, `report.html`.
@@ -312,7 +314,7 @@ fn run_stages(
 
     progress.stage("fit");
     let t = Instant::now();
-    let fit = stages::fit(&fe, &material.material, out).map_err(CliError::failed)?;
+    let fit = stages::fit(&fe, &material.material, config.form, out).map_err(CliError::failed)?;
     for w in &fit.calibration.warnings {
         progress.notice(&format!("warning (fit): {w}"));
     }

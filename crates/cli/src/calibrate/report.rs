@@ -279,7 +279,7 @@ fn dem_at(runs: &[&DemRun], rho: f64) -> Vec<[f64; 3]> {
 pub fn dem_summary(runs: &[DemRun]) -> Value {
     let starts: Vec<f64> = runs
         .iter()
-        .filter(|r| r.law == DemLaw::Fitted)
+        .filter(|r| r.law == DemLaw::FITTED)
         .map(|r| r.start_rho)
         .collect();
     let (mean, _) = mean_sd(&starts);
@@ -342,7 +342,7 @@ fn dem_chart(runs: &[DemRun]) -> LineChart {
                         .then(|| (rho, mean_sd(&v.iter().map(|x| x[0]).collect::<Vec<_>>()).0))
                 })
                 .collect();
-            let style = if law == DemLaw::Fitted {
+            let style = if matches!(law, DemLaw::Fitted(_)) {
                 Style::Line
             } else {
                 Style::Dashed
@@ -387,7 +387,7 @@ pub fn dem_blocks(runs: &[DemRun], check: &DemCheck, out: &Path) -> Result<Vec<B
     Ok(vec![
         Block::Heading(2, "DEM check (paper §5, Fig. 12)".into()),
         Block::Paragraph(format!(
-            "{} random packings of {} spheres of radius {} mm (seeds {:?}) in a box of walls, jammed start at ρ = {:.3} on average, compacted hydrostatically to ρ = {} with the fitted law, the paper's law and Storåkers'. Mean ± standard deviation over the seeds; the paper's 15-sphere packing gave at ρ = 0.85 h_max/R = 0.40 (Eq. 10) and 0.44 (Eq. 14), h_av/R = 0.22 and 0.24.",
+            "{} random packings of {} spheres of radius {} mm (seeds {:?}) in a box of walls, jammed start at ρ = {:.3} on average, compacted hydrostatically to ρ = {} with the fitted coefficients in each law form (`fitted`: Eq. 10 with Eq. 5's pair density; `fitted-neighbourhood`: docs/design.md §3), the paper's law and Storåkers'. Mean ± standard deviation over the seeds; the paper's 15-sphere packing gave at ρ = 0.85 h_max/R = 0.40 (Eq. 10) and 0.44 (Eq. 14), h_av/R = 0.22 and 0.24.",
             check.seeds.len(),
             check.spheres,
             check.radius,

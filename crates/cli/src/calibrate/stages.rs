@@ -7,7 +7,7 @@ use super::config::{CalibrationConfig, Cell};
 use crate::fe_batch::{run_batch, FeJob, FeOutcome};
 use crate::progress::Progress;
 use densify_fit::{calibrate, write_outputs, Calibration, CurveRow, FeCurve, FitSettings};
-use densify_law::{fit_power_law, Material, PowerFit, PowerFitRange};
+use densify_law::{fit_power_law, LawForm, Material, PowerFit, PowerFitRange};
 use densify_mesh::gmsh::Gmsh;
 use densify_mesh::models::{committed_mesh, fem_models_dir, generate, MeshParams, Model};
 use rayon::prelude::*;
@@ -163,7 +163,12 @@ pub struct FitStage {
     pub rows: Vec<CurveRow>,
 }
 
-pub fn fit(fe: &[FeRun], material: &Material, out: &Path) -> Result<FitStage, StageError> {
+pub fn fit(
+    fe: &[FeRun],
+    material: &Material,
+    form: LawForm,
+    out: &Path,
+) -> Result<FitStage, StageError> {
     let err = fail("fit");
     let curves = fe
         .iter()
@@ -173,8 +178,14 @@ pub fn fit(fe: &[FeRun], material: &Material, out: &Path) -> Result<FitStage, St
     let calibration =
         calibrate(&curves, &FitSettings::default()).map_err(|e| err(e.to_string()))?;
     let dir = out.join("fit");
-    let (rows, _) = write_outputs(&dir, &calibration, &curves, Some(material.name.clone()))
-        .map_err(|e| err(e.to_string()))?;
+    let (rows, _) = write_outputs(
+        &dir,
+        &calibration,
+        &curves,
+        Some(material.name.clone()),
+        form,
+    )
+    .map_err(|e| err(e.to_string()))?;
     std::fs::copy(dir.join("law.toml"), out.join("law.toml"))
         .map_err(|e| err(format!("{}: {e}", out.join("law.toml").display())))?;
     Ok(FitStage { calibration, rows })
@@ -183,8 +194,9 @@ pub fn fit(fe: &[FeRun], material: &Material, out: &Path) -> Result<FitStage, St
 /// A contact law of the DEM check.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DemLaw {
-    /// Eq. 10 with the fitted coefficients.
-    Fitted,
+    /// The fitted coefficients in a law form (`densify_law::form`: Eq. 10
+    /// with the pair density of the form).
+    Fitted(LawForm),
     /// Eq. 10 with the paper's coefficients (Eq. 11) at the material's n2.
     Paper,
     /// Eq. 14.
@@ -192,13 +204,37 @@ pub enum DemLaw {
 }
 
 impl DemLaw {
-    pub const ALL: [DemLaw; 3] = [DemLaw::Fitted, DemLaw::Paper, DemLaw::Storakers];
+    /// The fitted law in Eq. 10's form (Eq. 5's pair density).
+    pub const FITTED: DemLaw = DemLaw::Fitted(LawForm::Eq10);
+
+    /// Every law of the check: the fitted coefficients in every form, the
+    /// paper's and Storåkers'.
+    pub const ALL: [DemLaw; 4] = [
+        DemLaw::FITTED,
+        DemLaw::Fitted(LawForm::Eq10Neighbourhood),
+        DemLaw::Paper,
+        DemLaw::Storakers,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
-            DemLaw::Fitted => "fitted",
+            DemLaw::Fitted(LawForm::Eq10) => "fitted",
+            DemLaw::Fitted(LawForm::Eq10Neighbourhood) => "fitted-neighbourhood",
             DemLaw::Paper => "paper",
             DemLaw::Storakers => "storakers",
+        }
+    }
+
+    /// The DEM's solver options for the law: the defaults with the pair
+    /// density of the law's form (Eq. 5's for the paper's law).
+    pub fn solver_options(self) -> densify_dem::SolverOptions {
+        let pair_density = match self {
+            DemLaw::Fitted(form) => form.pair_density(),
+            DemLaw::Paper | DemLaw::Storakers => LawForm::Eq10.pair_density(),
+        };
+        densify_dem::SolverOptions {
+            pair_density,
+            ..densify_dem::SolverOptions::default()
         }
     }
 }
@@ -254,7 +290,7 @@ pub fn dem_law(
     use densify_dem::ContactLaw;
     let constants = material.law_constants();
     match law {
-        DemLaw::Fitted => ContactLaw::harthong(&constants, *fitted),
+        DemLaw::Fitted(_) => ContactLaw::harthong(&constants, *fitted),
         DemLaw::Paper => ContactLaw::paper(&constants),
         DemLaw::Storakers => ContactLaw::storakers(&constants),
     }
@@ -271,7 +307,7 @@ fn dem_run(
 ) -> Result<DemRun, String> {
     use densify_dem::{
         jam, output, random_sequential, BoundaryKind, Compaction, JamOptions, LoadMode, Simulation,
-        SolverOptions, Stop,
+        Stop,
     };
     let d = &config.dem;
     let label = format!("seed {seed} {}", law.name());
@@ -280,7 +316,7 @@ fn dem_run(
     let start = jam(rsa, JamOptions::default()).map_err(|e| format!("{label}: {e}"))?;
     let r_mean = start.packing.mean_radius();
     let contact_law = dem_law(material, fitted, law);
-    let mut sim = Simulation::new(start.packing, contact_law, SolverOptions::default())
+    let mut sim = Simulation::new(start.packing, contact_law, law.solver_options())
         .map_err(|e| format!("{label}: {e}"))?;
     let mut records = Vec::new();
     let spec = Compaction {

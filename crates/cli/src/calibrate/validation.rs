@@ -254,6 +254,7 @@ fn law_run(
     let (_, text, short) = dem_curve(
         &packing,
         dem_law(material, fitted, law),
+        law.solver_options(),
         v.mode.load_mode(),
         rho_max,
     )
@@ -532,7 +533,7 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
     let mut b = vec![
         Block::Heading(2, "Validation against MDEM (paper §5, Fig. 12)".into()),
         Block::Paragraph(format!(
-            "MDEM: {} deformable spheres of radius {} mm ({} whole-sphere mesh) in a box of rigid frictionless walls, {} compaction to ρ = {}, from the jammed random packing of each seed; DEM with the fitted law, the paper's law and Storåkers' from the same packing file under the same wall motion. MDEM runs: {}.{}",
+            "MDEM: {} deformable spheres of radius {} mm ({} whole-sphere mesh) in a box of rigid frictionless walls, {} compaction to ρ = {}, from the jammed random packing of each seed; DEM from the same packing file under the same wall motion with the fitted coefficients in Eq. 10's form (`fitted`: the mean pair density of Eq. 5) and in the neighbourhood form (`fitted-neighbourhood`: each sphere's density pooled over the spheres it overlaps, docs/design.md §3), the paper's law and Storåkers'. The coefficients are fitted on the FE unit cells alone; no validation seed enters the fit. MDEM runs: {}.{}",
             v.spheres,
             v.radius,
             v.mesh.name(),

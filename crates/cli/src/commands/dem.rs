@@ -80,14 +80,6 @@ pub enum BoundaryArg {
     Periodic,
 }
 
-#[derive(Clone, Copy, PartialEq, ValueEnum)]
-pub enum PairArg {
-    /// (ρ_i + ρ_j)/2, Eq. 5.
-    Mean,
-    /// (V_i + V_j)/(V_ci + V_cj).
-    PairVolume,
-}
-
 #[derive(Args)]
 pub struct CompactionArgs {
     #[command(flatten)]
@@ -119,8 +111,11 @@ pub struct CompactionArgs {
     /// this must match if given.
     #[arg(long, value_enum)]
     boundary: Option<BoundaryArg>,
-    #[arg(long, value_enum, default_value = "mean")]
-    pair_density: PairArg,
+    /// The pair density ρ_ij of the Harthong law: mean (Eq. 5), pair-volume
+    /// or neighbourhood (docs/design.md §3). Default: the one of the
+    /// --coeffs file's form, else mean; given, it replaces the form's.
+    #[arg(long, value_parser = super::parse_pair_density)]
+    pair_density: Option<PairDensity>,
     /// Stop density, in (0, 1).
     #[arg(long, default_value_t = 0.95)]
     rho_max: f64,
@@ -298,6 +293,19 @@ fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
     })
 }
 
+/// `--pair-density`, else that of the form of the `--coeffs` file, else
+/// Eq. 5's mean.
+fn pair_density(args: &CompactionArgs) -> Result<PairDensity, CliError> {
+    Ok(match (args.pair_density, &args.coeffs) {
+        (Some(rule), _) => rule,
+        (None, Some(p)) => LawFile::read(p)
+            .map_err(CliError::input)?
+            .form
+            .pair_density(),
+        (None, None) => PairDensity::Mean,
+    })
+}
+
 /// `--boundary`, walls by default.
 fn boundary(args: &CompactionArgs) -> BoundaryKind {
     match args.boundary {
@@ -322,10 +330,7 @@ fn run_one(
     let options = SolverOptions {
         tolerance: args.tol,
         strain_step: args.strain_step,
-        pair_density: match args.pair_density {
-            PairArg::Mean => PairDensity::Mean,
-            PairArg::PairVolume => PairDensity::PairVolume,
-        },
+        pair_density: pair_density(args)?,
         cell_update_tolerance: args.cell_tol,
         ..SolverOptions::default()
     };

@@ -52,6 +52,10 @@ struct CurvesArgs {
     /// (δ1 is a constant in the paper's Eq. 11); repeatable or comma separated.
     #[arg(long, value_delimiter = ',', value_parser = parse_hold)]
     hold: Vec<(usize, f64)>,
+    /// The law form law.toml carries: eq10 (Eq. 5's pair density) or
+    /// eq10-neighbourhood (docs/design.md §3); the coefficients are the same.
+    #[arg(long, default_value = "eq10", value_parser = super::parse_form)]
+    form: densify_law::LawForm,
 }
 
 #[derive(Args)]
@@ -135,7 +139,7 @@ fn single(args: CurvesArgs) -> Result<(), CliError> {
     let cal = calibrate(&curves, &settings_holding(&args.hold)).map_err(fit_error)?;
     let material = material_name(args.material.as_deref(), &curves, cal.n2)?;
     let (rows, mut written) =
-        write_outputs(&args.out, &cal, &curves, material).map_err(CliError::failed)?;
+        write_outputs(&args.out, &cal, &curves, material, args.form).map_err(CliError::failed)?;
     let png = args.out.join("fit.png");
     fit_chart(&rows, cal.n2)
         .write_png(&png, 900, 650)

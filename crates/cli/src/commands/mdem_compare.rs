@@ -290,17 +290,17 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The DEM of `law` from `packing` under the wall motion `mode` to
-/// `rho_max`: its state count, its `curve.csv` text (the columns of
-/// `densify dem compaction`) and, when it stopped short of `rho_max`, why.
+/// The DEM of `law` with `options` from `packing` under the wall motion
+/// `mode` to `rho_max`: its state count, its `curve.csv` text (the columns
+/// of `densify dem compaction`) and, when it stopped short of `rho_max`, why.
 pub(crate) fn dem_curve(
     packing: &densify_dem::Packing,
     law: ContactLaw,
+    options: SolverOptions,
     mode: LoadMode,
     rho_max: f64,
 ) -> Result<(usize, String, Option<String>), CliError> {
-    let mut sim = Simulation::new(packing.clone(), law, SolverOptions::default())
-        .map_err(CliError::failed)?;
+    let mut sim = Simulation::new(packing.clone(), law, options).map_err(CliError::failed)?;
     let mut records = Vec::new();
     let stop = sim.compact::<CliError>(&Compaction { mode, rho_max }, |_, r| {
         records.push(r.clone());
@@ -347,7 +347,8 @@ fn compare_run(
     let mut dem = Vec::new();
     for (name, law) in &laws.laws {
         eprintln!("DEM with the {name} law to rho = {rho_max:.4} ...");
-        let (states, text, short) = dem_curve(&packing, *law, mode, rho_max)?;
+        let (states, text, short) =
+            dem_curve(&packing, *law, SolverOptions::default(), mode, rho_max)?;
         if let Some(why) = short {
             eprintln!("warning: {name} law: {why}; compared up to there");
         }

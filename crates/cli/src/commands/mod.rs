@@ -11,3 +11,33 @@ pub mod mdem_compare;
 pub mod mdem_diff;
 pub mod mesh;
 pub mod start;
+
+/// `--form NAME`: a law form of `densify_law::form` by its name.
+pub(crate) fn parse_form(s: &str) -> Result<densify_law::LawForm, String> {
+    use densify_law::LawForm;
+    LawForm::ALL
+        .into_iter()
+        .find(|f| f.name() == s)
+        .ok_or_else(|| {
+            format!(
+                "{s:?} is not a law form (known: {})",
+                LawForm::ALL.map(LawForm::name).join(", ")
+            )
+        })
+}
+
+/// `--pair-density NAME`: a pair-density rule of `densify_law::form`.
+pub(crate) fn parse_pair_density(s: &str) -> Result<densify_law::PairDensity, String> {
+    use densify_law::PairDensity;
+    let all = [
+        PairDensity::Mean,
+        PairDensity::PairVolume,
+        PairDensity::Neighbourhood,
+    ];
+    all.into_iter().find(|p| p.name() == s).ok_or_else(|| {
+        format!(
+            "{s:?} is not a pair density (known: {})",
+            all.map(PairDensity::name).join(", ")
+        )
+    })
+}
