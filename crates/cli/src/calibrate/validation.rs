@@ -466,6 +466,34 @@ fn chart_rho(stage: &ValidationStage, v: &Validation) -> LineChart {
     }
 }
 
+/// Fig. 12a for one seed: its MDEM beside every law's DEM from its start.
+fn chart_rho_seed(s: &SeedRun, v: &Validation) -> LineChart {
+    let points = |c: &CurveSet| -> Vec<(f64, f64)> {
+        c.force
+            .densities()
+            .iter()
+            .filter_map(|&rho| Some((rho, c.force.at(rho)?)))
+            .collect()
+    };
+    let mut series = vec![Series::new("MDEM", points(&s.mdem), Style::Markers).colour(0)];
+    for (k, law) in DemLaw::ALL.into_iter().enumerate() {
+        series.push(
+            Series::new(
+                format!("DEM, {} law", law.name()),
+                points(&law_of(s, law).curves),
+                Style::Line,
+            )
+            .colour(k + 1),
+        );
+    }
+    LineChart {
+        title: format!("DEM against MDEM, {} spheres, seed {}", v.spheres, s.seed),
+        x_label: "relative density".into(),
+        y_label: "F_wall/(K2 R²)".into(),
+        series,
+    }
+}
+
 /// Fig. 12b: the wall force against the average overlap h_av/R, each seed
 /// its own curves (h_av/R at one density differs between seeds, so there
 /// is no mean), the MDEM beside the three laws. h_av/R steps down where a
@@ -545,6 +573,16 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
         image(out, "validation_rho.png", "Fig. 12a analogue: wall force against density", &chart_rho(stage, v))?,
         image(out, "validation_hav.png", "Fig. 12b analogue: wall force against the average overlap", &chart_h_av(stage, v))?,
     ];
+    if several {
+        for seed in &stage.seeds {
+            b.push(image(
+                out,
+                &format!("validation_rho_seed_{}.png", seed.seed),
+                &format!("Fig. 12a analogue, seed {}", seed.seed),
+                &chart_rho_seed(seed, v),
+            )?);
+        }
+    }
     let mut header = vec!["ρ".to_string(), "MDEM F_wall/(K2R²)".into()];
     header.extend(DemLaw::ALL.map(|l| format!("{} DEM/MDEM − 1", l.name())));
     let mut rows = Vec::new();
