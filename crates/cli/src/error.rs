@@ -1,5 +1,6 @@
 //! The one error type of the binary, with its exit code.
 
+use densify_fem::runs::RunsError;
 use std::fmt;
 
 /// An error to print on one line before exiting.
@@ -28,6 +29,24 @@ impl CliError {
     /// Wrap any displayable error as a failed computation.
     pub fn failed(e: impl fmt::Display) -> Self {
         CliError::Failed(one_line(e))
+    }
+}
+
+/// A run's error: bad input (exit 2) or a failed computation (exit 1), as
+/// the library tells; the Newton trace's and the resume's errors name the
+/// option.
+impl From<RunsError> for CliError {
+    fn from(e: RunsError) -> Self {
+        let message = match &e {
+            RunsError::Trace { .. } => format!("--newton-trace {e}"),
+            RunsError::Resume { .. } => format!("--resume: {e}"),
+            _ => e.to_string(),
+        };
+        if e.is_input() {
+            CliError::Input(one_line(message))
+        } else {
+            CliError::Failed(message)
+        }
     }
 }
 

@@ -7,9 +7,7 @@
 mod calibrate;
 mod commands;
 mod error;
-mod fe_batch;
 mod files;
-mod mdem_batch;
 mod plot;
 mod progress;
 

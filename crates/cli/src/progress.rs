@@ -3,6 +3,7 @@
 //! redrawn in place; otherwise (CI logs) a line every few seconds. Silent
 //! with `--quiet`, except for notices and warnings.
 
+use densify_fem::runs::cell_batch::{CellEvent, FeJob};
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::sync::Mutex;
@@ -101,6 +102,22 @@ impl Progress {
         self.end_line(&s);
         s.last_draw = None;
         eprintln!("  {message}");
+    }
+
+    /// An FE cell's event of a batch ([`densify_fem::runs::cell_batch`]):
+    /// its case's latest `h/R` and `ρ`, a warning when it stops early.
+    pub fn fe_cell(&self, job: &FeJob, event: CellEvent) {
+        match event {
+            CellEvent::Reused => self.update(&job.label, "reused".into()),
+            CellEvent::Point { x, rho } => {
+                self.update(&job.label, format!("h/R {x:.3} rho {rho:.3}"))
+            }
+            CellEvent::StoppedEarly { h_over_r, reason } => self.notice(&format!(
+                "warning: {} stopped early at h/R = {h_over_r:.4}: {reason}",
+                job.label
+            )),
+            CellEvent::Finished => self.finish(&job.label),
+        }
     }
 
     fn end_line(&self, s: &State) {

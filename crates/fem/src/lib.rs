@@ -19,7 +19,7 @@
 //! (load path, Newton, factorisation), [`unit_cell`] (models from TOML),
 //! [`free_sphere`] (a whole sphere with its rigid-body modes), [`packing`]
 //! (many deformable spheres in contact with each other and with walls),
-//! [`output`] (files).
+//! [`output`] (files), [`runs`] (runs into folders, reused by their inputs).
 
 pub mod assembly;
 pub mod bcc;
@@ -33,6 +33,7 @@ pub mod packing;
 pub mod random_planes;
 pub mod return_map;
 pub mod run;
+pub mod runs;
 pub mod solve;
 pub mod sym_eigen;
 pub mod tet10;

@@ -4,8 +4,8 @@
 //! report need; a failing stage is named and leaves the earlier outputs.
 
 use super::config::{CalibrationConfig, Cell};
-use crate::fe_batch::{run_batch, FeJob, FeOutcome};
 use crate::progress::Progress;
+use densify_fem::runs::cell_batch::{run_batch, FeJob, FeOutcome};
 use densify_fit::{calibrate, write_outputs, Calibration, CurveRow, FeCurve, FitSettings};
 use densify_law::{fit_power_law, Material, PowerFit, PowerFitRange};
 use densify_mesh::gmsh::Gmsh;
@@ -127,7 +127,8 @@ pub struct FeRun {
 }
 
 /// Stage 3: the FE cells, in parallel on `jobs` threads, each reused when
-/// its inputs are unchanged unless `force` ([`crate::fe_batch`]).
+/// its inputs are unchanged unless `force`
+/// ([`densify_fem::runs::cell_batch`]).
 pub fn fe_cells(
     config: &CalibrationConfig,
     mesh: &Path,
@@ -148,7 +149,8 @@ pub fn fe_cells(
             dir: out.join("fe").join(cell.name()),
         })
         .collect();
-    let outcomes = run_batch(&batch, jobs, force, progress).map_err(fail("fe"))?;
+    let outcomes = run_batch(&batch, jobs, force, &|job, e| progress.fe_cell(job, e))
+        .map_err(|e| fail("fe")(e.to_string()))?;
     Ok(config
         .cells
         .iter()

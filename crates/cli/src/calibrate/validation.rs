@@ -8,7 +8,7 @@
 //!    random --n N --seed S --radius R` (the DEM's generator and jamming).
 //! 2. The MDEM from it with the command's default settings, reused when
 //!    cached or when a committed reference run has the same inputs
-//!    ([`crate::mdem_batch::run_or_reuse`]); a run that stops before ρ_max
+//!    ([`densify_fem::runs::reuse::run_or_reuse`]); a run that stops before ρ_max
 //!    is compared as far as it went, with a warning.
 //! 3. The DEM with the fitted, the paper's and Storåkers' law from the
 //!    MDEM's `start_packing.csv` under the same wall motion, to a little
@@ -22,20 +22,23 @@
 //! only when all of them reach it; "valid to ρ" is the smallest over the
 //! seeds.
 //!
-//! Files: `validation/seed_S/mdem/` (the run, [`crate::mdem_batch`]),
+//! Files: `validation/seed_S/mdem/` (the run, [`densify_fem::runs::mdem`]),
 //! `validation/seed_S/<law>/curve.csv`.
 
 use super::config::{CalibrationConfig, Validation};
 use super::document::Block;
 use super::report::image;
 use super::stages::{dem_law, DemLaw, MaterialStage, StageError};
+use crate::commands::mdem::run_notice;
 use crate::commands::mdem_compare::{dem_curve, valid_cell};
 use crate::commands::start::StartArgs;
-use crate::mdem_batch::{mode_name, run_or_reuse, MdemRun, Origin, RunEvent};
 use crate::plot::{LineChart, Series, Style};
 use crate::progress::Progress;
+use crate::CliError;
 use densify_dem::validation::{agreement, mean_min_max as stats, Agreement, CurveSet};
 use densify_dem::{packing_file, BoundaryKind};
+use densify_fem::runs::mdem::{mode_name, MdemRun, RunEvent};
+use densify_fem::runs::reuse::{run_or_reuse, Origin};
 use densify_law::HarthongCoefficients;
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
@@ -194,6 +197,10 @@ fn mdem_run(
                 config.validation.mesh.name()
             ));
         }
+        if let Some(line) = run_notice(&run, &event) {
+            progress.notice(&line);
+            return;
+        }
         let status = match event {
             RunEvent::State(row) => format!(
                 "rho {:.4} F/(K2R²) {:.3} ({seconds:.0} s)",
@@ -202,10 +209,11 @@ fn mdem_run(
             RunEvent::Rejected { rho, .. } => {
                 format!("attempt at rho {rho:.4} rejected ({seconds:.0} s)")
             }
+            _ => return,
         };
         progress.update(&label, status);
     })
-    .map_err(|e| fail(format!("{label}: {e}")))?;
+    .map_err(|e| fail(format!("{label}: {}", CliError::from(e))))?;
     progress.finish(&label);
     progress.done(&format!(
         "{label}: {note}; {origin}, {} states to rho = {:.4} ({})",
@@ -636,7 +644,8 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mdem_batch::{find_reference, inputs_hash, reference_dir};
+    use densify_fem::runs::mdem::execute;
+    use densify_fem::runs::reuse::{find_reference, inputs_hash, reference_dir};
 
     /// The committed configs' reference runs are what this code computes:
     /// the first state of each, recomputed from its inputs (7–8 s each),
@@ -685,7 +694,7 @@ mod tests {
                     out: scratch.path().join(format!("{name}_{seed}")),
                     ..run
                 };
-                let summary = crate::mdem_batch::execute(&one_state, &mut |_, _| {}).unwrap();
+                let summary = execute(&one_state, &mut |_, _| {}).unwrap();
                 assert!(
                     summary.completed && summary.states == 1,
                     "{}",

@@ -1,13 +1,13 @@
 //! `densify fit ...`: calibrate the Harthong law (Eq. 10) to FE unit-cell
 //! curves, for one material or as the n2 family (paper Fig. 6).
 
-use crate::fe_batch::{run_batch, FeJob};
 use crate::plot::{
     group_colour, law_series, law_style_keys, round_label, LineChart, Series, Style, GREY,
 };
 use crate::progress::Progress;
 use crate::CliError;
 use clap::{Args, Subcommand};
+use densify_fem::runs::cell_batch::{run_batch, FeJob};
 use densify_fit::{
     calibrate, find_curves, fit_family, write_family_outputs, write_outputs, Calibration, Case,
     CurveRow, FeCurve, FitError, FitSettings, Reference,
@@ -378,7 +378,10 @@ fn family_runs(args: &FamilyArgs) -> Result<PathBuf, CliError> {
     let progress = Progress::new(false);
     progress.stage("fe (family)");
     faer::set_global_parallelism(faer::Par::Seq);
-    let done = run_batch(&jobs, args.jobs, args.force, &progress).map_err(CliError::Failed)?;
+    let done = run_batch(&jobs, args.jobs, args.force, &|job, e| {
+        progress.fe_cell(job, e)
+    })
+    .map_err(|e| CliError::Failed(e.to_string()))?;
     let ran: f64 = done
         .iter()
         .filter(|d| !d.reused)

@@ -10,24 +10,26 @@
 //! ParaView; off with `--no-vtu`), `run.log` (Newton per increment, and the
 //! reason of every rejected attempt) and
 //! `run.json` (counts, stop reason, timings), `inputs.hash` (what the run
-//! was computed from, [`crate::mdem_batch`]). `curve.csv`, `contacts.csv`,
+//! was computed from, [`densify_fem::runs::reuse`]). `curve.csv`, `contacts.csv`,
 //! the snapshots, `run.log` and `checkpoint.json` are rewritten after every
 //! converged state, so a run that stops early, or is stopped from outside,
 //! keeps its states; `run.json` is written when the run ends (its timings
 //! are the process's, so a resumed run's cover the resumed part). The run
 //! itself, shared with the validation stage of `densify calibrate`, is
-//! [`crate::mdem_batch::execute`]; this module maps the options onto it.
+//! [`densify_fem::runs::mdem::execute`]; this module maps the options onto
+//! it and prints its events ([`run_notice`]).
 //! Progress on stderr: a line per converged state, and a line per rejected
 //! attempt as it fails (one attempt of a dense packing can take minutes).
 
 use super::start::StartArgs;
-use crate::mdem_batch::{execute, MdemRun, RunEvent};
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{BoundaryKind, LoadMode, Packing};
 use densify_fem::packing::coupled::{FactorReuse, Preconditioner};
 use densify_fem::packing::run::compact;
 use densify_fem::packing::{PackingModel, PackingSettings, Passes};
+use densify_fem::runs::mdem::{execute, mode_name, MdemRun, RunEvent};
+use densify_fem::runs::resume::MIXED;
 use densify_fem::solve::{SolverSettings, Stop};
 use densify_law::Material;
 use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
@@ -370,6 +372,10 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     eprintln!("{note}");
     let run = args.to_run(packing);
     let summary = execute(&run, &mut |event, seconds| {
+        if let Some(line) = run_notice(&run, &event) {
+            eprintln!("{line}");
+            return;
+        }
         match event {
         RunEvent::State(row) => eprintln!(
             "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
@@ -384,6 +390,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         RunEvent::Rejected { rho, reason } => {
             eprintln!("    attempt at rho {rho:.4} rejected at {seconds:.0} s: {reason}")
         }
+        _ => {}
     }
     })?;
     println!(
@@ -404,6 +411,38 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+/// The line a run's event other than a state or a rejected attempt prints
+/// (the folder marked mixed, the model's size, the resume), shared with the
+/// validation stage of `densify calibrate`.
+pub fn run_notice(run: &MdemRun, event: &RunEvent) -> Option<String> {
+    match *event {
+        RunEvent::Mixed { hash_file } => Some(format!(
+            "{}: the states before this resume were computed from other inputs (or before inputs.hash existed); the folder is marked {MIXED:?} and is never reused as a run of these inputs",
+            hash_file.display()
+        )),
+        RunEvent::Model {
+            spheres,
+            nodes,
+            elements,
+            equations,
+        } => Some(format!(
+            "{spheres} spheres, {nodes} nodes, {elements} TET10, {equations} equations ({} mesh), {} to rho = {}",
+            run.mesh.name(),
+            mode_name(run.mode),
+            run.rho_max
+        )),
+        RunEvent::Resuming {
+            t,
+            rho,
+            states,
+            wall_seconds,
+        } => Some(format!(
+            "resuming at t = {t:.6} (rho {rho:.4}) after {states} states and {wall_seconds:.0} s"
+        )),
+        RunEvent::State(_) | RunEvent::Rejected { .. } => None,
+    }
 }
 
 impl CompactionArgs {
