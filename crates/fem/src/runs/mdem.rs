@@ -422,6 +422,30 @@ pub fn execute(run: &MdemRun, on_event: OnEvent) -> Result<RunJson, RunsError> {
     Ok(summary)
 }
 
+/// The tests' run: one lead sphere of radius 0.19 in a box of walls
+/// (touching them), hydrostatic to `rho_max` on the coarse mesh with the
+/// defaults, into `out`.
+#[cfg(test)]
+pub(crate) fn one_sphere_run(rho_max: f64, out: PathBuf) -> MdemRun {
+    let material =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../calibration/materials/lead.toml");
+    let packing = densify_dem::lattice(
+        densify_dem::Lattice::Sc,
+        0.19,
+        [1, 1, 1],
+        densify_dem::BoundaryKind::Walls,
+    )
+    .unwrap();
+    MdemRun::with_defaults(
+        packing,
+        material,
+        Level::Coarse,
+        LoadMode::Hydrostatic,
+        rho_max,
+        out,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -431,23 +455,7 @@ mod tests {
     #[test]
     fn a_run_below_its_start_is_refused_after_the_model_is_told() {
         let dir = tempfile::tempdir().unwrap();
-        let material =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../calibration/materials/lead.toml");
-        let packing = densify_dem::lattice(
-            densify_dem::Lattice::Sc,
-            0.19,
-            [1, 1, 1],
-            densify_dem::BoundaryKind::Walls,
-        )
-        .unwrap();
-        let run = MdemRun::with_defaults(
-            packing,
-            material,
-            Level::Coarse,
-            LoadMode::Hydrostatic,
-            0.3,
-            dir.path().join("run"),
-        );
+        let run = one_sphere_run(0.3, dir.path().join("run"));
         let mut events = Vec::new();
         let e = execute(&run, &mut |e, _| events.push(format!("{e:?}"))).unwrap_err();
         assert!(

@@ -163,7 +163,7 @@ pub fn find_reference(dir: &Path, hash: &str) -> Option<PathBuf> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::mdem::RunEvent;
+    use super::super::mdem::{one_sphere_run, RunEvent};
     use super::super::resume::{resumed_key, MIXED};
     use super::*;
     use crate::packing::run::Checkpoint;
@@ -177,24 +177,8 @@ mod tests {
     #[test]
     fn a_run_is_reused_resumed_or_recomputed_by_its_inputs() {
         let dir = tempfile::tempdir().unwrap();
-        let material = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../calibration/materials/lead.toml");
-        let packing = densify_dem::lattice(
-            densify_dem::Lattice::Sc,
-            0.19,
-            [1, 1, 1],
-            densify_dem::BoundaryKind::Walls,
-        )
-        .unwrap();
         let out = dir.path().join("run");
-        let run = MdemRun::with_defaults(
-            packing,
-            material,
-            Level::Coarse,
-            LoadMode::Hydrostatic,
-            0.56,
-            out.clone(),
-        );
+        let run = one_sphere_run(0.56, out.clone());
         let mut states = 0;
         let (origin, first) = run_or_reuse(&run, false, &mut |e, _| {
             if let RunEvent::State(_) = e {
