@@ -372,10 +372,6 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     eprintln!("{note}");
     let run = args.to_run(packing);
     let summary = execute(&run, &mut |event, seconds| {
-        if let Some(line) = run_notice(&run, &event) {
-            eprintln!("{line}");
-            return;
-        }
         match event {
         RunEvent::State(row) => eprintln!(
             "  rho {:.4}  F_wall/(K2R²) {:.4}  h_av/R {:.4}  contacts {:3}  pen/R {:.1e}  it {}  {:.0} s",
@@ -390,7 +386,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         RunEvent::Rejected { rho, reason } => {
             eprintln!("    attempt at rho {rho:.4} rejected at {seconds:.0} s: {reason}")
         }
-        _ => {}
+        other => eprintln!("{}", run_notice(&run, &other).unwrap_or_default()),
     }
     })?;
     println!(

@@ -51,7 +51,8 @@ pub struct MdemRun {
 }
 
 /// The solver settings of an MDEM run by default (`densify mdem
-/// compaction`'s defaults; a test there checks that they agree).
+/// compaction`'s defaults; the CLI's test
+/// `the_command_defaults_are_the_library_defaults` checks that they agree).
 pub fn default_solver() -> SolverSettings {
     SolverSettings {
         initial_step: 0.001,
