@@ -23,12 +23,16 @@
 //!    applied there and every capped evaluation is reported. The force never
 //!    turns tensile.
 //!
-//! Storåkers, linear and Hertz are total laws `F(h)`; they ignore ρ.
+//! Steps 1–3 are `densify_law::contact_update`, the one update the LAMMPS
+//! plugin also calls. Storåkers, linear and Hertz are total laws `F(h)`; they
+//! ignore ρ.
 //! The wall contact is the mirror image of a sphere contact (docs/design.md §2):
 //! `h = 2δ`, pair radius `R = r_i`, Storåkers' `R0 = R/2`, `ρ_ij = ρ_i`.
 
 use crate::cell_list::Shift;
-use densify_law::{Harthong, HarthongCoefficients, LawConstants, Storakers};
+use densify_law::{
+    ContactState, Harthong, HarthongCoefficients, LawConstants, NormalLaw, Storakers,
+};
 
 /// A normal contact law.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -120,16 +124,8 @@ pub struct Contact {
     pub created_rho: f64,
 }
 
-/// The outcome of one update.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Update {
-    /// Tangent stiffness dF/dh (N/mm).
-    pub stiffness: f64,
-    /// Whether the S2 cap replaced Eq. 13.
-    pub capped: bool,
-    /// Whether the contact was detected (closed) by this update.
-    pub detected: bool,
-}
+/// The outcome of one update (stiffness, capped, detected).
+pub use densify_law::Update;
 
 /// When and where an update happens: for the detection record.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -155,69 +151,55 @@ impl Contact {
         }
     }
 
-    /// Update to approach `h` at pair density `rho` (module docs).
+    /// Update to approach `h` at pair density `rho` (module docs). Steps 1–3
+    /// are the law crate's ([`densify_law::contact_update`]), shared with the
+    /// LAMMPS plugin; linear and Hertz pass their total rule to it.
     pub fn update(&mut self, law: &ContactLaw, h: f64, rho: f64, at: Moment) -> Update {
-        let mut out = Update {
-            stiffness: 0.0,
-            capped: false,
-            detected: false,
-        };
-        if h < 0.0 {
-            self.active = false;
-            self.force = 0.0;
-            self.h = h;
-            self.rho = rho;
-            return out;
-        }
-        if !self.active {
-            self.detect(self.density_at_touch(h, rho), at);
-            out.detected = true;
-        }
         let r = self.radius;
-        match law {
+        let mut state = self.state();
+        let u = match law {
             ContactLaw::Harthong { law, k2 } => {
-                let s = law.stiffness(0.5 * (self.h + h) / r, 0.5 * (self.rho + rho), self.rho0);
-                out.stiffness = s.total() * k2 * r;
-                out.capped = s.capped;
-                self.force = (self.force + out.stiffness * (h - self.h)).max(0.0);
+                NormalLaw::Harthong { law: *law, k2: *k2 }.update(&mut state, r, h, rho)
             }
-            ContactLaw::Storakers(s) => {
-                self.force = s.force(r / 2.0, h);
-                out.stiffness = s.stiffness(r / 2.0, h);
-            }
+            ContactLaw::Storakers(s) => NormalLaw::Storakers(*s).update(&mut state, r, h, rho),
             ContactLaw::Linear { stiffness } => {
-                self.force = stiffness * h;
-                out.stiffness = *stiffness;
+                state.advance(h, rho, |_, h, _| (stiffness * h, *stiffness, false))
             }
-            ContactLaw::Hertz { modulus } => {
+            ContactLaw::Hertz { modulus } => state.advance(h, rho, |_, h, _| {
                 let r0 = r / 2.0;
-                self.force = 4.0 / 3.0 * modulus * r0.sqrt() * (h * h.sqrt());
-                out.stiffness = 2.0 * modulus * (r0 * h).sqrt();
-            }
+                let force = 4.0 / 3.0 * modulus * r0.sqrt() * (h * h.sqrt());
+                (force, 2.0 * modulus * (r0 * h).sqrt(), false)
+            }),
+        };
+        self.set_state(state);
+        if u.detected {
+            self.created_step = at.step;
+            self.created_rho = at.packing_rho;
         }
-        self.h = h;
-        self.rho = rho;
-        out
+        u
     }
 
-    /// The pair density where the approach crossed zero, interpolated
-    /// linearly from the last open update `(h < 0, ρ)` to `(h' ≥ 0, ρ')`;
-    /// ρ' for a new candidate.
-    fn density_at_touch(&self, h: f64, rho: f64) -> f64 {
-        if self.h.is_finite() && self.h < 0.0 {
-            self.rho + (rho - self.rho) * (-self.h / (h - self.h))
-        } else {
-            rho
+    /// The law-level state of the contact.
+    pub fn state(&self) -> ContactState {
+        ContactState {
+            h: self.h,
+            force: self.force,
+            rho: self.rho,
+            rho0: self.rho0,
+            closed: self.active,
         }
+    }
+
+    fn set_state(&mut self, s: ContactState) {
+        (self.h, self.force, self.rho, self.rho0, self.active) =
+            (s.h, s.force, s.rho, s.rho0, s.closed);
     }
 
     /// Step 2: close the contact at h = 0 with ρ0 = ρ.
     fn detect(&mut self, rho: f64, at: Moment) {
-        self.active = true;
-        self.h = 0.0;
-        self.force = 0.0;
-        self.rho = rho;
-        self.rho0 = rho;
+        let mut state = self.state();
+        state.detect(rho);
+        self.set_state(state);
         self.created_step = at.step;
         self.created_rho = at.packing_rho;
     }

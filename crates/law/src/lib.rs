@@ -17,6 +17,7 @@
 
 pub mod coefficients;
 pub mod constants;
+pub mod contact_update;
 pub mod harthong;
 pub mod integrate;
 pub mod material;
@@ -28,6 +29,7 @@ pub mod storakers;
 
 pub use coefficients::{HarthongCoefficients, LawFile, LawFileError};
 pub use constants::LawConstants;
+pub use contact_update::{ContactState, NormalLaw, Update};
 pub use harthong::{Harthong, Stiffness, StiffnessCap};
 pub use integrate::{
     integrate_path, storakers_path, IntegrateError, PathCurve, PathPoint, PathStop,
