@@ -1,0 +1,335 @@
+/* fix densify/store: per-atom densities and contact histories of the
+ * densify pair style and walls (densify_lammps.h; docs/design.md §12).
+ *
+ *   fix ID group densify/store [maxcontacts N] [rho R] [state FILE]
+ *                              [voronoi COMPUTE_ID every N]
+ *
+ * 1. Every atom carries rho (default R = 0) and a list of at most N contacts
+ *    (default 32); the lists migrate with their atoms (pack/unpack_exchange).
+ * 2. With `state FILE`, the densities and contact histories of a densify
+ *    state (`densify-lammps-state 1`, written by densify_dem::lammps) are
+ *    loaded onto the owning ranks; each contact goes to both of its atoms.
+ * 3. With `voronoi`, before the force computation of every N-th step (and at
+ *    setup) rho_i = (4/3) pi r_i^3 / V_i from the first column of the given
+ *    compute (compute voronoi/atom with the radius option: radical cells).
+ * 4. Before every force computation rho is forwarded to the ghost atoms. */
+#include "densify_lammps.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "compute.h"
+#include "error.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+#include "utils.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <unordered_map>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+densify_contact_state LAMMPS_NS::densify_state_of(const double *h)
+{
+  densify_contact_state s;
+  s.h = h[HIST_H];
+  s.force = h[HIST_F];
+  s.rho = h[HIST_RHO];
+  s.rho0 = h[HIST_RHO0];
+  s.closed = h[HIST_CLOSED] != 0.0 ? 1 : 0;
+  s.reserved = 0;
+  return s;
+}
+
+void LAMMPS_NS::densify_store_state(double *h, const densify_contact_state &s,
+                                    const densify_update &u)
+{
+  h[HIST_H] = s.h;
+  h[HIST_F] = s.force;
+  h[HIST_RHO] = s.rho;
+  h[HIST_RHO0] = s.rho0;
+  h[HIST_CLOSED] = s.closed ? 1.0 : 0.0;
+  h[HIST_S] = u.stiffness;
+  h[HIST_CAPPED] = u.capped ? 1.0 : 0.0;
+}
+
+FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), maxcontacts(32), rho(nullptr), npartner(nullptr), partner(nullptr),
+    hist(nullptr), rho_default(0.0), voronoi_every(1)
+{
+  if (!atom->radius_flag) error->all(FLERR, "fix densify/store needs atom_style sphere (radii)");
+  std::string state;
+  for (int a = 3; a < narg; a++) {
+    std::string key = arg[a];
+    auto value = [&](const char *what) -> const char * {
+      if (a + 1 >= narg) error->all(FLERR, "fix densify/store: keyword {} needs {}", key, what);
+      return arg[++a];
+    };
+    if (key == "maxcontacts") {
+      maxcontacts = utils::inumeric(FLERR, value("a count"), false, lmp);
+      if (maxcontacts < 1)
+        error->all(FLERR, "fix densify/store: maxcontacts = {}: must be at least 1", maxcontacts);
+    } else if (key == "rho") {
+      rho_default = utils::numeric(FLERR, value("a density"), false, lmp);
+    } else if (key == "state") {
+      state = value("a file");
+    } else if (key == "voronoi") {
+      voronoi_id = value("a compute ID");
+      if (a + 2 >= narg || std::string(arg[a + 1]) != "every")
+        error->all(FLERR, "fix densify/store: voronoi {} must be followed by every N", voronoi_id);
+      a++;
+      voronoi_every = utils::inumeric(FLERR, arg[++a], false, lmp);
+      if (voronoi_every < 1)
+        error->all(FLERR, "fix densify/store: voronoi every = {}: must be at least 1",
+                   voronoi_every);
+    } else {
+      error->all(FLERR, "fix densify/store: unknown keyword {}", key);
+    }
+  }
+  comm_forward = 1;
+  maxexchange = 2 + maxcontacts * (1 + HIST_N);
+  grow_arrays(atom->nmax);
+  atom->add_callback(Atom::GROW);
+  for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
+  if (!state.empty()) read_state(state);
+}
+
+FixDensifyStore::~FixDensifyStore()
+{
+  atom->delete_callback(id, Atom::GROW);
+  memory->destroy(rho);
+  memory->destroy(npartner);
+  memory->destroy(partner);
+  memory->destroy(hist);
+}
+
+int FixDensifyStore::setmask()
+{
+  return PRE_FORCE;
+}
+
+void FixDensifyStore::init()
+{
+  if (voronoi_id.empty()) return;
+  Compute *c = modify->get_compute_by_id(voronoi_id);
+  if (!c) error->all(FLERR, "fix densify/store: no compute with ID {}", voronoi_id);
+  if (!c->peratom_flag || c->size_peratom_cols < 1)
+    error->all(FLERR, "fix densify/store: compute {} gives no per-atom array of cell volumes",
+               voronoi_id);
+}
+
+void FixDensifyStore::setup_pre_force(int)
+{
+  if (!voronoi_id.empty()) densities_from_voronoi();
+  comm->forward_comm(this);
+}
+
+void FixDensifyStore::pre_force(int)
+{
+  if (!voronoi_id.empty() && update->ntimestep % voronoi_every == 0) densities_from_voronoi();
+  comm->forward_comm(this);
+}
+
+void FixDensifyStore::densities_from_voronoi()
+{
+  Compute *c = modify->get_compute_by_id(voronoi_id);
+  if (c->invoked_peratom != update->ntimestep) c->compute_peratom();
+  const double *radius = atom->radius;
+  for (int i = 0; i < atom->nlocal; i++) {
+    double v = c->array_atom[i][0];
+    if (!(v > 0.0))
+      error->one(FLERR, "fix densify/store: atom {} has cell volume {} from compute {}",
+                 atom->tag[i], v, voronoi_id);
+    double r = radius[i];
+    rho[i] = 4.0 / 3.0 * M_PI * (r * r * r) / v;
+  }
+}
+
+int FixDensifyStore::find(int i, tagint p) const
+{
+  for (int k = 0; k < npartner[i]; k++)
+    if (partner[i][k] == p) return k;
+  return -1;
+}
+
+int FixDensifyStore::add(int i, tagint p)
+{
+  int k = npartner[i];
+  if (k >= maxcontacts)
+    error->one(FLERR,
+               "fix densify/store: atom {} has more than maxcontacts = {} contacts; raise "
+               "maxcontacts",
+               atom->tag[i], maxcontacts);
+  densify_contact_state s = densify_contact_new();
+  densify_update u = {0.0, 0, 0};
+  partner[i][k] = p;
+  densify_store_state(&hist[i][k * HIST_N], s, u);
+  npartner[i] = k + 1;
+  return k;
+}
+
+/* The state file of step 2 (module comment); every rank reads it and keeps
+ * its own atoms. */
+void FixDensifyStore::read_state(const std::string &path)
+{
+  std::ifstream in(path);
+  if (!in) error->all(FLERR, "fix densify/store: cannot open state file {}", path);
+  std::unordered_map<tagint, int> local;
+  for (int i = 0; i < atom->nlocal; i++) local[atom->tag[i]] = i;
+  std::string line;
+  int lineno = 0;
+  auto next = [&]() -> std::istringstream {
+    while (std::getline(in, line)) {
+      lineno++;
+      if (!line.empty() && line[0] != '#') return std::istringstream(line);
+    }
+    error->all(FLERR, "{}: ends early at line {}", path, lineno);
+  };
+  auto bad = [&](const std::string &field, const std::string &value) {
+    error->all(FLERR, "{}: line {}: field {} = '{}': {}", path, lineno, field, value,
+               "not a valid value");
+  };
+  auto number = [&](std::istringstream &s, const char *field) -> double {
+    std::string t;
+    if (!(s >> t)) bad(field, "");
+    char *end = nullptr;
+    double v = std::strtod(t.c_str(), &end);
+    if (end == t.c_str() || *end != '\0' || std::isnan(v)) bad(field, t);
+    return v;
+  };
+  auto header = [&](const char *key) -> long {
+    std::istringstream s = next();
+    std::string k;
+    long n = -1;
+    if (!(s >> k) || k != key || !(s >> n) || n < 0) bad(key, line);
+    return n;
+  };
+  {
+    std::istringstream s = next();
+    std::string f, v;
+    int version = 0;
+    if (!(s >> f >> v >> version) || f != "format" || v != "densify-lammps-state" || version != 1)
+      bad("format", line);
+  }
+  long natoms = header("atoms");
+  bigint found = 0;
+  for (long a = 0; a < natoms; a++) {
+    std::istringstream s = next();
+    double tag = number(s, "tag");
+    double r = number(s, "rho");
+    auto it = local.find((tagint) tag);
+    if (it != local.end()) {
+      rho[it->second] = r;
+      found++;
+    }
+  }
+  bigint all = 0;
+  MPI_Allreduce(&found, &all, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  if (all != natoms || natoms != atom->natoms)
+    error->all(FLERR, "{}: lists {} atoms of which {} are in the system of {} atoms", path, natoms,
+               all, atom->natoms);
+  long ncontacts = header("contacts");
+  for (long c = 0; c < ncontacts; c++) {
+    std::istringstream s = next();
+    tagint ti = (tagint) number(s, "tag");
+    std::string p;
+    if (!(s >> p)) bad("partner", "");
+    tagint tj;
+    if (p.size() == 2 && p[0] == 'w' && p[1] >= '0' && p[1] <= '5')
+      tj = -(tagint) (p[1] - '0') - 1;
+    else {
+      char *end = nullptr;
+      tj = (tagint) std::strtoll(p.c_str(), &end, 10);
+      if (*end != '\0' || tj <= 0) bad("partner", p);
+    }
+    double v[5];
+    const char *names[5] = {"h", "force", "rho", "rho0", "closed"};
+    for (int k = 0; k < 5; k++) v[k] = number(s, names[k]);
+    if (v[4] != 0.0 && v[4] != 1.0) bad("closed", std::to_string(v[4]));
+    auto put = [&](tagint owner, tagint other) {
+      auto it = local.find(owner);
+      if (it == local.end()) return;
+      int i = it->second;
+      if (find(i, other) >= 0)
+        error->one(FLERR, "{}: line {}: contact {} {} listed twice", path, lineno, owner, other);
+      int k = add(i, other);
+      double *h = &hist[i][k * HIST_N];
+      h[HIST_H] = v[0];
+      h[HIST_F] = v[1];
+      h[HIST_RHO] = v[2];
+      h[HIST_RHO0] = v[3];
+      h[HIST_CLOSED] = v[4];
+    };
+    put(ti, tj);
+    if (tj > 0) put(tj, ti);
+  }
+}
+
+double FixDensifyStore::memory_usage()
+{
+  return (double) atom->nmax * (sizeof(double) + sizeof(int) + maxcontacts * sizeof(tagint) +
+                                maxcontacts * HIST_N * sizeof(double));
+}
+
+void FixDensifyStore::grow_arrays(int nmax)
+{
+  memory->grow(rho, nmax, "densify/store:rho");
+  memory->grow(npartner, nmax, "densify/store:npartner");
+  memory->grow(partner, nmax, maxcontacts, "densify/store:partner");
+  memory->grow(hist, nmax, maxcontacts * HIST_N, "densify/store:hist");
+}
+
+void FixDensifyStore::set_arrays(int i)
+{
+  rho[i] = rho_default;
+  npartner[i] = 0;
+}
+
+void FixDensifyStore::copy_arrays(int i, int j, int)
+{
+  rho[j] = rho[i];
+  npartner[j] = npartner[i];
+  for (int k = 0; k < npartner[i]; k++) {
+    partner[j][k] = partner[i][k];
+    for (int v = 0; v < HIST_N; v++) hist[j][k * HIST_N + v] = hist[i][k * HIST_N + v];
+  }
+}
+
+int FixDensifyStore::pack_exchange(int i, double *buf)
+{
+  int m = 0;
+  buf[m++] = rho[i];
+  buf[m++] = npartner[i];
+  for (int k = 0; k < npartner[i]; k++) {
+    buf[m++] = (double) partner[i][k];
+    for (int v = 0; v < HIST_N; v++) buf[m++] = hist[i][k * HIST_N + v];
+  }
+  return m;
+}
+
+int FixDensifyStore::unpack_exchange(int i, double *buf)
+{
+  int m = 0;
+  rho[i] = buf[m++];
+  npartner[i] = (int) buf[m++];
+  for (int k = 0; k < npartner[i]; k++) {
+    partner[i][k] = (tagint) buf[m++];
+    for (int v = 0; v < HIST_N; v++) hist[i][k * HIST_N + v] = buf[m++];
+  }
+  return m;
+}
+
+int FixDensifyStore::pack_forward_comm(int n, int *list, double *buf, int, int *)
+{
+  for (int k = 0; k < n; k++) buf[k] = rho[list[k]];
+  return n;
+}
+
+void FixDensifyStore::unpack_forward_comm(int n, int first, double *buf)
+{
+  for (int k = 0; k < n; k++) rho[first + k] = buf[k];
+}
