@@ -339,6 +339,14 @@ impl Simulation {
         })
     }
 
+    /// One force evaluation at the current positions (steps 2a–2d, without
+    /// a relaxation step): contacts advanced, densities, net forces and wall
+    /// reactions updated. What another engine must reproduce from the same
+    /// state (the LAMMPS plugin's equality test).
+    pub fn evaluate_forces(&mut self) -> Result<(), DemError> {
+        self.evaluate().map(|_| ())
+    }
+
     /// Steps 2a–2d: one force evaluation.
     fn evaluate(&mut self) -> Result<Evaluation, DemError> {
         if self.verlet_stale() {

@@ -1,0 +1,338 @@
+//! Same state, same numbers (issue 35): densify's DEM and the LAMMPS plugin
+//! (`lammps/`) from one state.
+//!
+//! 1. densify places a polydisperse packing (±30 %, random sequential
+//!    addition at ρ 0.35), and compresses it hydrostatically under lead's
+//!    calibrated Harthong law by affine load steps of 1 % strain, one force
+//!    evaluation each, to ρ 0.62 (a history of increments, not an
+//!    equilibrium), and keeps that state's contact histories;
+//! 2. one more load step is prescribed (the affine map of the centres) and
+//!    densify evaluates the forces once at the new centres: every contact
+//!    advanced from the kept history, the radical-cell densities of the new
+//!    centres, the net force of each sphere;
+//! 3. the plugin is built (lammps/build.sh against this test's static
+//!    library) and LAMMPS reads the new centres (data file), the densities
+//!    and the kept histories (state file), does `run 0` (one force
+//!    evaluation: the same increment) on 1 and on 2 MPI ranks, and dumps
+//!    each closed pair's h, S, F, ρ_ij, ρ0, each atom's force and the six
+//!    wall forces;
+//! 4. they must agree: h to 1e-9 R, S and F to 1e-9 relative, each net force
+//!    to 1e-9 of the largest, the wall forces to 1e-9 relative, the same set
+//!    of closed pairs. The largest differences are printed.
+//!
+//! Without `lmp`, `mpiexec` or `mpicxx` on PATH the test prints a notice,
+//! or fails under DENSIFY_REQUIRE_TOOLS=1 (docs/design.md §9).
+
+mod common;
+
+use common::{crate_dir, run, static_lib};
+use densify_dem::lammps::{data_file, state_file};
+use densify_dem::{
+    random_sequential, BoundaryKind, ContactLaw, LoadMode, Partner, Simulation, SolverOptions,
+};
+use densify_law::{HarthongCoefficients, LawConstants, LawFile, StiffnessCap};
+use densify_mesh::tools::not_run;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Lead's fitted law (a `densify calibrate` law.toml, digits as written)
+/// with the calibration's K2 and the bulk-modulus cap of lead.
+const K2: f64 = 20.26;
+fn coefficients() -> HarthongCoefficients {
+    HarthongCoefficients {
+        alpha1: 0.12937065712300458,
+        beta1: 3.936430182503763,
+        gamma1: 4.546446052486636,
+        delta1: 2.8009069392427115,
+        alpha2: 12.789548066068352,
+    }
+}
+
+/// A closed pair: (h, S, F, ρ_ij, ρ0).
+type Pairs = BTreeMap<(usize, usize), [f64; 5]>;
+
+/// densify's side (steps 1–2).
+struct Reference {
+    data: String,
+    state: String,
+    skin: f64,
+    pairs: Pairs,
+    net: Vec<[f64; 3]>,
+    walls: [f64; 6],
+    radius: f64,
+}
+
+fn reference(boundary: BoundaryKind, n: usize, seed: u64) -> Reference {
+    let start = random_sequential(n, 0.19, 0.3, 0.35, boundary, seed).unwrap();
+    let constants = LawConstants {
+        k2: K2,
+        n2: 0.236,
+        cap: StiffnessCap::bulk_modulus(10_000.0, 0.435, K2),
+    };
+    let law = ContactLaw::harthong(&constants, coefficients());
+    let mut sim = Simulation::new(start, law, SolverOptions::default()).unwrap();
+    // Affine load steps, each with one force evaluation (no relaxation: the
+    // state need not be in equilibrium, only a history of increments).
+    let mode = LoadMode::Hydrostatic;
+    while sim.packing.density() < 0.62 {
+        sim.apply_strain(mode, 0.01);
+        sim.evaluate_forces().unwrap();
+    }
+    let kept = sim.contacts.clone();
+    sim.apply_strain(mode, 0.004);
+    sim.evaluate_forces().unwrap();
+    let r_min = sim
+        .packing
+        .radii
+        .iter()
+        .fold(f64::INFINITY, |m, &r| m.min(r));
+    let mut pairs = Pairs::new();
+    let mut stiffness = BTreeMap::new();
+    for c in &sim.contacts {
+        if let (Partner::Sphere { j, .. }, true) = (c.partner, c.active && c.h > 0.0) {
+            // S of the increment: the law at the midpoint (the same call).
+            let before = kept
+                .iter()
+                .find(|k| k.i == c.i && k.partner == c.partner)
+                .map(|k| k.state())
+                .unwrap_or(densify_law::ContactState::NEW);
+            let ContactLaw::Harthong { law, k2 } = sim.law else {
+                unreachable!()
+            };
+            let mut s = before;
+            let u =
+                densify_law::NormalLaw::Harthong { law, k2 }.update(&mut s, c.radius, c.h, c.rho);
+            assert_eq!(s.force, c.force, "the replayed update is the DEM's");
+            stiffness.insert((c.i, j), u.stiffness);
+            pairs.insert(
+                (c.i.min(j) + 1, c.i.max(j) + 1),
+                [c.h, u.stiffness, c.force, c.rho, c.rho0],
+            );
+        }
+    }
+    assert!(
+        pairs.len() > n,
+        "a loaded packing: {} closed pairs",
+        pairs.len()
+    );
+    let with_s2 = pairs.values().filter(|v| v[3] > v[4]).count();
+    assert!(with_s2 > pairs.len() / 2, "S2 active on {with_s2} pairs");
+    Reference {
+        data: data_file(&sim.packing, 1.0),
+        state: state_file(&sim.densities, &kept),
+        skin: SolverOptions::default().skin * r_min,
+        pairs,
+        net: sim.net_forces.iter().map(|f| [f[0], f[1], f[2]]).collect(),
+        walls: sim.wall_reactions,
+        radius: sim.packing.mean_radius(),
+    }
+}
+
+/// The tools of step 3, or the notice.
+fn tools(test: &str) -> bool {
+    let found = |p: &str| {
+        std::env::var_os("PATH")
+            .is_some_and(|path| std::env::split_paths(&path).any(|d| d.join(p).is_file()))
+    };
+    for tool in ["lmp", "mpiexec", "mpicxx"] {
+        if !found(tool) {
+            not_run(
+                test,
+                &format!("no `{tool}` on PATH (pip install lammps==2025.7.22.4.0 mpich==4.3.2)"),
+            );
+            return false;
+        }
+    }
+    true
+}
+
+fn build_plugin(dir: &Path) -> PathBuf {
+    let out = dir.join("densify_lammps.so");
+    run(Command::new(crate_dir().join("../../lammps/build.sh"))
+        .env("DENSIFY_CAPI_LIB", static_lib())
+        .env("OUT", &out));
+    out
+}
+
+/// The input script of step 3.
+fn input(plugin: &Path, r: &Reference, periodic: bool) -> String {
+    let walls = if periodic {
+        ""
+    } else {
+        "fix walls all densify/wall\n"
+    };
+    let thermo = if periodic {
+        "thermo_style custom step\n".to_string()
+    } else {
+        "thermo_style custom step f_walls[1] f_walls[2] f_walls[3] f_walls[4] f_walls[5] f_walls[6]\n\
+         thermo_modify format float %.17g\n"
+            .to_string()
+    };
+    let cap = StiffnessCap::bulk_modulus(10_000.0, 0.435, K2);
+    let StiffnessCap::Scaled(cap) = cap else {
+        unreachable!()
+    };
+    format!(
+        "plugin load {plugin}\n\
+         units si\n\
+         atom_style sphere\n\
+         boundary {b} {b} {b}\n\
+         read_data data.lmp\n\
+         neighbor {skin:e} bin\n\
+         fix store all densify/store state state.txt maxcontacts 48\n\
+         pair_style densify harthong law.toml k2 {K2:e} cap {cap:e}\n\
+         pair_coeff * *\n\
+         {walls}\
+         compute pl all pair/local p1 p2 p3 p4 p5 p6 p7 p8 cutoff radius\n\
+         dump pairs all local 1 pairs.txt c_pl[*]\n\
+         dump_modify pairs format float %.17g\n\
+         dump atoms all custom 1 atoms.txt id fx fy fz\n\
+         dump_modify atoms format float %.17g sort id\n\
+         {thermo}\
+         run 0\n",
+        plugin = plugin.display(),
+        b = if periodic { "p" } else { "f" },
+        skin = r.skin,
+    )
+}
+
+/// LAMMPS's side on `ranks` ranks: pairs, net forces, wall forces.
+fn lammps(dir: &Path, ranks: usize) -> (Pairs, Vec<[f64; 3]>, Option<[f64; 6]>) {
+    let mut cmd = Command::new("mpiexec");
+    cmd.current_dir(dir)
+        .args(["-n", &ranks.to_string(), "lmp", "-in", "in.lmp"])
+        .args(["-log", "log.lammps", "-screen", "none"]);
+    run(&mut cmd);
+    let text = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let num = |s: &str| s.parse::<f64>().unwrap_or_else(|e| panic!("{s}: {e}"));
+    let mut pairs = Pairs::new();
+    let dump = text("pairs.txt");
+    let rows = dump
+        .lines()
+        .skip_while(|l| !l.starts_with("ITEM: ENTRIES"))
+        .skip(1);
+    for row in rows {
+        let v: Vec<f64> = row.split_whitespace().map(num).collect();
+        let (a, b) = (v[0] as usize, v[1] as usize);
+        assert_eq!(v[7], 1.0, "pair {a} {b} closed");
+        let old = pairs.insert((a.min(b), a.max(b)), [v[2], v[3], v[4], v[5], v[6]]);
+        assert!(old.is_none(), "pair {a} {b} dumped twice");
+    }
+    let dump = text("atoms.txt");
+    let net = dump
+        .lines()
+        .skip_while(|l| !l.starts_with("ITEM: ATOMS"))
+        .skip(1)
+        .enumerate()
+        .map(|(k, row)| {
+            let v: Vec<f64> = row.split_whitespace().map(num).collect();
+            assert_eq!(v[0] as usize, k + 1, "atoms sorted by id");
+            [v[1], v[2], v[3]]
+        })
+        .collect();
+    let log = text("log.lammps");
+    let mut lines = log
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("Step"));
+    let walls = lines.next().filter(|h| h.contains("f_walls")).map(|_| {
+        let v: Vec<f64> = lines.next().unwrap().split_whitespace().map(num).collect();
+        [v[1], v[2], v[3], v[4], v[5], v[6]]
+    });
+    (pairs, net, walls)
+}
+
+/// Step 4; returns the largest differences (h/R, S rel, F rel, net/max, walls rel).
+fn compare(r: &Reference, got: &(Pairs, Vec<[f64; 3]>, Option<[f64; 6]>), what: &str) -> [f64; 5] {
+    let (pairs, net, walls) = got;
+    let missing: Vec<_> = r.pairs.keys().filter(|k| !pairs.contains_key(k)).collect();
+    let extra: Vec<_> = pairs.keys().filter(|k| !r.pairs.contains_key(k)).collect();
+    assert!(
+        missing.is_empty() && extra.is_empty(),
+        "{what}: pairs missing {missing:?}, extra {extra:?}"
+    );
+    let rel = |a: f64, b: f64| if a == b { 0.0 } else { (a - b).abs() / b.abs() };
+    let mut worst = [0.0f64; 5];
+    for (k, want) in &r.pairs {
+        let g = pairs[k];
+        worst[0] = worst[0].max((g[0] - want[0]).abs() / r.radius);
+        worst[1] = worst[1].max(rel(g[1], want[1]));
+        worst[2] = worst[2].max(rel(g[2], want[2]));
+        assert!(
+            rel(g[3], want[3]) < 1e-14 && rel(g[4], want[4]) < 1e-14,
+            "{what} {k:?}: ρ {g:?} against {want:?}"
+        );
+    }
+    assert_eq!(net.len(), r.net.len(), "{what}: atoms");
+    let largest = r.net.iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()));
+    for (g, w) in net.iter().zip(&r.net) {
+        for a in 0..3 {
+            worst[3] = worst[3].max((g[a] - w[a]).abs() / largest);
+        }
+    }
+    if let Some(walls) = walls {
+        for (g, w) in walls.iter().zip(&r.walls) {
+            worst[4] = worst[4].max(rel(*g, *w));
+        }
+    }
+    println!(
+        "{what}: {} closed pairs, {} atoms: largest |Δh|/R {:.2e}, ΔS/S {:.2e}, ΔF/F {:.2e}, \
+         Δ net force / largest {:.2e}, Δ wall force / wall force {:.2e}",
+        pairs.len(),
+        net.len(),
+        worst[0],
+        worst[1],
+        worst[2],
+        worst[3],
+        worst[4]
+    );
+    let names = ["h/R", "S", "F", "net force", "wall force"];
+    for (name, w) in names.iter().zip(worst) {
+        assert!(w <= 1e-9, "{what}: {name} differs by {w:e}");
+    }
+    worst
+}
+
+fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
+    if !tools(test) {
+        return;
+    }
+    let n: usize = std::env::var("DENSIFY_LAMMPS_SPHERES")
+        .map(|v| v.parse().expect("DENSIFY_LAMMPS_SPHERES: a count"))
+        .unwrap_or(1000);
+    let r = reference(boundary, n, 3);
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = build_plugin(dir.path());
+    let periodic = boundary == BoundaryKind::Periodic;
+    let law = LawFile {
+        material: Some("lead".into()),
+        n2: Some(0.236),
+        source: Some("lammps equality test".into()),
+        date: None,
+        coefficients: coefficients(),
+    };
+    std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
+    std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
+    std::fs::write(dir.path().join("state.txt"), &r.state).unwrap();
+    std::fs::write(dir.path().join("in.lmp"), input(&plugin, &r, periodic)).unwrap();
+    let one = lammps(dir.path(), 1);
+    assert_eq!(one.2.is_some(), !periodic, "wall forces in the log");
+    compare(&r, &one, &format!("{boundary}, 1 rank"));
+    let two = lammps(dir.path(), 2);
+    compare(&r, &two, &format!("{boundary}, 2 ranks"));
+    // Pair values do not depend on the decomposition at all.
+    assert_eq!(one.0, two.0, "1 and 2 ranks: the same pair states");
+}
+
+#[test]
+fn walls_same_state_same_numbers() {
+    same_state_same_numbers(BoundaryKind::Walls, "lammps::walls_same_state_same_numbers");
+}
+
+#[test]
+fn periodic_same_state_same_numbers() {
+    same_state_same_numbers(
+        BoundaryKind::Periodic,
+        "lammps::periodic_same_state_same_numbers",
+    );
+}
