@@ -12,7 +12,8 @@
  * 3. With `voronoi`, before the force computation of every N-th step (and at
  *    setup) rho_i = (4/3) pi r_i^3 / V_i from the first column of the given
  *    compute (compute voronoi/atom with the radius option: radical cells).
- * 4. Before every force computation rho is forwarded to the ghost atoms. */
+ * 4. Before every force computation rho is forwarded to the ghost atoms.
+ * The fix's per-atom vector is rho (dump custom ... f_ID). */
 #include "densify_lammps.h"
 
 #include "atom.h"
@@ -91,6 +92,9 @@ FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
     }
   }
   comm_forward = 1;
+  peratom_flag = 1;
+  size_peratom_cols = 0;
+  peratom_freq = 1;
   maxexchange = 2 + maxcontacts * (1 + HIST_N);
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
@@ -278,6 +282,7 @@ double FixDensifyStore::memory_usage()
 void FixDensifyStore::grow_arrays(int nmax)
 {
   memory->grow(rho, nmax, "densify/store:rho");
+  vector_atom = rho;
   memory->grow(npartner, nmax, "densify/store:npartner");
   memory->grow(partner, nmax, maxcontacts, "densify/store:partner");
   memory->grow(hist, nmax, maxcontacts * HIST_N, "densify/store:hist");

@@ -14,11 +14,15 @@
 //!    library) and LAMMPS reads the new centres (data file), the densities
 //!    and the kept histories (state file), does `run 0` (one force
 //!    evaluation: the same increment) on 1 and on 2 MPI ranks, and dumps
-//!    each closed pair's h, S, F, ρ_ij, ρ0, each atom's force and the six
-//!    wall forces;
+//!    each closed pair's h, S, F, ρ_ij, ρ0, each atom's force, the density
+//!    the plugin used and the one of `compute voronoi/atom` (radius option),
+//!    and the six wall forces; once with ρ from the state file, once with ρ
+//!    from LAMMPS's own radical cells (`fix densify/store ... voronoi`);
 //! 4. they must agree: h to 1e-9 R, S and F to 1e-9 relative, each net force
-//!    to 1e-9 of the largest, the wall forces to 1e-9 relative, the same set
-//!    of closed pairs. The largest differences are printed.
+//!    to 1e-9 of the largest, the wall forces and each ρ to 1e-9 relative,
+//!    the same set of closed pairs; 1 and 2 ranks the same pair states (with
+//!    densify's ρ, bit for bit) and ρ to 1e-9. The largest differences are
+//!    printed.
 //!
 //! Without `lmp`, `mpiexec` or `mpicxx` on PATH the test prints a notice,
 //! or fails under DENSIFY_REQUIRE_TOOLS=1 (docs/design.md §9).
@@ -57,8 +61,12 @@ struct Reference {
     data: String,
     state: String,
     skin: f64,
+    /// Ghost cutoff for compute voronoi/atom: a cell's neighbours must be
+    /// ghosts on every rank.
+    ghost: f64,
     pairs: Pairs,
     net: Vec<[f64; 3]>,
+    rho: Vec<f64>,
     walls: [f64; 6],
     radius: f64,
 }
@@ -87,6 +95,7 @@ fn reference(boundary: BoundaryKind, n: usize, seed: u64) -> Reference {
         .radii
         .iter()
         .fold(f64::INFINITY, |m, &r| m.min(r));
+    let r_max = sim.packing.radii.iter().fold(0.0f64, |m, &r| m.max(r));
     let mut pairs = Pairs::new();
     let mut stiffness = BTreeMap::new();
     for c in &sim.contacts {
@@ -122,8 +131,10 @@ fn reference(boundary: BoundaryKind, n: usize, seed: u64) -> Reference {
         data: data_file(&sim.packing, 1.0),
         state: state_file(&sim.densities, &kept),
         skin: SolverOptions::default().skin * r_min,
+        ghost: 6.0 * r_max,
         pairs,
         net: sim.net_forces.iter().map(|f| [f[0], f[1], f[2]]).collect(),
+        rho: sim.densities.clone(),
         walls: sim.wall_reactions,
         radius: sim.packing.mean_radius(),
     }
@@ -156,7 +167,8 @@ fn build_plugin(dir: &Path) -> PathBuf {
 }
 
 /// The input script of step 3.
-fn input(plugin: &Path, r: &Reference, periodic: bool) -> String {
+fn input(plugin: &Path, r: &Reference, periodic: bool, voronoi: bool) -> String {
+    let cells = if voronoi { " voronoi vor every 1" } else { "" };
     let walls = if periodic {
         ""
     } else {
@@ -180,25 +192,34 @@ fn input(plugin: &Path, r: &Reference, periodic: bool) -> String {
          boundary {b} {b} {b}\n\
          read_data data.lmp\n\
          neighbor {skin:e} bin\n\
-         fix store all densify/store state state.txt maxcontacts 48\n\
+         comm_modify cutoff {ghost:e}\n\
+         fix store all densify/store state state.txt maxcontacts 48{cells}\n\
          pair_style densify harthong law.toml k2 {K2:e} cap {cap:e}\n\
          pair_coeff * *\n\
          {walls}\
          compute pl all pair/local p1 p2 p3 p4 p5 p6 p7 p8 cutoff radius\n\
          dump pairs all local 1 pairs.txt c_pl[*]\n\
          dump_modify pairs format float %.17g\n\
-         dump atoms all custom 1 atoms.txt id fx fy fz\n\
+         variable r atom radius\n\
+         compute vor all voronoi/atom radius v_r\n\
+         variable vrho atom 4.0/3.0*PI*radius^3/c_vor[1]\n\
+         dump atoms all custom 1 atoms.txt id fx fy fz f_store v_vrho\n\
          dump_modify atoms format float %.17g sort id\n\
          {thermo}\
          run 0\n",
         plugin = plugin.display(),
         b = if periodic { "p" } else { "f" },
         skin = r.skin,
+        ghost = r.ghost,
     )
 }
 
 /// LAMMPS's side on `ranks` ranks: pairs, net forces, wall forces.
-fn lammps(dir: &Path, ranks: usize) -> (Pairs, Vec<[f64; 3]>, Option<[f64; 6]>) {
+/// What LAMMPS reports: pairs, per atom (fx, fy, fz, ρ used, ρ of compute
+/// voronoi/atom), the wall forces.
+type Lammps = (Pairs, Vec<[f64; 5]>, Option<[f64; 6]>);
+
+fn lammps(dir: &Path, ranks: usize) -> Lammps {
     let mut cmd = Command::new("mpiexec");
     cmd.current_dir(dir)
         .args(["-n", &ranks.to_string(), "lmp", "-in", "in.lmp"])
@@ -228,7 +249,7 @@ fn lammps(dir: &Path, ranks: usize) -> (Pairs, Vec<[f64; 3]>, Option<[f64; 6]>) 
         .map(|(k, row)| {
             let v: Vec<f64> = row.split_whitespace().map(num).collect();
             assert_eq!(v[0] as usize, k + 1, "atoms sorted by id");
-            [v[1], v[2], v[3]]
+            [v[1], v[2], v[3], v[4], v[5]]
         })
         .collect();
     let log = text("log.lammps");
@@ -243,7 +264,7 @@ fn lammps(dir: &Path, ranks: usize) -> (Pairs, Vec<[f64; 3]>, Option<[f64; 6]>) 
 }
 
 /// Step 4; returns the largest differences (h/R, S rel, F rel, net/max, walls rel).
-fn compare(r: &Reference, got: &(Pairs, Vec<[f64; 3]>, Option<[f64; 6]>), what: &str) -> [f64; 5] {
+fn compare(r: &Reference, got: &Lammps, voronoi: bool, what: &str) -> [f64; 7] {
     let (pairs, net, walls) = got;
     let missing: Vec<_> = r.pairs.keys().filter(|k| !pairs.contains_key(k)).collect();
     let extra: Vec<_> = pairs.keys().filter(|k| !r.pairs.contains_key(k)).collect();
@@ -252,7 +273,7 @@ fn compare(r: &Reference, got: &(Pairs, Vec<[f64; 3]>, Option<[f64; 6]>), what: 
         "{what}: pairs missing {missing:?}, extra {extra:?}"
     );
     let rel = |a: f64, b: f64| if a == b { 0.0 } else { (a - b).abs() / b.abs() };
-    let mut worst = [0.0f64; 5];
+    let mut worst = [0.0f64; 7];
     for (k, want) in &r.pairs {
         let g = pairs[k];
         worst[0] = worst[0].max((g[0] - want[0]).abs() / r.radius);
@@ -265,10 +286,19 @@ fn compare(r: &Reference, got: &(Pairs, Vec<[f64; 3]>, Option<[f64; 6]>), what: 
     }
     assert_eq!(net.len(), r.net.len(), "{what}: atoms");
     let largest = r.net.iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()));
-    for (g, w) in net.iter().zip(&r.net) {
+    for ((g, w), rho) in net.iter().zip(&r.net).zip(&r.rho) {
         for a in 0..3 {
             worst[3] = worst[3].max((g[a] - w[a]).abs() / largest);
         }
+        if voronoi {
+            worst[6] = worst[6].max(rel(g[3], *rho));
+        } else {
+            assert_eq!(
+                g[3], *rho,
+                "{what}: the density the plugin used is densify's"
+            );
+        }
+        worst[5] = worst[5].max(rel(g[4], *rho));
     }
     if let Some(walls) = walls {
         for (g, w) in walls.iter().zip(&r.walls) {
@@ -277,16 +307,27 @@ fn compare(r: &Reference, got: &(Pairs, Vec<[f64; 3]>, Option<[f64; 6]>), what: 
     }
     println!(
         "{what}: {} closed pairs, {} atoms: largest |Δh|/R {:.2e}, ΔS/S {:.2e}, ΔF/F {:.2e}, \
-         Δ net force / largest {:.2e}, Δ wall force / wall force {:.2e}",
+         Δ net force / largest {:.2e}, Δ wall force / wall force {:.2e}, \
+         Δρ/ρ of compute voronoi/atom {:.2e}, Δρ/ρ used {:.2e}",
         pairs.len(),
         net.len(),
         worst[0],
         worst[1],
         worst[2],
         worst[3],
-        worst[4]
+        worst[4],
+        worst[5],
+        worst[6]
     );
-    let names = ["h/R", "S", "F", "net force", "wall force"];
+    let names = [
+        "h/R",
+        "S",
+        "F",
+        "net force",
+        "wall force",
+        "voronoi ρ",
+        "ρ used",
+    ];
     for (name, w) in names.iter().zip(worst) {
         assert!(w <= 1e-9, "{what}: {name} differs by {w:e}");
     }
@@ -314,14 +355,40 @@ fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
     std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
     std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
     std::fs::write(dir.path().join("state.txt"), &r.state).unwrap();
-    std::fs::write(dir.path().join("in.lmp"), input(&plugin, &r, periodic)).unwrap();
-    let one = lammps(dir.path(), 1);
-    assert_eq!(one.2.is_some(), !periodic, "wall forces in the log");
-    compare(&r, &one, &format!("{boundary}, 1 rank"));
-    let two = lammps(dir.path(), 2);
-    compare(&r, &two, &format!("{boundary}, 2 ranks"));
-    // Pair values do not depend on the decomposition at all.
-    assert_eq!(one.0, two.0, "1 and 2 ranks: the same pair states");
+    // ρ from densify's cells (the state file), then from LAMMPS's own
+    // radical cells (fix densify/store voronoi).
+    for voronoi in [false, true] {
+        let script = input(&plugin, &r, periodic, voronoi);
+        std::fs::write(dir.path().join("in.lmp"), script).unwrap();
+        let rho = if voronoi {
+            "rho of voronoi/atom"
+        } else {
+            "rho of densify"
+        };
+        let one = lammps(dir.path(), 1);
+        assert_eq!(one.2.is_some(), !periodic, "wall forces in the log");
+        compare(&r, &one, voronoi, &format!("{boundary}, {rho}, 1 rank"));
+        let two = lammps(dir.path(), 2);
+        compare(&r, &two, voronoi, &format!("{boundary}, {rho}, 2 ranks"));
+        // The pair states do not depend on the decomposition; ρ per atom
+        // from the cells of 1 and 2 ranks to 1e-9.
+        let d_rho = one
+            .1
+            .iter()
+            .zip(&two.1)
+            .fold(0.0f64, |m, (a, b)| m.max(((a[3] - b[3]) / b[3]).abs()));
+        println!("{boundary}, {rho}: 1 against 2 ranks, largest Δρ/ρ {d_rho:.2e}");
+        assert!(d_rho <= 1e-9);
+        if voronoi {
+            let d = one.0.iter().zip(&two.0).fold(0.0f64, |m, (a, b)| {
+                m.max(((a.1[2] - b.1[2]) / b.1[2]).abs())
+            });
+            println!("{boundary}, {rho}: 1 against 2 ranks, largest ΔF/F {d:.2e}");
+            assert!(d <= 1e-9);
+        } else {
+            assert_eq!(one.0, two.0, "1 and 2 ranks: the same pair states");
+        }
+    }
 }
 
 #[test]
