@@ -39,6 +39,7 @@ use densify_mesh::tools::not_run;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 /// Lead's fitted law (a `densify calibrate` law.toml, digits as written)
 /// with the calibration's K2 and the bulk-modulus cap of lead.
@@ -158,12 +159,19 @@ fn tools(test: &str) -> bool {
     true
 }
 
-fn build_plugin(dir: &Path) -> PathBuf {
-    let out = dir.join("densify_lammps.so");
-    run(Command::new(crate_dir().join("../../lammps/build.sh"))
-        .env("DENSIFY_CAPI_LIB", static_lib())
-        .env("OUT", &out));
-    out
+/// The plugin, built once per test run (lammps/build.sh against this
+/// test's static library) into a directory kept until the process ends.
+fn build_plugin() -> PathBuf {
+    static PLUGIN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    let (_, so) = PLUGIN.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("densify_lammps.so");
+        run(Command::new(crate_dir().join("../../lammps/build.sh"))
+            .env("DENSIFY_CAPI_LIB", static_lib())
+            .env("OUT", &out));
+        (dir, out)
+    });
+    so.clone()
 }
 
 /// The input script of step 3.
@@ -343,7 +351,7 @@ fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
         .unwrap_or(1000);
     let r = reference(boundary, n, 3);
     let dir = tempfile::tempdir().unwrap();
-    let plugin = build_plugin(dir.path());
+    let plugin = build_plugin();
     let periodic = boundary == BoundaryKind::Periodic;
     let law = LawFile {
         material: Some("lead".into()),
@@ -402,4 +410,72 @@ fn periodic_same_state_same_numbers() {
         BoundaryKind::Periodic,
         "lammps::periodic_same_state_same_numbers",
     );
+}
+
+/// A bad law.toml, or a missing argument, stops LAMMPS with one line that
+/// names the file, the field and the value.
+#[test]
+fn a_bad_law_stops_lammps_naming_the_file_and_the_field() {
+    let test = "lammps::a_bad_law_stops_lammps_naming_the_file_and_the_field";
+    if !tools(test) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = build_plugin();
+    std::fs::write(
+        dir.path().join("bad_law.toml"),
+        "[coefficients]\nalpha1 = 1\nbeta1 = 1\ngamma1 = 1\ndelta1 = 8\n",
+    )
+    .unwrap();
+    let good = LawFile {
+        material: None,
+        n2: None,
+        source: None,
+        date: None,
+        coefficients: coefficients(),
+    };
+    std::fs::write(dir.path().join("good_law.toml"), good.to_toml()).unwrap();
+    let cases = [
+        (
+            "harthong bad_law.toml k2 20 cap none",
+            vec!["bad_law.toml", "alpha2"],
+        ),
+        (
+            "harthong missing.toml k2 20 cap none",
+            vec!["missing.toml", "cannot read"],
+        ),
+        ("harthong bad_law.toml cap none", vec!["missing k2"]),
+        ("storakers k2 20 n2 1.5", vec!["n2 = 1.5", "[0, 1]"]),
+        (
+            "harthong good_law.toml k2 20 cap -1",
+            vec!["good_law.toml", "cap = -1"],
+        ),
+        (
+            "harthong good_law.toml k2 20",
+            vec!["good_law.toml", "missing cap"],
+        ),
+    ];
+    for (args, want) in cases {
+        let script = format!(
+            "plugin load {}\nunits si\natom_style sphere\nregion b block 0 1 0 1 0 1\n\
+             create_box 1 b\npair_style densify {args}\n",
+            plugin.display()
+        );
+        std::fs::write(dir.path().join("in.bad"), script).unwrap();
+        let out = Command::new("lmp")
+            .current_dir(dir.path())
+            .args(["-in", "in.bad", "-log", "none"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).into_owned()
+            + &String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args}: LAMMPS went on:\n{text}");
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("ERROR"))
+            .unwrap_or_else(|| panic!("{args}: no ERROR line:\n{text}"));
+        for w in want {
+            assert!(line.contains(w), "{args}: `{w}` not in: {line}");
+        }
+    }
 }
