@@ -342,3 +342,79 @@ fn dem_commands_create_their_output_folders() {
     assert!(text.starts_with("spheres,threads,"), "{text}");
     assert_eq!(text.lines().count(), 2);
 }
+
+/// `densify dem export-lammps` writes the LAMMPS case of a start (data
+/// file, state with the start's densities and preloaded contacts, law.toml,
+/// input script compressing to --rho-max) and refuses a --rho-max at or
+/// below the start's density, naming the flag and the value.
+#[test]
+fn export_lammps_writes_the_case_of_a_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("case");
+    let o = densify(&[
+        "dem",
+        "export-lammps",
+        "--packing",
+        "sc",
+        "--mode",
+        "die",
+        "--rho-max",
+        "0.8",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap();
+    let data = read("data.lmp");
+    let n: usize = data
+        .lines()
+        .find(|l| l.ends_with(" atoms"))
+        .and_then(|l| l.split(' ').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(n >= 1 && data.lines().filter(|l| l.split(' ').count() == 7).count() == n);
+    let state = read("state.txt");
+    assert!(state.contains(&format!("\natoms {n}\n")), "{state}");
+    // The SC lattice at ρ = π/6 touches everywhere: every contact listed closed at h = 0.
+    let contacts: Vec<&str> = state
+        .lines()
+        .skip_while(|l| !l.starts_with("contacts"))
+        .skip(1)
+        .collect();
+    assert!(
+        !contacts.is_empty() && contacts.iter().any(|c| c.ends_with(" 1")),
+        "{state}"
+    );
+    let script = read("in.lmp");
+    assert!(
+        script.contains("fix compact all deform 1 z final"),
+        "{script}"
+    );
+    assert!(
+        script.contains("pair_style densify harthong law.toml k2 20.5 cap"),
+        "{script}"
+    );
+    let law = densify_law::LawFile::read(&out.join("law.toml")).unwrap();
+    assert_eq!(
+        law.coefficients,
+        densify_law::HarthongCoefficients::paper(0.24)
+    );
+
+    let o = densify(&[
+        "dem",
+        "export-lammps",
+        "--packing",
+        "sc",
+        "--rho-max",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--rho-max 0.5: must exceed the start density"),
+        "{}",
+        stderr(&o)
+    );
+}

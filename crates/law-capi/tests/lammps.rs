@@ -583,3 +583,110 @@ fn periodic_path_of_ten_increments() {
         "lammps::periodic_path_of_ten_increments",
     );
 }
+
+/// The case `densify dem export-lammps` writes (data file, state, law.toml,
+/// input script of densify_dem::lammps) for a jammed 15-sphere start: at
+/// step 0 LAMMPS's `F_wall_over_K2R2` is densify's for that start (one
+/// force evaluation, the preloaded contacts) to 1e-9, and the script's
+/// compaction on 2 ranks, squeezed into 200 steps, ends at ρ_max with finite
+/// wall forces (a run check; not quasi-static at that rate).
+#[test]
+fn an_exported_case_starts_from_densify_s_wall_force() {
+    use densify_dem::lammps::{input_script, Script};
+    use densify_dem::{jam, JamOptions};
+    let test = "lammps::an_exported_case_starts_from_densify_s_wall_force";
+    if !tools(test) {
+        return;
+    }
+    let start = random_sequential(15, 0.19, 0.0, 0.15, BoundaryKind::Walls, 7).unwrap();
+    let packing = jam(start, JamOptions::default()).unwrap().packing;
+    let constants = LawConstants {
+        k2: K2,
+        n2: 0.236,
+        cap: StiffnessCap::bulk_modulus(10_000.0, 0.435, K2),
+    };
+    let law = ContactLaw::harthong(&constants, coefficients());
+    let sim = Simulation::new(packing, law, SolverOptions::default()).unwrap();
+    let mut evaluated =
+        Simulation::new(sim.packing.clone(), law, SolverOptions::default()).unwrap();
+    evaluated.evaluate_forces().unwrap();
+    let r_mean = sim.packing.mean_radius();
+    let want = evaluated.wall_reactions.iter().sum::<f64>() / 6.0 / (K2 * r_mean * r_mean);
+    assert!(want > 0.0, "a loaded start");
+    let StiffnessCap::Scaled(cap) = constants.cap else {
+        unreachable!()
+    };
+    let script = Script {
+        mode: LoadMode::Hydrostatic,
+        rho_max: 0.8,
+        k2: K2,
+        cap: Some(cap),
+        steps: 2000,
+        every: 20,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let law_file = LawFile {
+        material: None,
+        n2: None,
+        source: None,
+        date: None,
+        coefficients: coefficients(),
+    };
+    let files = [
+        ("data.lmp", data_file(&sim.packing, 1.0)),
+        ("state.txt", state_file(&sim.densities, &sim.contacts)),
+        ("law.toml", law_file.to_toml()),
+        ("in.lmp", input_script(&sim.packing, &script)),
+    ];
+    for (name, text) in files {
+        std::fs::write(dir.path().join(name), text).unwrap();
+    }
+    let plugin = build_plugin();
+    let thermo = |ranks: usize, steps: usize| -> Vec<[f64; 2]> {
+        run(Command::new("mpiexec")
+            .current_dir(dir.path())
+            .args([
+                "-n",
+                &ranks.to_string(),
+                "lmp",
+                "-in",
+                "in.lmp",
+                "-log",
+                "log.lammps",
+            ])
+            .args(["-screen", "none", "-var", "steps", &steps.to_string()])
+            .arg("-var")
+            .arg("plugin")
+            .arg(&plugin));
+        let log = std::fs::read_to_string(dir.path().join("log.lammps")).unwrap();
+        log.lines()
+            .skip_while(|l| !(l.trim_start().starts_with("Step") && l.contains("v_F_wall")))
+            .skip(1)
+            .map_while(|l| {
+                // A row: the step (an integer), then ρ, the force, KE.
+                let w: Vec<&str> = l.split_whitespace().collect();
+                let v: Vec<f64> = w.iter().filter_map(|x| x.parse().ok()).collect();
+                let row = w.len() == 4 && v.len() == 4 && w[0].parse::<u64>().is_ok();
+                row.then(|| [v[1], v[2]])
+            })
+            .collect()
+    };
+    let first = thermo(1, 0);
+    let got = first[0][1];
+    let d = (got - want).abs() / want;
+    println!("exported 15-sphere start: F_wall_over_K2R2 at step 0 {got} (LAMMPS) against {want} (densify), {d:.2e}");
+    assert!(d < 1e-9, "{got} against {want}");
+    let rho0 = sim.packing.density();
+    assert!(
+        (first[0][0] - rho0).abs() < 1e-9 * rho0,
+        "{} against {rho0}",
+        first[0][0]
+    );
+    let run = thermo(2, 200);
+    let last = run.last().unwrap();
+    assert_eq!(run.len(), 11, "thermo every 20 steps: {run:?}");
+    assert!(
+        last[0] > rho0 && last[1].is_finite() && last[1] > 0.0,
+        "{run:?}"
+    );
+}

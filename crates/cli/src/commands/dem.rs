@@ -34,6 +34,11 @@ pub enum DemCmd {
     ///
     /// Example: densify dem compaction --packing random --n 15 --radius 0.19 --law both --seeds 10
     Compaction(CompactionArgs),
+    /// The start of a compaction as a LAMMPS case for the densify plugin:
+    /// data.lmp, state.txt, law.toml and a readable in.lmp.
+    ///
+    /// Example: densify dem export-lammps --packing random --n 1000 --coeffs law.toml --k2 20.26 --out case
+    ExportLammps(super::dem_lammps::ExportLammpsArgs),
     /// Throughput: radical cells/s, Hertz and Harthong steps/s and particle-steps/s.
     ///
     /// Example: densify dem bench --sizes 15,1000,10000 --threads 1,2
@@ -149,6 +154,7 @@ pub fn run(cmd: DemCmd) -> Result<(), CliError> {
     match cmd {
         DemCmd::Compaction(args) => compaction(args),
         DemCmd::Bench(args) => bench(args),
+        DemCmd::ExportLammps(args) => super::dem_lammps::export_lammps(args),
     }
 }
 
@@ -267,18 +273,32 @@ pub fn material_file_constants(path: &Path) -> Result<LawConstants, CliError> {
 }
 
 fn material_constants(args: &CompactionArgs) -> Result<LawConstants, CliError> {
-    if let Some(path) = &args.material {
+    constants(args.material.as_deref(), args.k2, args.n2, args.cap)
+}
+
+/// K2, n2 and the S2 cap of `material`, else of `k2`, `n2` and `cap`
+/// (default: lead's bulk modulus); shared with `dem export-lammps`.
+pub fn constants(
+    material: Option<&Path>,
+    k2: f64,
+    n2: f64,
+    cap: Option<f64>,
+) -> Result<LawConstants, CliError> {
+    if let Some(path) = material {
         return material_file_constants(path);
     }
-    let cap = match args.cap {
+    if !(k2 > 0.0 && k2.is_finite()) {
+        return Err(input("--k2", k2, "must be > 0"));
+    }
+    if !(0.0..=1.0).contains(&n2) {
+        return Err(input("--n2", n2, "must lie in [0, 1]"));
+    }
+    let cap = match cap {
+        Some(c) if c.is_nan() || c <= 0.0 => return Err(input("--cap", c, "must be > 0")),
         Some(c) => StiffnessCap::Scaled(c),
-        None => StiffnessCap::bulk_modulus(10_000.0, 0.435, args.k2),
+        None => StiffnessCap::bulk_modulus(10_000.0, 0.435, k2),
     };
-    Ok(LawConstants {
-        k2: args.k2,
-        n2: args.n2,
-        cap,
-    })
+    Ok(LawConstants { k2, n2, cap })
 }
 
 fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {

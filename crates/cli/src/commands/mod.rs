@@ -1,6 +1,7 @@
 //! One module per `densify` subcommand.
 
 pub mod dem;
+pub mod dem_lammps;
 pub mod fem;
 pub mod fem_cells;
 pub mod fit;

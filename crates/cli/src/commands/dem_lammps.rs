@@ -1,0 +1,139 @@
+//! `densify dem export-lammps`: the start of a `densify dem compaction` run
+//! as a LAMMPS case for the densify plugin (lammps/README.md).
+//!
+//! 1. The start packing of `--packing` (as `dem compaction`: a lattice, a
+//!    jammed random packing or a packing file) and the Harthong law of
+//!    `--coeffs` (default Eq. 11 at `--n2`) with K2 and the S2 cap of
+//!    `--material` or `--k2`/`--cap`.
+//! 2. densify sets the start up as its DEM does (radical-cell densities,
+//!    initially closed contacts preloaded, [`Simulation::new`]).
+//! 3. `--out DIR` receives `data.lmp` and `state.txt` (that start,
+//!    [`densify_dem::lammps`]), `law.toml` (the coefficients used) and
+//!    `in.lmp` (the readable input script of the same strain path to
+//!    `--rho-max`, [`densify_dem::lammps::input_script`]).
+
+use super::dem::{BoundaryArg, ModeArg};
+use super::start::StartArgs;
+use crate::CliError;
+use clap::Args;
+use densify_dem::lammps::{data_file, input_script, state_file, Script};
+use densify_dem::{output, BoundaryKind, ContactLaw, LoadMode, Simulation, SolverOptions};
+use densify_law::{HarthongCoefficients, LawFile, StiffnessCap};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct ExportLammpsArgs {
+    #[command(flatten)]
+    start: StartArgs,
+    /// A law.toml with fitted Harthong coefficients (default: the paper's Eq. 11 at --n2).
+    #[arg(long)]
+    coeffs: Option<PathBuf>,
+    /// K2 of the power law (MPa).
+    #[arg(long, default_value_t = 20.5)]
+    k2: f64,
+    /// n2 of the power law.
+    #[arg(long, default_value_t = 0.24)]
+    n2: f64,
+    /// Cap on S2/(K2 R); default the bulk modulus of lead, E/(3(1−2ν))/K2 with E = 10000, ν = 0.435.
+    #[arg(long)]
+    cap: Option<f64>,
+    /// Material file: K2 and n2 from its power-law fit and the S2 cap from
+    /// its bulk modulus, instead of --k2, --n2 and --cap.
+    #[arg(long, conflicts_with_all = ["k2", "n2", "cap"])]
+    material: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "hydrostatic")]
+    mode: ModeArg,
+    /// Walls (default) or periodic; a packing file carries its own.
+    #[arg(long, value_enum)]
+    boundary: Option<BoundaryArg>,
+    /// Stop density, in (0, 1).
+    #[arg(long, default_value_t = 0.95)]
+    rho_max: f64,
+    /// Time steps of the LAMMPS run (the strain rate is the total strain over them).
+    #[arg(long, default_value_t = 200_000)]
+    steps: u64,
+    #[arg(long, default_value = "lammps_case")]
+    out: PathBuf,
+}
+
+/// Steps 1–3 of the module docs.
+pub fn export_lammps(args: ExportLammpsArgs) -> Result<(), CliError> {
+    args.start.check()?;
+    let bad = |flag: &str, v: String, why: &str| CliError::Input(format!("{flag} {v}: {why}"));
+    if !(args.rho_max > 0.0 && args.rho_max < 1.0) {
+        return Err(bad(
+            "--rho-max",
+            args.rho_max.to_string(),
+            "must lie in (0, 1)",
+        ));
+    }
+    if args.steps == 0 {
+        return Err(bad("--steps", "0".into(), "must be at least 1"));
+    }
+    let constants = super::dem::constants(args.material.as_deref(), args.k2, args.n2, args.cap)?;
+    let coefficients = match &args.coeffs {
+        Some(p) => LawFile::read(p).map_err(CliError::input)?.coefficients,
+        None => HarthongCoefficients::paper(constants.n2),
+    };
+    let boundary = match args.boundary {
+        Some(BoundaryArg::Periodic) => BoundaryKind::Periodic,
+        _ => BoundaryKind::Walls,
+    };
+    let (packing, note) = args
+        .start
+        .packing(boundary, args.boundary.is_some(), args.start.seed)?;
+    eprintln!("{note}");
+    if packing.density() >= args.rho_max {
+        return Err(bad(
+            "--rho-max",
+            args.rho_max.to_string(),
+            &format!("must exceed the start density {:.4}", packing.density()),
+        ));
+    }
+    let law = ContactLaw::harthong(&constants, coefficients);
+    let sim = Simulation::new(packing, law, SolverOptions::default())?;
+    let mode = match args.mode {
+        ModeArg::Hydrostatic => LoadMode::Hydrostatic,
+        ModeArg::Die => LoadMode::Die,
+    };
+    let script = Script {
+        mode,
+        rho_max: args.rho_max,
+        k2: constants.k2,
+        cap: match constants.cap {
+            StiffnessCap::Scaled(c) => Some(c),
+            StiffnessCap::None => None,
+        },
+        steps: args.steps,
+        every: (args.steps / 100).max(1),
+    };
+    let law_file = LawFile {
+        material: None,
+        n2: Some(constants.n2),
+        source: Some(match &args.coeffs {
+            Some(p) => format!("densify dem export-lammps: {}", p.display()),
+            None => "densify dem export-lammps: the paper's Eq. 11".into(),
+        }),
+        date: None,
+        coefficients,
+    };
+    let files = [
+        ("data.lmp", data_file(&sim.packing, 1.0)),
+        ("state.txt", state_file(&sim.densities, &sim.contacts)),
+        ("law.toml", law_file.to_toml()),
+        ("in.lmp", input_script(&sim.packing, &script)),
+    ];
+    for (name, text) in files {
+        output::write(&args.out.join(name), &text)
+            .map_err(|e| CliError::failed(format!("--out {e}")))?;
+    }
+    let closed = sim.contacts.iter().filter(|c| c.active).count();
+    println!(
+        "{}: {} spheres at rho {:.4}, {closed} closed contacts; run: cd {} && lmp -in in.lmp -var plugin <densify_lammps.so>",
+        args.out.display(),
+        sim.packing.len(),
+        sim.packing.density(),
+        args.out.display()
+    );
+    Ok(())
+}
