@@ -25,6 +25,7 @@
 #include "update.h"
 #include "utils.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -124,6 +125,19 @@ void FixDensifyStore::init()
   if (!c->peratom_flag || c->size_peratom_cols < 1)
     error->all(FLERR, "fix densify/store: compute {} gives no per-atom array of cell volumes",
                voronoi_id);
+  // A radical cell is exact only when all its neighbours are ghosts; with
+  // the default ghost cutoff (pair cutoff + skin) cells near sub-domain and
+  // periodic boundaries were off by up to 4e-3 (docs/design.md §12).
+  double mine = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) mine = std::max(mine, atom->radius[i]);
+  double rmax = 0.0;
+  MPI_Allreduce(&mine, &rmax, 1, MPI_DOUBLE, MPI_MAX, world);
+  double ghost = comm->get_comm_cutoff();
+  if (comm->me == 0 && ghost < 4.0 * rmax)
+    error->warning(FLERR,
+                   "fix densify/store: ghost cutoff {} < 4 r_max = {}: radical cells near "
+                   "rank and periodic boundaries may be wrong; set comm_modify cutoff (6 r_max)",
+                   ghost, 4.0 * rmax);
 }
 
 void FixDensifyStore::setup_pre_force(int)
