@@ -17,6 +17,7 @@
 
 pub mod coefficients;
 pub mod constants;
+pub mod contact_update;
 pub mod form;
 pub mod harthong;
 pub mod integrate;
@@ -29,6 +30,7 @@ pub mod storakers;
 
 pub use coefficients::{HarthongCoefficients, LawFile, LawFileError};
 pub use constants::LawConstants;
+pub use contact_update::{ContactState, NormalLaw, Update};
 pub use form::{LawForm, PairDensity};
 pub use harthong::{Harthong, Stiffness, StiffnessCap};
 pub use integrate::{

@@ -1,0 +1,700 @@
+//! Same state, same numbers (issue 35): densify's DEM and the LAMMPS plugin
+//! (`lammps/`) from one state.
+//!
+//! 1. densify places a polydisperse packing (±30 %, random sequential
+//!    addition at ρ 0.35), and compresses it hydrostatically under lead's
+//!    calibrated Harthong law by affine load steps of 1 % strain, one force
+//!    evaluation each, to ρ 0.62 (a history of increments, not an
+//!    equilibrium), and keeps that state's contact histories;
+//! 2. one more load step is prescribed (the affine map of the centres) and
+//!    densify evaluates the forces once at the new centres: every contact
+//!    advanced from the kept history, the radical-cell densities of the new
+//!    centres, the net force of each sphere;
+//! 3. the plugin is built (lammps/build.sh against this test's static
+//!    library) and LAMMPS reads the new centres (data file), the densities
+//!    and the kept histories (state file), does `run 0` (one force
+//!    evaluation: the same increment) on 1 and on 2 MPI ranks, and dumps
+//!    each closed pair's h, S, F, ρ_ij, ρ0, each atom's force, the density
+//!    the plugin used and the one of `compute voronoi/atom` (radius option),
+//!    and the six wall forces; once with ρ from the state file, once with ρ
+//!    from LAMMPS's own radical cells (`fix densify/store ... voronoi`);
+//! 4. they must agree: h to 1e-9 R, S and F to 1e-9 relative, each net force
+//!    to 1e-9 of the largest, the wall forces and each ρ to 1e-9 relative,
+//!    the same set of closed pairs; 1 and 2 ranks the same pair states (with
+//!    densify's ρ, bit for bit) and ρ to 1e-9. The largest differences are
+//!    printed.
+//!
+//! Without `lmp`, `mpiexec` or `mpicxx` on PATH the test prints a notice,
+//! or fails under DENSIFY_REQUIRE_TOOLS=1 (docs/design.md §9).
+
+mod common;
+
+use common::{crate_dir, run, static_lib};
+use densify_dem::lammps::{data_file, state_file};
+use densify_dem::{
+    random_sequential, BoundaryKind, ContactLaw, LoadMode, Partner, Simulation, SolverOptions,
+};
+use densify_law::{HarthongCoefficients, LawConstants, LawFile, StiffnessCap};
+use densify_mesh::tools::not_run;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// Lead's fitted law (a `densify calibrate` law.toml, digits as written)
+/// with the calibration's K2 and the bulk-modulus cap of lead.
+const K2: f64 = 20.26;
+fn coefficients() -> HarthongCoefficients {
+    HarthongCoefficients {
+        alpha1: 0.12937065712300458,
+        beta1: 3.936430182503763,
+        gamma1: 4.546446052486636,
+        delta1: 2.8009069392427115,
+        alpha2: 12.789548066068352,
+    }
+}
+
+/// The strain of each prescribed (hydrostatic) increment.
+const STRAIN: f64 = 0.004;
+
+/// A closed pair: (h, S, F, ρ_ij, ρ0).
+type Pairs = BTreeMap<(usize, usize), [f64; 5]>;
+
+/// densify's side (steps 1–2).
+struct Reference {
+    data: String,
+    state: String,
+    skin: f64,
+    /// Ghost cutoff for compute voronoi/atom: a cell's neighbours must be
+    /// ghosts on every rank.
+    ghost: f64,
+    pairs: Pairs,
+    net: Vec<[f64; 3]>,
+    rho: Vec<f64>,
+    walls: [f64; 6],
+    radius: f64,
+}
+
+fn reference(boundary: BoundaryKind, n: usize, seed: u64, steps: usize) -> Reference {
+    let start = random_sequential(n, 0.19, 0.3, 0.35, boundary, seed).unwrap();
+    let constants = LawConstants {
+        k2: K2,
+        n2: 0.236,
+        cap: StiffnessCap::bulk_modulus(10_000.0, 0.435, K2),
+    };
+    let law = ContactLaw::harthong(&constants, coefficients());
+    let mut sim = Simulation::new(start, law, SolverOptions::default()).unwrap();
+    // Affine load steps, each with one force evaluation (no relaxation: the
+    // state need not be in equilibrium, only a history of increments).
+    let mode = LoadMode::Hydrostatic;
+    while sim.packing.density() < 0.62 {
+        sim.apply_strain(mode, 0.01);
+        sim.evaluate_forces().unwrap();
+    }
+    // The kept histories, the state after the first prescribed increment
+    // (what LAMMPS reads), then `steps − 1` more increments.
+    let kept = sim.contacts.clone();
+    sim.apply_strain(mode, STRAIN);
+    sim.evaluate_forces().unwrap();
+    let (data, state) = (
+        data_file(&sim.packing, 1.0),
+        state_file(&sim.densities, &kept),
+    );
+    let mut kept = kept;
+    for _ in 1..steps {
+        kept = sim.contacts.clone();
+        sim.apply_strain(mode, STRAIN);
+        sim.evaluate_forces().unwrap();
+    }
+    let r_min = sim
+        .packing
+        .radii
+        .iter()
+        .fold(f64::INFINITY, |m, &r| m.min(r));
+    let r_max = sim.packing.radii.iter().fold(0.0f64, |m, &r| m.max(r));
+    let mut pairs = Pairs::new();
+    let mut stiffness = BTreeMap::new();
+    for c in &sim.contacts {
+        if let (Partner::Sphere { j, .. }, true) = (c.partner, c.active && c.h > 0.0) {
+            // S of the increment: the law at the midpoint (the same call).
+            let before = kept
+                .iter()
+                .find(|k| k.i == c.i && k.partner == c.partner)
+                .map(|k| k.state())
+                .unwrap_or(densify_law::ContactState::NEW);
+            let ContactLaw::Harthong { law, k2 } = sim.law else {
+                unreachable!()
+            };
+            let mut s = before;
+            let u =
+                densify_law::NormalLaw::Harthong { law, k2 }.update(&mut s, c.radius, c.h, c.rho);
+            assert_eq!(s.force, c.force, "the replayed update is the DEM's");
+            stiffness.insert((c.i, j), u.stiffness);
+            pairs.insert(
+                (c.i.min(j) + 1, c.i.max(j) + 1),
+                [c.h, u.stiffness, c.force, c.rho, c.rho0],
+            );
+        }
+    }
+    assert!(
+        pairs.len() > n,
+        "a loaded packing: {} closed pairs",
+        pairs.len()
+    );
+    let with_s2 = pairs.values().filter(|v| v[3] > v[4]).count();
+    assert!(with_s2 > pairs.len() / 2, "S2 active on {with_s2} pairs");
+    Reference {
+        data,
+        state,
+        skin: SolverOptions::default().skin * r_min,
+        ghost: 6.0 * r_max,
+        pairs,
+        net: sim.net_forces.iter().map(|f| [f[0], f[1], f[2]]).collect(),
+        rho: sim.densities.clone(),
+        walls: sim.wall_reactions,
+        radius: sim.packing.mean_radius(),
+    }
+}
+
+/// The tools of step 3, or the notice.
+fn tools(test: &str) -> bool {
+    let found = |p: &str| {
+        std::env::var_os("PATH")
+            .is_some_and(|path| std::env::split_paths(&path).any(|d| d.join(p).is_file()))
+    };
+    for tool in ["lmp", "mpiexec", "mpicxx"] {
+        if !found(tool) {
+            not_run(
+                test,
+                &format!("no `{tool}` on PATH (pip install lammps==2025.7.22.4.0 mpich==4.3.2)"),
+            );
+            return false;
+        }
+    }
+    true
+}
+
+/// The plugin, built once per test run (lammps/build.sh against this
+/// test's static library) into a directory kept until the process ends.
+fn build_plugin() -> PathBuf {
+    static PLUGIN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    let (_, so) = PLUGIN.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("densify_lammps.so");
+        run(Command::new(crate_dir().join("../../lammps/build.sh"))
+            .env("DENSIFY_CAPI_LIB", static_lib())
+            .env("OUT", &out));
+        (dir, out)
+    });
+    so.clone()
+}
+
+/// The input script of step 3.
+/// With `steps` > 1, the first `run 0` is followed by `steps − 1` more,
+/// each after `change_box` scaling the box about its centre by 1 − STRAIN
+/// with the atoms remapped (densify's affine load step); periodic boxes
+/// are also translated by `shift` (mm) along x, which moves atoms across
+/// ranks and through the periodic boundary without changing the physics.
+fn input(
+    plugin: &Path,
+    r: &Reference,
+    periodic: bool,
+    voronoi: bool,
+    steps: usize,
+    shift: f64,
+) -> String {
+    let f = 1.0 - STRAIN;
+    let step = if periodic {
+        format!("change_box all x scale {f:e} y scale {f:e} z scale {f:e} remap\ndisplace_atoms all move {shift:e} 0 0 units box\n")
+    } else {
+        format!("change_box all x scale {f:e} y scale {f:e} z scale {f:e} remap\n")
+    };
+    let mut path = String::new();
+    if steps > 1 {
+        path.push_str("run 0 post no\n");
+        for _ in 2..steps {
+            path.push_str(&step);
+            path.push_str("run 0 post no\n");
+        }
+        path.push_str(&step);
+    }
+    let cells = if voronoi { " voronoi vor every 1" } else { "" };
+    let walls = if periodic {
+        ""
+    } else {
+        "fix walls all densify/wall\n"
+    };
+    let thermo = if periodic {
+        "thermo_style custom step\n".to_string()
+    } else {
+        "thermo_style custom step f_walls[1] f_walls[2] f_walls[3] f_walls[4] f_walls[5] f_walls[6]\n\
+         thermo_modify format float %.17g\n"
+            .to_string()
+    };
+    let cap = StiffnessCap::bulk_modulus(10_000.0, 0.435, K2);
+    let StiffnessCap::Scaled(cap) = cap else {
+        unreachable!()
+    };
+    format!(
+        "plugin load {plugin}\n\
+         units si\n\
+         atom_style sphere\n\
+         boundary {b} {b} {b}\n\
+         read_data data.lmp\n\
+         neighbor {skin:e} bin\n\
+         comm_modify cutoff {ghost:e}\n\
+         fix store all densify/store state state.txt maxcontacts 48{cells}\n\
+         pair_style densify harthong law.toml k2 {K2:e} cap {cap:e}\n\
+         pair_coeff * *\n\
+         {walls}\
+         variable r atom radius\n\
+         compute vor all voronoi/atom radius v_r\n\
+         {path}\
+         compute pl all pair/local p1 p2 p3 p4 p5 p6 p7 p8 cutoff radius\n\
+         dump pairs all local 1 pairs.txt c_pl[*]\n\
+         dump_modify pairs format float %.17g\n\
+         variable vrho atom 4.0/3.0*PI*radius^3/c_vor[1]\n\
+         dump atoms all custom 1 atoms.txt id fx fy fz f_store v_vrho\n\
+         dump_modify atoms format float %.17g sort id\n\
+         {thermo}\
+         run 0\n",
+        plugin = plugin.display(),
+        b = if periodic { "p" } else { "f" },
+        skin = r.skin,
+        ghost = r.ghost,
+    )
+}
+
+/// LAMMPS's side on `ranks` ranks: pairs, net forces, wall forces.
+/// What LAMMPS reports: pairs, per atom (fx, fy, fz, ρ used, ρ of compute
+/// voronoi/atom), the wall forces.
+type Lammps = (Pairs, Vec<[f64; 5]>, Option<[f64; 6]>);
+
+fn lammps(dir: &Path, ranks: usize) -> Lammps {
+    let mut cmd = Command::new("mpiexec");
+    cmd.current_dir(dir)
+        .args(["-n", &ranks.to_string(), "lmp", "-in", "in.lmp"])
+        .args(["-log", "log.lammps", "-screen", "none"]);
+    run(&mut cmd);
+    let text = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let num = |s: &str| s.parse::<f64>().unwrap_or_else(|e| panic!("{s}: {e}"));
+    let mut pairs = Pairs::new();
+    let dump = text("pairs.txt");
+    let rows = dump
+        .lines()
+        .skip_while(|l| !l.starts_with("ITEM: ENTRIES"))
+        .skip(1);
+    for row in rows {
+        let v: Vec<f64> = row.split_whitespace().map(num).collect();
+        let (a, b) = (v[0] as usize, v[1] as usize);
+        assert_eq!(v[7], 1.0, "pair {a} {b} closed");
+        let old = pairs.insert((a.min(b), a.max(b)), [v[2], v[3], v[4], v[5], v[6]]);
+        assert!(old.is_none(), "pair {a} {b} dumped twice");
+    }
+    let dump = text("atoms.txt");
+    let net = dump
+        .lines()
+        .skip_while(|l| !l.starts_with("ITEM: ATOMS"))
+        .skip(1)
+        .enumerate()
+        .map(|(k, row)| {
+            let v: Vec<f64> = row.split_whitespace().map(num).collect();
+            assert_eq!(v[0] as usize, k + 1, "atoms sorted by id");
+            [v[1], v[2], v[3], v[4], v[5]]
+        })
+        .collect();
+    let log = text("log.lammps");
+    // The thermo header of the last run: the one with the wall forces.
+    let mut lines = log
+        .lines()
+        .skip_while(|l| !(l.trim_start().starts_with("Step") && l.contains("f_walls")));
+    let walls = lines.next().map(|_| {
+        let v: Vec<f64> = lines.next().unwrap().split_whitespace().map(num).collect();
+        [v[1], v[2], v[3], v[4], v[5], v[6]]
+    });
+    (pairs, net, walls)
+}
+
+/// Step 4; returns the largest differences (h/R, S rel, F rel, net/max,
+/// walls rel, voronoi ρ rel, ρ used rel).
+fn compare(r: &Reference, got: &Lammps, voronoi: bool, what: &str) -> [f64; 7] {
+    let (pairs, net, walls) = got;
+    let missing: Vec<_> = r.pairs.keys().filter(|k| !pairs.contains_key(k)).collect();
+    let extra: Vec<_> = pairs.keys().filter(|k| !r.pairs.contains_key(k)).collect();
+    assert!(
+        missing.is_empty() && extra.is_empty(),
+        "{what}: pairs missing {missing:?}, extra {extra:?}"
+    );
+    let rel = |a: f64, b: f64| if a == b { 0.0 } else { (a - b).abs() / b.abs() };
+    let mut worst = [0.0f64; 7];
+    for (k, want) in &r.pairs {
+        let g = pairs[k];
+        worst[0] = worst[0].max((g[0] - want[0]).abs() / r.radius);
+        worst[1] = worst[1].max(rel(g[1], want[1]));
+        worst[2] = worst[2].max(rel(g[2], want[2]));
+        // ρ_ij and ρ0 of the pair, with the densities used.
+        worst[6] = worst[6].max(rel(g[3], want[3])).max(rel(g[4], want[4]));
+    }
+    assert_eq!(net.len(), r.net.len(), "{what}: atoms");
+    let largest = r.net.iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()));
+    for ((g, w), rho) in net.iter().zip(&r.net).zip(&r.rho) {
+        for a in 0..3 {
+            worst[3] = worst[3].max((g[a] - w[a]).abs() / largest);
+        }
+        if voronoi {
+            worst[6] = worst[6].max(rel(g[3], *rho));
+        } else {
+            assert_eq!(
+                g[3], *rho,
+                "{what}: the density the plugin used is densify's"
+            );
+        }
+        worst[5] = worst[5].max(rel(g[4], *rho));
+    }
+    if let Some(walls) = walls {
+        for (g, w) in walls.iter().zip(&r.walls) {
+            worst[4] = worst[4].max(rel(*g, *w));
+        }
+    }
+    println!(
+        "{what}: {} closed pairs, {} atoms: largest |Δh|/R {:.2e}, ΔS/S {:.2e}, ΔF/F {:.2e}, \
+         Δ net force / largest {:.2e}, Δ wall force / wall force {:.2e}, \
+         Δρ/ρ of compute voronoi/atom {:.2e}, Δρ/ρ used (ρ_i, ρ_ij, ρ0) {:.2e}",
+        pairs.len(),
+        net.len(),
+        worst[0],
+        worst[1],
+        worst[2],
+        worst[3],
+        worst[4],
+        worst[5],
+        worst[6]
+    );
+    let names = [
+        "h/R",
+        "S",
+        "F",
+        "net force",
+        "wall force",
+        "voronoi ρ",
+        "ρ used",
+    ];
+    for (name, w) in names.iter().zip(worst) {
+        assert!(w <= 1e-9, "{what}: {name} differs by {w:e}");
+    }
+    worst
+}
+
+fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
+    if !tools(test) {
+        return;
+    }
+    let n: usize = std::env::var("DENSIFY_LAMMPS_SPHERES")
+        .map(|v| v.parse().expect("DENSIFY_LAMMPS_SPHERES: a count"))
+        .unwrap_or(1000);
+    let r = reference(boundary, n, 3, 1);
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = build_plugin();
+    let periodic = boundary == BoundaryKind::Periodic;
+    let law = LawFile {
+        form: densify_law::LawForm::Eq10,
+        form_version: 1,
+        material: Some("lead".into()),
+        n2: Some(0.236),
+        source: Some("lammps equality test".into()),
+        date: None,
+        coefficients: coefficients(),
+    };
+    std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
+    std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
+    std::fs::write(dir.path().join("state.txt"), &r.state).unwrap();
+    // ρ from densify's cells (the state file), then from LAMMPS's own
+    // radical cells (fix densify/store voronoi).
+    for voronoi in [false, true] {
+        let script = input(&plugin, &r, periodic, voronoi, 1, 0.0);
+        std::fs::write(dir.path().join("in.lmp"), script).unwrap();
+        let rho = if voronoi {
+            "rho of voronoi/atom"
+        } else {
+            "rho of densify"
+        };
+        let one = lammps(dir.path(), 1);
+        assert_eq!(one.2.is_some(), !periodic, "wall forces in the log");
+        compare(&r, &one, voronoi, &format!("{boundary}, {rho}, 1 rank"));
+        let two = lammps(dir.path(), 2);
+        compare(&r, &two, voronoi, &format!("{boundary}, {rho}, 2 ranks"));
+        // The pair states do not depend on the decomposition; ρ per atom
+        // from the cells of 1 and 2 ranks to 1e-9.
+        let d_rho = one
+            .1
+            .iter()
+            .zip(&two.1)
+            .fold(0.0f64, |m, (a, b)| m.max(((a[3] - b[3]) / b[3]).abs()));
+        println!("{boundary}, {rho}: 1 against 2 ranks, largest Δρ/ρ {d_rho:.2e}");
+        assert!(d_rho <= 1e-9);
+        if voronoi {
+            let d = one.0.iter().zip(&two.0).fold(0.0f64, |m, (a, b)| {
+                m.max(((a.1[2] - b.1[2]) / b.1[2]).abs())
+            });
+            println!("{boundary}, {rho}: 1 against 2 ranks, largest ΔF/F {d:.2e}");
+            assert!(d <= 1e-9);
+        } else {
+            assert_eq!(one.0, two.0, "1 and 2 ranks: the same pair states");
+        }
+    }
+}
+
+#[test]
+fn walls_same_state_same_numbers() {
+    same_state_same_numbers(BoundaryKind::Walls, "lammps::walls_same_state_same_numbers");
+}
+
+#[test]
+fn periodic_same_state_same_numbers() {
+    same_state_same_numbers(
+        BoundaryKind::Periodic,
+        "lammps::periodic_same_state_same_numbers",
+    );
+}
+
+/// A bad law.toml, or a missing argument, stops LAMMPS with one line that
+/// names the file, the field and the value.
+#[test]
+fn a_bad_law_stops_lammps_naming_the_file_and_the_field() {
+    let test = "lammps::a_bad_law_stops_lammps_naming_the_file_and_the_field";
+    if !tools(test) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = build_plugin();
+    std::fs::write(
+        dir.path().join("bad_law.toml"),
+        "[coefficients]\nalpha1 = 1\nbeta1 = 1\ngamma1 = 1\ndelta1 = 8\n",
+    )
+    .unwrap();
+    let good = LawFile {
+        form: densify_law::LawForm::Eq10,
+        form_version: 1,
+        material: None,
+        n2: None,
+        source: None,
+        date: None,
+        coefficients: coefficients(),
+    };
+    std::fs::write(dir.path().join("good_law.toml"), good.to_toml()).unwrap();
+    let cases = [
+        (
+            "harthong bad_law.toml k2 20 cap none",
+            vec!["bad_law.toml", "alpha2"],
+        ),
+        (
+            "harthong missing.toml k2 20 cap none",
+            vec!["missing.toml", "cannot read"],
+        ),
+        ("harthong bad_law.toml cap none", vec!["missing k2"]),
+        ("storakers k2 20 n2 1.5", vec!["n2 = 1.5", "[0, 1]"]),
+        (
+            "harthong good_law.toml k2 20 cap -1",
+            vec!["good_law.toml", "cap = -1"],
+        ),
+        (
+            "harthong good_law.toml k2 20",
+            vec!["good_law.toml", "missing cap"],
+        ),
+    ];
+    for (args, want) in cases {
+        let script = format!(
+            "plugin load {}\nunits si\natom_style sphere\nregion b block 0 1 0 1 0 1\n\
+             create_box 1 b\npair_style densify {args}\n",
+            plugin.display()
+        );
+        std::fs::write(dir.path().join("in.bad"), script).unwrap();
+        let out = Command::new("lmp")
+            .current_dir(dir.path())
+            .args(["-in", "in.bad", "-log", "none"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).into_owned()
+            + &String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args}: LAMMPS went on:\n{text}");
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("ERROR"))
+            .unwrap_or_else(|| panic!("{args}: no ERROR line:\n{text}"));
+        for w in want {
+            assert!(line.contains(w), "{args}: `{w}` not in: {line}");
+        }
+    }
+}
+
+/// Ten prescribed increments from the same state, ρ from LAMMPS's cells at
+/// each: the histories advance through ten updates, neighbour rebuilds and
+/// (periodic, translated by 0.3 mm per increment) atoms migrating between
+/// the two ranks; the last increment's pairs and forces against densify's
+/// to 1e-9, and 1 against 2 ranks.
+fn path_of_increments(boundary: BoundaryKind, test: &str) {
+    if !tools(test) {
+        return;
+    }
+    let steps = 10;
+    let r = reference(boundary, 1000, 3, steps);
+    let dir = tempfile::tempdir().unwrap();
+    let plugin = build_plugin();
+    let periodic = boundary == BoundaryKind::Periodic;
+    let law = LawFile {
+        form: densify_law::LawForm::Eq10,
+        form_version: 1,
+        material: None,
+        n2: None,
+        source: None,
+        date: None,
+        coefficients: coefficients(),
+    };
+    std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
+    std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
+    std::fs::write(dir.path().join("state.txt"), &r.state).unwrap();
+    let script = input(&plugin, &r, periodic, true, steps, 0.3);
+    std::fs::write(dir.path().join("in.lmp"), script).unwrap();
+    let one = lammps(dir.path(), 1);
+    assert_eq!(one.2.is_some(), !periodic, "wall forces in the log");
+    compare(
+        &r,
+        &one,
+        true,
+        &format!("{boundary}, {steps} increments, 1 rank"),
+    );
+    let two = lammps(dir.path(), 2);
+    compare(
+        &r,
+        &two,
+        true,
+        &format!("{boundary}, {steps} increments, 2 ranks"),
+    );
+    let d = one.0.iter().zip(&two.0).fold(0.0f64, |m, (a, b)| {
+        m.max(((a.1[2] - b.1[2]) / b.1[2]).abs())
+    });
+    println!("{boundary}, {steps} increments: 1 against 2 ranks, largest ΔF/F {d:.2e}");
+    assert!(d <= 1e-9);
+}
+
+#[test]
+fn walls_path_of_ten_increments() {
+    path_of_increments(BoundaryKind::Walls, "lammps::walls_path_of_ten_increments");
+}
+
+#[test]
+fn periodic_path_of_ten_increments() {
+    path_of_increments(
+        BoundaryKind::Periodic,
+        "lammps::periodic_path_of_ten_increments",
+    );
+}
+
+/// The case `densify dem export-lammps` writes (data file, state, law.toml,
+/// input script of densify_dem::lammps) for a jammed 15-sphere start: at
+/// step 0 LAMMPS's `F_wall_over_K2R2` is densify's for that start (one
+/// force evaluation, the preloaded contacts) to 1e-9, and the script's
+/// compaction on 2 ranks, squeezed into 200 steps, ends at ρ_max with finite
+/// wall forces (a run check; not quasi-static at that rate).
+#[test]
+fn an_exported_case_starts_from_densify_s_wall_force() {
+    use densify_dem::lammps::{input_script, Script};
+    use densify_dem::{jam, JamOptions};
+    let test = "lammps::an_exported_case_starts_from_densify_s_wall_force";
+    if !tools(test) {
+        return;
+    }
+    let start = random_sequential(15, 0.19, 0.0, 0.15, BoundaryKind::Walls, 7).unwrap();
+    let packing = jam(start, JamOptions::default()).unwrap().packing;
+    let constants = LawConstants {
+        k2: K2,
+        n2: 0.236,
+        cap: StiffnessCap::bulk_modulus(10_000.0, 0.435, K2),
+    };
+    let law = ContactLaw::harthong(&constants, coefficients());
+    let sim = Simulation::new(packing, law, SolverOptions::default()).unwrap();
+    let mut evaluated =
+        Simulation::new(sim.packing.clone(), law, SolverOptions::default()).unwrap();
+    evaluated.evaluate_forces().unwrap();
+    let r_mean = sim.packing.mean_radius();
+    let want = evaluated.wall_reactions.iter().sum::<f64>() / 6.0 / (K2 * r_mean * r_mean);
+    assert!(want > 0.0, "a loaded start");
+    let StiffnessCap::Scaled(cap) = constants.cap else {
+        unreachable!()
+    };
+    let script = Script {
+        mode: LoadMode::Hydrostatic,
+        rho_max: 0.8,
+        k2: K2,
+        cap: Some(cap),
+        steps: 2000,
+        every: 20,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let law_file = LawFile {
+        form: densify_law::LawForm::Eq10,
+        form_version: 1,
+        material: None,
+        n2: None,
+        source: None,
+        date: None,
+        coefficients: coefficients(),
+    };
+    let files = [
+        ("data.lmp", data_file(&sim.packing, 1.0)),
+        ("state.txt", state_file(&sim.densities, &sim.contacts)),
+        ("law.toml", law_file.to_toml()),
+        ("in.lmp", input_script(&sim.packing, &script)),
+    ];
+    for (name, text) in files {
+        std::fs::write(dir.path().join(name), text).unwrap();
+    }
+    let plugin = build_plugin();
+    let thermo = |ranks: usize, steps: usize| -> Vec<[f64; 2]> {
+        run(Command::new("mpiexec")
+            .current_dir(dir.path())
+            .args([
+                "-n",
+                &ranks.to_string(),
+                "lmp",
+                "-in",
+                "in.lmp",
+                "-log",
+                "log.lammps",
+            ])
+            .args(["-screen", "none", "-var", "steps", &steps.to_string()])
+            .arg("-var")
+            .arg("plugin")
+            .arg(&plugin));
+        let log = std::fs::read_to_string(dir.path().join("log.lammps")).unwrap();
+        log.lines()
+            .skip_while(|l| !(l.trim_start().starts_with("Step") && l.contains("v_F_wall")))
+            .skip(1)
+            .map_while(|l| {
+                // A row: the step (an integer), then ρ, the force, KE.
+                let w: Vec<&str> = l.split_whitespace().collect();
+                let v: Vec<f64> = w.iter().filter_map(|x| x.parse().ok()).collect();
+                let row = w.len() == 4 && v.len() == 4 && w[0].parse::<u64>().is_ok();
+                row.then(|| [v[1], v[2]])
+            })
+            .collect()
+    };
+    let first = thermo(1, 0);
+    let got = first[0][1];
+    let d = (got - want).abs() / want;
+    println!("exported 15-sphere start: F_wall_over_K2R2 at step 0 {got} (LAMMPS) against {want} (densify), {d:.2e}");
+    assert!(d < 1e-9, "{got} against {want}");
+    let rho0 = sim.packing.density();
+    assert!(
+        (first[0][0] - rho0).abs() < 1e-9 * rho0,
+        "{} against {rho0}",
+        first[0][0]
+    );
+    let run = thermo(2, 200);
+    let last = run.last().unwrap();
+    assert_eq!(run.len(), 11, "thermo every 20 steps: {run:?}");
+    assert!(
+        last[0] > rho0 && last[1].is_finite() && last[1] > 0.0,
+        "{run:?}"
+    );
+}
