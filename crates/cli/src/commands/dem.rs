@@ -25,7 +25,10 @@ use densify_dem::{
     packing_file, BoundaryKind, Compaction, ContactLaw, DemError, LoadMode, Packing, PairDensity,
     Record, Simulation, SolverOptions, Stop,
 };
-use densify_law::{fit_power_law, LawConstants, LawFile, Material, PowerFitRange, StiffnessCap};
+use densify_law::{
+    fit_power_law, HarthongCoefficients, LawConstants, LawFile, LawForm, Material, PowerFitRange,
+    StiffnessCap,
+};
 use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
@@ -94,22 +97,8 @@ pub struct CompactionArgs {
     seeds: u64,
     #[arg(long, value_enum, default_value = "harthong")]
     law: LawChoice,
-    /// A law.toml with fitted Harthong coefficients (default: the paper's Eq. 11 at --n2).
-    #[arg(long)]
-    coeffs: Option<PathBuf>,
-    /// K2 of the power law (MPa).
-    #[arg(long, default_value_t = 20.5)]
-    k2: f64,
-    /// n2 of the power law.
-    #[arg(long, default_value_t = 0.24)]
-    n2: f64,
-    /// Cap on S2/(K2 R); default the bulk modulus of lead, E/(3(1−2ν))/K2 with E = 10000, ν = 0.435.
-    #[arg(long)]
-    cap: Option<f64>,
-    /// Material file: K2 and n2 from its power-law fit (Eq. 2) and the S2
-    /// cap from its bulk modulus, instead of --k2, --n2 and --cap.
-    #[arg(long, conflicts_with_all = ["k2", "n2", "cap"])]
-    material: Option<PathBuf>,
+    #[command(flatten)]
+    coefficients: LawArgs,
     #[arg(long, value_enum, default_value = "hydrostatic")]
     mode: ModeArg,
     /// Walls (default) or periodic; a packing file carries its own, which
@@ -237,28 +226,16 @@ fn check(args: &CompactionArgs) -> Result<(), CliError> {
     if !(args.rho_max > 0.0 && args.rho_max < 1.0) {
         return Err(input("--rho-max", args.rho_max, "must lie in (0, 1)"));
     }
-    if !(args.k2 > 0.0 && args.k2.is_finite()) {
-        return Err(input("--k2", args.k2, "must be > 0"));
-    }
-    if !(0.0..=1.0).contains(&args.n2) {
-        return Err(input("--n2", args.n2, "must lie in [0, 1]"));
-    }
+    args.coefficients.constants()?;
     if args.seeds == 0 {
         return Err(input("--seeds", args.seeds, "must be >= 1"));
     }
     if !(args.cell_tol >= 0.0 && args.cell_tol <= 0.1) {
         return Err(input("--cell-tol", args.cell_tol, "must lie in [0, 0.1]"));
     }
-    if let Some(c) = args.cap {
-        if c.is_nan() || c <= 0.0 {
-            return Err(input("--cap", c, "must be > 0"));
-        }
-    }
     Ok(())
 }
 
-/// K2, n2 and the S2 cap: from `--material`, else from `--k2`, `--n2` and
-/// `--cap` (default: lead's bulk modulus).
 /// K2 and n2 of a material file's power-law fit (Eq. 2) and the S2 cap of
 /// its bulk modulus.
 pub fn material_file_constants(path: &Path) -> Result<LawConstants, CliError> {
@@ -267,44 +244,74 @@ pub fn material_file_constants(path: &Path) -> Result<LawConstants, CliError> {
     Ok(LawConstants::of(&m, &fit))
 }
 
-fn material_constants(args: &CompactionArgs) -> Result<LawConstants, CliError> {
-    constants(args.material.as_deref(), args.k2, args.n2, args.cap)
+/// The law options of the DEM commands (`dem compaction`, `dem
+/// export-lammps`): the Harthong coefficients and the material constants.
+#[derive(Args)]
+pub struct LawArgs {
+    /// A law.toml with fitted Harthong coefficients (default: the paper's Eq. 11 at --n2).
+    #[arg(long)]
+    pub coeffs: Option<PathBuf>,
+    /// K2 of the power law (MPa).
+    #[arg(long, default_value_t = 20.5)]
+    pub k2: f64,
+    /// n2 of the power law.
+    #[arg(long, default_value_t = 0.24)]
+    pub n2: f64,
+    /// Cap on S2/(K2 R); default the bulk modulus of lead, E/(3(1−2ν))/K2 with E = 10000, ν = 0.435.
+    #[arg(long)]
+    pub cap: Option<f64>,
+    /// Material file: K2 and n2 from its power-law fit (Eq. 2) and the S2
+    /// cap from its bulk modulus, instead of --k2, --n2 and --cap.
+    #[arg(long, conflicts_with_all = ["k2", "n2", "cap"])]
+    pub material: Option<PathBuf>,
 }
 
-/// K2, n2 and the S2 cap of `material`, else of `k2`, `n2` and `cap`
-/// (default: lead's bulk modulus); shared with `dem export-lammps`.
-pub fn constants(
-    material: Option<&Path>,
-    k2: f64,
-    n2: f64,
-    cap: Option<f64>,
-) -> Result<LawConstants, CliError> {
-    if let Some(path) = material {
-        return material_file_constants(path);
+impl LawArgs {
+    /// K2, n2 and the S2 cap of `--material`, else of `--k2`, `--n2` and
+    /// `--cap` (default: lead's bulk modulus).
+    pub fn constants(&self) -> Result<LawConstants, CliError> {
+        if let Some(path) = &self.material {
+            return material_file_constants(path);
+        }
+        let (k2, n2) = (self.k2, self.n2);
+        if !(k2 > 0.0 && k2.is_finite()) {
+            return Err(input("--k2", k2, "must be > 0"));
+        }
+        if !(0.0..=1.0).contains(&n2) {
+            return Err(input("--n2", n2, "must lie in [0, 1]"));
+        }
+        let cap = match self.cap {
+            Some(c) if c.is_nan() || c <= 0.0 => return Err(input("--cap", c, "must be > 0")),
+            Some(c) => StiffnessCap::Scaled(c),
+            None => StiffnessCap::bulk_modulus(10_000.0, 0.435, k2),
+        };
+        Ok(LawConstants { k2, n2, cap })
     }
-    if !(k2 > 0.0 && k2.is_finite()) {
-        return Err(input("--k2", k2, "must be > 0"));
+
+    /// The `--coeffs` file, if any.
+    pub fn law_file(&self) -> Result<Option<LawFile>, CliError> {
+        self.coeffs
+            .as_deref()
+            .map(|p| LawFile::read(p).map_err(CliError::input))
+            .transpose()
     }
-    if !(0.0..=1.0).contains(&n2) {
-        return Err(input("--n2", n2, "must lie in [0, 1]"));
+
+    /// The Harthong coefficients and form of `--coeffs`, else the paper's
+    /// (Eq. 11 at n2 of `constants`) in Eq. 10's form.
+    pub fn coefficients(
+        &self,
+        constants: &LawConstants,
+    ) -> Result<(HarthongCoefficients, LawForm), CliError> {
+        Ok(match self.law_file()? {
+            Some(f) => (f.coefficients, f.form),
+            None => (HarthongCoefficients::paper(constants.n2), LawForm::Eq10),
+        })
     }
-    let cap = match cap {
-        Some(c) if c.is_nan() || c <= 0.0 => return Err(input("--cap", c, "must be > 0")),
-        Some(c) => StiffnessCap::Scaled(c),
-        None => StiffnessCap::bulk_modulus(10_000.0, 0.435, k2),
-    };
-    Ok(LawConstants { k2, n2, cap })
 }
 
 fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
-    let constants = material_constants(args)?;
-    let harthong = match &args.coeffs {
-        Some(p) => ContactLaw::harthong(
-            &constants,
-            LawFile::read(p).map_err(CliError::input)?.coefficients,
-        ),
-        None => ContactLaw::paper(&constants),
-    };
+    let constants = args.coefficients.constants()?;
+    let harthong = ContactLaw::harthong(&constants, args.coefficients.coefficients(&constants)?.0);
     let storakers = ContactLaw::storakers(&constants);
     Ok(match args.law {
         LawChoice::Harthong => vec![harthong],
@@ -316,13 +323,12 @@ fn laws(args: &CompactionArgs) -> Result<Vec<ContactLaw>, CliError> {
 /// `--pair-density`, else that of the form of the `--coeffs` file, else
 /// Eq. 5's mean.
 fn pair_density(args: &CompactionArgs) -> Result<PairDensity, CliError> {
-    Ok(match (args.pair_density, &args.coeffs) {
-        (Some(rule), _) => rule,
-        (None, Some(p)) => LawFile::read(p)
-            .map_err(CliError::input)?
-            .form
-            .pair_density(),
-        (None, None) => PairDensity::Mean,
+    Ok(match args.pair_density {
+        Some(rule) => rule,
+        None => args
+            .coefficients
+            .law_file()?
+            .map_or(PairDensity::Mean, |f| f.form.pair_density()),
     })
 }
 

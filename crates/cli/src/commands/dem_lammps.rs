@@ -12,35 +12,21 @@
 //!    `in.lmp` (the readable input script of the same strain path to
 //!    `--rho-max`, [`densify_dem::lammps::input_script`]).
 
-use super::dem::{BoundaryArg, ModeArg};
+use super::dem::{BoundaryArg, LawArgs, ModeArg};
 use super::start::StartArgs;
 use crate::CliError;
 use clap::Args;
 use densify_dem::lammps::{data_file, input_script, state_file, Script};
 use densify_dem::{output, BoundaryKind, ContactLaw, LoadMode, Simulation, SolverOptions};
-use densify_law::{HarthongCoefficients, LawFile, StiffnessCap};
-use std::path::PathBuf;
+use densify_law::{LawFile, LawForm, StiffnessCap};
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct ExportLammpsArgs {
     #[command(flatten)]
     start: StartArgs,
-    /// A law.toml with fitted Harthong coefficients (default: the paper's Eq. 11 at --n2).
-    #[arg(long)]
-    coeffs: Option<PathBuf>,
-    /// K2 of the power law (MPa).
-    #[arg(long, default_value_t = 20.5)]
-    k2: f64,
-    /// n2 of the power law.
-    #[arg(long, default_value_t = 0.24)]
-    n2: f64,
-    /// Cap on S2/(K2 R); default the bulk modulus of lead, E/(3(1−2ν))/K2 with E = 10000, ν = 0.435.
-    #[arg(long)]
-    cap: Option<f64>,
-    /// Material file: K2 and n2 from its power-law fit and the S2 cap from
-    /// its bulk modulus, instead of --k2, --n2 and --cap.
-    #[arg(long, conflicts_with_all = ["k2", "n2", "cap"])]
-    material: Option<PathBuf>,
+    #[command(flatten)]
+    law: LawArgs,
     #[arg(long, value_enum, default_value = "hydrostatic")]
     mode: ModeArg,
     /// Walls (default) or periodic; a packing file carries its own.
@@ -70,21 +56,15 @@ pub fn export_lammps(args: ExportLammpsArgs) -> Result<(), CliError> {
     if args.steps == 0 {
         return Err(bad("--steps", "0".into(), "must be at least 1"));
     }
-    let constants = super::dem::constants(args.material.as_deref(), args.k2, args.n2, args.cap)?;
-    let coefficients = match &args.coeffs {
-        Some(p) => {
-            let file = LawFile::read(p).map_err(CliError::input)?;
-            if file.form != densify_law::LawForm::Eq10 {
-                return Err(CliError::input(format!(
-                    "{}: field `form` = {:?}: the LAMMPS plugin forms the pair density by Eq. 5 only (form \"eq10\")",
-                    p.display(),
-                    file.form.name()
-                )));
-            }
-            file.coefficients
-        }
-        None => HarthongCoefficients::paper(constants.n2),
-    };
+    let constants = args.law.constants()?;
+    let (coefficients, form) = args.law.coefficients(&constants)?;
+    if form != LawForm::Eq10 {
+        return Err(CliError::input(format!(
+            "{}: field `form` = {:?}: the LAMMPS plugin forms the pair density by Eq. 5 only (form \"eq10\")",
+            args.law.coeffs.as_deref().unwrap_or(Path::new("")).display(),
+            form.name()
+        )));
+    }
     let boundary = match args.boundary {
         Some(BoundaryArg::Periodic) => BoundaryKind::Periodic,
         _ => BoundaryKind::Walls,
@@ -122,7 +102,7 @@ pub fn export_lammps(args: ExportLammpsArgs) -> Result<(), CliError> {
         form_version: 1,
         material: None,
         n2: Some(constants.n2),
-        source: Some(match &args.coeffs {
+        source: Some(match &args.law.coeffs {
             Some(p) => format!("densify dem export-lammps: {}", p.display()),
             None => "densify dem export-lammps: the paper's Eq. 11".into(),
         }),
