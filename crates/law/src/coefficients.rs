@@ -158,12 +158,7 @@ impl Serialize for LawForm {
 impl<'de> Deserialize<'de> for LawForm {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let name = String::deserialize(d)?;
-        LawForm::ALL
-            .into_iter()
-            .find(|f| f.name() == name)
-            .ok_or_else(|| {
-                serde::de::Error::custom(crate::form::FormError::UnknownForm(name).to_string())
-            })
+        LawForm::from_name(&name).map_err(|e| serde::de::Error::custom(e.to_string()))
     }
 }
 

@@ -119,19 +119,25 @@ impl LawForm {
         }
     }
 
-    /// The form of `name` at `version`, or why not.
-    pub fn parse(name: &str, version: u32) -> Result<Self, FormError> {
-        let form = Self::ALL
+    /// The form of `name` (any version), or why not.
+    pub fn from_name(name: &str) -> Result<Self, FormError> {
+        Self::ALL
             .into_iter()
             .find(|f| f.name() == name)
-            .ok_or_else(|| FormError::UnknownForm(name.to_string()))?;
+            .ok_or_else(|| FormError::UnknownForm(name.to_string()))
+    }
+
+    /// The form of `name` at `version`, or why not.
+    pub fn parse(name: &str, version: u32) -> Result<Self, FormError> {
+        let form = Self::from_name(name)?;
         if version != form.version() {
             return Err(FormError::UnknownVersion { form, version });
         }
         Ok(form)
     }
 
-    fn known() -> String {
+    /// The known forms' names, comma separated (for messages).
+    pub fn known() -> String {
         Self::ALL.map(|f| f.name()).join(", ")
     }
 }

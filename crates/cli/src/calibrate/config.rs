@@ -339,16 +339,13 @@ impl CalibrationConfig {
         if cells.is_empty() {
             return Err("field `cells` = []: needs at least one cell".into());
         }
-        let form = LawForm::ALL
-            .into_iter()
-            .find(|f| f.name() == raw.law.form)
-            .ok_or_else(|| {
-                format!(
-                    "field `law.form` = {:?}: not a law form (known: {})",
-                    raw.law.form,
-                    LawForm::ALL.map(LawForm::name).join(", ")
-                )
-            })?;
+        let form = LawForm::from_name(&raw.law.form).map_err(|_| {
+            format!(
+                "field `law.form` = {:?}: not a law form (known: {})",
+                raw.law.form,
+                LawForm::known()
+            )
+        })?;
         let dem = raw.dem;
         if dem.spheres < 2 {
             return Err(format!(

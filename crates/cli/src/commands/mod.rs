@@ -16,15 +16,8 @@ pub mod start;
 /// `--form NAME`: a law form of `densify_law::form` by its name.
 pub(crate) fn parse_form(s: &str) -> Result<densify_law::LawForm, String> {
     use densify_law::LawForm;
-    LawForm::ALL
-        .into_iter()
-        .find(|f| f.name() == s)
-        .ok_or_else(|| {
-            format!(
-                "{s:?} is not a law form (known: {})",
-                LawForm::ALL.map(LawForm::name).join(", ")
-            )
-        })
+    LawForm::from_name(s)
+        .map_err(|_| format!("{s:?} is not a law form (known: {})", LawForm::known()))
 }
 
 /// `--pair-density NAME`: a pair-density rule of `densify_law::form`.
