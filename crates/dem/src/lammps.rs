@@ -160,6 +160,22 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
     lines.join("\n") + "\n"
 }
 
+/// The four files of an exported case, by name: `data.lmp`, `state.txt`
+/// (densities and contact histories of `sim`), `law.toml` (`law`, its
+/// text) and `in.lmp` (`script`).
+pub fn case_files(
+    sim: &crate::Simulation,
+    law: &str,
+    script: &Script,
+) -> [(&'static str, String); 4] {
+    [
+        ("data.lmp", data_file(&sim.packing, 1.0)),
+        ("state.txt", state_file(&sim.densities, &sim.contacts)),
+        ("law.toml", law.to_string()),
+        ("in.lmp", input_script(&sim.packing, script)),
+    ]
+}
+
 /// The LAMMPS data file of `packing` with mass density `density` (module docs).
 pub fn data_file(packing: &Packing, density: f64) -> String {
     let d = &packing.domain;

@@ -598,7 +598,7 @@ fn periodic_path_of_ten_increments() {
 /// wall forces (a run check; not quasi-static at that rate).
 #[test]
 fn an_exported_case_starts_from_densify_s_wall_force() {
-    use densify_dem::lammps::{input_script, Script};
+    use densify_dem::lammps::{case_files, Script};
     use densify_dem::{jam, JamOptions};
     let test = "lammps::an_exported_case_starts_from_densify_s_wall_force";
     if !tools(test) {
@@ -640,13 +640,7 @@ fn an_exported_case_starts_from_densify_s_wall_force() {
         date: None,
         coefficients: coefficients(),
     };
-    let files = [
-        ("data.lmp", data_file(&sim.packing, 1.0)),
-        ("state.txt", state_file(&sim.densities, &sim.contacts)),
-        ("law.toml", law_file.to_toml()),
-        ("in.lmp", input_script(&sim.packing, &script)),
-    ];
-    for (name, text) in files {
+    for (name, text) in case_files(&sim, &law_file.to_toml(), &script) {
         std::fs::write(dir.path().join(name), text).unwrap();
     }
     let plugin = build_plugin();

@@ -16,7 +16,7 @@ use super::dem::{BoundaryArg, LawArgs, ModeArg};
 use super::start::StartArgs;
 use crate::CliError;
 use clap::Args;
-use densify_dem::lammps::{data_file, input_script, state_file, Script};
+use densify_dem::lammps::{case_files, Script};
 use densify_dem::{output, BoundaryKind, ContactLaw, LoadMode, Simulation, SolverOptions};
 use densify_law::{LawFile, LawForm, StiffnessCap};
 use std::path::{Path, PathBuf};
@@ -109,13 +109,7 @@ pub fn export_lammps(args: ExportLammpsArgs) -> Result<(), CliError> {
         date: None,
         coefficients,
     };
-    let files = [
-        ("data.lmp", data_file(&sim.packing, 1.0)),
-        ("state.txt", state_file(&sim.densities, &sim.contacts)),
-        ("law.toml", law_file.to_toml()),
-        ("in.lmp", input_script(&sim.packing, &script)),
-    ];
-    for (name, text) in files {
+    for (name, text) in case_files(&sim, &law_file.to_toml(), &script) {
         output::write(&args.out.join(name), &text)
             .map_err(|e| CliError::failed(format!("--out {e}")))?;
     }
