@@ -124,7 +124,11 @@ class FixDensifyWall : public Fix {
 
  private:
   PairDensify *pair;
-  double wall_force[6], wall_force_all[6];
+  /* Summed over ranks: the six wall forces, the closed wall contacts, their
+   * sum of h, elastic energy and capped count; h_max by MPI_MAX. */
+  static constexpr int NWALLSUM = 10;
+  double wall_force[NWALLSUM], wall_force_all[NWALLSUM];
+  double h_max, h_max_all;
   int force_flag;
 };
 

@@ -12,8 +12,12 @@
  *    fix densify/store; farther, the entry is dropped);
  * 3. h = 2 (r_i - g), pair radius r_i, pair density rho_i; the same Rust
  *    update as a pair (densify_law_update);
- * 4. the force F pushes the atom into the box; the vector of the fix is
- *    the total force on each of the six walls (N), 0 for periodic faces. */
+ * 4. the force F pushes the atom into the box.
+ * The global vector of the fix (11 values): [1]-[6] the total force on each
+ * of the six walls (N), 0 for periodic faces; over the closed wall contacts
+ * [7] their number, [8] the sum and [9] the largest of their h (= 2 delta),
+ * [10] their elastic energy F^2/(4 S) (the half of a pair with the mirror
+ * image: dF/d delta = 2 S) and [11] the number capped in their last update. */
 #include "densify_lammps.h"
 
 #include "atom.h"
@@ -21,6 +25,8 @@
 #include "error.h"
 #include "force.h"
 #include "neighbor.h"
+
+#include <algorithm>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
@@ -30,10 +36,11 @@ FixDensifyWall::FixDensifyWall(LAMMPS *lmp, int narg, char **arg) :
 {
   if (narg != 3) error->all(FLERR, "fix densify/wall takes no arguments: fix ID group densify/wall");
   vector_flag = 1;
-  size_vector = 6;
+  size_vector = 11;
   global_freq = 1;
   extvector = 1;
-  for (int w = 0; w < 6; w++) wall_force[w] = wall_force_all[w] = 0.0;
+  for (int w = 0; w < NWALLSUM; w++) wall_force[w] = wall_force_all[w] = 0.0;
+  h_max = h_max_all = 0.0;
 }
 
 int FixDensifyWall::setmask()
@@ -61,7 +68,8 @@ void FixDensifyWall::post_force(int)
   const double *radius = atom->radius;
   const int *mask = atom->mask;
   force_flag = 0;
-  for (int w = 0; w < 6; w++) wall_force[w] = 0.0;
+  for (int w = 0; w < NWALLSUM; w++) wall_force[w] = 0.0;
+  h_max = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     double r = radius[i];
@@ -87,6 +95,13 @@ void FixDensifyWall::post_force(int)
       if (!s.closed) continue;
       f[i][axis] += (w & 1) == 0 ? s.force : -s.force;
       wall_force[w] += s.force;
+      if (h > 0.0) {
+        wall_force[6] += 1.0;
+        wall_force[7] += h;
+        h_max = std::max(h_max, h);
+        if (u.stiffness > 0.0) wall_force[8] += 0.25 * s.force * s.force / u.stiffness;
+        wall_force[9] += u.capped ? 1.0 : 0.0;
+      }
     }
   }
 }
@@ -94,8 +109,11 @@ void FixDensifyWall::post_force(int)
 double FixDensifyWall::compute_vector(int n)
 {
   if (force_flag == 0) {
-    MPI_Allreduce(wall_force, wall_force_all, 6, MPI_DOUBLE, MPI_SUM, world);
+    MPI_Allreduce(wall_force, wall_force_all, NWALLSUM, MPI_DOUBLE, MPI_SUM, world);
+    MPI_Allreduce(&h_max, &h_max_all, 1, MPI_DOUBLE, MPI_MAX, world);
     force_flag = 1;
   }
-  return wall_force_all[n];
+  if (n < 8) return wall_force_all[n];
+  if (n == 8) return h_max_all;
+  return wall_force_all[n - 1];
 }

@@ -24,7 +24,10 @@
  *    only (no reverse communication);
  * 4. entries of partners no longer in the list are dropped.
  * single() reports the stored state of the pair for compute pair/local:
- * p1 tag_i, p2 tag_j, p3 h, p4 S, p5 F, p6 rho_ij, p7 rho0, p8 closed. */
+ * p1 tag_i, p2 tag_j, p3 h, p4 S, p5 F, p6 rho_ij, p7 rho0, p8 closed,
+ * p9 the elastic energy F^2/(2 S) a closed contact would give back on
+ * unloading at its stiffness S (0 when open), p10 capped (the S2 cap applied
+ * in its last update). */
 #include "densify_lammps.h"
 
 #include "atom.h"
@@ -46,7 +49,7 @@ using namespace LAMMPS_NS;
 PairDensify::PairDensify(LAMMPS *lmp) : Pair(lmp), law(nullptr), store(nullptr), maxrad(0.0)
 {
   single_enable = 1;
-  single_extra = 8;
+  single_extra = 10;
   svector = new double[single_extra];
   finitecutflag = 1;
   restartinfo = 0;
@@ -256,6 +259,9 @@ double PairDensify::single(int i, int j, int, int, double rsq, double, double, d
   svector[5] = h[HIST_RHO];
   svector[6] = h[HIST_RHO0];
   svector[7] = h[HIST_CLOSED];
+  bool closed = h[HIST_CLOSED] != 0.0 && h[HIST_S] > 0.0;
+  svector[8] = closed ? 0.5 * h[HIST_F] * h[HIST_F] / h[HIST_S] : 0.0;
+  svector[9] = closed ? h[HIST_CAPPED] : 0.0;
   fforce = h[HIST_F] / std::sqrt(rsq);
   return 0.0;
 }

@@ -30,11 +30,24 @@
 //! strain path as `densify dem compaction`: the box compressed at a
 //! constant rate (`fix deform`, atoms remapped: the affine map of a densify
 //! load step) on the axes of the load mode until the packing density
-//! reaches ρ_max, with damped dynamics (`fix viscous`), radical-cell
-//! densities every step, the six walls of §2 (walls) and thermo output of ρ
-//! and `F_wall_over_K2R2` (the mean force on the compressed walls over
-//! K2 R̄², as densify's `curve.csv`). Whether the rate is slow enough to be
-//! quasi-static is not checked by the script.
+//! reaches ρ_max, with damped dynamics (`fix damping/cundall`, the local
+//! non-viscous damping of densify's relaxation, α = 0.7), radical-cell
+//! densities every step, the six walls of §2 (walls) and thermo output of
+//! every quantity a `curve.csv` row needs ([`THERMO`]; read back by
+//! [`crate::lammps_run`]): ρ, `F_wall_over_K2R2` (the mean force on the
+//! compressed walls over K2 R̄², as densify's `curve.csv`), the wall forces,
+//! the sums over closed contacts (count, h, F, elastic energy F²/(2S),
+//! capped), the net contact forces (`fix store/force` before the damping)
+//! and the kinetic energy.
+//!
+//! # Time step and rate
+//! Masses and time are numerical (unit mass density). The time step is
+//! [`time_step`]: a fifth of `sqrt(m_min / S_max)` with S_max twice the
+//! stiffest contact the law gives on the way to ρ_max (S1 at h = R/2 plus
+//! S2 at the density half-way from ρ_max to 1, capped), a wall counting 2S.
+//! The rate is a nominal strain per time step on each compressed axis
+//! ([`Script::strain_per_step`]); the number of steps is the total strain
+//! over it.
 
 use crate::{BoundaryKind, Contact, LoadMode, Packing, Partner, SolverOptions};
 use std::fmt::Write;
@@ -48,11 +61,62 @@ pub struct Script {
     /// K2 (MPa) and the scaled S2 cap (`None`: no cap) of the law.
     pub k2: f64,
     pub cap: Option<f64>,
-    /// Time steps of the run (the strain rate is the total strain over them).
-    pub steps: u64,
-    /// Thermo output every this many steps.
+    /// Time step (numerical time; [`time_step`]).
+    pub time_step: f64,
+    /// Nominal strain per time step on each compressed axis (the rate).
+    pub strain_per_step: f64,
+    /// Thermo output (a `curve.csv` row) every this many steps.
     pub every: u64,
 }
+
+/// The quasi-static default of [`Script::strain_per_step`]: the rate from
+/// which the 15-sphere hydrostatic curve no longer changes
+/// (docs/notes/lammps_quasi_static.md).
+pub const STRAIN_PER_STEP: f64 = 2e-6;
+
+/// Cundall's local damping coefficient of the script (densify's α).
+pub const DAMPING: f64 = 0.7;
+
+impl Script {
+    /// The nominal linear strain of each compressed axis from `packing`'s
+    /// density to ρ_max.
+    pub fn total_strain(&self, packing: &Packing) -> f64 {
+        let k = self.mode.axes().len() as f64;
+        1.0 - (packing.density() / self.rho_max).powf(1.0 / k)
+    }
+
+    /// Time steps of the run: the total strain at the script's rate.
+    pub fn steps(&self, packing: &Packing) -> u64 {
+        (self.total_strain(packing) / self.strain_per_step)
+            .ceil()
+            .max(1.0) as u64
+    }
+}
+
+/// The time step of the module docs for `packing` under `law` to ρ_max.
+pub fn time_step(packing: &Packing, law: &crate::ContactLaw, rho_max: f64) -> f64 {
+    let r_min = packing.radii.iter().fold(f64::INFINITY, |m, &r| m.min(r));
+    let r_max = packing.radii.iter().fold(0.0f64, |m, &r| m.max(r));
+    let m_min = 4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3);
+    let scaled = match law {
+        crate::ContactLaw::Harthong { law, .. } => {
+            let rho = 1.0 - 0.5 * (1.0 - rho_max);
+            law.stiffness(0.5, rho, packing.density().min(rho)).total()
+        }
+        // The total laws: a tangent of order K2 R, as the Harthong S1.
+        _ => 10.0,
+    };
+    let s_max = 2.0 * scaled * law.stress_scale() * r_max;
+    0.2 * (m_min / s_max).sqrt()
+}
+
+/// The thermo columns of the script, in order. A periodic box has no walls:
+/// `f_walls[..]` are zeros there and `v_Fx` … come from the virial stress.
+pub const THERMO: &str = "step v_rho v_F_wall_over_K2R2 v_Fx v_Fy v_Fz ke \
+     f_walls[1] f_walls[2] f_walls[3] f_walls[4] f_walls[5] f_walls[6] \
+     f_walls[7] f_walls[8] f_walls[9] f_walls[10] f_walls[11] \
+     c_pairs[1] c_pairs[2] c_pairs[3] c_pairs[4] c_pairs[5] c_hpair \
+     c_net[1] c_net[2] c_net[3] c_net[4]";
 
 /// The LAMMPS input script of `packing` compacted by `script` (module docs),
 /// reading `data.lmp`, `state.txt` and `law.toml` from its own folder.
@@ -79,41 +143,46 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
         LoadMode::Die => "die (z)",
     };
     let cap = script.cap.map_or("none".to_string(), |c| c.to_string());
-    let walls_used: Vec<String> = axes
+    let used: Vec<String> = axes
         .iter()
-        .flat_map(|&a| [2 * a + 1, 2 * a + 2])
-        .map(|k| format!("f_walls[{k}]"))
+        .map(|a| format!("v_F{}", ["x", "y", "z"][*a]))
         .collect();
-    let (walls, force) = if periodic {
+    let (walls, axis_forces) = if periodic {
         (
-            String::new(),
-            "# periodic: no walls; LAMMPS's pressure (pxx pyy pzz) instead
-             thermo_style custom step v_rho pxx pyy pzz ke
+            "# periodic: no walls (f_walls, zeros, keeps the thermo columns of a walled box)
+             variable zero equal 0
+             fix walls all ave/time 1 1 1 v_zero v_zero v_zero v_zero v_zero v_zero v_zero v_zero v_zero v_zero v_zero
+"
+            .to_string(),
+            "# periodic: the axis forces from the virial stress (as densify's)
+             compute stress all pressure NULL virial
+             variable Fx equal c_stress[1]*ly*lz
+             variable Fy equal c_stress[2]*lx*lz
+             variable Fz equal c_stress[3]*lx*ly
 "
             .to_string(),
         )
     } else {
         (
-            "fix walls all densify/wall
+            "fix walls all densify/wall             # before store/force: wall forces are contact forces
 "
             .to_string(),
-            format!(
-                "variable F_wall_over_K2R2 equal ({})/{}/(v_K2*v_R^2)
-                 thermo_style custom step v_rho v_F_wall_over_K2R2 ke
-",
-                walls_used.join("+"),
-                walls_used.len()
-            ),
+            "variable Fx equal (f_walls[1]+f_walls[2])/2
+             variable Fy equal (f_walls[3]+f_walls[4])/2
+             variable Fz equal (f_walls[5]+f_walls[6])/2
+"
+            .to_string(),
         )
     };
+    let steps = script.steps(packing);
     // One line per command, without the source's indentation.
     let text = format!(
-        "# LAMMPS input written by `densify dem export-lammps`: {mode} compaction of
-         # {n} spheres ({boundary}) from rho {rho0:.4} to {rho_max} with the Harthong law
-         # of law.toml through the densify plugin (lammps/README.md).
+        "# LAMMPS input written by densify (densify_dem::lammps::input_script): {mode}
+         # compaction of {n} spheres ({boundary}) from rho {rho0:.4} to {rho_max} with the
+         # Harthong law of law.toml through the densify plugin (lammps/README.md).
          #   lmp -in in.lmp -var plugin /path/to/densify_lammps.so [-var steps N]
-         # Damped dynamics at a constant strain rate; whether it is slow enough to be
-         # quasi-static is not checked here.
+         # Damped dynamics at a constant strain rate of {rate:e} per step on each
+         # compressed axis ({steps} steps); each thermo row is a curve.csv row.
          variable plugin index densify_lammps.so
          variable steps index {steps}
          variable every index {every}
@@ -123,6 +192,7 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
          boundary {b} {b} {b}
          read_data data.lmp
          neighbor {skin} bin           # densify's Verlet skin, 0.2 r_min
+         neigh_modify every 1 delay 0 check yes
          comm_modify cutoff {ghost}    # radical cells need their neighbours as ghosts: 6 r_max
          
          # densities from the radical cells every step; histories from densify's start
@@ -131,30 +201,47 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
          fix store all densify/store state state.txt voronoi cells every 1 maxcontacts 48
          pair_style densify harthong law.toml k2 {k2} cap {cap}
          pair_coeff * *
-         {walls}         
-         # the strain path: the box (and the atoms in it) compressed at a constant rate
+         {walls}         fix contact all store/force            # the contact forces, before the damping
+         
+         # the strain path: the box (and the atoms in it) compressed at a constant rate,
+         # damped dynamics (Cundall's local damping, densify's alpha)
          fix move all nve/sphere
-         fix damp all viscous 0.5
-         timestep 1e-3
+         fix damp all damping/cundall {damping} {damping}
+         timestep {dt:e}
          fix compact all deform 1{deform} units box
          
+         # output: one curve.csv row per thermo row (densify_dem::lammps_run)
          variable K2 equal {k2}
          variable R equal {r_mean}
          variable vsph atom 4.0/3.0*PI*radius^3
          compute solid all reduce sum v_vsph
          variable rho equal c_solid/vol
-         {force}         thermo_modify format float %.10g
+         {axis_forces}         variable F_wall_over_K2R2 equal ({used})/{k}/(v_K2*v_R^2)
+         # closed pairs: sums of h, F, closed, elastic energy F^2/(2S), capped; largest h
+         compute pl all pair/local p3 p5 p8 p9 p10 cutoff radius
+         compute pairs all reduce sum c_pl[1] c_pl[2] c_pl[3] c_pl[4] c_pl[5] inputs local
+         compute hpair all reduce max c_pl[1] inputs local
+         # net contact force per atom: the sum of |f|, and the vector sum
+         variable fnet atom sqrt(f_contact[1]^2+f_contact[2]^2+f_contact[3]^2)
+         compute net all reduce sum v_fnet f_contact[1] f_contact[2] f_contact[3]
+         thermo_style custom {thermo}
+         thermo_modify format float %.17g
          thermo ${{every}}
          run ${{steps}}
 ",
         boundary = if periodic { "periodic" } else { "walls" },
         rho_max = script.rho_max,
-        steps = script.steps,
+        rate = script.strain_per_step,
         every = script.every,
         b = if periodic { "p" } else { "f" },
         ghost = 6.0 * r_max,
         k2 = script.k2,
         r_mean = packing.mean_radius(),
+        damping = DAMPING,
+        dt = script.time_step,
+        used = used.join("+"),
+        k = used.len(),
+        thermo = THERMO.split_whitespace().collect::<Vec<_>>().join(" "),
     );
     let lines: Vec<&str> = text.lines().map(str::trim_start).collect();
     lines.join("\n") + "\n"
@@ -255,7 +342,8 @@ mod tests {
             rho_max: 2.0 * p.density(),
             k2: 20.26,
             cap: Some(1234.5),
-            steps: 1000,
+            time_step: 1e-3,
+            strain_per_step: 1e-4,
             every: 10,
         };
         let s = input_script(&p, &spec);
@@ -265,7 +353,10 @@ mod tests {
             "{s}"
         );
         assert!(s.contains("cap 1234.5") && s.contains("k2 20.26"), "{s}");
-        assert!(s.contains("(f_walls[5]+f_walls[6])/2/(v_K2*v_R^2)"), "{s}");
+        assert!(s.contains("equal (v_Fz)/1/(v_K2*v_R^2)"), "{s}");
+        // Half of z: 5000 steps at 1e-4.
+        assert!(s.contains("variable steps index 5000\n"), "{s}");
+        assert!(s.contains("thermo_style custom step v_rho v_F_wall_over_K2R2 v_Fx"));
         assert!(s.contains("boundary f f f") && s.contains("fix walls all densify/wall"));
         let hydro = input_script(
             &p,
@@ -289,7 +380,7 @@ mod tests {
             ends.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
             "{ends:?}"
         );
-        assert!(hydro.contains("cap none") && hydro.contains("f_walls[1]+f_walls[2]"));
+        assert!(hydro.contains("cap none") && hydro.contains("(v_Fx+v_Fy+v_Fz)/3/"));
     }
 
     fn two() -> Packing {

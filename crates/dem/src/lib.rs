@@ -15,7 +15,8 @@
 //! | [`contact`] | contact history; Harthong (Eqs. 6–10), Storåkers (Eq. 14), linear, Hertz |
 //! | [`output`] | `curve.csv`, contact appearances, VTK point files |
 //! | [`solver`] | quasi-static strain-controlled compaction; jammed random starts |
-//! | [`lammps`] | a state (data file, densities, contact histories) for the LAMMPS plugin |
+//! | [`lammps`] | a state (data file, densities, contact histories) and an input script for the LAMMPS plugin |
+//! | [`lammps_run`] | running such a case in LAMMPS; its thermo rows as `curve.csv` |
 //! | [`validation`] | a DEM curve against a reference of the same packing (Fig. 12): relative difference, valid-to density |
 //! | [`bench`](mod@bench) | throughput measurements (cells/s, steps/s) |
 //!
@@ -27,6 +28,7 @@ pub mod boundary;
 pub mod cell_list;
 pub mod contact;
 pub mod lammps;
+pub mod lammps_run;
 pub mod output;
 pub mod packing;
 pub mod packing_file;

@@ -76,6 +76,16 @@ pub enum LawChoice {
     Both,
 }
 
+/// The DEM engine of `dem compaction`.
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum EngineArg {
+    /// densify's quasi-static DEM (relaxed load steps).
+    Densify,
+    /// LAMMPS with the densify plugin: damped dynamics at a constant strain
+    /// rate (lammps/README.md); the Harthong law of Eq. 5's pair density only.
+    Lammps,
+}
+
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
 pub enum ModeArg {
     Hydrostatic,
@@ -130,6 +140,12 @@ pub struct CompactionArgs {
     /// the ParaView collection vtk/states.pvd.
     #[arg(long)]
     vtk: bool,
+    /// The engine: densify's DEM or LAMMPS with the densify plugin (the
+    /// case and its run in DIR/harthong/, on --ranks ranks).
+    #[arg(long, value_enum, default_value = "densify")]
+    engine: EngineArg,
+    #[command(flatten)]
+    lammps: super::dem_lammps::LammpsArgs,
     #[arg(long, default_value = "dem_out")]
     out: PathBuf,
 }
@@ -408,6 +424,9 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     let mut table: Vec<(usize, [f64; 4])> = Vec::new();
     let mut plotted: Vec<Series> = Vec::new();
     let mut kind = None;
+    if args.engine == EngineArg::Lammps {
+        return compaction_lammps(&args, seeds);
+    }
     for seed in args.start.seed..args.start.seed + seeds {
         let (packing, note) = start_packing(&args, seed)?;
         eprintln!("{note}");
@@ -467,6 +486,60 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
             "DEM {} compaction",
             args.boundary_name(kind.unwrap_or(boundary(&args)))
         ),
+        x_label: "relative density".into(),
+        y_label: "F_wall/(K2 R²)".into(),
+        series: plotted,
+    };
+    chart
+        .write_png(&args.out.join("force.png"), 800, 600)
+        .map_err(CliError::Failed)
+}
+
+/// `dem compaction --engine lammps`: per seed the start as densify's DEM
+/// would start, run in LAMMPS (crates/cli/src/commands/dem_lammps.rs).
+fn compaction_lammps(args: &CompactionArgs, seeds: u64) -> Result<(), CliError> {
+    if args.law != LawChoice::Harthong {
+        return Err(CliError::Input(
+            "--engine lammps: runs --law harthong only".into(),
+        ));
+    }
+    if args.pair_density.is_some_and(|p| p != PairDensity::Mean) {
+        return Err(CliError::Input(
+            "--engine lammps: the plugin forms the pair density by Eq. 5 (--pair-density mean)"
+                .into(),
+        ));
+    }
+    let mut plotted = Vec::new();
+    for seed in args.start.seed..args.start.seed + seeds {
+        let (packing, note) = start_packing(args, seed)?;
+        eprintln!("{note}");
+        let seed_dir = if seeds > 1 {
+            args.out.join(format!("seed_{seed}"))
+        } else {
+            args.out.clone()
+        };
+        packing_file::write(&seed_dir.join("start_packing.csv"), &packing)
+            .map_err(CliError::failed)?;
+        let k2 = args.coefficients.constants()?.k2;
+        let scale = k2 * packing.mean_radius().powi(2);
+        let records = super::dem_lammps::compaction(
+            packing,
+            &args.coefficients,
+            args.mode,
+            args.rho_max,
+            &args.lammps,
+            &seed_dir.join("harthong"),
+        )?;
+        if seed == args.start.seed {
+            let pts = records
+                .iter()
+                .map(|r| (r.record.rho, r.record.wall_force / scale))
+                .collect();
+            plotted.push(Series::new("harthong (LAMMPS)", pts, Style::Line));
+        }
+    }
+    let chart = LineChart {
+        title: format!("LAMMPS {} compaction", args.boundary_name(boundary(args))),
         x_label: "relative density".into(),
         y_label: "F_wall/(K2 R²)".into(),
         series: plotted,
