@@ -78,6 +78,35 @@ pub const STRAIN_PER_STEP: f64 = 2e-6;
 pub const DAMPING: f64 = 0.7;
 
 impl Script {
+    /// The script of `sim`'s start (its Harthong law's K2 and cap, the
+    /// [`time_step`]) compacted by `mode` to `rho_max` at `strain_per_step`,
+    /// with about `rows` thermo rows; `None` for a law other than Harthong's.
+    pub fn of(
+        sim: &crate::Simulation,
+        mode: LoadMode,
+        rho_max: f64,
+        strain_per_step: f64,
+        rows: u64,
+    ) -> Option<Script> {
+        let crate::ContactLaw::Harthong { law, k2 } = sim.law else {
+            return None;
+        };
+        let mut script = Script {
+            mode,
+            rho_max,
+            k2,
+            cap: match law.cap {
+                densify_law::StiffnessCap::Scaled(c) => Some(c),
+                densify_law::StiffnessCap::None => None,
+            },
+            time_step: time_step(&sim.packing, &sim.law, rho_max),
+            strain_per_step,
+            every: 1,
+        };
+        script.every = (script.steps(&sim.packing) / rows.max(1)).max(1);
+        Some(script)
+    }
+
     /// The nominal linear strain of each compressed axis from `packing`'s
     /// density to ρ_max.
     pub fn total_strain(&self, packing: &Packing) -> f64 {

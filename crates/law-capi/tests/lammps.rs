@@ -590,46 +590,27 @@ fn periodic_path_of_ten_increments() {
     );
 }
 
-/// The case `densify dem export-lammps` writes (data file, state, law.toml,
-/// input script of densify_dem::lammps) for a jammed 15-sphere start: at
-/// step 0 LAMMPS's `F_wall_over_K2R2` is densify's for that start (one
-/// force evaluation, the preloaded contacts) to 1e-9, and the script's
-/// compaction on 2 ranks, squeezed into 200 steps, ends at ρ_max with finite
-/// wall forces (a run check; not quasi-static at that rate).
-#[test]
-fn an_exported_case_starts_from_densify_s_wall_force() {
-    use densify_dem::lammps::{case_files, Script};
-    use densify_dem::{jam, JamOptions};
-    let test = "lammps::an_exported_case_starts_from_densify_s_wall_force";
-    if !tools(test) {
-        return;
-    }
-    let start = random_sequential(15, 0.19, 0.0, 0.15, BoundaryKind::Walls, 7).unwrap();
-    let packing = jam(start, JamOptions::default()).unwrap().packing;
+/// The lead law of the tests with the calibration's K2 and lead's cap.
+fn lead_law() -> ContactLaw {
     let constants = LawConstants {
         k2: K2,
         n2: 0.236,
         cap: StiffnessCap::bulk_modulus(10_000.0, 0.435, K2),
     };
-    let law = ContactLaw::harthong(&constants, coefficients());
-    let sim = Simulation::new(packing, law, SolverOptions::default()).unwrap();
-    let mut evaluated =
-        Simulation::new(sim.packing.clone(), law, SolverOptions::default()).unwrap();
-    evaluated.evaluate_forces().unwrap();
-    let r_mean = sim.packing.mean_radius();
-    let want = evaluated.wall_reactions.iter().sum::<f64>() / 6.0 / (K2 * r_mean * r_mean);
-    assert!(want > 0.0, "a loaded start");
-    let StiffnessCap::Scaled(cap) = constants.cap else {
-        unreachable!()
-    };
-    let script = Script {
-        mode: LoadMode::Hydrostatic,
-        rho_max: 0.8,
-        k2: K2,
-        cap: Some(cap),
-        steps: 2000,
-        every: 20,
-    };
+    ContactLaw::harthong(&constants, coefficients())
+}
+
+/// The jammed 15-sphere start of `densify dem compaction --packing random
+/// --n 15 --seed <seed>` (walls).
+fn jammed_15(seed: u64) -> densify_dem::Packing {
+    use densify_dem::{jam, JamOptions};
+    let start = random_sequential(15, 0.19, 0.0, 0.15, BoundaryKind::Walls, seed).unwrap();
+    jam(start, JamOptions::default()).unwrap().packing
+}
+
+/// The case of `sim`'s start (`densify dem compaction --engine lammps`)
+/// written into a new folder.
+fn write_case(sim: &Simulation, script: &densify_dem::lammps::Script) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     let law_file = LawFile {
         form: densify_law::LawForm::Eq10,
@@ -640,55 +621,239 @@ fn an_exported_case_starts_from_densify_s_wall_force() {
         date: None,
         coefficients: coefficients(),
     };
-    for (name, text) in case_files(&sim, &law_file.to_toml(), &script) {
-        std::fs::write(dir.path().join(name), text).unwrap();
-    }
-    let plugin = build_plugin();
-    let thermo = |ranks: usize, steps: usize| -> Vec<[f64; 2]> {
-        run(Command::new("mpiexec")
-            .current_dir(dir.path())
-            .args([
-                "-n",
-                &ranks.to_string(),
-                "lmp",
-                "-in",
-                "in.lmp",
-                "-log",
-                "log.lammps",
-            ])
-            .args(["-screen", "none", "-var", "steps", &steps.to_string()])
-            .arg("-var")
-            .arg("plugin")
-            .arg(&plugin));
-        let log = std::fs::read_to_string(dir.path().join("log.lammps")).unwrap();
-        log.lines()
-            .skip_while(|l| !(l.trim_start().starts_with("Step") && l.contains("v_F_wall")))
-            .skip(1)
-            .map_while(|l| {
-                // A row: the step (an integer), then ρ, the force, KE.
-                let w: Vec<&str> = l.split_whitespace().collect();
-                let v: Vec<f64> = w.iter().filter_map(|x| x.parse().ok()).collect();
-                let row = w.len() == 4 && v.len() == 4 && w[0].parse::<u64>().is_ok();
-                row.then(|| [v[1], v[2]])
-            })
-            .collect()
+    let files = densify_dem::lammps::case_files(sim, &law_file.to_toml(), script);
+    densify_dem::lammps_run::write_case(dir.path(), &files).unwrap();
+    dir
+}
+
+/// Runs `in.lmp` of `dir` on `ranks` ranks with the `-var` settings `vars`;
+/// the log's records.
+fn run_case(
+    dir: &Path,
+    ranks: usize,
+    vars: &[(&str, String)],
+    script: &densify_dem::lammps::Script,
+    packing: &densify_dem::Packing,
+) -> Vec<densify_dem::lammps_run::LammpsRecord> {
+    use densify_dem::lammps_run::{parse_thermo, records, run, Runner};
+    let runner = Runner {
+        lmp: "lmp".into(),
+        mpiexec: "mpiexec".into(),
+        ranks,
+        plugin: build_plugin(),
     };
-    let first = thermo(1, 0);
-    let got = first[0][1];
+    let log = run(dir, &runner, vars).unwrap_or_else(|e| panic!("{e}"));
+    let rows = parse_thermo(&log);
+    records(
+        &rows,
+        script.mode,
+        packing.mean_radius(),
+        packing.len(),
+        &dir.join("log.lammps"),
+    )
+    .unwrap()
+}
+
+/// The case `densify dem export-lammps` writes (data file, state, law.toml,
+/// input script of densify_dem::lammps) for a jammed 15-sphere start: at
+/// step 0 LAMMPS's `F_wall_over_K2R2` is densify's for that start (one
+/// force evaluation, the preloaded contacts) to 1e-9, and the script's
+/// compaction on 2 ranks, squeezed into 200 steps, ends at ρ_max with finite
+/// wall forces (a run check; not quasi-static at that rate).
+#[test]
+fn an_exported_case_starts_from_densify_s_wall_force() {
+    use densify_dem::lammps::Script;
+    let test = "lammps::an_exported_case_starts_from_densify_s_wall_force";
+    if !tools(test) {
+        return;
+    }
+    let packing = jammed_15(7);
+    let law = lead_law();
+    let sim = Simulation::new(packing, law, SolverOptions::default()).unwrap();
+    let mut evaluated =
+        Simulation::new(sim.packing.clone(), law, SolverOptions::default()).unwrap();
+    evaluated.evaluate_forces().unwrap();
+    let r_mean = sim.packing.mean_radius();
+    let want = evaluated.wall_reactions.iter().sum::<f64>() / 6.0 / (K2 * r_mean * r_mean);
+    assert!(want > 0.0, "a loaded start");
+    let script = Script::of(&sim, LoadMode::Hydrostatic, 0.8, 1e-4, 10).unwrap();
+    let dir = write_case(&sim, &script);
+    let first = run_case(
+        dir.path(),
+        1,
+        &[("steps", "0".into())],
+        &script,
+        &sim.packing,
+    );
+    let got = first[0].record.wall_force / (K2 * r_mean * r_mean);
     let d = (got - want).abs() / want;
     println!("exported 15-sphere start: F_wall_over_K2R2 at step 0 {got} (LAMMPS) against {want} (densify), {d:.2e}");
     assert!(d < 1e-9, "{got} against {want}");
     let rho0 = sim.packing.density();
     assert!(
-        (first[0][0] - rho0).abs() < 1e-9 * rho0,
+        (first[0].record.rho - rho0).abs() < 1e-12 * rho0,
         "{} against {rho0}",
-        first[0][0]
+        first[0].record.rho
     );
-    let run = thermo(2, 200);
-    let last = run.last().unwrap();
-    assert_eq!(run.len(), 11, "thermo every 20 steps: {run:?}");
+    let run = run_case(
+        dir.path(),
+        2,
+        &[("steps", "200".into()), ("every", "20".into())],
+        &script,
+        &sim.packing,
+    );
+    let last = &run.last().unwrap().record;
+    assert_eq!(run.len(), 11, "thermo every 20 steps");
     assert!(
-        last[0] > rho0 && last[1].is_finite() && last[1] > 0.0,
-        "{run:?}"
+        (last.rho - 0.8).abs() < 1e-9 && last.wall_force.is_finite() && last.wall_force > 0.0,
+        "{last:?}"
     );
+}
+
+/// F_wall/(K2 R̄²) of `curve` at `rho`, linear between its states.
+fn force_at(curve: &[(f64, f64)], rho: f64) -> f64 {
+    let k = curve
+        .windows(2)
+        .position(|w| w[0].0 <= rho && rho <= w[1].0)
+        .unwrap_or_else(|| panic!("rho {rho} outside the curve"));
+    let ((a, fa), (b, fb)) = (curve[k], curve[k + 1]);
+    fa + (fb - fa) * (rho - a) / (b - a)
+}
+
+/// Same path (issue 35): the 15-sphere hydrostatic compaction of seed 1
+/// under lead's fitted law to ρ 0.95, densify's quasi-static DEM against
+/// the LAMMPS case at the default rate (`densify dem compaction --engine
+/// lammps`): F_wall/(K2 R̄²) within 1 % at ρ 0.6, 0.7, 0.8, 0.85, 0.9,
+/// 0.95, and every LAMMPS state near-static (kinetic energy below 1e-3 of
+/// the elastic energy from ρ 0.6).
+#[test]
+fn the_same_path_gives_densify_s_wall_force_within_one_percent() {
+    use densify_dem::lammps::{Script, STRAIN_PER_STEP};
+    use densify_dem::Compaction;
+    let test = "lammps::the_same_path_gives_densify_s_wall_force_within_one_percent";
+    if !tools(test) {
+        return;
+    }
+    let packing = jammed_15(1);
+    let law = lead_law();
+    let scale = K2 * packing.mean_radius().powi(2);
+    let mut sim = Simulation::new(packing.clone(), law, SolverOptions::default()).unwrap();
+    let mode = LoadMode::Hydrostatic;
+    let mut densify = Vec::new();
+    let stop = sim
+        .compact::<densify_dem::DemError>(
+            &Compaction {
+                mode,
+                rho_max: 0.95,
+            },
+            |_, r| {
+                densify.push((r.rho, r.wall_force / scale));
+                Ok(())
+            },
+        )
+        .unwrap();
+    assert_eq!(stop, densify_dem::Stop::Reached);
+    let start = Simulation::new(packing.clone(), law, SolverOptions::default()).unwrap();
+    let script = Script::of(&start, mode, 0.95, STRAIN_PER_STEP, 200).unwrap();
+    let dir = write_case(&start, &script);
+    let lammps = run_case(dir.path(), 1, &[], &script, &packing);
+    let curve: Vec<(f64, f64)> = lammps
+        .iter()
+        .map(|r| (r.record.rho, r.record.wall_force / scale))
+        .collect();
+    let mut worst = 0.0f64;
+    for rho in [0.6f64, 0.7, 0.8, 0.85, 0.9, 0.95] {
+        // The last states sit at 0.95 to rounding.
+        let at = rho.min(0.95 - 1e-9);
+        let (a, b) = (force_at(&densify, at), force_at(&curve, at));
+        let d = (b - a) / a;
+        println!(
+            "rho {rho}: F_wall/(K2 R^2) densify {a:.5}, LAMMPS {b:.5} ({:+.2} %)",
+            100.0 * d
+        );
+        worst = worst.max(d.abs());
+    }
+    let dynamic = lammps
+        .iter()
+        .filter(|r| r.record.rho >= 0.6)
+        .fold(0.0f64, |m, r| m.max(r.ke_over_elastic));
+    let unbalanced = lammps
+        .iter()
+        .filter(|r| r.record.rho >= 0.6)
+        .fold(0.0f64, |m, r| m.max(r.record.unbalanced));
+    println!("LAMMPS from rho 0.6: largest ke/elastic {dynamic:.1e}, unbalanced {unbalanced:.1e}");
+    assert!(worst < 0.01, "largest difference {:.2} %", 100.0 * worst);
+    assert!(dynamic < 1e-3, "ke/elastic {dynamic:e}");
+}
+
+/// One and two ranks (issue 35): the 15-sphere case of seed 1 compacted to
+/// ρ 0.95 at ten times the default rate on 1 and on 2 MPI ranks: every
+/// atom's ρ the same to 1e-9 at step 3000 (ρ ≈ 0.5), and F_wall/(K2 R̄²) the
+/// same to 1e-3 at every thermo row to ρ 0.95. (The decompositions differ
+/// in the last bits of the radical cells and of the force sums; the
+/// dynamics amplify that tenfold every few hundred steps, so per-atom
+/// equality to 1e-9 does not last the whole path: docs/notes/lammps_compaction.md.)
+#[test]
+fn one_and_two_ranks_give_the_same_densities_at_the_same_step() {
+    use densify_dem::lammps::{Script, STRAIN_PER_STEP};
+    let test = "lammps::one_and_two_ranks_give_the_same_densities_at_the_same_step";
+    if !tools(test) {
+        return;
+    }
+    let packing = jammed_15(1);
+    let start = Simulation::new(packing.clone(), lead_law(), SolverOptions::default()).unwrap();
+    let script = Script::of(
+        &start,
+        LoadMode::Hydrostatic,
+        0.95,
+        10.0 * STRAIN_PER_STEP,
+        20,
+    )
+    .unwrap();
+    let dir = write_case(&start, &script);
+    // The same run in two parts (fix deform's path over the whole, by
+    // start/stop), ρ of every atom written between them.
+    let path = dir.path().join("in.lmp");
+    let text = std::fs::read_to_string(&path).unwrap().replace(
+        "run ${steps}",
+        "run 3000 start 0 stop ${steps}\n\
+         write_dump all custom rho.txt id f_store modify format float %.17g sort id\n\
+         run ${steps} upto start 0 stop ${steps}",
+    );
+    std::fs::write(&path, text).unwrap();
+    let densities = |ranks: usize| {
+        let rows = run_case(dir.path(), ranks, &[], &script, &packing);
+        let dump = std::fs::read_to_string(dir.path().join("rho.txt")).unwrap();
+        let step: u64 = dump.lines().nth(1).unwrap().trim().parse().unwrap();
+        let rho: Vec<f64> = dump
+            .lines()
+            .skip_while(|l| !l.starts_with("ITEM: ATOMS"))
+            .skip(1)
+            .map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap())
+            .collect();
+        (step, rho, rows)
+    };
+    let (s1, one, rows1) = densities(1);
+    let (s2, two, rows2) = densities(2);
+    assert_eq!((s1, s2, one.len(), two.len()), (3000, 3000, 15, 15));
+    let d = one
+        .iter()
+        .zip(&two)
+        .fold(0.0f64, |m, (a, b)| m.max(((a - b) / b).abs()));
+    let mean = one.iter().sum::<f64>() / 15.0;
+    assert_eq!(rows1.len(), rows2.len());
+    let last = &rows1.last().unwrap().record;
+    assert!((last.rho - 0.95).abs() < 1e-9, "{last:?}");
+    let df = rows1.iter().zip(&rows2).fold(0.0f64, |m, (a, b)| {
+        assert_eq!(a.record.step, b.record.step);
+        let (a, b) = (a.record.wall_force, b.record.wall_force);
+        m.max(if a == b { 0.0 } else { ((a - b) / a).abs() })
+    });
+    println!(
+        "15 spheres, 1 against 2 ranks: at step {s1} (mean rho_i {mean:.4}) largest |d rho|/rho {d:.2e}; \
+         to rho 0.95 ({} steps) largest |d F_wall|/F_wall {df:.2e}",
+        last.step
+    );
+    assert!(d <= 1e-9, "1 against 2 ranks at step {s1}: {d:e}");
+    assert!(df <= 1e-3, "1 against 2 ranks: F_wall differs by {df:e}");
 }

@@ -20,10 +20,10 @@
 use super::dem::{LawArgs, ModeArg};
 use crate::CliError;
 use clap::Args;
-use densify_dem::lammps::{case_files, time_step, Script, STRAIN_PER_STEP};
+use densify_dem::lammps::{case_files, Script, STRAIN_PER_STEP};
 use densify_dem::lammps_run::{self, LammpsError, Runner};
 use densify_dem::{output, BoundaryKind, ContactLaw, LoadMode, Packing, Simulation, SolverOptions};
-use densify_law::{LawFile, LawForm, StiffnessCap};
+use densify_law::{LawFile, LawForm};
 use std::path::{Path, PathBuf};
 
 /// The options of a LAMMPS case and its run.
@@ -123,19 +123,8 @@ pub fn case(
         ModeArg::Hydrostatic => LoadMode::Hydrostatic,
         ModeArg::Die => LoadMode::Die,
     };
-    let mut script = Script {
-        mode,
-        rho_max,
-        k2: constants.k2,
-        cap: match constants.cap {
-            StiffnessCap::Scaled(c) => Some(c),
-            StiffnessCap::None => None,
-        },
-        time_step: time_step(&sim.packing, &contact_law, rho_max),
-        strain_per_step: lammps.strain_per_step,
-        every: 1,
-    };
-    script.every = (script.steps(&sim.packing) / lammps.rows).max(1);
+    let script = Script::of(&sim, mode, rho_max, lammps.strain_per_step, lammps.rows)
+        .expect("a Harthong law");
     let law_file = LawFile {
         form: LawForm::Eq10,
         form_version: 1,
