@@ -67,6 +67,9 @@ pub struct Script {
     pub strain_per_step: f64,
     /// Thermo output (a `curve.csv` row) every this many steps.
     pub every: u64,
+    /// Radical cells (and ρ) recomputed every this many steps (1: every
+    /// step, as densify's DEM).
+    pub voronoi_every: u64,
 }
 
 /// The quasi-static default of [`Script::strain_per_step`]: the rate from
@@ -102,6 +105,7 @@ impl Script {
             time_step: time_step(&sim.packing, &sim.law, rho_max),
             strain_per_step,
             every: 1,
+            voronoi_every: 1,
         };
         script.every = (script.steps(&sim.packing) / rows.max(1)).max(1);
         Some(script)
@@ -224,10 +228,10 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
          neigh_modify every 1 delay 0 check yes
          comm_modify cutoff {ghost}    # radical cells need their neighbours as ghosts: 6 r_max
          
-         # densities from the radical cells every step; histories from densify's start
+         # densities from the radical cells (every {cells_every} steps); histories from densify's start
          variable r atom radius
          compute cells all voronoi/atom radius v_r
-         fix store all densify/store state state.txt voronoi cells every 1 maxcontacts 48
+         fix store all densify/store state state.txt voronoi cells every {cells_every} maxcontacts 48
          pair_style densify harthong law.toml k2 {k2} cap {cap}
          pair_coeff * *
          {walls}         fix contact all store/force            # the contact forces, before the damping
@@ -267,6 +271,7 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
         k2 = script.k2,
         r_mean = packing.mean_radius(),
         damping = DAMPING,
+        cells_every = script.voronoi_every,
         dt = script.time_step,
         used = used.join("+"),
         k = used.len(),
@@ -374,6 +379,7 @@ mod tests {
             time_step: 1e-3,
             strain_per_step: 1e-4,
             every: 10,
+            voronoi_every: 1,
         };
         let s = input_script(&p, &spec);
         // Die: z alone, from [0, 2] to half its length about the centre 1.

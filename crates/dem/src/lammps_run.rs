@@ -3,8 +3,8 @@
 //!
 //! 1. [`write_case`] writes the four files of [`crate::lammps::case_files`]
 //!    into a folder;
-//! 2. [`run`] starts the wheel's `lmp` there (through `mpiexec -n N` for N
-//!    > 1 ranks) with the plugin, keeps its screen output in `screen.txt`
+//! 2. [`run`] starts the wheel's `lmp` there (through `mpiexec -n N` for
+//!    more than one rank) with the plugin, keeps its screen output in `screen.txt`
 //!    and its log in `log.lammps`; a missing program or plugin, or a
 //!    LAMMPS error (its `ERROR` line forwarded), is a [`LammpsError`];
 //! 3. [`parse_thermo`] reads the thermo rows of the run (the columns of
@@ -300,6 +300,90 @@ pub fn curve_csv(records: &[LammpsRecord], k2: f64, r_mean: f64) -> String {
     s
 }
 
+/// What a benchmark run measures (`densify dem bench --engine lammps`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BenchCase {
+    /// The densify plugin's case ([`crate::lammps::input_script`]) with the
+    /// radical cells every this many steps.
+    Densify { voronoi_every: u64 },
+    /// LAMMPS's own `granular hertz/material` (E = 10 GPa, ν = 0.435, no
+    /// tangential force) on the same packing, box motion and integrator:
+    /// the engine's ceiling.
+    Hertz,
+}
+
+/// The input script of [`BenchCase::Hertz`] for the case files' `data.lmp`.
+pub fn hertz_script(packing: &crate::Packing, script: &crate::lammps::Script) -> String {
+    let full = crate::lammps::input_script(packing, script);
+    let keep = |l: &&str| {
+        !(l.starts_with("plugin")
+            || l.contains("densify")
+            || l.contains("voronoi")
+            || l.starts_with("pair_coeff")
+            || l.starts_with("variable r atom")
+            || l.starts_with("fix walls"))
+    };
+    let mut out = String::new();
+    for line in full.lines().filter(keep) {
+        if line.starts_with("thermo_style") {
+            out.push_str("thermo_style custom step v_rho ke\n");
+        } else if line.starts_with("compute pl")
+            || line.starts_with("compute pairs")
+            || line.starts_with("compute hpair")
+            || line.starts_with("compute net")
+            || line.starts_with("variable fnet")
+            || line.starts_with("variable F")
+        {
+            continue;
+        } else if line.starts_with("fix contact") {
+            out.push_str("comm_modify vel yes\n");
+            out.push_str(
+                "pair_style granular\npair_coeff * * hertz/material 1e4 0.0 0.435 tangential linear_nohistory 0.0 0.0\n",
+            );
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// The timing of a run from its log: wall seconds of the loop, steps,
+/// atoms, and the average seconds of the Pair and Modify sections (the
+/// radical cells run in Modify, inside fix densify/store).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    pub seconds: f64,
+    pub steps: u64,
+    pub atoms: u64,
+    pub pair: f64,
+    pub modify: f64,
+}
+
+/// [`Timing`] of the last run of `log`.
+pub fn parse_timing(log: &str) -> Option<Timing> {
+    let loop_line = log.lines().rev().find(|l| l.starts_with("Loop time of"))?;
+    let w: Vec<&str> = loop_line.split_whitespace().collect();
+    // Loop time of T on P procs for S steps with N atoms
+    let seconds = w.get(3)?.parse().ok()?;
+    let steps = w.get(8)?.parse().ok()?;
+    let atoms = w.get(11)?.parse().ok()?;
+    let section = |name: &str| -> Option<f64> {
+        let line = log
+            .lines()
+            .rev()
+            .find(|l| l.split('|').next().is_some_and(|h| h.trim() == name))?;
+        line.split('|').nth(2)?.trim().parse().ok()
+    };
+    Some(Timing {
+        seconds,
+        steps,
+        atoms,
+        pair: section("Pair")?,
+        modify: section("Modify")?,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -369,6 +453,27 @@ mod tests {
         );
         // F_wall 5 / (2 · 0.25) = 10.
         assert!(lines.next().unwrap().starts_with("0.7,10,"), "{csv}");
+    }
+
+    #[test]
+    fn the_timing_is_read_from_the_last_loop() {
+        let log = "Loop time of 9 on 1 procs for 1 steps with 1 atoms\n\
+            Loop time of 2.5 on 2 procs for 100 steps with 864 atoms\n\
+            Section |  min time  |  avg time  |  max time  |%varavg| %total\n\
+            Pair    | 0.9        | 1          | 1.1        |   1.0 | 40.00\n\
+            Modify  | 1.2        | 1.25       | 1.3        |   1.0 | 50.00\n";
+        let t = parse_timing(log).unwrap();
+        assert_eq!(
+            t,
+            Timing {
+                seconds: 2.5,
+                steps: 100,
+                atoms: 864,
+                pair: 1.0,
+                modify: 1.25
+            }
+        );
+        assert_eq!(parse_timing("no run"), None);
     }
 
     #[test]

@@ -857,3 +857,75 @@ fn one_and_two_ranks_give_the_same_densities_at_the_same_step() {
     assert!(d <= 1e-9, "1 against 2 ranks at step {s1}: {d:e}");
     assert!(df <= 1e-3, "1 against 2 ranks: F_wall differs by {df:e}");
 }
+
+/// Scale (issue 35, opt-in: `cargo test --release -p densify-law-capi
+/// --test lammps -- --ignored die_compaction`): a die compaction of 10 000
+/// spheres (±30 %, random sequential addition at ρ 0.35, walls) under
+/// lead's law to ρ 0.9 on 2 ranks, written as `curve.csv` into
+/// `$DENSIFY_LAMMPS_OUT` (default `target/lammps_die_10000/`). The rate is
+/// `$DENSIFY_LAMMPS_STRAIN_PER_STEP` (default 1e-4: a run check of about an
+/// hour on two cores, not quasi-static at that size) and the cells are
+/// recomputed every `$DENSIFY_LAMMPS_CELLS_EVERY` steps (default 1).
+#[test]
+#[ignore]
+fn die_compaction_of_10000_spheres_on_two_ranks() {
+    use densify_dem::lammps::Script;
+    use densify_dem::lammps_run::curve_csv;
+    let test = "lammps::die_compaction_of_10000_spheres_on_two_ranks";
+    if !tools(test) {
+        return;
+    }
+    let env = |name: &str, default: f64| -> f64 {
+        std::env::var(name).map_or(default, |v| {
+            v.parse().unwrap_or_else(|e| panic!("{name} = {v}: {e}"))
+        })
+    };
+    let n = env("DENSIFY_LAMMPS_SPHERES", 10_000.0) as usize;
+    let packing = random_sequential(n, 0.19, 0.3, 0.35, BoundaryKind::Walls, 1).unwrap();
+    let start = Simulation::new(packing.clone(), lead_law(), SolverOptions::default()).unwrap();
+    let script = Script {
+        voronoi_every: env("DENSIFY_LAMMPS_CELLS_EVERY", 1.0) as u64,
+        ..Script::of(
+            &start,
+            LoadMode::Die,
+            0.9,
+            env("DENSIFY_LAMMPS_STRAIN_PER_STEP", 1e-4),
+            100,
+        )
+        .unwrap()
+    };
+    let out = std::env::var_os("DENSIFY_LAMMPS_OUT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| crate_dir().join("../../target/lammps_die_10000"));
+    let law_file = LawFile {
+        form: densify_law::LawForm::Eq10,
+        form_version: 1,
+        material: Some("lead".into()),
+        n2: Some(0.236),
+        source: Some("lammps scale test".into()),
+        date: None,
+        coefficients: coefficients(),
+    };
+    let files = densify_dem::lammps::case_files(&start, &law_file.to_toml(), &script);
+    densify_dem::lammps_run::write_case(&out, &files).unwrap();
+    let t = std::time::Instant::now();
+    let rows = run_case(&out, 2, &[], &script, &packing);
+    let r_mean = packing.mean_radius();
+    std::fs::write(out.join("curve.csv"), curve_csv(&rows, K2, r_mean)).unwrap();
+    let last = &rows.last().unwrap();
+    println!(
+        "{n} spheres, die to rho 0.9 on 2 ranks: {} steps in {:.0} s, {} rows, F_wall/(K2 R^2) {:.4}, unbalanced {:.1e}, ke/elastic {:.1e} -> {}",
+        last.record.step,
+        t.elapsed().as_secs_f64(),
+        rows.len(),
+        last.record.wall_force / (K2 * r_mean * r_mean),
+        last.record.unbalanced,
+        last.ke_over_elastic,
+        out.join("curve.csv").display()
+    );
+    assert!((last.record.rho - 0.9).abs() < 1e-9, "{:?}", last.record);
+    assert!(rows.len() > 50 && last.record.wall_force > 0.0);
+    // The force on the punch grows with the density.
+    let f: Vec<f64> = rows.iter().map(|r| r.record.wall_force).collect();
+    assert!(f[f.len() - 1] > f[f.len() / 2] && f[f.len() / 2] > f[f.len() / 4]);
+}

@@ -67,6 +67,18 @@ pub struct BenchArgs {
     /// Also write the table to this CSV file (its folder is created).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// densify's DEM, or LAMMPS with the plugin (and its own granular
+    /// hertz/material as the ceiling), on --ranks ranks.
+    #[arg(long, value_enum, default_value = "densify")]
+    engine: EngineArg,
+    /// LAMMPS: the rank counts to measure.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    ranks_list: Vec<usize>,
+    /// LAMMPS: time steps per timed run.
+    #[arg(long, default_value_t = 200)]
+    bench_steps: u64,
+    #[command(flatten)]
+    lammps: super::dem_lammps::LammpsArgs,
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -173,6 +185,25 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     }
     if args.repeats == 0 {
         return Err(input("--repeats", 0, "must be at least 1"));
+    }
+    if args.engine == EngineArg::Lammps {
+        if let Some(&r) = args.ranks_list.iter().find(|&&r| r == 0 || r > 1024) {
+            return Err(input(
+                "--ranks-list",
+                r,
+                "each rank count must lie in [1, 1024]",
+            ));
+        }
+        if args.bench_steps == 0 {
+            return Err(input("--bench-steps", 0, "must be at least 1"));
+        }
+        return super::dem_lammps::bench(
+            &args.sizes,
+            &args.ranks_list,
+            args.bench_steps,
+            &args.lammps,
+            args.out.as_deref(),
+        );
     }
     if !(args.cell_tol >= 0.0 && args.cell_tol <= 0.1) {
         return Err(input("--cell-tol", args.cell_tol, "must lie in [0, 0.1]"));

@@ -36,6 +36,9 @@ pub struct LammpsArgs {
     /// LAMMPS: thermo rows (curve.csv rows) over the run.
     #[arg(long, default_value_t = 200)]
     pub rows: u64,
+    /// LAMMPS: radical cells (and rho) recomputed every this many steps.
+    #[arg(long, default_value_t = 1)]
+    pub cells_every: u64,
     /// LAMMPS: MPI ranks (mpiexec -n N for N > 1).
     #[arg(long, default_value_t = 1)]
     pub ranks: usize,
@@ -57,6 +60,9 @@ impl LammpsArgs {
                 self.strain_per_step.to_string(),
                 "must lie in (0, 0.01)",
             ));
+        }
+        if self.cells_every == 0 {
+            return Err(bad("--cells-every", "0".into(), "must be at least 1"));
         }
         if self.rows == 0 {
             return Err(bad("--rows", "0".into(), "must be at least 1"));
@@ -123,8 +129,11 @@ pub fn case(
         ModeArg::Hydrostatic => LoadMode::Hydrostatic,
         ModeArg::Die => LoadMode::Die,
     };
-    let script = Script::of(&sim, mode, rho_max, lammps.strain_per_step, lammps.rows)
-        .expect("a Harthong law");
+    let script = Script {
+        voronoi_every: lammps.cells_every,
+        ..Script::of(&sim, mode, rho_max, lammps.strain_per_step, lammps.rows)
+            .expect("a Harthong law")
+    };
     let law_file = LawFile {
         form: LawForm::Eq10,
         form_version: 1,
@@ -248,4 +257,103 @@ pub fn compaction(
         dir.join("curve.csv").display()
     );
     Ok(records)
+}
+
+/// `densify dem bench --engine lammps`: particle-steps per second of the
+/// plugin (radical cells every 1, 10 and 100 steps) and of LAMMPS's own
+/// `granular hertz/material` on densify's benchmark packings
+/// ([`densify_dem::bench::packing_of_size`]), on each rank count, with the
+/// shares of LAMMPS's Pair and Modify sections (the cells run in Modify).
+pub fn bench(
+    sizes: &[usize],
+    ranks: &[usize],
+    steps: u64,
+    lammps: &LammpsArgs,
+    out: Option<&Path>,
+) -> Result<(), CliError> {
+    use densify_dem::bench::{harthong, packing_of_size};
+    use densify_dem::lammps_run::{hertz_script, parse_timing, BenchCase};
+    let header =
+        "engine,spheres,ranks,case,steps,seconds,particle_steps_per_s,pair_share,modify_share";
+    println!("{header}");
+    let mut table = vec![header.to_string()];
+    for &n in sizes {
+        let packing = packing_of_size(n)?;
+        let sim = Simulation::new(packing, harthong(), SolverOptions::default())?;
+        let rho_max = (sim.packing.density() + 0.05).min(0.99);
+        let script = Script::of(&sim, LoadMode::Hydrostatic, rho_max, STRAIN_PER_STEP, 1)
+            .expect("a Harthong law");
+        let dir = std::env::temp_dir().join(format!("densify_bench_{}_{n}", std::process::id()));
+        let files = case_files(
+            &sim,
+            &densify_law::LawFile {
+                form: LawForm::Eq10,
+                form_version: 1,
+                material: None,
+                n2: Some(0.24),
+                source: Some("densify dem bench".into()),
+                date: None,
+                coefficients: densify_law::HarthongCoefficients::paper(0.24),
+            }
+            .to_toml(),
+            &script,
+        );
+        lammps_run::write_case(&dir, &files)?;
+        let cases = [
+            BenchCase::Densify { voronoi_every: 1 },
+            BenchCase::Densify { voronoi_every: 10 },
+            BenchCase::Densify { voronoi_every: 100 },
+            BenchCase::Hertz,
+        ];
+        for &r in ranks {
+            let runner = Runner {
+                ranks: r,
+                ..lammps.runner()
+            };
+            for case in cases {
+                let (name, text) = match case {
+                    BenchCase::Densify { voronoi_every } => (
+                        format!("densify_cells_every_{voronoi_every}"),
+                        densify_dem::lammps::input_script(
+                            &sim.packing,
+                            &Script {
+                                voronoi_every,
+                                ..script.clone()
+                            },
+                        ),
+                    ),
+                    BenchCase::Hertz => (
+                        "granular_hertz_material".into(),
+                        hertz_script(&sim.packing, &script),
+                    ),
+                };
+                output::write(&dir.join("in.lmp"), &text).map_err(CliError::failed)?;
+                let log = lammps_run::run(
+                    &dir,
+                    &runner,
+                    &[("steps", steps.to_string()), ("every", steps.to_string())],
+                )?;
+                let t = parse_timing(&log).ok_or_else(|| {
+                    CliError::Failed(format!("{}: no timing", dir.join("log.lammps").display()))
+                })?;
+                let row = format!(
+                    "lammps,{},{r},{name},{},{:.3},{:.4e},{:.3},{:.3}",
+                    t.atoms,
+                    t.steps,
+                    t.seconds,
+                    (t.atoms * t.steps) as f64 / t.seconds,
+                    t.pair / t.seconds,
+                    t.modify / t.seconds
+                );
+                println!("{row}");
+                table.push(row);
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    if let Some(path) = out {
+        output::write(path, &(table.join("\n") + "\n"))
+            .map_err(|e| CliError::failed(format!("--out {e}")))?;
+    }
+    Ok(())
 }
