@@ -515,3 +515,53 @@ fn export_lammps_refuses_a_law_form_the_plugin_does_not_form() {
         "{e}"
     );
 }
+
+/// `dem compaction --engine lammps` names a missing `lmp` or plugin (exit
+/// code 2) before running anything.
+#[test]
+fn compaction_on_lammps_names_a_missing_lmp_or_plugin() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let base = [
+        "dem",
+        "compaction",
+        "--packing",
+        "sc",
+        "--rho-max",
+        "0.6",
+        "--engine",
+        "lammps",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let with = |extra: &[&str]| {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend_from_slice(extra);
+        densify(&args)
+    };
+    let o = with(&["--lmp", "/nonexistent/lmp"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("/nonexistent/lmp: not found"),
+        "{}",
+        stderr(&o)
+    );
+    // An existing program in place of lmp: the plugin is checked next.
+    let o = with(&[
+        "--lmp",
+        "/bin/sh",
+        "--plugin",
+        "/nonexistent/densify_lammps.so",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("/nonexistent/densify_lammps.so: no such plugin"),
+        "{}",
+        stderr(&o)
+    );
+    // The case was written for the user to inspect.
+    assert!(out.join("harthong/in.lmp").is_file());
+    let o = with(&["--strain-per-step", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--strain-per-step 0: must lie in (0, 0.01)"));
+}
