@@ -863,9 +863,10 @@ fn one_and_two_ranks_give_the_same_densities_at_the_same_step() {
 /// spheres (±30 %, random sequential addition at ρ 0.35, walls) under
 /// lead's law to ρ 0.9 on 2 ranks, written as `curve.csv` into
 /// `$DENSIFY_LAMMPS_OUT` (default `target/lammps_die_10000/`). The rate is
-/// `$DENSIFY_LAMMPS_STRAIN_PER_STEP` (default 1e-4: a run check of about an
-/// hour on two cores, not quasi-static at that size) and the cells are
-/// recomputed every `$DENSIFY_LAMMPS_CELLS_EVERY` steps (default 1).
+/// `$DENSIFY_LAMMPS_STRAIN_PER_STEP` (default 1e-4: a run check, not
+/// quasi-static at that size) and the cells are recomputed every
+/// `$DENSIFY_LAMMPS_CELLS_EVERY` steps (default 1). Measured at 2e-4 with
+/// cells every 10 steps: 3056 steps in 155 s on two shared cores.
 #[test]
 #[ignore]
 fn die_compaction_of_10000_spheres_on_two_ranks() {
