@@ -398,7 +398,7 @@ fn export_lammps_writes_the_case_of_a_start() {
     let law = densify_law::LawFile::read(&out.join("law.toml")).unwrap();
     assert_eq!(
         law.coefficients,
-        densify_law::HarthongCoefficients::paper(0.24)
+        densify_law::HarthongCoefficients::paper(0.24).into()
     );
 
     let o = densify(&[

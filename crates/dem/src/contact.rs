@@ -31,7 +31,8 @@
 
 use crate::cell_list::Shift;
 use densify_law::{
-    ContactState, Harthong, HarthongCoefficients, LawConstants, NormalLaw, Storakers,
+    ContactState, Harthong, HarthongCoefficients, LawCoefficients, LawConstants, NormalLaw,
+    Storakers,
 };
 
 /// A normal contact law.
@@ -48,9 +49,9 @@ pub enum ContactLaw {
 }
 
 impl ContactLaw {
-    /// Eq. 10 with `coefficients` for the material of `constants` (its K2
-    /// and S2 cap).
-    pub fn harthong(constants: &LawConstants, coefficients: HarthongCoefficients) -> Self {
+    /// The Harthong law of `coefficients` (Eq. 10 or `power-decay`) for the
+    /// material of `constants` (its K2 and S2 cap).
+    pub fn harthong(constants: &LawConstants, coefficients: impl Into<LawCoefficients>) -> Self {
         ContactLaw::Harthong {
             law: constants.harthong(coefficients),
             k2: constants.k2,
@@ -206,15 +207,13 @@ impl Contact {
 
     /// Start a closed contact at approach `h` as if it had been loaded in
     /// simple compression at its detection density (S2 = 0): for the Harthong
-    /// law `F = K2 R² [α1/β1 (e^{β1 x} − 1) + γ1/δ1 (1 − e^{−δ1 x})]`, the
-    /// integral of Eq. 12. Used when a law takes over a generated packing.
+    /// law `F = K2 R² ∫₀ˣ S1` ([`Harthong::s1_integral`]; Eq. 12:
+    /// `α1/β1 (e^{β1 x} − 1) + γ1/δ1 (1 − e^{−δ1 x})`). Used when a law takes
+    /// over a generated packing.
     pub fn preload(&mut self, law: &ContactLaw, h: f64, rho: f64, at: Moment) {
         self.detect(rho, at);
         if let ContactLaw::Harthong { law: hl, k2 } = law {
-            let c = &hl.coefficients;
-            let x = h / self.radius;
-            let scaled = c.alpha1 / c.beta1 * ((c.beta1 * x).exp() - 1.0)
-                + c.gamma1 / c.delta1 * (1.0 - (-c.delta1 * x).exp());
+            let scaled = hl.s1_integral(h / self.radius);
             self.force = scaled * k2 * self.radius * self.radius;
             self.h = h;
         } else {

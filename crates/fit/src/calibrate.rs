@@ -335,7 +335,7 @@ fn fit_once(
     })
 }
 
-fn check_settings(s: &FitSettings) -> Result<(), FitError> {
+pub(crate) fn check_settings(s: &FitSettings) -> Result<(), FitError> {
     let bad = |field, value, rule| Err(FitError::Setting { field, value, rule });
     if !(s.rho_max > 0.0 && s.rho_max < 1.0) {
         return bad("rho_max", s.rho_max, "must lie in (0, 1)");
@@ -368,7 +368,7 @@ fn check_settings(s: &FitSettings) -> Result<(), FitError> {
 }
 
 /// Step 1.
-fn check_curves(curves: &[FeCurve]) -> Result<f64, FitError> {
+pub(crate) fn check_curves(curves: &[FeCurve]) -> Result<f64, FitError> {
     let first = curves.first().ok_or(FitError::NoCurves)?;
     for (i, a) in curves.iter().enumerate() {
         for b in &curves[i + 1..] {
@@ -393,7 +393,7 @@ fn check_curves(curves: &[FeCurve]) -> Result<f64, FitError> {
 }
 
 /// Step 2; also returns the number of points left out per case.
-fn prepare_cases(
+pub(crate) fn prepare_cases(
     curves: &[FeCurve],
     settings: &FitSettings,
     warnings: &mut Vec<String>,
@@ -539,13 +539,13 @@ fn default_seeds(n2: f64) -> Vec<HarthongCoefficients> {
 }
 
 /// The result of one start.
-struct Optimum {
-    q: DVector<f64>,
-    cost: f64,
-    iterations: u64,
-    residual_evaluations: u64,
-    jacobian_evaluations: u64,
-    termination: String,
+pub(crate) struct Optimum {
+    pub(crate) q: DVector<f64>,
+    pub(crate) cost: f64,
+    pub(crate) iterations: u64,
+    pub(crate) residual_evaluations: u64,
+    pub(crate) jacobian_evaluations: u64,
+    pub(crate) termination: String,
 }
 
 /// Step 4.
@@ -606,12 +606,17 @@ fn nelder_mead(
     Ok((q, state.get_best_cost(), state.get_iter()))
 }
 
-/// Levenberg–Marquardt from `q0`.
-fn levenberg_marquardt(
-    problem: &FitProblem,
+/// Levenberg–Marquardt from `q0` (any least-squares problem in q).
+pub(crate) fn levenberg_marquardt<P>(
+    problem: &P,
     q0: DVector<f64>,
     max_iters: u64,
-) -> Result<Optimum, argmin::core::Error> {
+) -> Result<Optimum, argmin::core::Error>
+where
+    P: Clone
+        + argmin::core::Operator<Param = DVector<f64>, Output = DVector<f64>>
+        + argmin::core::Jacobian<Param = DVector<f64>, Jacobian = DMatrix<f64>>,
+{
     let result = Executor::new(problem.clone(), LevenbergMarquardt::new())
         .configure(|s| s.param(q0).max_iters(max_iters))
         .run()?;
@@ -645,15 +650,51 @@ struct Statistics {
 fn statistics(problem: &FitProblem, theta: &[f64; 5], warnings: &mut Vec<String>) -> Statistics {
     let jac = problem.jacobian_at(theta);
     let r = problem.residuals(theta);
-    let (m, n) = jac.shape();
-    let residual_variance = r.norm_squared() / (m - n) as f64;
+    let d = problem.param.dtheta_dq(theta);
+    let q = parameter_statistics(&jac, &r, &d, warnings);
     let mut out = Statistics {
         std_errors: [None; 5],
         correlation: [[None; 5]; 5],
-        condition_number: condition_number(&jac),
+        condition_number: q.condition_number,
+        residual_variance: q.residual_variance,
+    };
+    let free = &problem.param.free;
+    for (a, &i) in free.iter().enumerate() {
+        out.std_errors[i] = q.std_errors[a];
+        for (b, &j) in free.iter().enumerate() {
+            out.correlation[i][j] = q.correlation[a][b];
+        }
+    }
+    warn_on_coupling(&out.correlation, warnings);
+    out
+}
+
+/// Step 5 in the free parameters' own order, for any least-squares fit.
+pub(crate) struct ParameterStatistics {
+    pub std_errors: Vec<Option<f64>>,
+    pub correlation: Vec<Vec<Option<f64>>>,
+    pub condition_number: Option<f64>,
+    pub residual_variance: f64,
+}
+
+/// From the Jacobian J (in q), the residuals r and `dθ/dq`:
+/// s² = Σ r²/(m − n), Cov_θ = s² D (JᵀJ)⁻¹ D with D = diag(dθ/dq); a
+/// warning and no errors when JᵀJ is singular.
+pub(crate) fn parameter_statistics(
+    jac: &DMatrix<f64>,
+    r: &DVector<f64>,
+    dtheta_dq: &[f64],
+    warnings: &mut Vec<String>,
+) -> ParameterStatistics {
+    let (m, n) = jac.shape();
+    let residual_variance = r.norm_squared() / (m - n) as f64;
+    let mut out = ParameterStatistics {
+        std_errors: vec![None; n],
+        correlation: vec![vec![None; n]; n],
+        condition_number: condition_number(jac),
         residual_variance,
     };
-    let Some(inv) = (jac.transpose() * &jac).cholesky().map(|c| c.inverse()) else {
+    let Some(inv) = (jac.transpose() * jac).cholesky().map(|c| c.inverse()) else {
         warnings.push(
             "J^T J is singular at the optimum: the coefficients are not separately \
              identifiable from these curves; no standard errors"
@@ -661,16 +702,14 @@ fn statistics(problem: &FitProblem, theta: &[f64; 5], warnings: &mut Vec<String>
         );
         return out;
     };
-    let d = problem.param.dtheta_dq(theta);
-    let free = &problem.param.free;
+    let d = dtheta_dq;
     let cov = |a: usize, b: usize| residual_variance * d[a] * d[b] * inv[(a, b)];
-    for (a, &i) in free.iter().enumerate() {
-        out.std_errors[i] = Some(cov(a, a).sqrt());
-        for (b, &j) in free.iter().enumerate() {
-            out.correlation[i][j] = Some(cov(a, b) / (cov(a, a) * cov(b, b)).sqrt());
+    for a in 0..n {
+        out.std_errors[a] = Some(cov(a, a).sqrt());
+        for b in 0..n {
+            out.correlation[a][b] = Some(cov(a, b) / (cov(a, a) * cov(b, b)).sqrt());
         }
     }
-    warn_on_coupling(&out.correlation, warnings);
     out
 }
 
@@ -733,10 +772,24 @@ fn bin_index(x: f64) -> usize {
 
 /// Steps 6 and 7 for one case: fitted θ and the paper's θ.
 fn case_stats(c: &CaseData, left_out: usize, theta: &[f64; 5], paper: &[f64; 5]) -> CaseStats {
-    let errors = c.relative_errors(theta);
-    let paper_errors = c.relative_errors(paper);
-    let (rms_rel, max_rel, imax) = error_summary(&errors);
-    let (paper_rms_rel, paper_max_rel, _) = error_summary(&paper_errors);
+    case_stats_of_errors(
+        c,
+        left_out,
+        &c.relative_errors(theta),
+        &c.relative_errors(paper),
+    )
+}
+
+/// Steps 6 and 7 for one case from the relative errors of the fitted law
+/// and of the paper's law at its points.
+pub(crate) fn case_stats_of_errors(
+    c: &CaseData,
+    left_out: usize,
+    errors: &[f64],
+    paper_errors: &[f64],
+) -> CaseStats {
+    let (rms_rel, max_rel, imax) = error_summary(errors);
+    let (paper_rms_rel, paper_max_rel, _) = error_summary(paper_errors);
     let mut bins = Vec::new();
     let mut start = 0;
     while start < errors.len() {

@@ -19,6 +19,7 @@ pub mod curves;
 pub mod family;
 pub mod levenberg_marquardt;
 pub mod model;
+pub mod power_decay;
 pub mod report;
 
 pub use calibrate::{
@@ -32,4 +33,5 @@ pub use family::{
 };
 pub use levenberg_marquardt::{LevenbergMarquardt, LmState};
 pub use model::{CaseData, FitProblem, Parametrisation};
+pub use power_decay::{calibrate_power_decay, PowerDecayCalibration};
 pub use report::{write_family_outputs, write_outputs, CurveRow, FamilyJson, FitJson, ReportError};

@@ -248,7 +248,8 @@ pub fn law_file(
             100.0 * cal.cases.iter().fold(0.0_f64, |m, c| m.max(c.max_rel))
         )),
         date,
-        coefficients: cal.coefficients,
+        coefficients: cal.coefficients.into(),
+        std_errors: None,
     }
 }
 
@@ -502,7 +503,7 @@ mod tests {
         assert!(held.get("delta1_held").is_none());
 
         let law = LawFile::read(&tmp.path().join("law.toml")).unwrap();
-        assert_eq!(law.coefficients, cal.coefficients);
+        assert_eq!(law.coefficients, cal.coefficients.into());
         assert_eq!(law.material.as_deref(), Some("lead"));
 
         let csv = std::fs::read_to_string(tmp.path().join("curves.csv")).unwrap();

@@ -25,7 +25,7 @@
 //!    with pair radius `r_i` (docs/design.md §2).
 
 use densify_law::{
-    ContactState, Harthong, HarthongCoefficients, LawFile, LawForm, NormalLaw, StiffnessCap,
+    ContactState, Harthong, HarthongCoefficients, LawFile, NormalLaw, StiffnessCap,
     Storakers,
 };
 use std::ffi::{c_char, CStr};
@@ -169,12 +169,8 @@ unsafe fn finish(
 fn law_from_file(path: &Path, k2: f64, cap: f64) -> Result<NormalLaw, String> {
     let file = LawFile::read(path).map_err(|e| e.to_string())?;
     let named = |m: String| format!("{}: {m}", path.display());
-    if file.form != LawForm::Eq10 {
-        return Err(named(format!(
-            "field `form` = {:?}: this engine forms the pair density by Eq. 5 only (form {:?})",
-            file.form.name(),
-            LawForm::Eq10.name()
-        )));
+    if let Some(why) = file.form.engine_refusal() {
+        return Err(named(why));
     }
     check_k2(k2).map_err(named)?;
     let cap = cap_of(cap).map_err(named)?;

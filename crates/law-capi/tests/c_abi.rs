@@ -52,7 +52,9 @@ fn write_law(dir: &Path) -> PathBuf {
             gamma1: 4.546446052486636,
             delta1: 2.8009069392427115,
             alpha2: 12.789548066068352,
-        },
+        }
+        .into(),
+        std_errors: None,
     };
     std::fs::write(&path, file.to_toml()).unwrap();
     path

@@ -403,7 +403,8 @@ fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
         n2: Some(0.236),
         source: Some("lammps equality test".into()),
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
     std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
@@ -479,7 +480,8 @@ fn a_bad_law_stops_lammps_naming_the_file_and_the_field() {
         n2: None,
         source: None,
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     std::fs::write(dir.path().join("good_law.toml"), good.to_toml()).unwrap();
     let cases = [
@@ -548,7 +550,8 @@ fn path_of_increments(boundary: BoundaryKind, test: &str) {
         n2: None,
         source: None,
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
     std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
@@ -638,7 +641,8 @@ fn an_exported_case_starts_from_densify_s_wall_force() {
         n2: None,
         source: None,
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     for (name, text) in case_files(&sim, &law_file.to_toml(), &script) {
         std::fs::write(dir.path().join(name), text).unwrap();

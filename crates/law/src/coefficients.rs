@@ -1,9 +1,13 @@
-//! The five coefficients θ = (α1, β1, γ1, δ1, α2) of the Harthong stiffness
-//! (Eq. 10), the paper's values as functions of n2 (Eq. 11), and the `law.toml`
-//! file that carries a fitted set with its form ([`crate::form`]).
+//! The coefficients of a law form: the five θ = (α1, β1, γ1, δ1, α2) of the
+//! Harthong stiffness (Eq. 10) with the paper's values as functions of n2
+//! (Eq. 11), or the six of the `power-decay` form ([`crate::power_decay`]),
+//! one type for both ([`LawCoefficients`]); and the `law.toml` file that
+//! carries a fitted set with its form ([`crate::form`]).
 
 use crate::form::LawForm;
+use crate::power_decay::PowerDecayCoefficients;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Coefficients of Eq. 10:
@@ -68,6 +72,82 @@ impl HarthongCoefficients {
     }
 }
 
+/// The coefficients of one law form: which set a form reads is fixed by
+/// [`LawForm::coefficient_names`] (`eq10`, `eq10-neighbourhood`: Eq. 10's
+/// five; `power-decay`: its six).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum LawCoefficients {
+    /// Eq. 10: `S1 = α1 e^{β1 x} + γ1 e^{−δ1 x}`, `S2` of Eq. 13.
+    Eq10(HarthongCoefficients),
+    /// `S1 = a x^m e^{bx} + c x`, `S2` of Eq. 13 × `e^{−c2 x}`.
+    PowerDecay(PowerDecayCoefficients),
+}
+
+impl From<HarthongCoefficients> for LawCoefficients {
+    fn from(c: HarthongCoefficients) -> Self {
+        LawCoefficients::Eq10(c)
+    }
+}
+
+impl From<PowerDecayCoefficients> for LawCoefficients {
+    fn from(c: PowerDecayCoefficients) -> Self {
+        LawCoefficients::PowerDecay(c)
+    }
+}
+
+impl LawCoefficients {
+    /// The names of the coefficients, in the order of [`values`](Self::values).
+    pub fn names(&self) -> &'static [&'static str] {
+        match self {
+            LawCoefficients::Eq10(_) => &HarthongCoefficients::NAMES,
+            LawCoefficients::PowerDecay(_) => &PowerDecayCoefficients::NAMES,
+        }
+    }
+
+    /// The values in the order of [`names`](Self::names).
+    pub fn values(&self) -> Vec<f64> {
+        match self {
+            LawCoefficients::Eq10(c) => c.to_array().to_vec(),
+            LawCoefficients::PowerDecay(c) => c.to_array().to_vec(),
+        }
+    }
+
+    /// `(name, value)` pairs.
+    pub fn named(&self) -> Vec<(&'static str, f64)> {
+        self.names().iter().copied().zip(self.values()).collect()
+    }
+
+    /// Eq. 10's coefficients, if these are they.
+    pub fn eq10(&self) -> Option<HarthongCoefficients> {
+        match self {
+            LawCoefficients::Eq10(c) => Some(*c),
+            LawCoefficients::PowerDecay(_) => None,
+        }
+    }
+
+    /// Each coefficient valid for its form (errors name the field and value).
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            LawCoefficients::Eq10(c) => c.validate(),
+            LawCoefficients::PowerDecay(c) => c.validate(),
+        }
+    }
+
+    /// The `[coefficients]` table of a file of `form`, read by that form's
+    /// names (an unknown or missing name is an error naming it).
+    pub fn from_table(form: LawForm, table: toml::Table) -> Result<Self, String> {
+        let value = toml::Value::Table(table);
+        let named = |e: toml::de::Error| format!("table `coefficients`: {}", one_line(&e));
+        Ok(match form {
+            LawForm::Eq10 | LawForm::Eq10Neighbourhood => {
+                LawCoefficients::Eq10(value.try_into().map_err(named)?)
+            }
+            LawForm::PowerDecay => LawCoefficients::PowerDecay(value.try_into().map_err(named)?),
+        })
+    }
+}
+
 /// A `law.toml` file: the law's form, its fitted (or paper) coefficients and
 /// their provenance. A file without `form` is `eq10` version 1.
 ///
@@ -86,8 +166,12 @@ impl HarthongCoefficients {
 /// delta1 = 8.0
 /// alpha2 = 13.2
 /// ```
+///
+/// A `power-decay` file has `a`, `m`, `b`, `c`, `alpha2`, `c2` in
+/// `[coefficients]`, and a fit writes their standard errors in
+/// `[std_errors]` (the same names; optional).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "RawLawFile")]
 pub struct LawFile {
     /// The law form ([`crate::form`]): which stiffness and which pair density.
     #[serde(default)]
@@ -107,7 +191,65 @@ pub struct LawFile {
     /// Date of the data the coefficients were fitted to.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub date: Option<String>,
-    pub coefficients: HarthongCoefficients,
+    /// The coefficients, of the set the form reads.
+    pub coefficients: LawCoefficients,
+    /// Standard errors of the fitted coefficients, by name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std_errors: Option<BTreeMap<String, f64>>,
+}
+
+/// A `law.toml` as read, before its `[coefficients]` are read by its form.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLawFile {
+    #[serde(default)]
+    form: LawForm,
+    #[serde(default = "first_version")]
+    form_version: u32,
+    #[serde(default)]
+    material: Option<String>,
+    #[serde(default)]
+    n2: Option<f64>,
+    #[serde(default)]
+    source: Option<String>,
+    #[serde(default)]
+    date: Option<String>,
+    coefficients: toml::Table,
+    #[serde(default)]
+    std_errors: Option<BTreeMap<String, f64>>,
+}
+
+impl TryFrom<RawLawFile> for LawFile {
+    type Error = String;
+    fn try_from(raw: RawLawFile) -> Result<Self, String> {
+        let coefficients = LawCoefficients::from_table(raw.form, raw.coefficients)?;
+        if let Some(errors) = &raw.std_errors {
+            for (name, v) in errors {
+                if !coefficients.names().contains(&name.as_str()) {
+                    return Err(format!(
+                        "field `std_errors.{name}`: not a coefficient of form {:?} ({})",
+                        raw.form.name(),
+                        coefficients.names().join(", ")
+                    ));
+                }
+                if !(v.is_finite() && *v >= 0.0) {
+                    return Err(format!(
+                        "field `std_errors.{name}` = {v}: must be finite and >= 0"
+                    ));
+                }
+            }
+        }
+        Ok(LawFile {
+            form: raw.form,
+            form_version: raw.form_version,
+            material: raw.material,
+            n2: raw.n2,
+            source: raw.source,
+            date: raw.date,
+            coefficients,
+            std_errors: raw.std_errors,
+        })
+    }
 }
 
 /// Errors reading a `law.toml`.
@@ -213,13 +355,84 @@ mod tests {
             n2: Some(0.24),
             source: Some("paper Eq. 11".into()),
             date: None,
-            coefficients: HarthongCoefficients::paper(0.24),
+            coefficients: HarthongCoefficients::paper(0.24).into(),
+            std_errors: None,
         };
         let back: LawFile = toml::from_str(&f.to_toml()).unwrap();
         assert_eq!(back, f);
         let json = serde_json::to_string(&f.coefficients).unwrap();
         let c: HarthongCoefficients = serde_json::from_str(&json).unwrap();
-        assert_eq!(c, f.coefficients);
+        assert_eq!(LawCoefficients::Eq10(c), f.coefficients);
+    }
+
+    fn power_decay() -> PowerDecayCoefficients {
+        PowerDecayCoefficients::from_array([4.2, 0.09, -1.1, 3.0, 11.0, 0.75])
+    }
+
+    #[test]
+    fn a_power_decay_file_round_trips_with_its_errors() {
+        let errors = PowerDecayCoefficients::NAMES
+            .iter()
+            .map(|n| (n.to_string(), 0.01))
+            .collect();
+        let f = LawFile {
+            form: LawForm::PowerDecay,
+            form_version: 1,
+            material: Some("lead".into()),
+            n2: Some(0.24),
+            source: None,
+            date: None,
+            coefficients: power_decay().into(),
+            std_errors: Some(errors),
+        };
+        let text = f.to_toml();
+        assert!(text.contains("form = \"power-decay\"") && text.contains("c2 = 0.75"), "{text}");
+        let back: LawFile = toml::from_str(&text).unwrap();
+        assert_eq!(back, f);
+    }
+
+    #[test]
+    fn an_eq10_file_is_written_as_before_without_errors() {
+        let f = LawFile {
+            form: LawForm::Eq10,
+            form_version: 1,
+            material: None,
+            n2: None,
+            source: None,
+            date: None,
+            coefficients: HarthongCoefficients::paper(0.24).into(),
+            std_errors: None,
+        };
+        let text = f.to_toml();
+        assert!(text.starts_with("form = \"eq10\"\nform_version = 1\n"), "{text}");
+        assert!(text.contains("[coefficients]\nalpha1 = ") && !text.contains("std_errors"));
+    }
+
+    #[test]
+    fn coefficients_of_another_form_are_refused_naming_file_and_field() {
+        // Eq. 10's names under form = "power-decay": `a` is missing.
+        let e = read_text(
+            "mixed_law.toml",
+            &format!("form = \"power-decay\"\n{COEFFICIENTS}"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("mixed_law.toml") && e.contains("coefficients"), "{e}");
+        assert!(e.contains("alpha1") || e.contains("`a`"), "{e}");
+        let e = read_text(
+            "bad_m.toml",
+            "form = \"power-decay\"\n[coefficients]\na = 4\nm = -2\nb = 0\nc = 1\nalpha2 = 10\nc2 = 0.7\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("bad_m.toml") && e.contains("`coefficients.m` = -2"), "{e}");
+        let e = read_text(
+            "bad_errors.toml",
+            &format!("{COEFFICIENTS}[std_errors]\nc2 = 0.1\n"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("bad_errors.toml") && e.contains("`std_errors.c2`"), "{e}");
     }
 
     #[test]

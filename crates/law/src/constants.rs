@@ -9,7 +9,9 @@
 //! cells' reference curves, the DEM of `densify calibrate` and `densify
 //! mdem compare`.
 
-use crate::{Harthong, HarthongCoefficients, Material, PowerFit, StiffnessCap, Storakers};
+use crate::{
+    Harthong, HarthongCoefficients, LawCoefficients, Material, PowerFit, StiffnessCap, Storakers,
+};
 
 /// `K2` (MPa), `n2` and the `S2` cap of one material.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,8 +33,8 @@ impl LawConstants {
         }
     }
 
-    /// Eq. 10 with `coefficients`, capped.
-    pub fn harthong(&self, coefficients: HarthongCoefficients) -> Harthong {
+    /// The Harthong law of `coefficients` (Eq. 10 or `power-decay`), capped.
+    pub fn harthong(&self, coefficients: impl Into<LawCoefficients>) -> Harthong {
         Harthong::new(coefficients, self.cap)
     }
 

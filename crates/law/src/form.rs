@@ -29,6 +29,7 @@
 //! |---|---|---|---|
 //! | `eq10` | 1 | Eq. 10 | [`PairDensity::Mean`] (Eq. 5) |
 //! | `eq10-neighbourhood` | 1 | Eq. 10 | [`PairDensity::Neighbourhood`] |
+//! | `power-decay` | 1 | [`crate::power_decay`]: `a x^m e^{bx} + c x` + Eq. 13 × `e^{−c2 x}` | [`PairDensity::Mean`] (Eq. 5) |
 //!
 //! A reader refuses a form or a version it does not know
 //! ([`LawForm::parse`]); a `law.toml` without `form` is `eq10` version 1 (the
@@ -67,6 +68,9 @@ pub enum LawForm {
     Eq10,
     /// Eq. 10 with the neighbourhood pair density.
     Eq10Neighbourhood,
+    /// The power-law S1 and the approach-decayed S2 of
+    /// [`crate::power_decay`], with the pair density of Eq. 5.
+    PowerDecay,
 }
 
 /// Why a form name or version was refused.
@@ -96,14 +100,32 @@ impl fmt::Display for FormError {
 
 impl LawForm {
     /// Every form, in the order of the report.
-    pub const ALL: [LawForm; 2] = [LawForm::Eq10, LawForm::Eq10Neighbourhood];
+    pub const ALL: [LawForm; 3] = [
+        LawForm::Eq10,
+        LawForm::Eq10Neighbourhood,
+        LawForm::PowerDecay,
+    ];
 
     /// The form's name in `law.toml` (`form`) and in configs (`law.form`).
     pub fn name(self) -> &'static str {
         match self {
             LawForm::Eq10 => "eq10",
             LawForm::Eq10Neighbourhood => "eq10-neighbourhood",
+            LawForm::PowerDecay => "power-decay",
         }
+    }
+
+    /// The names of the coefficients the form's `[coefficients]` holds.
+    pub fn coefficient_names(self) -> &'static [&'static str] {
+        match self {
+            LawForm::Eq10 | LawForm::Eq10Neighbourhood => &crate::HarthongCoefficients::NAMES,
+            LawForm::PowerDecay => &crate::power_decay::PowerDecayCoefficients::NAMES,
+        }
+    }
+
+    /// Whether the stiffness is Eq. 10 (the forms differ only in ρ_ij).
+    pub fn is_eq10(self) -> bool {
+        self.coefficient_names() == crate::HarthongCoefficients::NAMES
     }
 
     /// The version of the form this densify writes and reads.
@@ -114,9 +136,29 @@ impl LawForm {
     /// The pair density the form's S2 reads.
     pub fn pair_density(self) -> PairDensity {
         match self {
-            LawForm::Eq10 => PairDensity::Mean,
+            LawForm::Eq10 | LawForm::PowerDecay => PairDensity::Mean,
             LawForm::Eq10Neighbourhood => PairDensity::Neighbourhood,
         }
+    }
+
+    /// Why the C ABI (crates/law-capi) and the LAMMPS plugin do not take
+    /// this form, naming the field and value; `None` for `eq10`, the one
+    /// they carry (the plugin forms ρ_ij by Eq. 5, and its equality with
+    /// densify's DEM, docs/design.md §12, is measured for Eq. 10 alone).
+    pub fn engine_refusal(self) -> Option<String> {
+        let why = match self {
+            LawForm::Eq10 => return None,
+            LawForm::Eq10Neighbourhood => "the LAMMPS plugin forms the pair density by Eq. 5 only",
+            LawForm::PowerDecay => {
+                "the C ABI and the LAMMPS plugin carry Eq. 10's stiffness only \
+                 (this form runs in `densify dem compaction --coeffs`)"
+            }
+        };
+        Some(format!(
+            "field `form` = {:?}: {why} (form {:?})",
+            self.name(),
+            LawForm::Eq10.name()
+        ))
     }
 
     /// The form of `name` (any version), or why not.
@@ -179,5 +221,26 @@ mod tests {
             LawForm::Eq10Neighbourhood.pair_density(),
             PairDensity::Neighbourhood
         );
+        assert_eq!(LawForm::PowerDecay.pair_density(), PairDensity::Mean);
+    }
+
+    #[test]
+    fn only_eq10_goes_to_the_c_abi_and_the_others_are_refused_by_name() {
+        assert_eq!(LawForm::Eq10.engine_refusal(), None);
+        for form in [LawForm::Eq10Neighbourhood, LawForm::PowerDecay] {
+            let e = form.engine_refusal().unwrap();
+            assert!(e.contains(&format!("`form` = {:?}", form.name())), "{e}");
+        }
+    }
+
+    #[test]
+    fn each_form_names_the_coefficients_of_its_stiffness() {
+        assert!(LawForm::Eq10.is_eq10() && LawForm::Eq10Neighbourhood.is_eq10());
+        assert!(!LawForm::PowerDecay.is_eq10());
+        assert_eq!(
+            LawForm::PowerDecay.coefficient_names(),
+            ["a", "m", "b", "c", "alpha2", "c2"]
+        );
+        assert_eq!(LawForm::parse("power-decay", 1), Ok(LawForm::PowerDecay));
     }
 }

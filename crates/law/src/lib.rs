@@ -23,12 +23,13 @@ pub mod harthong;
 pub mod integrate;
 pub mod material;
 pub mod paths;
+pub mod power_decay;
 pub mod polyhedron;
 pub mod power_fit;
 pub mod roots;
 pub mod storakers;
 
-pub use coefficients::{HarthongCoefficients, LawFile, LawFileError};
+pub use coefficients::{HarthongCoefficients, LawCoefficients, LawFile, LawFileError};
 pub use constants::LawConstants;
 pub use contact_update::{ContactState, NormalLaw, Update};
 pub use form::{LawForm, PairDensity};
@@ -38,5 +39,6 @@ pub use integrate::{
 };
 pub use material::{Elastic, Hardening, Material, MaterialError};
 pub use paths::CellPath;
+pub use power_decay::{power_exp_integral, PowerDecayCoefficients, PowerExpIntegral};
 pub use power_fit::{fit_power_law, PowerFit, PowerFitError, PowerFitRange};
 pub use storakers::Storakers;

@@ -222,6 +222,7 @@ impl DemLaw {
         match self {
             DemLaw::Fitted(LawForm::Eq10) => "fitted",
             DemLaw::Fitted(LawForm::Eq10Neighbourhood) => "fitted-neighbourhood",
+            DemLaw::Fitted(LawForm::PowerDecay) => "fitted-power-decay",
             DemLaw::Paper => "paper",
             DemLaw::Storakers => "storakers",
         }

@@ -26,7 +26,8 @@ use densify_dem::{
     Record, Simulation, SolverOptions, Stop,
 };
 use densify_law::{
-    fit_power_law, HarthongCoefficients, LawConstants, LawFile, LawForm, Material, PowerFitRange,
+    fit_power_law, HarthongCoefficients, LawCoefficients, LawConstants, LawFile, LawForm, Material,
+    PowerFitRange,
     StiffnessCap,
 };
 use std::path::{Path, PathBuf};
@@ -296,15 +297,18 @@ impl LawArgs {
             .transpose()
     }
 
-    /// The Harthong coefficients and form of `--coeffs`, else the paper's
+    /// The coefficients and form of `--coeffs` (any form), else the paper's
     /// (Eq. 11 at n2 of `constants`) in Eq. 10's form.
     pub fn coefficients(
         &self,
         constants: &LawConstants,
-    ) -> Result<(HarthongCoefficients, LawForm), CliError> {
+    ) -> Result<(LawCoefficients, LawForm), CliError> {
         Ok(match self.law_file()? {
             Some(f) => (f.coefficients, f.form),
-            None => (HarthongCoefficients::paper(constants.n2), LawForm::Eq10),
+            None => (
+                HarthongCoefficients::paper(constants.n2).into(),
+                LawForm::Eq10,
+            ),
         })
     }
 }

@@ -18,7 +18,7 @@ use crate::CliError;
 use clap::Args;
 use densify_dem::lammps::{case_files, Script};
 use densify_dem::{output, BoundaryKind, ContactLaw, LoadMode, Simulation, SolverOptions};
-use densify_law::{LawFile, LawForm, StiffnessCap};
+use densify_law::{LawFile, StiffnessCap};
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
@@ -58,11 +58,10 @@ pub fn export_lammps(args: ExportLammpsArgs) -> Result<(), CliError> {
     }
     let constants = args.law.constants()?;
     let (coefficients, form) = args.law.coefficients(&constants)?;
-    if form != LawForm::Eq10 {
+    if let Some(why) = form.engine_refusal() {
         return Err(CliError::input(format!(
-            "{}: field `form` = {:?}: the LAMMPS plugin forms the pair density by Eq. 5 only (form \"eq10\")",
+            "{}: {why}",
             args.law.coeffs.as_deref().unwrap_or(Path::new("")).display(),
-            form.name()
         )));
     }
     let boundary = match args.boundary {
@@ -108,6 +107,7 @@ pub fn export_lammps(args: ExportLammpsArgs) -> Result<(), CliError> {
         }),
         date: None,
         coefficients,
+        std_errors: None,
     };
     for (name, text) in case_files(&sim, &law_file.to_toml(), &script) {
         output::write(&args.out.join(name), &text)

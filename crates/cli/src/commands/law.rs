@@ -114,7 +114,7 @@ fn compute_curve(args: &CurveArgs) -> Result<PathCurve, CliError> {
         LawKind::Harthong => {
             let coefficients = match &args.coeffs {
                 Some(path) => LawFile::read(path).map_err(CliError::input)?.coefficients,
-                None => HarthongCoefficients::paper(args.n2),
+                None => HarthongCoefficients::paper(args.n2).into(),
             };
             let law = Harthong::new(coefficients, StiffnessCap::None);
             integrate_path(&law, args.path, &xs, args.rho_max).map_err(bad_rho)
