@@ -226,10 +226,11 @@ pub fn curves_csv(rows: &[CurveRow]) -> String {
     out
 }
 
-/// The `law.toml` of a calibration as `form` (the coefficients are the
-/// same for every form: the forms differ only in the pair density, which is
-/// the same on every unit cell, `densify_law::form`); `date` is that of the
-/// FE data.
+/// The `law.toml` of an Eq. 10 calibration as `form`, one of Eq. 10's forms
+/// (`eq10`, `eq10-neighbourhood`: the coefficients are the same, the forms
+/// differ only in the pair density, which is the same on every unit cell,
+/// `densify_law::form`); `power-decay` has its own fit and
+/// [`power_decay_law_file`]. `date` is that of the FE data.
 pub fn law_file(
     cal: &Calibration,
     form: LawForm,
@@ -250,6 +251,36 @@ pub fn law_file(
         date,
         coefficients: cal.coefficients.into(),
         std_errors: None,
+    }
+}
+
+/// The `law.toml` of a `power-decay` fit, with the standard errors of its
+/// coefficients; `date` is that of the FE data.
+pub fn power_decay_law_file(
+    cal: &crate::PowerDecayCalibration,
+    material: Option<String>,
+    date: Option<String>,
+) -> LawFile {
+    let cases: Vec<&str> = cal.cases.iter().map(|c| c.case.name()).collect();
+    let names = densify_law::PowerDecayCoefficients::NAMES;
+    let std_errors = names
+        .iter()
+        .zip(cal.std_errors)
+        .filter_map(|(n, se)| Some((n.to_string(), se?)))
+        .collect();
+    LawFile {
+        form: LawForm::PowerDecay,
+        form_version: LawForm::PowerDecay.version(),
+        material,
+        n2: Some(cal.n2),
+        source: Some(format!(
+            "densify fit of FE unit-cell curves ({}); max relative error {:.2} %",
+            cases.join(", "),
+            100.0 * cal.cases.iter().fold(0.0_f64, |m, c| m.max(c.max_rel))
+        )),
+        date,
+        coefficients: cal.coefficients.into(),
+        std_errors: Some(std_errors),
     }
 }
 

@@ -318,6 +318,9 @@ fn run_stages(
     for w in &fit.calibration.warnings {
         progress.notice(&format!("warning (fit): {w}"));
     }
+    for w in &fit.power_decay.warnings {
+        progress.notice(&format!("warning (fit, power-decay): {w}"));
+    }
     timed("fit", t);
 
     progress.stage("dem");
@@ -325,7 +328,7 @@ fn run_stages(
     let dem = stages::dem(
         config,
         &material,
-        &fit.calibration.coefficients,
+        &fit.fitted(),
         out,
         args.jobs,
         progress,
@@ -346,7 +349,7 @@ fn run_stages(
         let v = validation::run(
             config,
             &material,
-            &fit.calibration.coefficients,
+            &fit.fitted(),
             out,
             args.jobs,
             args.force_mdem,
@@ -370,6 +373,7 @@ fn run_stages(
         "fit": report::fit_summary(&fit.calibration),
         "dem": report::dem_summary(&dem),
     });
+    summary["fit"]["power_decay"] = report::power_decay_summary(&fit.power_decay);
     let mut blocks = report_blocks(config, &material, &fit, &fe, out).map_err(CliError::Failed)?;
     if let Some(bcc) = fe.iter().find(|r| r.cell == config::Cell::BccHydro) {
         blocks.extend(
@@ -463,6 +467,15 @@ fn report_blocks(
         report::coefficient_table(cal),
         Block::Heading(2, "Fit errors".into()),
         report::error_table(cal),
+        Block::Heading(2, "The power-decay form beside Eq. 10".into()),
+        Block::Paragraph(
+            "S/(K2R) = a x^m e^{bx} + c x + α2 max(0, ρ − ρ0)²/(1 − ρ) e^{−c2 x} (law form \
+             `power-decay`, docs/design.md §3), fitted on the same points by the same measure; \
+             its coefficients are in `fit/law_power-decay.toml`."
+                .into(),
+        ),
+        report::power_decay_coefficient_table(&fit.power_decay),
+        report::forms_error_table(cal, &fit.power_decay),
     ];
     // Where the form of Eq. 10 misses (the fit's warnings: cases above 3 %
     // RMS and their h/R bins, ill-conditioned statistics, a failed held fit).

@@ -37,8 +37,8 @@ use super::stages::{DemLaw, DemRun};
 use crate::plot::{
     group_colour, law_series, law_style_keys, round_label, LineChart, Series, Style, GREY,
 };
-use densify_fit::{Calibration, Case, CaseStats, CurveRow, RMS_TARGET};
-use densify_law::HarthongCoefficients;
+use densify_fit::{Calibration, Case, CaseStats, CurveRow, PowerDecayCalibration, RMS_TARGET};
+use densify_law::{HarthongCoefficients, PowerDecayCoefficients};
 use serde_json::{json, Map, Value};
 use std::path::Path;
 
@@ -112,6 +112,108 @@ pub fn fit_summary(cal: &Calibration) -> Value {
         m.insert("delta1_held".into(), Value::Object(fit_core(h)));
     }
     Value::Object(m)
+}
+
+/// The `fit.power_decay` section: the `power-decay` form's coefficients,
+/// standard errors, correlations and per-case errors (keys as Eq. 10's).
+pub fn power_decay_summary(pd: &PowerDecayCalibration) -> Value {
+    let names = PowerDecayCoefficients::NAMES;
+    let values = pd.coefficients.to_array();
+    let mut coefficients = Map::new();
+    let mut std = Map::new();
+    let mut corr = Map::new();
+    for i in 0..names.len() {
+        coefficients.insert(names[i].into(), json!(values[i]));
+        std.insert(names[i].into(), json!(pd.std_errors[i]));
+        for j in i + 1..names.len() {
+            if let Some(c) = pd.correlation[i][j] {
+                corr.insert(format!("{}_{}", names[i], names[j]), json!(c));
+            }
+        }
+    }
+    let per_case = |f: fn(&CaseStats) -> f64| -> Value {
+        pd.cases
+            .iter()
+            .map(|c| (c.case.name().to_string(), json!(f(c))))
+            .collect::<Map<_, _>>()
+            .into()
+    };
+    json!({
+        "form": densify_law::LawForm::PowerDecay.name(),
+        "form_version": densify_law::LawForm::PowerDecay.version(),
+        "coefficients": coefficients,
+        "std_errors": std,
+        "correlation": corr,
+        "rms_rel": per_case(|c| c.rms_rel),
+        "max_rel": per_case(|c| c.max_rel),
+        "iterations": pd.iterations,
+        "cost": pd.cost,
+        "condition_number": pd.condition_number,
+    })
+}
+
+/// The `power-decay` coefficients with their standard errors.
+pub fn power_decay_coefficient_table(pd: &PowerDecayCalibration) -> Block {
+    let values = pd.coefficients.to_array();
+    let rows = PowerDecayCoefficients::NAMES
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            vec![
+                (*n).to_string(),
+                num(values[i]),
+                pd.std_errors[i].map_or("–".into(), num),
+                pd.std_errors[i].map_or("–".into(), |se| num(se / values[i].abs())),
+                if pd.determined(i) {
+                    "yes".into()
+                } else {
+                    "no (SE > half the value)".into()
+                },
+            ]
+        })
+        .collect();
+    Block::Table(
+        ["coefficient", "power-decay", "std. error", "SE / |value|", "determined"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+    )
+}
+
+/// Per case, RMS and max relative error of Eq. 10 fitted, `power-decay`
+/// fitted and the paper's law, on the same points.
+pub fn forms_error_table(cal: &Calibration, pd: &PowerDecayCalibration) -> Block {
+    let pct = |v: f64| format!("{:.2} %", 100.0 * v);
+    let rows = cal
+        .cases
+        .iter()
+        .map(|c| {
+            let p = pd.cases.iter().find(|d| d.case == c.case);
+            vec![
+                c.case.name().to_string(),
+                c.points.to_string(),
+                pct(c.rms_rel),
+                pct(c.max_rel),
+                p.map_or("–".into(), |p| pct(p.rms_rel)),
+                p.map_or("–".into(), |p| pct(p.max_rel)),
+                pct(c.paper_rms_rel),
+            ]
+        })
+        .collect();
+    Block::Table(
+        [
+            "case",
+            "points",
+            "Eq. 10 RMS",
+            "Eq. 10 max",
+            "power-decay RMS",
+            "power-decay max",
+            "paper RMS",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    )
 }
 
 /// A per-case number keyed by case name.

@@ -6,8 +6,15 @@
 use super::config::{CalibrationConfig, Cell};
 use crate::progress::Progress;
 use densify_fem::runs::cell_batch::{run_batch, FeJob, FeOutcome};
-use densify_fit::{calibrate, write_outputs, Calibration, CurveRow, FeCurve, FitSettings};
-use densify_law::{fit_power_law, LawForm, Material, PowerFit, PowerFitRange};
+use densify_fit::report::{data_date, power_decay_law_file, write_text};
+use densify_fit::{
+    calibrate, calibrate_power_decay, write_outputs, Calibration, CurveRow, FeCurve, FitSettings,
+    PowerDecayCalibration,
+};
+use densify_law::{
+    fit_power_law, HarthongCoefficients, LawCoefficients, LawForm, Material, PowerDecayCoefficients,
+    PowerFit, PowerFitRange,
+};
 use densify_mesh::gmsh::Gmsh;
 use densify_mesh::models::{committed_mesh, fem_models_dir, generate, MeshParams, Model};
 use rayon::prelude::*;
@@ -161,8 +168,39 @@ pub fn fe_cells(
 
 /// Stage 4: the fit of θ to the SC curves.
 pub struct FitStage {
+    /// Eq. 10's fit (the `eq10` and `eq10-neighbourhood` forms).
     pub calibration: Calibration,
+    /// The `power-decay` form's fit on the same curves.
+    pub power_decay: PowerDecayCalibration,
     pub rows: Vec<CurveRow>,
+}
+
+impl FitStage {
+    /// The fitted coefficients of every form.
+    pub fn fitted(&self) -> Fitted {
+        Fitted {
+            eq10: self.calibration.coefficients,
+            power_decay: self.power_decay.coefficients,
+        }
+    }
+}
+
+/// The fitted coefficients of each law form: Eq. 10's (shared by `eq10` and
+/// `eq10-neighbourhood`, which differ only in ρ_ij) and `power-decay`'s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fitted {
+    pub eq10: HarthongCoefficients,
+    pub power_decay: PowerDecayCoefficients,
+}
+
+impl Fitted {
+    /// The coefficients `form` reads.
+    pub fn of(&self, form: LawForm) -> LawCoefficients {
+        match form {
+            LawForm::Eq10 | LawForm::Eq10Neighbourhood => self.eq10.into(),
+            LawForm::PowerDecay => self.power_decay.into(),
+        }
+    }
 }
 
 pub fn fit(
@@ -177,20 +215,31 @@ pub fn fit(
         .filter(|r| r.cell != Cell::BccHydro)
         .map(|r| FeCurve::read(&r.outcome.dir.join("curve.csv")).map_err(|e| err(e.to_string())))
         .collect::<Result<Vec<_>, _>>()?;
-    let calibration =
-        calibrate(&curves, &FitSettings::default()).map_err(|e| err(e.to_string()))?;
+    let settings = FitSettings::default();
+    let calibration = calibrate(&curves, &settings).map_err(|e| err(e.to_string()))?;
+    let power_decay =
+        calibrate_power_decay(&curves, &settings).map_err(|e| err(e.to_string()))?;
     let dir = out.join("fit");
+    let eq10_form = if form.is_eq10() { form } else { LawForm::Eq10 };
     let (rows, _) = write_outputs(
         &dir,
         &calibration,
         &curves,
         Some(material.name.clone()),
-        form,
+        eq10_form,
     )
     .map_err(|e| err(e.to_string()))?;
-    std::fs::copy(dir.join("law.toml"), out.join("law.toml"))
+    let pd_name = format!("law_{}.toml", LawForm::PowerDecay.name());
+    let pd_law = power_decay_law_file(&power_decay, Some(material.name.clone()), data_date(&curves));
+    write_text(&dir, &pd_name, &pd_law.to_toml()).map_err(|e| err(e.to_string()))?;
+    let chosen = if form.is_eq10() { "law.toml" } else { pd_name.as_str() };
+    std::fs::copy(dir.join(chosen), out.join("law.toml"))
         .map_err(|e| err(format!("{}: {e}", out.join("law.toml").display())))?;
-    Ok(FitStage { calibration, rows })
+    Ok(FitStage {
+        calibration,
+        power_decay,
+        rows,
+    })
 }
 
 /// A contact law of the DEM check.
@@ -211,9 +260,10 @@ impl DemLaw {
 
     /// Every law of the check: the fitted coefficients in every form, the
     /// paper's and Storåkers'.
-    pub const ALL: [DemLaw; 4] = [
+    pub const ALL: [DemLaw; 5] = [
         DemLaw::FITTED,
         DemLaw::Fitted(LawForm::Eq10Neighbourhood),
+        DemLaw::Fitted(LawForm::PowerDecay),
         DemLaw::Paper,
         DemLaw::Storakers,
     ];
@@ -260,7 +310,7 @@ pub struct DemRun {
 pub fn dem(
     config: &CalibrationConfig,
     material: &MaterialStage,
-    fitted: &densify_law::HarthongCoefficients,
+    fitted: &Fitted,
     out: &Path,
     jobs: usize,
     progress: &Progress,
@@ -285,15 +335,11 @@ pub fn dem(
     runs.into_iter().collect::<Result<Vec<_>, _>>().map_err(err)
 }
 
-pub fn dem_law(
-    material: &MaterialStage,
-    fitted: &densify_law::HarthongCoefficients,
-    law: DemLaw,
-) -> densify_dem::ContactLaw {
+pub fn dem_law(material: &MaterialStage, fitted: &Fitted, law: DemLaw) -> densify_dem::ContactLaw {
     use densify_dem::ContactLaw;
     let constants = material.law_constants();
     match law {
-        DemLaw::Fitted(_) => ContactLaw::harthong(&constants, *fitted),
+        DemLaw::Fitted(form) => ContactLaw::harthong(&constants, fitted.of(form)),
         DemLaw::Paper => ContactLaw::paper(&constants),
         DemLaw::Storakers => ContactLaw::storakers(&constants),
     }
@@ -302,7 +348,7 @@ pub fn dem_law(
 fn dem_run(
     config: &CalibrationConfig,
     material: &MaterialStage,
-    fitted: &densify_law::HarthongCoefficients,
+    fitted: &Fitted,
     seed: u64,
     law: DemLaw,
     out: &Path,

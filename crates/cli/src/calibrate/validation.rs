@@ -28,7 +28,7 @@
 use super::config::{CalibrationConfig, Validation};
 use super::document::Block;
 use super::report::image;
-use super::stages::{dem_law, DemLaw, MaterialStage, StageError};
+use super::stages::{dem_law, DemLaw, Fitted, MaterialStage, StageError};
 use crate::commands::mdem::run_notice;
 use crate::commands::mdem_compare::{dem_curve, valid_cell};
 use crate::commands::start::StartArgs;
@@ -39,7 +39,6 @@ use densify_dem::validation::{agreement, mean_min_max as stats, Agreement, Curve
 use densify_dem::{packing_file, BoundaryKind};
 use densify_fem::runs::mdem::{mode_name, MdemRun, RunEvent};
 use densify_fem::runs::reuse::{run_or_reuse, Origin};
-use densify_law::HarthongCoefficients;
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
@@ -98,7 +97,7 @@ fn fail(message: String) -> StageError {
 pub fn run(
     config: &CalibrationConfig,
     material: &MaterialStage,
-    fitted: &HarthongCoefficients,
+    fitted: &Fitted,
     out: &Path,
     jobs: usize,
     force_mdem: bool,
@@ -246,7 +245,7 @@ fn mdem_run(
 fn law_run(
     config: &CalibrationConfig,
     material: &MaterialStage,
-    fitted: &HarthongCoefficients,
+    fitted: &Fitted,
     s: &SeedRun,
     law: DemLaw,
     out: &Path,
@@ -569,7 +568,7 @@ pub fn blocks(stage: &ValidationStage, v: &Validation, out: &Path) -> Result<Vec
     let mut b = vec![
         Block::Heading(2, "Validation against MDEM (paper §5, Fig. 12)".into()),
         Block::Paragraph(format!(
-            "MDEM: {} deformable spheres of radius {} mm ({} whole-sphere mesh) in a box of rigid frictionless walls, {} compaction to ρ = {}, from the jammed random packing of each seed; DEM from the same packing file under the same wall motion with the fitted coefficients in Eq. 10's form (`fitted`: the mean pair density of Eq. 5) and in the neighbourhood form (`fitted-neighbourhood`: each sphere's density pooled over the spheres it overlaps, docs/design.md §3), the paper's law and Storåkers'. The coefficients are fitted on the FE unit cells alone; no validation seed enters the fit. MDEM runs: {}.{}",
+            "MDEM: {} deformable spheres of radius {} mm ({} whole-sphere mesh) in a box of rigid frictionless walls, {} compaction to ρ = {}, from the jammed random packing of each seed; DEM from the same packing file under the same wall motion with the fitted coefficients in Eq. 10's form (`fitted`: the mean pair density of Eq. 5) and in the neighbourhood form (`fitted-neighbourhood`: each sphere's density pooled over the spheres it overlaps, docs/design.md §3), the `power-decay` form with its own fitted coefficients (`fitted-power-decay`: a x^m e^{{bx}} + c x + Eq. 13 × e^{{−c2 x}}, Eq. 5's pair density), the paper's law and Storåkers'. The coefficients are fitted on the FE unit cells alone; no validation seed enters the fit. MDEM runs: {}.{}",
             v.spheres,
             v.radius,
             v.mesh.name(),

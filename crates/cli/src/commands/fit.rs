@@ -138,8 +138,34 @@ fn single(args: CurvesArgs) -> Result<(), CliError> {
         .map_err(CliError::input)?;
     let cal = calibrate(&curves, &settings_holding(&args.hold)).map_err(fit_error)?;
     let material = material_name(args.material.as_deref(), &curves, cal.n2)?;
-    let (rows, mut written) =
-        write_outputs(&args.out, &cal, &curves, material, args.form).map_err(CliError::failed)?;
+    let eq10_form = if args.form.is_eq10() {
+        args.form
+    } else {
+        densify_law::LawForm::Eq10
+    };
+    let (rows, mut written) = write_outputs(&args.out, &cal, &curves, material.clone(), eq10_form)
+        .map_err(CliError::failed)?;
+    if args.form == densify_law::LawForm::PowerDecay {
+        // law.toml of the form asked for: its own fit on the same curves.
+        let pd = densify_fit::calibrate_power_decay(&curves, &settings_holding(&args.hold))
+            .map_err(fit_error)?;
+        let law = densify_fit::report::power_decay_law_file(
+            &pd,
+            material,
+            densify_fit::report::data_date(&curves),
+        );
+        densify_fit::report::write_text(&args.out, "law.toml", &law.to_toml())
+            .map_err(CliError::failed)?;
+        for (name, (v, se)) in densify_law::PowerDecayCoefficients::NAMES
+            .iter()
+            .zip(pd.coefficients.to_array().iter().zip(pd.std_errors))
+        {
+            println!("power-decay {name:>7} {v:>10.5} ± {}", se.map_or("–".into(), |s| format!("{s:.4}")));
+        }
+        for c in &pd.cases {
+            println!("power-decay {:>7} RMS {:.2} %", c.case.name(), 100.0 * c.rms_rel);
+        }
+    }
     let png = args.out.join("fit.png");
     fit_chart(&rows, cal.n2)
         .write_png(&png, 900, 650)
