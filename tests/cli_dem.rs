@@ -490,28 +490,70 @@ fn a_law_file_of_an_unknown_form_is_refused_naming_the_file_and_field() {
 #[test]
 fn export_lammps_refuses_a_law_form_the_plugin_does_not_form() {
     let tmp = tempfile::tempdir().unwrap();
-    let p = tmp.path().join("neighbourhood_law.toml");
-    let c = "alpha1 = 0.83\nbeta1 = 1.96\ngamma1 = 4.72\ndelta1 = 8.0\nalpha2 = 13.2";
-    std::fs::write(
-        &p,
-        format!("form = \"eq10-neighbourhood\"\n[coefficients]\n{c}\n"),
-    )
-    .unwrap();
-    let out = tmp.path().join("case");
-    let o = densify(&[
-        "dem",
-        "export-lammps",
-        "--packing",
-        "sc",
-        "--coeffs",
-        p.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let e = stderr(&o);
-    assert!(!o.status.success());
-    assert!(
-        e.contains("neighbourhood_law.toml") && e.contains("`form` = \"eq10-neighbourhood\""),
-        "{e}"
+    let eq10 = "alpha1 = 0.83\nbeta1 = 1.96\ngamma1 = 4.72\ndelta1 = 8.0\nalpha2 = 13.2";
+    let pd = "a = 7.5\nm = 0.1\nb = -6.7\nc = 4.4\nalpha2 = 19\nc2 = 0.78";
+    for (form, c) in [("eq10-neighbourhood", eq10), ("power-decay", pd)] {
+        let p = tmp.path().join(format!("{form}_law.toml"));
+        std::fs::write(&p, format!("form = \"{form}\"\n[coefficients]\n{c}\n")).unwrap();
+        let out = tmp.path().join("case");
+        let o = densify(&[
+            "dem",
+            "export-lammps",
+            "--packing",
+            "sc",
+            "--coeffs",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert!(!o.status.success());
+        assert!(
+            e.contains(&format!("{form}_law.toml")) && e.contains(&format!("`form` = \"{form}\"")),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn dem_compaction_follows_a_power_decay_law_file() {
+    // With m = c = c2 = 0 the form is Eq. 10 with gamma1 = 0 (S1 = a e^{bx}):
+    // the same run to the preload's round-off; with c2 = 0.8 another one.
+    let tmp = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: String| {
+        let p = tmp.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let eq10 = write(
+        "eq10.toml",
+        "[coefficients]\nalpha1 = 2.0\nbeta1 = 1.5\ngamma1 = 0.0\ndelta1 = 8.0\nalpha2 = 13.2\n"
+            .into(),
     );
+    let pd = |c2: f64| {
+        write(
+            &format!("pd_{c2}.toml"),
+            format!(
+                "form = \"power-decay\"\nform_version = 1\n[coefficients]\n\
+                 a = 2.0\nm = 0.0\nb = 1.5\nc = 0.0\nalpha2 = 13.2\nc2 = {c2}\n"
+            ),
+        )
+    };
+    let curve = |name: &str, coeffs: &str| {
+        let out = tmp.path().join(name);
+        let o = random_run(&out, &["--coeffs", coeffs]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        wall_forces(&out)
+    };
+    let (a, b, decayed) = (
+        curve("eq10", &eq10),
+        curve("pd", &pd(0.0)),
+        curve("decayed", &pd(0.8)),
+    );
+    assert!(a.len() > 10 && a.len() == b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() <= 1e-9 * x.abs().max(1e-12), "{x} vs {y}");
+    }
+    let last = |c: &[f64]| *c.last().unwrap();
+    assert!(last(&decayed) < last(&b) * (1.0 - 1e-3), "{} vs {}", last(&decayed), last(&b));
 }

@@ -293,40 +293,61 @@ mod tests {
 
     /// Many small increments along the SC hydrostatic path reproduce the
     /// law crate's quadrature to 1e-5.
+    /// The `power-decay` form with lead-like coefficients.
+    fn power_decay() -> ContactLaw {
+        ContactLaw::Harthong {
+            law: Harthong::new(
+                densify_law::PowerDecayCoefficients::from_array([7.55, 0.096, -6.7, 4.36, 19.1, 0.785]),
+                StiffnessCap::None,
+            ),
+            k2: 20.5,
+        }
+    }
+
     #[test]
     fn increments_along_a_path_reproduce_the_integral() {
-        let (law, r, path) = (harthong(), 0.19, CellPath::ScHydro);
-        let mut c = Contact::new(0, Partner::Wall(0), r);
-        let n = 2000;
-        let x_end = path.x_at_rho(0.95).unwrap();
-        for k in 0..=n {
-            let x = x_end * k as f64 / n as f64;
-            c.update(&law, x * r, path.rho(x), AT);
+        for (law, path) in [
+            (harthong(), CellPath::ScHydro),
+            (power_decay(), CellPath::ScHydro),
+            (power_decay(), CellPath::ScDie),
+        ] {
+            let r = 0.19;
+            let mut c = Contact::new(0, Partner::Wall(0), r);
+            let n = 2000;
+            let x_end = path.x_at_rho(0.95).unwrap();
+            for k in 0..=n {
+                let x = x_end * k as f64 / n as f64;
+                c.update(&law, x * r, path.rho(x), AT);
+            }
+            let ContactLaw::Harthong { law: hl, k2 } = law else {
+                unreachable!()
+            };
+            let reference = integrate_path(&hl, path, &[x_end], 0.99).unwrap().points[0].force;
+            let f = c.force / (k2 * r * r);
+            assert!(
+                (f - reference).abs() < 1e-5 * reference,
+                "{path}: {f} vs {reference}"
+            );
         }
-        let ContactLaw::Harthong { law: hl, k2 } = law else {
-            unreachable!()
-        };
-        let reference = integrate_path(&hl, path, &[x_end], 0.99).unwrap().points[0].force;
-        let f = c.force / (k2 * r * r);
-        assert!(
-            (f - reference).abs() < 1e-5 * reference,
-            "{f} vs {reference}"
-        );
     }
 
     #[test]
     fn preload_matches_the_simple_compression_integral() {
+        for law in [power_decay(), harthong()] {
+            let ContactLaw::Harthong { law: hl, k2 } = law else {
+                unreachable!()
+            };
+            let mut c = pair();
+            c.preload(&law, 0.05, 0.6, AT);
+            let reference = integrate_path(&hl, CellPath::Simple, &[0.1], 0.99)
+                .unwrap()
+                .points[0]
+                .force;
+            assert!((c.force / (k2 * 0.25) - reference).abs() < 1e-9 * reference);
+        }
         let law = harthong();
-        let ContactLaw::Harthong { law: hl, k2 } = law else {
-            unreachable!()
-        };
         let mut c = pair();
         c.preload(&law, 0.05, 0.6, AT);
-        let reference = integrate_path(&hl, CellPath::Simple, &[0.1], 0.99)
-            .unwrap()
-            .points[0]
-            .force;
-        assert!((c.force / (k2 * 0.25) - reference).abs() < 1e-9 * reference);
         assert!(c.active && c.h == 0.05);
     }
 

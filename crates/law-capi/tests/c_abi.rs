@@ -218,8 +218,11 @@ fn a_law_file_of_another_form_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let c =
         "[coefficients]\nalpha1 = 0.83\nbeta1 = 1.96\ngamma1 = 4.72\ndelta1 = 8.0\nalpha2 = 13.2\n";
+    let power_decay =
+        "[coefficients]\na = 7.5\nm = 0.1\nb = -6.7\nc = 4.4\nalpha2 = 19\nc2 = 0.78\n";
     let open = |form: &str| {
         let p = dir.path().join(format!("{form}.toml"));
+        let c = if form == "power-decay" { power_decay } else { c };
         std::fs::write(&p, format!("form = \"{form}\"\n{c}")).unwrap();
         let path = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
         let mut law: *mut DensifyLaw = std::ptr::null_mut();
@@ -241,6 +244,15 @@ fn a_law_file_of_another_form_is_refused() {
     assert_eq!(rc, DENSIFY_ERR_INPUT);
     assert!(
         msg.contains("eq10-neighbourhood.toml") && msg.contains("`form` = \"eq10-neighbourhood\""),
+        "{msg}"
+    );
+    // A valid power-decay file: refused for its stiffness, not its fields.
+    let (rc, msg) = open("power-decay");
+    assert_eq!(rc, DENSIFY_ERR_INPUT);
+    assert!(
+        msg.contains("power-decay.toml")
+            && msg.contains("`form` = \"power-decay\"")
+            && msg.contains("Eq. 10's stiffness only"),
         "{msg}"
     );
 }

@@ -80,10 +80,11 @@ pub struct CalibrateArgs {
 /// * timings, iteration and capped-evaluation counts: not checked (they
 ///   describe the run, not its result);
 /// * `power_fit.*`: 1e-6 relative; `fe.*`: 1e-3 relative;
-/// * `fit.coefficients.X`: 2 % or one standard error of X, whichever is
-///   larger (an ill-determined coefficient may slide along its valley of the
-///   cost without the law changing); `fit.std_errors.*` and correlations: 25 %;
-///   other `fit.*`: 2 %;
+/// * `fit.coefficients.X` (Eq. 10) and `fit.power_decay.coefficients.X`:
+///   2 % or one standard error of X, whichever is larger (an ill-determined
+///   coefficient may slide along its valley of the cost without the law
+///   changing); `fit.std_errors.*`, `fit.power_decay.std_errors.*`,
+///   condition numbers and correlations: 25 %; other `fit.*`: 2 %;
 /// * `dem.*`: 2 % (standard deviations over seeds: 25 %);
 /// * `validation.mdem.*`: 1e-3 relative (an FE result, as `fe.*`);
 ///   `validation.dem.*.rel_diff*` (DEM/MDEM − 1 = d): 0.02 (1 + |d|)
@@ -123,18 +124,22 @@ fn drift_tolerance(
             return Some((0.02, 0.0));
         }
     }
-    if let Some(name) = key.strip_prefix("fit.coefficients.") {
-        let se = flat
-            .get(&format!("fit.std_errors.{name}"))
-            .copied()
-            .unwrap_or(0.0);
-        return Some((floor.max(se), 2e-2));
+    for fit in ["fit.", "fit.power_decay."] {
+        if let Some(name) = key.strip_prefix(&format!("{fit}coefficients.")) {
+            let se = flat
+                .get(&format!("{fit}std_errors.{name}"))
+                .copied()
+                .unwrap_or(0.0);
+            return Some((floor.max(se), 2e-2));
+        }
     }
     let rel = if key.starts_with("power_fit.") {
         1e-6
     } else if key.starts_with("fe.") || key.starts_with("validation.mdem.") {
         1e-3
     } else if key.starts_with("fit.std_errors.")
+        || key.starts_with("fit.power_decay.std_errors.")
+        || key.ends_with("condition_number")
         || key.contains("correlation")
         || key.ends_with("_sd")
     {
@@ -611,6 +616,23 @@ mod tests {
         assert!(e.contains("found top-level keys [dem, fit]"), "{e}");
         let e = expected_from_value(json!([1, 2])).unwrap_err();
         assert!(e.contains("found an array"), "{e}");
+    }
+
+    /// The power-decay form's coefficients as Eq. 10's: 2 % or one
+    /// standard error; its errors and condition number 25 %.
+    #[test]
+    fn power_decay_keys_have_the_tolerances_of_eq10s() {
+        let v = json!({"fit": {"power_decay": {
+            "coefficients": {"a": 7.5, "c2": 0.78},
+            "std_errors": {"a": 0.28, "c2": 0.0044},
+            "condition_number": 1300.0, "rms_rel": {"die": 0.0165}}}});
+        let e = check::expected_from_summary(&v, drift_tolerance);
+        let tol = |k: &str| (e.keys[k].abs, e.keys[k].rel);
+        assert_eq!(tol("fit.power_decay.coefficients.a"), (0.28, 2e-2));
+        assert_eq!(tol("fit.power_decay.coefficients.c2"), (0.0044, 2e-2));
+        assert_eq!(tol("fit.power_decay.std_errors.a"), (1e-9, 0.25));
+        assert_eq!(tol("fit.power_decay.condition_number"), (1e-9, 0.25));
+        assert_eq!(tol("fit.power_decay.rms_rel.die"), (1e-9, 2e-2));
     }
 
     /// The validation's keys: MDEM as an FE result, DEM/MDEM − 1 by what 2 %

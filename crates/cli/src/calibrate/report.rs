@@ -173,7 +173,7 @@ pub fn power_decay_coefficient_table(pd: &PowerDecayCalibration) -> Block {
         })
         .collect();
     Block::Table(
-        ["coefficient", "power-decay", "std. error", "SE / |value|", "determined"]
+        ["coefficient", "power-decay", "std. error", "SE / value", "determined"]
             .map(String::from)
             .to_vec(),
         rows,
