@@ -518,7 +518,8 @@ fn export_lammps_refuses_a_law_form_the_plugin_does_not_form() {
 #[test]
 fn dem_compaction_follows_a_power_decay_law_file() {
     // With m = c = c2 = 0 the form is Eq. 10 with gamma1 = 0 (S1 = a e^{bx}):
-    // the same run to the preload's round-off; with c2 = 0.8 another one.
+    // on the touching SC lattice (no preload) the same run bit for bit;
+    // with c2 = 0.8 a softer one (S2 fades with the approach).
     let tmp = tempfile::tempdir().unwrap();
     let write = |name: &str, text: String| {
         let p = tmp.path().join(name);
@@ -541,7 +542,18 @@ fn dem_compaction_follows_a_power_decay_law_file() {
     };
     let curve = |name: &str, coeffs: &str| {
         let out = tmp.path().join(name);
-        let o = random_run(&out, &["--coeffs", coeffs]);
+        let o = densify(&[
+            "dem",
+            "compaction",
+            "--packing",
+            "sc",
+            "--rho-max",
+            "0.7",
+            "--coeffs",
+            coeffs,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         wall_forces(&out)
     };
@@ -550,10 +562,13 @@ fn dem_compaction_follows_a_power_decay_law_file() {
         curve("pd", &pd(0.0)),
         curve("decayed", &pd(0.8)),
     );
-    assert!(a.len() > 10 && a.len() == b.len());
-    for (x, y) in a.iter().zip(&b) {
-        assert!((x - y).abs() <= 1e-9 * x.abs().max(1e-12), "{x} vs {y}");
-    }
+    assert!(a.len() > 10);
+    assert_eq!(a, b);
     let last = |c: &[f64]| *c.last().unwrap();
-    assert!(last(&decayed) < last(&b) * (1.0 - 1e-3), "{} vs {}", last(&decayed), last(&b));
+    assert!(
+        last(&decayed) < last(&b) * (1.0 - 1e-3),
+        "{} vs {}",
+        last(&decayed),
+        last(&b)
+    );
 }

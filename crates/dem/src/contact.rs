@@ -297,7 +297,9 @@ mod tests {
     fn power_decay() -> ContactLaw {
         ContactLaw::Harthong {
             law: Harthong::new(
-                densify_law::PowerDecayCoefficients::from_array([7.55, 0.096, -6.7, 4.36, 19.1, 0.785]),
+                densify_law::PowerDecayCoefficients::from_array([
+                    7.55, 0.096, -6.7, 4.36, 19.1, 0.785,
+                ]),
                 StiffnessCap::None,
             ),
             k2: 20.5,

@@ -32,8 +32,8 @@
 //!    same points.
 
 use crate::calibrate::{
-    case_stats_of_errors, check_curves, check_settings, levenberg_marquardt,
-    parameter_statistics, prepare_cases, CaseStats, FitError, FitSettings,
+    case_stats_of_errors, check_curves, check_settings, levenberg_marquardt, parameter_statistics,
+    prepare_cases, CaseStats, FitError, FitSettings,
 };
 use crate::curves::FeCurve;
 use crate::model::CaseData;
@@ -175,7 +175,9 @@ impl PowerDecayProblem {
     fn residuals(&self, theta: &[f64; 6]) -> DVector<f64> {
         let r = (0..self.cases.len()).flat_map(|k| {
             let w = self.cases[k].0.weight;
-            self.relative_errors(k, theta).into_iter().map(move |e| w * e)
+            self.relative_errors(k, theta)
+                .into_iter()
+                .map(move |e| w * e)
         });
         DVector::from_iterator(self.len(), r)
     }
@@ -333,6 +335,18 @@ pub fn calibrate_power_decay(
         &[1.0; 6],
         &mut warnings,
     );
+    let names = PowerDecayCoefficients::NAMES;
+    for i in 0..6 {
+        for j in i + 1..6 {
+            if let Some(c) = stats.correlation[i][j].filter(|c| c.abs() > 0.95) {
+                warnings.push(format!(
+                    "power-decay: {} and {} are strongly coupled (correlation {c:.4}): their \
+                     combination is better determined than each",
+                    names[i], names[j]
+                ));
+            }
+        }
+    }
     let paper = HarthongCoefficients::paper(n2).to_array();
     let cases = problem
         .cases
@@ -429,7 +443,11 @@ mod tests {
             .iter()
             .map(|&case| {
                 let fe = curve(case);
-                let pts: Vec<_> = fe.points.iter().map(|p| (p.line, p.x, 1.1 * p.force)).collect();
+                let pts: Vec<_> = fe
+                    .points
+                    .iter()
+                    .map(|p| (p.line, p.x, 1.1 * p.force))
+                    .collect();
                 CaseData::new(case, fe.file.clone(), &pts, 0.995, 0.02).unwrap()
             })
             .collect();
@@ -465,7 +483,25 @@ mod tests {
             assert!((got - want).abs() < 1e-5 * want.abs(), "{i}: {got} {want}");
             assert!(fit.determined(i));
         }
-        assert!(fit.cases.iter().all(|c| c.rms_rel < 1e-6), "{:?}", fit.cases);
+        assert!(
+            fit.cases.iter().all(|c| c.rms_rel < 1e-6),
+            "{:?}",
+            fit.cases
+        );
+        // The correlations are those of a symmetric matrix with a unit diagonal.
+        for i in 0..6 {
+            assert!((fit.correlation[i][i].unwrap() - 1.0).abs() < 1e-12);
+            for j in 0..6 {
+                let (a, b) = (
+                    fit.correlation[i][j].unwrap(),
+                    fit.correlation[j][i].unwrap(),
+                );
+                assert!(
+                    (a - b).abs() < 1e-12 && a.abs() <= 1.0 + 1e-12,
+                    "{i} {j}: {a} {b}"
+                );
+            }
+        }
         // The paper's Eq. 10 is not this form: its errors beside are not zero.
         assert!(fit.cases.iter().all(|c| c.paper_rms_rel > 1e-3));
     }

@@ -25,8 +25,7 @@
 //!    with pair radius `r_i` (docs/design.md §2).
 
 use densify_law::{
-    ContactState, Harthong, HarthongCoefficients, LawFile, NormalLaw, StiffnessCap,
-    Storakers,
+    ContactState, Harthong, HarthongCoefficients, LawFile, NormalLaw, StiffnessCap, Storakers,
 };
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};

@@ -222,7 +222,11 @@ fn a_law_file_of_another_form_is_refused() {
         "[coefficients]\na = 7.5\nm = 0.1\nb = -6.7\nc = 4.4\nalpha2 = 19\nc2 = 0.78\n";
     let open = |form: &str| {
         let p = dir.path().join(format!("{form}.toml"));
-        let c = if form == "power-decay" { power_decay } else { c };
+        let c = if form == "power-decay" {
+            power_decay
+        } else {
+            c
+        };
         std::fs::write(&p, format!("form = \"{form}\"\n{c}")).unwrap();
         let path = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
         let mut law: *mut DensifyLaw = std::ptr::null_mut();

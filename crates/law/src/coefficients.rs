@@ -386,7 +386,10 @@ mod tests {
             std_errors: Some(errors),
         };
         let text = f.to_toml();
-        assert!(text.contains("form = \"power-decay\"") && text.contains("c2 = 0.75"), "{text}");
+        assert!(
+            text.contains("form = \"power-decay\"") && text.contains("c2 = 0.75"),
+            "{text}"
+        );
         let back: LawFile = toml::from_str(&text).unwrap();
         assert_eq!(back, f);
     }
@@ -404,7 +407,10 @@ mod tests {
             std_errors: None,
         };
         let text = f.to_toml();
-        assert!(text.starts_with("form = \"eq10\"\nform_version = 1\n"), "{text}");
+        assert!(
+            text.starts_with("form = \"eq10\"\nform_version = 1\n"),
+            "{text}"
+        );
         assert!(text.contains("[coefficients]\nalpha1 = ") && !text.contains("std_errors"));
     }
 
@@ -417,7 +423,10 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("mixed_law.toml") && e.contains("coefficients"), "{e}");
+        assert!(
+            e.contains("mixed_law.toml") && e.contains("coefficients"),
+            "{e}"
+        );
         assert!(e.contains("alpha1") || e.contains("`a`"), "{e}");
         let e = read_text(
             "bad_m.toml",
@@ -425,14 +434,20 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("bad_m.toml") && e.contains("`coefficients.m` = -2"), "{e}");
+        assert!(
+            e.contains("bad_m.toml") && e.contains("`coefficients.m` = -2"),
+            "{e}"
+        );
         let e = read_text(
             "bad_errors.toml",
             &format!("{COEFFICIENTS}[std_errors]\nc2 = 0.1\n"),
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("bad_errors.toml") && e.contains("`std_errors.c2`"), "{e}");
+        assert!(
+            e.contains("bad_errors.toml") && e.contains("`std_errors.c2`"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -182,8 +182,14 @@ mod tests {
         );
         for (x, rho) in [(0.0, 0.6), (0.3, 0.8), (0.9, 0.97)] {
             let (a, b) = (pd.stiffness(x, rho, 0.55), eq10.stiffness(x, rho, 0.55));
-            assert!((a.s1 - b.s1).abs() < 1e-14 && (a.s2 - b.s2).abs() < 1e-12, "{x}");
-            assert!((pd.s1_integral(x) - eq10.s1_integral(x)).abs() < 1e-13, "{x}");
+            assert!(
+                (a.s1 - b.s1).abs() < 1e-14 && (a.s2 - b.s2).abs() < 1e-12,
+                "{x}"
+            );
+            assert!(
+                (pd.s1_integral(x) - eq10.s1_integral(x)).abs() < 1e-13,
+                "{x}"
+            );
         }
     }
 

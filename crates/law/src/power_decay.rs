@@ -190,8 +190,14 @@ mod tests {
             let p = power_exp_integral(m, b, x);
             let v = quadrature(|t| t.powf(m) * (b * t).exp(), m, x);
             let db = quadrature(|t| t.powf(m + 1.0) * (b * t).exp(), m, x);
-            assert!((p.value - v).abs() < 1e-7 * v.abs(), "{m} {b} {x}: {p:?} {v}");
-            assert!((p.d_b - db).abs() < 1e-7 * db.abs(), "{m} {b} {x}: {p:?} {db}");
+            assert!(
+                (p.value - v).abs() < 1e-7 * v.abs(),
+                "{m} {b} {x}: {p:?} {v}"
+            );
+            assert!(
+                (p.d_b - db).abs() < 1e-7 * db.abs(),
+                "{m} {b} {x}: {p:?} {db}"
+            );
         }
     }
 
@@ -199,10 +205,10 @@ mod tests {
     fn the_series_derivatives_match_finite_differences() {
         let (m, b, x, e) = (0.09, -1.1, 0.7, 1e-6);
         let p = power_exp_integral(m, b, x);
-        let fd_m =
-            (power_exp_integral(m + e, b, x).value - power_exp_integral(m - e, b, x).value) / (2.0 * e);
-        let fd_b =
-            (power_exp_integral(m, b + e, x).value - power_exp_integral(m, b - e, x).value) / (2.0 * e);
+        let fd_m = (power_exp_integral(m + e, b, x).value - power_exp_integral(m - e, b, x).value)
+            / (2.0 * e);
+        let fd_b = (power_exp_integral(m, b + e, x).value - power_exp_integral(m, b - e, x).value)
+            / (2.0 * e);
         assert!((p.d_m - fd_m).abs() < 1e-8 * fd_m.abs(), "{} {fd_m}", p.d_m);
         assert!((p.d_b - fd_b).abs() < 1e-8 * fd_b.abs(), "{} {fd_b}", p.d_b);
     }
@@ -213,7 +219,11 @@ mod tests {
         for x in [0.05, 0.3, 0.9] {
             let e = 1e-6;
             let fd = (c.s1_integral(x + e) - c.s1_integral(x - e)) / (2.0 * e);
-            assert!((fd - c.s1(x)).abs() < 1e-8 * c.s1(x), "{x}: {fd} {}", c.s1(x));
+            assert!(
+                (fd - c.s1(x)).abs() < 1e-8 * c.s1(x),
+                "{x}: {fd} {}",
+                c.s1(x)
+            );
         }
     }
 

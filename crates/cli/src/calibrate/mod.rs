@@ -330,15 +330,8 @@ fn run_stages(
 
     progress.stage("dem");
     let t = Instant::now();
-    let dem = stages::dem(
-        config,
-        &material,
-        &fit.fitted(),
-        out,
-        args.jobs,
-        progress,
-    )
-    .map_err(CliError::failed)?;
+    let dem = stages::dem(config, &material, &fit.fitted(), out, args.jobs, progress)
+        .map_err(CliError::failed)?;
     for r in dem.iter().filter(|r| r.stop != "reached") {
         progress.notice(&format!(
             "warning (dem): seed {} {}: {}",

@@ -173,9 +173,15 @@ pub fn power_decay_coefficient_table(pd: &PowerDecayCalibration) -> Block {
         })
         .collect();
     Block::Table(
-        ["coefficient", "power-decay", "std. error", "SE / value", "determined"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "coefficient",
+            "power-decay",
+            "std. error",
+            "SE / value",
+            "determined",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
     )
 }

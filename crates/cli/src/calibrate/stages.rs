@@ -12,8 +12,8 @@ use densify_fit::{
     PowerDecayCalibration,
 };
 use densify_law::{
-    fit_power_law, HarthongCoefficients, LawCoefficients, LawForm, Material, PowerDecayCoefficients,
-    PowerFit, PowerFitRange,
+    fit_power_law, HarthongCoefficients, LawCoefficients, LawForm, Material,
+    PowerDecayCoefficients, PowerFit, PowerFitRange,
 };
 use densify_mesh::gmsh::Gmsh;
 use densify_mesh::models::{committed_mesh, fem_models_dir, generate, MeshParams, Model};
@@ -217,8 +217,7 @@ pub fn fit(
         .collect::<Result<Vec<_>, _>>()?;
     let settings = FitSettings::default();
     let calibration = calibrate(&curves, &settings).map_err(|e| err(e.to_string()))?;
-    let power_decay =
-        calibrate_power_decay(&curves, &settings).map_err(|e| err(e.to_string()))?;
+    let power_decay = calibrate_power_decay(&curves, &settings).map_err(|e| err(e.to_string()))?;
     let dir = out.join("fit");
     let eq10_form = if form.is_eq10() { form } else { LawForm::Eq10 };
     let (rows, _) = write_outputs(
@@ -230,9 +229,17 @@ pub fn fit(
     )
     .map_err(|e| err(e.to_string()))?;
     let pd_name = format!("law_{}.toml", LawForm::PowerDecay.name());
-    let pd_law = power_decay_law_file(&power_decay, Some(material.name.clone()), data_date(&curves));
+    let pd_law = power_decay_law_file(
+        &power_decay,
+        Some(material.name.clone()),
+        data_date(&curves),
+    );
     write_text(&dir, &pd_name, &pd_law.to_toml()).map_err(|e| err(e.to_string()))?;
-    let chosen = if form.is_eq10() { "law.toml" } else { pd_name.as_str() };
+    let chosen = if form.is_eq10() {
+        "law.toml"
+    } else {
+        pd_name.as_str()
+    };
     std::fs::copy(dir.join(chosen), out.join("law.toml"))
         .map_err(|e| err(format!("{}: {e}", out.join("law.toml").display())))?;
     Ok(FitStage {

@@ -27,8 +27,7 @@ use densify_dem::{
 };
 use densify_law::{
     fit_power_law, HarthongCoefficients, LawCoefficients, LawConstants, LawFile, LawForm, Material,
-    PowerFitRange,
-    StiffnessCap,
+    PowerFitRange, StiffnessCap,
 };
 use std::path::{Path, PathBuf};
 

@@ -61,7 +61,11 @@ pub fn export_lammps(args: ExportLammpsArgs) -> Result<(), CliError> {
     if let Some(why) = form.engine_refusal() {
         return Err(CliError::input(format!(
             "{}: {why}",
-            args.law.coeffs.as_deref().unwrap_or(Path::new("")).display(),
+            args.law
+                .coeffs
+                .as_deref()
+                .unwrap_or(Path::new(""))
+                .display(),
         )));
     }
     let boundary = match args.boundary {

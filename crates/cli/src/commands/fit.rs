@@ -160,10 +160,17 @@ fn single(args: CurvesArgs) -> Result<(), CliError> {
             .iter()
             .zip(pd.coefficients.to_array().iter().zip(pd.std_errors))
         {
-            println!("power-decay {name:>7} {v:>10.5} ± {}", se.map_or("–".into(), |s| format!("{s:.4}")));
+            println!(
+                "power-decay {name:>7} {v:>10.5} ± {}",
+                se.map_or("–".into(), |s| format!("{s:.4}"))
+            );
         }
         for c in &pd.cases {
-            println!("power-decay {:>7} RMS {:.2} %", c.case.name(), 100.0 * c.rms_rel);
+            println!(
+                "power-decay {:>7} RMS {:.2} %",
+                c.case.name(),
+                100.0 * c.rms_rel
+            );
         }
     }
     let png = args.out.join("fit.png");
