@@ -186,26 +186,35 @@ pub fn power_decay_coefficient_table(pd: &PowerDecayCalibration) -> Block {
     )
 }
 
-/// Per case, RMS and max relative error of Eq. 10 fitted, `power-decay`
-/// fitted and the paper's law, on the same points.
+/// Per case, then per h/R bin, RMS and max relative error of Eq. 10
+/// fitted, `power-decay` fitted and the paper's law, on the same points.
 pub fn forms_error_table(cal: &Calibration, pd: &PowerDecayCalibration) -> Block {
     let pct = |v: f64| format!("{:.2} %", 100.0 * v);
-    let rows = cal
-        .cases
-        .iter()
-        .map(|c| {
-            let p = pd.cases.iter().find(|d| d.case == c.case);
-            vec![
-                c.case.name().to_string(),
-                c.points.to_string(),
-                pct(c.rms_rel),
-                pct(c.max_rel),
-                p.map_or("–".into(), |p| pct(p.rms_rel)),
-                p.map_or("–".into(), |p| pct(p.max_rel)),
-                pct(c.paper_rms_rel),
-            ]
-        })
-        .collect();
+    let mut rows = Vec::new();
+    for c in &cal.cases {
+        let p = pd.cases.iter().find(|d| d.case == c.case);
+        rows.push(vec![
+            c.case.name().to_string(),
+            c.points.to_string(),
+            pct(c.rms_rel),
+            pct(c.max_rel),
+            p.map_or("–".into(), |p| pct(p.rms_rel)),
+            p.map_or("–".into(), |p| pct(p.max_rel)),
+            pct(c.paper_rms_rel),
+        ]);
+        for b in &c.bins {
+            let pb = p.and_then(|p| p.bins.iter().find(|x| x.label() == b.label()));
+            rows.push(vec![
+                format!("h/R {}–{}", b.h_over_r_from, b.h_over_r_to),
+                b.points.to_string(),
+                pct(b.rms_rel),
+                pct(b.max_rel),
+                pb.map_or("–".into(), |p| pct(p.rms_rel)),
+                pb.map_or("–".into(), |p| pct(p.max_rel)),
+                pct(b.paper_rms_rel),
+            ]);
+        }
+    }
     Block::Table(
         [
             "case",
