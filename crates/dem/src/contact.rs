@@ -31,7 +31,8 @@
 
 use crate::cell_list::Shift;
 use densify_law::{
-    ContactState, Harthong, HarthongCoefficients, LawConstants, NormalLaw, Storakers,
+    ContactState, Harthong, HarthongCoefficients, LawCoefficients, LawConstants, NormalLaw,
+    Storakers,
 };
 
 /// A normal contact law.
@@ -48,9 +49,9 @@ pub enum ContactLaw {
 }
 
 impl ContactLaw {
-    /// Eq. 10 with `coefficients` for the material of `constants` (its K2
-    /// and S2 cap).
-    pub fn harthong(constants: &LawConstants, coefficients: HarthongCoefficients) -> Self {
+    /// The Harthong law of `coefficients` (Eq. 10 or `power-decay`) for the
+    /// material of `constants` (its K2 and S2 cap).
+    pub fn harthong(constants: &LawConstants, coefficients: impl Into<LawCoefficients>) -> Self {
         ContactLaw::Harthong {
             law: constants.harthong(coefficients),
             k2: constants.k2,
@@ -206,15 +207,13 @@ impl Contact {
 
     /// Start a closed contact at approach `h` as if it had been loaded in
     /// simple compression at its detection density (S2 = 0): for the Harthong
-    /// law `F = K2 R² [α1/β1 (e^{β1 x} − 1) + γ1/δ1 (1 − e^{−δ1 x})]`, the
-    /// integral of Eq. 12. Used when a law takes over a generated packing.
+    /// law `F = K2 R² ∫₀ˣ S1` ([`Harthong::s1_integral`]; Eq. 12:
+    /// `α1/β1 (e^{β1 x} − 1) + γ1/δ1 (1 − e^{−δ1 x})`). Used when a law takes
+    /// over a generated packing.
     pub fn preload(&mut self, law: &ContactLaw, h: f64, rho: f64, at: Moment) {
         self.detect(rho, at);
         if let ContactLaw::Harthong { law: hl, k2 } = law {
-            let c = &hl.coefficients;
-            let x = h / self.radius;
-            let scaled = c.alpha1 / c.beta1 * ((c.beta1 * x).exp() - 1.0)
-                + c.gamma1 / c.delta1 * (1.0 - (-c.delta1 * x).exp());
+            let scaled = hl.s1_integral(h / self.radius);
             self.force = scaled * k2 * self.radius * self.radius;
             self.h = h;
         } else {
@@ -294,40 +293,63 @@ mod tests {
 
     /// Many small increments along the SC hydrostatic path reproduce the
     /// law crate's quadrature to 1e-5.
+    /// The `power-decay` form with lead-like coefficients.
+    fn power_decay() -> ContactLaw {
+        ContactLaw::Harthong {
+            law: Harthong::new(
+                densify_law::PowerDecayCoefficients::from_array([
+                    7.55, 0.096, -6.7, 4.36, 19.1, 0.785,
+                ]),
+                StiffnessCap::None,
+            ),
+            k2: 20.5,
+        }
+    }
+
     #[test]
     fn increments_along_a_path_reproduce_the_integral() {
-        let (law, r, path) = (harthong(), 0.19, CellPath::ScHydro);
-        let mut c = Contact::new(0, Partner::Wall(0), r);
-        let n = 2000;
-        let x_end = path.x_at_rho(0.95).unwrap();
-        for k in 0..=n {
-            let x = x_end * k as f64 / n as f64;
-            c.update(&law, x * r, path.rho(x), AT);
+        for (law, path) in [
+            (harthong(), CellPath::ScHydro),
+            (power_decay(), CellPath::ScHydro),
+            (power_decay(), CellPath::ScDie),
+        ] {
+            let r = 0.19;
+            let mut c = Contact::new(0, Partner::Wall(0), r);
+            let n = 2000;
+            let x_end = path.x_at_rho(0.95).unwrap();
+            for k in 0..=n {
+                let x = x_end * k as f64 / n as f64;
+                c.update(&law, x * r, path.rho(x), AT);
+            }
+            let ContactLaw::Harthong { law: hl, k2 } = law else {
+                unreachable!()
+            };
+            let reference = integrate_path(&hl, path, &[x_end], 0.99).unwrap().points[0].force;
+            let f = c.force / (k2 * r * r);
+            assert!(
+                (f - reference).abs() < 1e-5 * reference,
+                "{path}: {f} vs {reference}"
+            );
         }
-        let ContactLaw::Harthong { law: hl, k2 } = law else {
-            unreachable!()
-        };
-        let reference = integrate_path(&hl, path, &[x_end], 0.99).unwrap().points[0].force;
-        let f = c.force / (k2 * r * r);
-        assert!(
-            (f - reference).abs() < 1e-5 * reference,
-            "{f} vs {reference}"
-        );
     }
 
     #[test]
     fn preload_matches_the_simple_compression_integral() {
+        for law in [power_decay(), harthong()] {
+            let ContactLaw::Harthong { law: hl, k2 } = law else {
+                unreachable!()
+            };
+            let mut c = pair();
+            c.preload(&law, 0.05, 0.6, AT);
+            let reference = integrate_path(&hl, CellPath::Simple, &[0.1], 0.99)
+                .unwrap()
+                .points[0]
+                .force;
+            assert!((c.force / (k2 * 0.25) - reference).abs() < 1e-9 * reference);
+        }
         let law = harthong();
-        let ContactLaw::Harthong { law: hl, k2 } = law else {
-            unreachable!()
-        };
         let mut c = pair();
         c.preload(&law, 0.05, 0.6, AT);
-        let reference = integrate_path(&hl, CellPath::Simple, &[0.1], 0.99)
-            .unwrap()
-            .points[0]
-            .force;
-        assert!((c.force / (k2 * 0.25) - reference).abs() < 1e-9 * reference);
         assert!(c.active && c.h == 0.05);
     }
 

@@ -403,7 +403,8 @@ fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
         n2: Some(0.236),
         source: Some("lammps equality test".into()),
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
     std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
@@ -479,7 +480,8 @@ fn a_bad_law_stops_lammps_naming_the_file_and_the_field() {
         n2: None,
         source: None,
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     std::fs::write(dir.path().join("good_law.toml"), good.to_toml()).unwrap();
     let cases = [
@@ -548,7 +550,8 @@ fn path_of_increments(boundary: BoundaryKind, test: &str) {
         n2: None,
         source: None,
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
     std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
@@ -619,7 +622,8 @@ fn write_case(sim: &Simulation, script: &densify_dem::lammps::Script) -> tempfil
         n2: None,
         source: None,
         date: None,
-        coefficients: coefficients(),
+        coefficients: coefficients().into(),
+        std_errors: None,
     };
     let files = densify_dem::lammps::case_files(sim, &law_file.to_toml(), script);
     densify_dem::lammps_run::write_case(dir.path(), &files).unwrap();
@@ -905,7 +909,8 @@ fn die_compaction_of_10000_spheres_on_two_ranks() {
         n2: Some(0.236),
         source: Some("lammps scale test".into()),
         date: None,
-        coefficients: coefficients(),
+        coefficients: densify_law::LawCoefficients::Eq10(coefficients()),
+        std_errors: None,
     };
     let files = densify_dem::lammps::case_files(&start, &law_file.to_toml(), &script);
     densify_dem::lammps_run::write_case(&out, &files).unwrap();

@@ -80,10 +80,11 @@ pub struct CalibrateArgs {
 /// * timings, iteration and capped-evaluation counts: not checked (they
 ///   describe the run, not its result);
 /// * `power_fit.*`: 1e-6 relative; `fe.*`: 1e-3 relative;
-/// * `fit.coefficients.X`: 2 % or one standard error of X, whichever is
-///   larger (an ill-determined coefficient may slide along its valley of the
-///   cost without the law changing); `fit.std_errors.*` and correlations: 25 %;
-///   other `fit.*`: 2 %;
+/// * `fit.coefficients.X` (Eq. 10) and `fit.power_decay.coefficients.X`:
+///   2 % or one standard error of X, whichever is larger (an ill-determined
+///   coefficient may slide along its valley of the cost without the law
+///   changing); `fit.std_errors.*`, `fit.power_decay.std_errors.*`,
+///   condition numbers and correlations: 25 %; other `fit.*`: 2 %;
 /// * `dem.*`: 2 % (standard deviations over seeds: 25 %);
 /// * `validation.mdem.*`: 1e-3 relative (an FE result, as `fe.*`);
 ///   `validation.dem.*.rel_diff*` (DEM/MDEM − 1 = d): 0.02 (1 + |d|)
@@ -123,18 +124,22 @@ fn drift_tolerance(
             return Some((0.02, 0.0));
         }
     }
-    if let Some(name) = key.strip_prefix("fit.coefficients.") {
-        let se = flat
-            .get(&format!("fit.std_errors.{name}"))
-            .copied()
-            .unwrap_or(0.0);
-        return Some((floor.max(se), 2e-2));
+    for fit in ["fit.", "fit.power_decay."] {
+        if let Some(name) = key.strip_prefix(&format!("{fit}coefficients.")) {
+            let se = flat
+                .get(&format!("{fit}std_errors.{name}"))
+                .copied()
+                .unwrap_or(0.0);
+            return Some((floor.max(se), 2e-2));
+        }
     }
     let rel = if key.starts_with("power_fit.") {
         1e-6
     } else if key.starts_with("fe.") || key.starts_with("validation.mdem.") {
         1e-3
     } else if key.starts_with("fit.std_errors.")
+        || key.starts_with("fit.power_decay.std_errors.")
+        || key.ends_with("condition_number")
         || key.contains("correlation")
         || key.ends_with("_sd")
     {
@@ -318,19 +323,15 @@ fn run_stages(
     for w in &fit.calibration.warnings {
         progress.notice(&format!("warning (fit): {w}"));
     }
+    for w in &fit.power_decay.warnings {
+        progress.notice(&format!("warning (fit, power-decay): {w}"));
+    }
     timed("fit", t);
 
     progress.stage("dem");
     let t = Instant::now();
-    let dem = stages::dem(
-        config,
-        &material,
-        &fit.calibration.coefficients,
-        out,
-        args.jobs,
-        progress,
-    )
-    .map_err(CliError::failed)?;
+    let dem = stages::dem(config, &material, &fit.fitted(), out, args.jobs, progress)
+        .map_err(CliError::failed)?;
     for r in dem.iter().filter(|r| r.stop != "reached") {
         progress.notice(&format!(
             "warning (dem): seed {} {}: {}",
@@ -346,7 +347,7 @@ fn run_stages(
         let v = validation::run(
             config,
             &material,
-            &fit.calibration.coefficients,
+            &fit.fitted(),
             out,
             args.jobs,
             args.force_mdem,
@@ -370,6 +371,7 @@ fn run_stages(
         "fit": report::fit_summary(&fit.calibration),
         "dem": report::dem_summary(&dem),
     });
+    summary["fit"]["power_decay"] = report::power_decay_summary(&fit.power_decay);
     let mut blocks = report_blocks(config, &material, &fit, &fe, out).map_err(CliError::Failed)?;
     if let Some(bcc) = fe.iter().find(|r| r.cell == config::Cell::BccHydro) {
         blocks.extend(
@@ -463,6 +465,15 @@ fn report_blocks(
         report::coefficient_table(cal),
         Block::Heading(2, "Fit errors".into()),
         report::error_table(cal),
+        Block::Heading(2, "The power-decay form beside Eq. 10".into()),
+        Block::Paragraph(
+            "S/(K2R) = a x^m e^{bx} + c x + α2 max(0, ρ − ρ0)²/(1 − ρ) e^{−c2 x} (law form \
+             `power-decay`, docs/design.md §3), fitted on the same points by the same measure; \
+             its coefficients are in `fit/law_power-decay.toml`."
+                .into(),
+        ),
+        report::power_decay_coefficient_table(&fit.power_decay),
+        report::forms_error_table(cal, &fit.power_decay),
     ];
     // Where the form of Eq. 10 misses (the fit's warnings: cases above 3 %
     // RMS and their h/R bins, ill-conditioned statistics, a failed held fit).
@@ -598,6 +609,23 @@ mod tests {
         assert!(e.contains("found top-level keys [dem, fit]"), "{e}");
         let e = expected_from_value(json!([1, 2])).unwrap_err();
         assert!(e.contains("found an array"), "{e}");
+    }
+
+    /// The power-decay form's coefficients as Eq. 10's: 2 % or one
+    /// standard error; its errors and condition number 25 %.
+    #[test]
+    fn power_decay_keys_have_the_tolerances_of_eq10s() {
+        let v = json!({"fit": {"power_decay": {
+            "coefficients": {"a": 7.5, "c2": 0.78},
+            "std_errors": {"a": 0.28, "c2": 0.0044},
+            "condition_number": 1300.0, "rms_rel": {"die": 0.0165}}}});
+        let e = check::expected_from_summary(&v, drift_tolerance);
+        let tol = |k: &str| (e.keys[k].abs, e.keys[k].rel);
+        assert_eq!(tol("fit.power_decay.coefficients.a"), (0.28, 2e-2));
+        assert_eq!(tol("fit.power_decay.coefficients.c2"), (0.0044, 2e-2));
+        assert_eq!(tol("fit.power_decay.std_errors.a"), (1e-9, 0.25));
+        assert_eq!(tol("fit.power_decay.condition_number"), (1e-9, 0.25));
+        assert_eq!(tol("fit.power_decay.rms_rel.die"), (1e-9, 2e-2));
     }
 
     /// The validation's keys: MDEM as an FE result, DEM/MDEM − 1 by what 2 %

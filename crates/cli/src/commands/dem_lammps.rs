@@ -110,11 +110,10 @@ pub fn case(
     lammps.check()?;
     let constants = law.constants()?;
     let (coefficients, form) = law.coefficients(&constants)?;
-    if form != LawForm::Eq10 {
+    if let Some(why) = form.engine_refusal() {
         return Err(CliError::input(format!(
-            "{}: field `form` = {:?}: the LAMMPS plugin forms the pair density by Eq. 5 only (form \"eq10\")",
+            "{}: {why}",
             law.coeffs.as_deref().unwrap_or(Path::new("")).display(),
-            form.name()
         )));
     }
     if packing.density() >= rho_max {
@@ -145,6 +144,7 @@ pub fn case(
         }),
         date: None,
         coefficients,
+        std_errors: None,
     };
     let files = case_files(&sim, &law_file.to_toml(), &script);
     Ok(Case { sim, script, files })
@@ -293,7 +293,10 @@ pub fn bench(
                 n2: Some(0.24),
                 source: Some("densify dem bench".into()),
                 date: None,
-                coefficients: densify_law::HarthongCoefficients::paper(0.24),
+                coefficients: densify_law::LawCoefficients::Eq10(
+                    densify_law::HarthongCoefficients::paper(0.24),
+                ),
+                std_errors: None,
             }
             .to_toml(),
             &script,
