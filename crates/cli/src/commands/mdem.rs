@@ -117,6 +117,10 @@ pub struct BenchArgs {
     /// GMRES), each a row per case.
     #[arg(long, value_delimiter = ',', default_value = "0")]
     continuations: Vec<f64>,
+    /// The `--damping` values to time (0: plain Newton, today's default),
+    /// each a row per case.
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    dampings: Vec<f64>,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -220,6 +224,15 @@ pub struct CompactionArgs {
     /// none).
     #[arg(long, default_value_t = 0)]
     drag_relaxations: usize,
+    /// Levenberg–Marquardt damping of the Newton corrections: the first
+    /// correction of an increment solves (K + μ D_⊥) Δu = −R with μ this
+    /// value, later ones adapt μ to how well the last step was predicted
+    /// (densify_fem::solve::newton, step 2; D_⊥: the tangent's diagonal
+    /// without the sphere translations). Tangent only: the converged states
+    /// are Newton's. 0 (the default): off. On the SC 2 × 2 × 2 lattice, 1e-2
+    /// took 0.63 × the Newton iterations to ρ 0.9 (docs/notes/packing_solver.md).
+    #[arg(long, default_value_t = 0.0)]
+    damping: f64,
     /// First load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     initial_step: f64,
@@ -332,6 +345,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         ("--trust-length", args.trust_length),
         ("--continuation", args.continuation),
         ("--line-search-growth", Some(args.line_search_growth)),
+        ("--damping", Some(args.damping)),
     ] {
         let Some(v) = v else { continue };
         if !(v >= 0.0 && v.is_finite()) {
@@ -479,6 +493,7 @@ impl CompactionArgs {
             easy_iterations: self.easy_iterations,
             line_search_growth: self.line_search_growth,
             max_iterations: self.max_iterations,
+            damping: self.damping,
             ..SolverSettings::default()
         };
         MdemRun {
@@ -553,7 +568,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
     let header =
-        "case,continuation,preconditioner,factor_reuse,reuses,spheres,mesh,equations,increments,newton_iters,cutbacks,seconds,\
+        "case,continuation,damping,preconditioner,factor_reuse,reuses,spheres,mesh,equations,increments,newton_iters,evaluations,factorizations,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
                   gmres_per_solve,s_per_iter_per_sphere,peak_MiB,stop";
     println!("{header}");
@@ -562,15 +577,17 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
         let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, *level))
             .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", level.name())))?;
         let (preconditioners, reuses) = (&args.preconditioners, &args.factor_reuses);
-        let continuations = &args.continuations;
+        let (continuations, dampings) = (&args.continuations, &args.dampings);
         let runs = args.cases.iter().flat_map(|c| {
             continuations.iter().flat_map(move |l| {
-                preconditioners
-                    .iter()
-                    .flat_map(move |p| reuses.iter().map(move |r| (c, *l, *p, *r)))
+                dampings.iter().flat_map(move |d| {
+                    preconditioners
+                        .iter()
+                        .flat_map(move |p| reuses.iter().map(move |r| (c, *l, *d, *p, *r)))
+                })
             })
         });
-        for (case, continuation, pc, reuse) in runs {
+        for (case, continuation, damping, pc, reuse) in runs {
             let packing = bench_packing(case, args.radius, args.seed)?;
             let mut model = PackingModel::new(
                 &packing,
@@ -598,6 +615,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 max_step: args.step,
                 easy_iterations: 15,
                 max_iterations: 30,
+                damping,
                 ..SolverSettings::default()
             };
             let t_end = model.closing_load() + args.increments as f64 * args.step;
@@ -614,7 +632,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 other => other.to_string().replace(',', ";"),
             };
             let row = format!(
-                "{case},{continuation},{},{reuse},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
+                "{case},{continuation},{damping},{},{reuse},{},{},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
                 pc.name(),
                 model.linear.reuses,
                 model.spheres.len(),
@@ -622,6 +640,8 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 model.problem.dofs.free(),
                 outcome.steps.len(),
                 outcome.total_iterations,
+                t.evaluations,
+                t.factorizations,
                 seconds / its,
                 t.assembly / its,
                 t.factorization / its,

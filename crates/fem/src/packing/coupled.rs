@@ -416,6 +416,11 @@ pub struct CoupledSolver {
     shift: f64,
     /// `m_c`: equations of each coarse column (sphere, component).
     counts: Vec<f64>,
+    /// Newton's damping `μ D` in the held values ([`Self::set_damping`]):
+    /// `μ`, `D` per equation and `Σ D` per coarse column.
+    damping: f64,
+    damped: Vec<f64>,
+    damped_sums: Vec<f64>,
 }
 
 impl CoupledSolver {
@@ -457,6 +462,9 @@ impl CoupledSolver {
             stale: false,
             shift: 0.0,
             counts,
+            damping: 0.0,
+            damped: Vec::new(),
+            damped_sums: Vec::new(),
         }
     }
 
@@ -579,6 +587,12 @@ impl CoupledSolver {
                 kz[r * c + o] += self.shift / self.counts[o];
             }
         }
+        // (μ D − μ D Z (ZᵀDZ)⁻¹ ZᵀD) Z = 0: the damping in `values` leaves KZ.
+        if self.damping > 0.0 {
+            for (r, (&o, &d)) in self.owner.iter().zip(&self.damped).enumerate() {
+                kz[r * c + o] -= self.damping * d;
+            }
+        }
         let pat = problem.pattern();
         for col in 0..pat.ncols() {
             let range = pat.col_ptr()[col]..pat.col_ptr()[col + 1];
@@ -641,7 +655,56 @@ impl CoupledSolver {
                 }
             }
         }
+        if self.damping > 0.0 {
+            for (yi, ci) in y.iter_mut().zip(self.damping_translations(x)) {
+                *yi += ci;
+            }
+        }
         y
+    }
+
+    /// `− μ D Z (Zᵀ D Z)⁻¹ Zᵀ D x`: what turns the damping `μ D` held in
+    /// the values into `μ D_⊥` ([`Self::set_damping`]).
+    fn damping_translations(&self, x: &[f64]) -> Vec<f64> {
+        let mut dx = vec![0.0; self.coarse];
+        for ((&o, &d), &xi) in self.owner.iter().zip(&self.damped).zip(x) {
+            dx[o] += d * xi;
+        }
+        self.owner
+            .iter()
+            .zip(&self.damped)
+            .map(|(&o, &d)| {
+                if self.damped_sums[o] > 0.0 {
+                    -self.damping * d * dx[o] / self.damped_sums[o]
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    /// Newton's Levenberg–Marquardt damping `μ D` (`D` the tangent's
+    /// diagonal) in the values of the next [`Self::factorize`]
+    /// ([`crate::solve::newton`], step 2). The operator then carries
+    /// `μ D_⊥ = μ (D − D Z (Zᵀ D Z)⁻¹ Zᵀ D)` instead: the damping of the
+    /// deformations without any on the sphere translations, which
+    /// `D_⊥ Z = 0` leaves to the contacts (and the translation shift), so
+    /// that a sphere its contacts barely hold still moves as far as Newton
+    /// says. `μ = 0`: none.
+    pub fn set_damping(&mut self, mu: f64, diagonal: &[f64]) {
+        self.damping = if diagonal.len() == self.owner.len() {
+            mu
+        } else {
+            0.0
+        };
+        self.damped.clear();
+        self.damped_sums = vec![0.0; self.coarse];
+        if self.damping > 0.0 {
+            self.damped.extend_from_slice(diagonal);
+            for (&o, &d) in self.owner.iter().zip(diagonal) {
+                self.damped_sums[o] += d;
+            }
+        }
     }
 
     /// `Zᵀ r`.
@@ -869,6 +932,43 @@ mod tests {
         let (sa, sb) = (c.shift_times(&a), c.shift_times(&b));
         assert!((dot(&b, &sa) - dot(&a, &sb)).abs() < 1e-14);
         assert!(dot(&a, &sa) >= 0.0 && dot(&b, &sb) >= 0.0);
+    }
+
+    /// The damping `μ D_⊥ = μ D − μ D Z (ZᵀDZ)⁻¹ ZᵀD` leaves a rigid
+    /// translation of a sphere free, is symmetric and positive
+    /// semidefinite, and equals `μ D` on a displacement that `D`-weighted
+    /// has zero mean per sphere and component.
+    #[test]
+    fn damping_spares_the_sphere_translations_and_is_symmetric() {
+        let mut c = two_spheres();
+        let d: Vec<f64> = (0..18).map(|e| 1.0 + ((e * 5) % 7) as f64).collect();
+        c.set_damping(0.1, &d);
+        let damped = |x: &[f64]| -> Vec<f64> {
+            let corr = c.damping_translations(x);
+            (0..18).map(|e| 0.1 * d[e] * x[e] + corr[e]).collect()
+        };
+        let t = [1e-3, -2e-3, 4e-3];
+        let rigid: Vec<f64> = (0..18)
+            .map(|e| if e < 12 { t[e % 3] } else { 0.0 })
+            .collect();
+        assert!(damped(&rigid).iter().all(|v| v.abs() < 1e-17));
+        let dot = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(x, y)| x * y).sum::<f64>();
+        let a: Vec<f64> = (0..18).map(|e| ((e * 7 % 5) as f64 - 2.0) * 0.3).collect();
+        let b: Vec<f64> = (0..18).map(|e| ((e * 3 % 7) as f64 - 3.0) * 0.2).collect();
+        let (da, db) = (damped(&a), damped(&b));
+        assert!((dot(&b, &da) - dot(&a, &db)).abs() < 1e-14);
+        assert!(dot(&a, &da) > 0.0 && dot(&b, &db) > 0.0);
+        // Zero D-weighted mean on sphere 1's x: nodes 4 and 5 with
+        // D 1 + (12·5 mod 7) = 5 and 1 + (15·5 mod 7) = 6 at x = 6 and −5.
+        let mut z = vec![0.0; 18];
+        z[12] = 6.0;
+        z[15] = -5.0;
+        let dz = damped(&z);
+        assert!(
+            (dz[12] - 0.1 * 5.0 * 6.0).abs() < 1e-14 && (dz[15] + 0.1 * 6.0 * 5.0).abs() < 1e-14
+        );
+        c.set_damping(0.0, &d);
+        assert!(c.damping_translations(&a).iter().all(|&v| v == 0.0));
     }
 
     /// `--factor-reuse` reads off, auto and a threshold and writes them

@@ -713,6 +713,12 @@ impl Equations for PackingModel {
         self.linear.factorize(&self.problem, solver, values)
     }
 
+    /// The damping leaves the sphere translations free
+    /// ([`super::coupled::CoupledSolver::set_damping`]).
+    fn damping(&mut self, mu: f64, diagonal: &[f64]) {
+        self.linear.set_damping(mu, diagonal);
+    }
+
     /// GMRES on the coupled tangent ([`super::coupled`]).
     fn solve(&mut self, solver: &mut LinearSolver, b: &mut [f64]) -> Result<(), String> {
         self.linear.solve(&self.problem, solver, b)
@@ -1192,12 +1198,16 @@ mod tests {
     /// with `settings`, pressed to t = 0.01 in steps a cut-back would not
     /// split (the wall force grows by 40 % an increment of 0.0025 at the
     /// end; with an exact linear solve the plain run cut that one back).
-    fn pressed_stack(settings: PackingSettings) -> Vec<(f64, f64, Vec<Vector3<f64>>)> {
+    fn pressed_stack(
+        settings: PackingSettings,
+        damping: f64,
+    ) -> Vec<(f64, f64, Vec<Vector3<f64>>)> {
         let mut m = stacked_pair(settings);
         let solver = SolverSettings {
             initial_step: 0.00125,
             max_step: 0.00125,
             landmark_spacing: 0.00125,
+            damping,
             ..SolverSettings::default()
         };
         let mut steps = Vec::new();
@@ -1212,9 +1222,9 @@ mod tests {
 
     /// The stacked pair with `settings` reaches the plain run's states:
     /// wall forces to 1e-5, centres to 1e-7 mm.
-    fn assert_same_states_as_plain(settings: PackingSettings) {
-        let plain = pressed_stack(PackingSettings::default());
-        let other = pressed_stack(settings);
+    fn assert_same_states_as_plain(settings: PackingSettings, damping: f64) {
+        let plain = pressed_stack(PackingSettings::default(), 0.0);
+        let other = pressed_stack(settings, damping);
         assert_eq!(plain.len(), other.len());
         assert!(plain.last().unwrap().1 > 0.0, "the spheres are loaded");
         for ((rho, f, c), (rho_s, f_s, c_s)) in plain.iter().zip(&other) {
@@ -1233,10 +1243,13 @@ mod tests {
     /// tolerance.
     #[test]
     fn translation_shift_leaves_the_converged_states_unchanged() {
-        assert_same_states_as_plain(PackingSettings {
-            trust_length: 1e-3,
-            ..PackingSettings::default()
-        });
+        assert_same_states_as_plain(
+            PackingSettings {
+                trust_length: 1e-3,
+                ..PackingSettings::default()
+            },
+            0.0,
+        );
     }
 
     /// The continuation's shift (`μ M` in the factor) changes the
@@ -1244,10 +1257,21 @@ mod tests {
     /// with `continuation` 1e-2.
     #[test]
     fn continuation_leaves_the_converged_states_unchanged() {
-        assert_same_states_as_plain(PackingSettings {
-            continuation: 1e-2,
-            ..PackingSettings::default()
-        });
+        assert_same_states_as_plain(
+            PackingSettings {
+                continuation: 1e-2,
+                ..PackingSettings::default()
+            },
+            0.0,
+        );
+    }
+
+    /// Newton's damping (`μ D_⊥` in the tangent, [`super::super::coupled`])
+    /// changes the corrections, not the converged states: the stacked pair
+    /// as above with `damping` 1e-2.
+    #[test]
+    fn damping_leaves_the_converged_states_unchanged() {
+        assert_same_states_as_plain(PackingSettings::default(), 1e-2);
     }
 
     /// With `latest_face_memory` a slave point keeps the master face of the

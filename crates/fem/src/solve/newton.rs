@@ -121,6 +121,14 @@ pub trait Equations {
         solver.factorize(self.problem(), matrix)
     }
 
+    /// The Levenberg–Marquardt damping `μ D` that the tangent of the next
+    /// [`Self::factorize`] carries (`D`: its diagonal on the problem's
+    /// equations; `μ = 0`: none), for a model whose solve treats some
+    /// modes apart. Nothing by default.
+    fn damping(&mut self, mu: f64, diagonal: &[f64]) {
+        let _ = (mu, diagonal);
+    }
+
     /// Solve the factorised system in place for `b` on the `free + extra`
     /// unknowns.
     fn solve(&mut self, solver: &mut LinearSolver, b: &mut [f64]) -> Result<(), String> {
@@ -373,6 +381,7 @@ impl<'a> Newton<'a> {
         let (mut energy0, mut energy) = (None::<f64>, f64::INFINITY);
         let (mut lu_fallbacks, mut factorizations) = (0, 0);
         let mut full_steps = true;
+        let mut damping = Damping::new(s.damping);
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
             residuals.push(r);
@@ -391,14 +400,23 @@ impl<'a> Newton<'a> {
             }
             self.iterations += 1;
             if corrector.refactor(self.solver.has_factor()) {
+                if damping.mu > 0.0 && eval.matrix.is_none() {
+                    eval = self.evaluate(m, &u, &extra, old, true)?;
+                }
+                if let Some(k) = eval.matrix.as_mut() {
+                    damping.apply(m.problem(), k);
+                    m.damping(damping.applied, &damping.diagonal);
+                }
                 lu_fallbacks += usize::from(self.refactor(m, &u, &extra, old, &mut eval)?);
                 factorizations += 1;
             }
             let du = corrector.direction(&eval.residual, |b| self.solve_held(m, b))?;
             let s0 = dot(&du, &eval.residual);
             let tangent = corrector.tangents() && full_steps;
-            let (alpha, next) = self.line_search(m, (&u, &extra), &du, (s0, r), old, tangent)?;
+            let (alpha, next, r_full) =
+                self.line_search(m, (&u, &extra), &du, (s0, r), old, tangent)?;
             full_steps = alpha == 1.0;
+            damping.learn(r, r_full, &du);
             advance(m.problem(), (&mut u, &mut extra), &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
@@ -455,19 +473,23 @@ impl<'a> Newton<'a> {
         (s0, r0): (f64, f64),
         old: &[[PlasticState; 4]],
         tangent: bool,
-    ) -> Result<(f64, Evaluation), String> {
+    ) -> Result<(f64, Evaluation, f64), String> {
         let growth = self.settings.line_search_growth;
         let mut alpha = 1.0;
         let mut last_err = String::new();
+        let mut r_full = f64::INFINITY;
         for ls in 0..=self.settings.line_search {
             let (mut trial, mut trial_extra) = (at.0.to_vec(), at.1.to_vec());
             advance(m.problem(), (&mut trial, &mut trial_extra), du, alpha);
             match self.evaluate(m, &trial, &trial_extra, old, tangent && ls == 0) {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
+                    if ls == 0 {
+                        r_full = norm(&e.residual);
+                    }
                     let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
                     if (s.abs() <= 0.8 * s0.abs() && bounded) || ls == self.settings.line_search {
-                        return Ok((alpha, e));
+                        return Ok((alpha, e, r_full));
                     }
                 }
                 Err(e) => last_err = e,
@@ -475,6 +497,85 @@ impl<'a> Newton<'a> {
             alpha *= 0.5;
         }
         Err(format!("line search failed: {last_err}"))
+    }
+}
+
+/// The Levenberg–Marquardt damping of step 2: `μ` of the next
+/// correction, which solves `(K + μ D) Δu = −R` with `D = diag K`.
+struct Damping {
+    mu: f64,
+    /// The largest `μ`: the increment's first.
+    max: f64,
+    /// `μ` and `D` of the last factorised tangent (`μ = 0`: undamped).
+    applied: f64,
+    diagonal: Vec<f64>,
+}
+
+impl Damping {
+    /// Below this `μ` is dropped: the correction is Newton's.
+    const FLOOR: f64 = 1e-8;
+
+    fn new(mu0: f64) -> Self {
+        Self {
+            mu: mu0,
+            max: mu0,
+            applied: 0.0,
+            diagonal: Vec::new(),
+        }
+    }
+
+    /// `K ← K + μ D` on the lower-triangle tangent `k` of `problem`.
+    fn apply(&mut self, problem: &Problem, k: &mut [f64]) {
+        self.applied = 0.0;
+        if self.mu < Self::FLOOR {
+            return;
+        }
+        self.applied = self.mu;
+        self.diagonal.clear();
+        for e in 0..problem.dofs.free() {
+            let slot = problem.diagonal_slot(e);
+            self.diagonal.push(k[slot]);
+            k[slot] *= 1.0 + self.mu;
+        }
+    }
+
+    /// After the correction `Δu` from `‖R‖ = r0`, whose full step gave
+    /// `r1`: the gain `(r0² − r1²)/(r0² − ‖μ D Δu‖²)` of the actual over
+    /// the predicted decrease (the damped system leaves `R + K Δu = −μ D
+    /// Δu`) divides `μ` by 10 above 0.75 and multiplies it by 4 below 0.25
+    /// (within `[RESTART, max]`).
+    fn learn(&mut self, r0: f64, r1: f64, du: &[f64]) {
+        if self.max == 0.0 {
+            return;
+        }
+        let lin2: f64 = if self.applied > 0.0 {
+            self.diagonal
+                .iter()
+                .zip(du)
+                .map(|(d, x)| (self.applied * d * x).powi(2))
+                .sum()
+        } else {
+            0.0
+        };
+        let predicted = r0 * r0 - lin2;
+        // The damping holds the whole correction (`‖μ D Δu‖ ≈ ‖R‖`): the
+        // model predicts no decrease, any actual one is a gain.
+        let gain = if predicted > 1e-6 * r0 * r0 {
+            (r0 * r0 - r1 * r1) / predicted
+        } else if r1 < r0 {
+            1.0
+        } else {
+            0.0
+        };
+        if gain > 0.75 {
+            self.mu /= 10.0;
+        } else if gain < 0.25 {
+            self.mu = if self.mu < Self::FLOOR {
+                self.max
+            } else {
+                (self.mu * 4.0).min(self.max)
+            };
+        }
     }
 }
 
@@ -510,6 +611,52 @@ fn body_size(p: &Problem) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The damping's `μ`: divided by 10 after a well-predicted step, back
+    /// up by 4 (at most to the first `μ`, from off straight to it) after a
+    /// poor one, kept in between; `μ D` on the diagonal only.
+    #[test]
+    fn damping_follows_the_gain_of_each_step() {
+        let mut d = Damping::new(1e-2);
+        let du = [1.0, -2.0];
+        d.applied = 1e-2;
+        d.diagonal = vec![1.0, 1.0];
+        // Predicted: r0² − ‖μ D Δu‖² = 1 − 5e-4; actual 1 − 0.01: gain 0.99.
+        d.learn(1.0, 0.1, &du);
+        assert!((d.mu - 1e-3).abs() < 1e-18);
+        // Gain 0.5: kept.
+        d.applied = 1e-3;
+        let r1 = (1.0f64 - 0.5 * (1.0 - 5e-6)).sqrt();
+        d.learn(1.0, r1, &du);
+        assert!((d.mu - 1e-3).abs() < 1e-18);
+        // The residual grew: back up by 4, then capped at the first μ.
+        d.learn(1.0, 1.5, &du);
+        assert!((d.mu - 4e-3).abs() < 1e-18);
+        d.learn(1.0, 1.5, &du);
+        assert!((d.mu - 1e-2).abs() < 1e-18);
+        // Off (below the floor) and a poor step: straight to the first μ.
+        d.mu = 1e-9;
+        d.learn(1.0, 1.5, &du);
+        assert_eq!(d.mu, 1e-2);
+        // Plain Newton (no damping set) never changes.
+        let mut plain = Damping::new(0.0);
+        plain.learn(1.0, 1.5, &du);
+        assert_eq!(plain.mu, 0.0);
+        // apply: K_ee (1 + μ) on the diagonal slots, nothing else.
+        let (p, _) = crate::testing::free_box();
+        let old = vec![[crate::return_map::PlasticState::default(); 4]; p.elements.len()];
+        let u = vec![0.0; 3 * p.nodes.len()];
+        let k = p.evaluate(&u, &old, true).unwrap().matrix.unwrap();
+        let mut shifted = k.clone();
+        let mut d = Damping::new(0.5);
+        d.apply(&p, &mut shifted);
+        for (slot, (a, b)) in k.iter().zip(&shifted).enumerate() {
+            let diagonal = (0..p.dofs.free()).any(|e| p.diagonal_slot(e) == slot);
+            let want = if diagonal { 1.5 * a } else { *a };
+            assert_eq!(*b, want, "slot {slot}");
+        }
+        assert_eq!(d.diagonal.len(), p.dofs.free());
+    }
 
     /// The box of [`crate::testing::free_box`] pressed 0.06 mm deep on every
     /// side (plastic, lead), each free displacement also held by a

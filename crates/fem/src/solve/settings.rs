@@ -68,6 +68,18 @@ pub struct SolverSettings {
     pub flow_continuation: bool,
     /// Precision of the tangent's `LDLᵀ` factor ([`FactorPrecision`]).
     pub factor_precision: FactorPrecision,
+    /// Levenberg–Marquardt damping of Newton's corrections: the first
+    /// correction of an increment solves `(K + μ diag K) Δu = −R` with
+    /// `μ = damping`, later ones with `μ` adapted to how the last step
+    /// went ([`super::newton`], step 2); 0: plain Newton. Absent from the
+    /// serialised settings when 0, so that runs without it keep their
+    /// inputs' hash.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub damping: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for SolverSettings {
@@ -94,6 +106,7 @@ impl Default for SolverSettings {
             substep_strain: 0.0,
             flow_continuation: true,
             factor_precision: FactorPrecision::Double,
+            damping: 0.0,
         }
     }
 }
