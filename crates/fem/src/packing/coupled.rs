@@ -42,6 +42,20 @@
 //! the converged state is the unshifted equilibrium. `S` is in `E` (`E =
 //! ZᵀKZ + μ I`) and `KZ` exactly; `B` stays the factor of the unshifted tangent.
 //!
+//! # Newton's damping
+//! With Newton's Levenberg–Marquardt damping ([`crate::solve::newton`],
+//! step 2) the values arrive as `K_D + μ D` (`D` the tangent's diagonal).
+//! `μ D` resists every mode, the rigid translation of a sphere too, whose
+//! stiffness is only its contacts' (nothing for a sphere that has none):
+//! with `μ D` alone the loose 15-sphere start took 24–27 iterations per
+//! increment and stalled with residuals of 1e-9 to 5e-6 N, the
+//! translations of the barely held spheres damped to nothing. The operator
+//! therefore carries `μ D_⊥ = μ (D − D Z (ZᵀDZ)⁻¹ ZᵀD)` ([`CoupledSolver::set_damping`]),
+//! the damping of the deformations alone (`D_⊥ Z = 0`): the rank-3N term
+//! is applied beside the stored values, and `KZ` and `E` are those of the
+//! undamped tangent. `B` factorises `K_D + μ D + K_X`, which only
+//! preconditions.
+//!
 //! # Reuse of the factor
 //! `B` only preconditions: GMRES solves with the current tangent `K`
 //! whatever `B` is, so a factor of an earlier iterate of the same attempt
@@ -66,7 +80,8 @@
 //!    dropped).
 //! 2. Solve ([`CoupledSolver::solve`]): GMRES on `K x = b` from `x = 0`,
 //!    `K x = K_D x + K_X x + S x` (the stored lower triangle, each cross
-//!    block and its transpose, the shift), to `‖b − K x‖ ≤ tol ‖b‖` (`tol` the
+//!    block and its transpose, the shift; with the damping, its
+//!    translations' part taken out), to `‖b − K x‖ ≤ tol ‖b‖` (`tol` the
 //!    forcing term of an inexact Newton, [`CoupledSolver::forcing`]); each application
 //!    of `M⁻¹ r`: `c = E⁺Zᵀr`, `y = B (r − KZ c)`,
 //!    `M⁻¹r = y − Z E⁺ (KZ)ᵀy + Z c`.

@@ -31,6 +31,24 @@
 //!    tangents), and a refactorisation at the start of an increment
 //!    (`refactor_each_increment`), when an iteration reduced `‖R‖` by less
 //!    than `refactor_ratio`, or after `refactor_every` iterations.
+//!
+//!    With `damping = μ₀ > 0` (Levenberg–Marquardt; Nocedal & Wright 2006,
+//!    §10.3) each factorised tangent carries `μ D`, `D = diag K`: the
+//!    correction solves `(K + μ D) Δu = −R`. The shift shortens the
+//!    correction along the soft directions of `K` (a plastic mechanism, a
+//!    contact patch's edge that the linearisation does not see closing),
+//!    which a line search can only shorten together with all the others.
+//!    `μ` starts each increment at `μ₀` and follows the gain of each
+//!    correction's full step, `(‖R‖² − ‖R(u + Δu)‖²) / (‖R‖² − ‖μ D Δu‖²)`
+//!    (the damped system leaves the linear residual `R + K Δu = −μ D Δu`):
+//!    above 0.75 `μ` is divided by 10 (below 1e-8 the correction is
+//!    Newton's), below 0.25 it is multiplied by 4 up to `μ₀` (from off,
+//!    straight to `μ₀`). The line search of step 3 still decides the step.
+//!    The shift is in the tangent only: the converged state is the
+//!    undamped equilibrium, and near it `μ` has fallen below the floor, so
+//!    convergence stays quadratic. A model whose solve treats some modes
+//!    apart is told `μ` and `D` ([`Equations::damping`]; the packing
+//!    spares its sphere translations, [`crate::packing::coupled`]).
 //! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (and,
 //!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), else
 //!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
