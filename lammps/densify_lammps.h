@@ -42,6 +42,7 @@ class FixDensifyStore : public Fix {
   void init() override;
   void setup_pre_force(int) override;
   void pre_force(int) override;
+  void initial_integrate(int) override;
   double memory_usage() override;
   void grow_arrays(int) override;
   void copy_arrays(int, int, int) override;
@@ -50,6 +51,10 @@ class FixDensifyStore : public Fix {
   int unpack_exchange(int, double *) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
+  int pack_restart(int, double *) override;
+  void unpack_restart(int, int) override;
+  int size_restart(int) override;
+  int maxsize_restart() override;
 
   /* Index of partner p in atom i's list, or -1. */
   int find(int i, tagint p) const;
@@ -63,11 +68,26 @@ class FixDensifyStore : public Fix {
   int *npartner;     // per atom
   tagint **partner;  // per atom, maxcontacts
   double **hist;     // per atom, maxcontacts * HIST_N
+  /* 1 when unpack_restart() gave this rank's atoms their histories (a rank
+   * may own no atom: reduce over ranks). */
+  int restored;
+  /* From the first init() after a restart to the first step of a run: the
+   * setup force evaluation neither recomputes rho nor advances a contact,
+   * it applies the restart's state (the uninterrupted run's forces at this
+   * step). A later run's setup advances again. */
+  int hold_setup;
+  bool holding() const;
+  /* Per atom: force and torque written into the restart file (the ones the
+   * step before it integrated, after every fix such as damping), put back
+   * before the first step's integration after a restart. */
+  double **f_restart;
 
  private:
   double rho_default;
+  std::string state_file;
   std::string voronoi_id;  // compute voronoi/atom giving cell volumes, or ""
   int voronoi_every;
+  int restart_checked;  // init() after a restart has run
   void read_state(const std::string &path);
   void densities_from_voronoi();
 };
@@ -101,6 +121,13 @@ class PairDensify : public Pair {
   double init_one(int, int) override;
   double single(int, int, int, int, double, double, double, double &) override;
 
+  void write_restart(FILE *) override;
+  void read_restart(FILE *) override;
+
+  /* The law's responses to a fixed sequence of updates: equal for equal
+   * laws, what a restart file records to refuse another law. */
+  std::vector<double> fingerprint() const;
+
   densify_law *law;
   FixDensifyStore *store;
   std::string law_text;  // how the law was given, for the log
@@ -109,6 +136,11 @@ class PairDensify : public Pair {
   double maxrad;
   std::vector<char> touched;  // per owned atom and entry, in compute()
   void allocate();
+  /* Read from a restart file: the law and the store fix ID its contact
+   * histories were written with, checked once in init_style(). */
+  bool from_restart;
+  std::string restart_law_text, restart_store_id;
+  std::vector<double> restart_fingerprint;
 };
 
 /* Plane walls on the non-periodic faces of the box, mirror convention

@@ -13,6 +13,12 @@
  *    setup) rho_i = (4/3) pi r_i^3 / V_i from the first column of the given
  *    compute (compute voronoi/atom with the radius option: radical cells).
  * 4. Before every force computation rho is forwarded to the ghost atoms.
+ * 5. write_restart stores each atom's rho and contact list with the atom
+ *    (pack_restart: the LAMMPS per-atom restart of a fix); after
+ *    read_restart, re-defining this fix with the same ID restores them
+ *    (unpack_restart); the first setup after it keeps the restart's rho and
+ *    contact states (hold_setup: no cells, no contact update), so that the
+ *    run goes on as the uninterrupted one.
  * The fix's per-atom vector is rho (dump custom ... f_ID). */
 #include "densify_lammps.h"
 
@@ -61,7 +67,8 @@ void LAMMPS_NS::densify_store_state(double *h, const densify_contact_state &s,
 
 FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), maxcontacts(32), rho(nullptr), npartner(nullptr), partner(nullptr),
-    hist(nullptr), rho_default(0.0), voronoi_every(1)
+    hist(nullptr), restored(0), hold_setup(0), f_restart(nullptr), rho_default(0.0), voronoi_every(1),
+    restart_checked(0)
 {
   if (!atom->radius_flag) error->all(FLERR, "fix densify/store needs atom_style sphere (radii)");
   std::string state;
@@ -96,29 +103,56 @@ FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
   peratom_flag = 1;
   size_peratom_cols = 0;
   peratom_freq = 1;
-  maxexchange = 2 + maxcontacts * (1 + HIST_N);
+  maxexchange = 8 + maxcontacts * (1 + HIST_N);
+  restart_peratom = 1;
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
+  atom->add_callback(Atom::RESTART);
   for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
+  state_file = state;
   if (!state.empty()) read_state(state);
 }
 
 FixDensifyStore::~FixDensifyStore()
 {
   atom->delete_callback(id, Atom::GROW);
+  atom->delete_callback(id, Atom::RESTART);
   memory->destroy(rho);
   memory->destroy(npartner);
   memory->destroy(partner);
   memory->destroy(hist);
+  memory->destroy(f_restart);
 }
 
 int FixDensifyStore::setmask()
 {
-  return PRE_FORCE;
+  return PRE_FORCE | INITIAL_INTEGRATE;
 }
 
 void FixDensifyStore::init()
 {
+  if (!restart_checked) {
+    restart_checked = 1;
+    int any = 0;
+    MPI_Allreduce(&restored, &any, 1, MPI_INT, MPI_MAX, world);
+    if (any && !state_file.empty())
+      error->all(FLERR,
+                 "fix {} densify/store: its contact histories come from the restart file and "
+                 "from state {}; drop the state keyword to continue the restart",
+                 id, state_file);
+    hold_setup = any;
+    if (any) {
+      // The restart's forces must be in place before the integrator uses them.
+      for (Fix *f : modify->get_fix_list()) {
+        if (f == this) break;
+        if (f->time_integrate)
+          error->all(FLERR,
+                     "fix {} densify/store: define it before the time integration fix {} ({}) "
+                     "so that the restart's forces are integrated at the first step",
+                     id, f->id, f->style);
+      }
+    }
+  }
   if (voronoi_id.empty()) return;
   Compute *c = modify->get_compute_by_id(voronoi_id);
   if (!c) error->all(FLERR, "fix densify/store: no compute with ID {}", voronoi_id);
@@ -142,12 +176,35 @@ void FixDensifyStore::init()
 
 void FixDensifyStore::setup_pre_force(int)
 {
-  if (!voronoi_id.empty()) densities_from_voronoi();
+  // Right after a restart, rho is the restart's (the densities the
+  // uninterrupted run holds at this step); later setups recompute it.
+  if (!voronoi_id.empty() && !holding()) densities_from_voronoi();
   comm->forward_comm(this);
+}
+
+bool FixDensifyStore::holding() const
+{
+  return hold_setup && update->setupflag;
+}
+
+/* The first step after a restart integrates the restart's forces: the setup
+ * evaluation of other fixes (fix damping/cundall's sign of f.v with the full
+ * step's velocity) would not give the uninterrupted run's forces. */
+void FixDensifyStore::initial_integrate(int)
+{
+  if (!hold_setup) return;
+  double **f = atom->f;
+  double **torque = atom->torque;
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int k = 0; k < 3; k++) {
+      f[i][k] = f_restart[i][k];
+      if (torque) torque[i][k] = f_restart[i][3 + k];
+    }
 }
 
 void FixDensifyStore::pre_force(int)
 {
+  hold_setup = 0;
   if (!voronoi_id.empty() && update->ntimestep % voronoi_every == 0) densities_from_voronoi();
   comm->forward_comm(this);
 }
@@ -289,7 +346,7 @@ void FixDensifyStore::read_state(const std::string &path)
 
 double FixDensifyStore::memory_usage()
 {
-  return (double) atom->nmax * (sizeof(double) + sizeof(int) + maxcontacts * sizeof(tagint) +
+  return (double) atom->nmax * (7 * sizeof(double) + sizeof(int) + maxcontacts * sizeof(tagint) +
                                 maxcontacts * HIST_N * sizeof(double));
 }
 
@@ -300,17 +357,20 @@ void FixDensifyStore::grow_arrays(int nmax)
   memory->grow(npartner, nmax, "densify/store:npartner");
   memory->grow(partner, nmax, maxcontacts, "densify/store:partner");
   memory->grow(hist, nmax, maxcontacts * HIST_N, "densify/store:hist");
+  memory->grow(f_restart, nmax, 6, "densify/store:f_restart");
 }
 
 void FixDensifyStore::set_arrays(int i)
 {
   rho[i] = rho_default;
   npartner[i] = 0;
+  for (int k = 0; k < 6; k++) f_restart[i][k] = 0.0;
 }
 
 void FixDensifyStore::copy_arrays(int i, int j, int)
 {
   rho[j] = rho[i];
+  for (int k = 0; k < 6; k++) f_restart[j][k] = f_restart[i][k];
   npartner[j] = npartner[i];
   for (int k = 0; k < npartner[i]; k++) {
     partner[j][k] = partner[i][k];
@@ -322,6 +382,8 @@ int FixDensifyStore::pack_exchange(int i, double *buf)
 {
   int m = 0;
   buf[m++] = rho[i];
+  if (hold_setup)
+    for (int k = 0; k < 6; k++) buf[m++] = f_restart[i][k];
   buf[m++] = npartner[i];
   for (int k = 0; k < npartner[i]; k++) {
     buf[m++] = (double) partner[i][k];
@@ -334,6 +396,8 @@ int FixDensifyStore::unpack_exchange(int i, double *buf)
 {
   int m = 0;
   rho[i] = buf[m++];
+  if (hold_setup)
+    for (int k = 0; k < 6; k++) f_restart[i][k] = buf[m++];
   npartner[i] = (int) buf[m++];
   for (int k = 0; k < npartner[i]; k++) {
     partner[i][k] = (tagint) buf[m++];
@@ -351,4 +415,69 @@ int FixDensifyStore::pack_forward_comm(int n, int *list, double *buf, int, int *
 void FixDensifyStore::unpack_forward_comm(int n, int first, double *buf)
 {
   for (int k = 0; k < n; k++) rho[first + k] = buf[k];
+}
+
+/* Per-atom restart record (step 5): its length, the layout tag, rho, the
+ * atom's force and torque, the contact count, then per contact the partner
+ * and the HIST_N values. */
+static constexpr double RESTART_LAYOUT = 35100 + HIST_N;  // densify restart 1, HIST_N values
+static constexpr int RESTART_HEAD = 10;
+
+int FixDensifyStore::pack_restart(int i, double *buf)
+{
+  int m = 1;
+  buf[m++] = RESTART_LAYOUT;
+  buf[m++] = rho[i];
+  for (int k = 0; k < 3; k++) buf[m++] = atom->f[i][k];
+  for (int k = 0; k < 3; k++) buf[m++] = atom->torque ? atom->torque[i][k] : 0.0;
+  buf[m++] = npartner[i];
+  for (int k = 0; k < npartner[i]; k++) {
+    buf[m++] = (double) partner[i][k];
+    for (int v = 0; v < HIST_N; v++) buf[m++] = hist[i][k * HIST_N + v];
+  }
+  buf[0] = m;
+  return m;
+}
+
+void FixDensifyStore::unpack_restart(int i, int nth)
+{
+  double **extra = atom->extra;
+  int m = 0;
+  for (int k = 0; k < nth; k++) m += (int) extra[i][m];
+  const double *buf = &extra[i][m];
+  int len = (int) buf[0];
+  if (len < RESTART_HEAD || buf[1] != RESTART_LAYOUT)
+    error->one(FLERR,
+               "fix {} densify/store: atom {}: the restart file's record of this fix is not "
+               "densify's contact history layout {} (found {}); it was written by another "
+               "plugin version",
+               id, atom->tag[i], RESTART_LAYOUT, len < 2 ? -1.0 : buf[1]);
+  int n = (int) buf[RESTART_HEAD - 1];
+  if (n < 0 || len != RESTART_HEAD + n * (1 + HIST_N))
+    error->one(FLERR, "fix {} densify/store: atom {}: a truncated restart record", id,
+               atom->tag[i]);
+  if (n > maxcontacts)
+    error->one(FLERR,
+               "fix {} densify/store: atom {} has {} contacts in the restart file, more than "
+               "maxcontacts = {}; raise maxcontacts",
+               id, atom->tag[i], n, maxcontacts);
+  rho[i] = buf[2];
+  for (int k = 0; k < 6; k++) f_restart[i][k] = buf[3 + k];
+  npartner[i] = n;
+  int q = RESTART_HEAD;
+  for (int k = 0; k < n; k++) {
+    partner[i][k] = (tagint) buf[q++];
+    for (int v = 0; v < HIST_N; v++) hist[i][k * HIST_N + v] = buf[q++];
+  }
+  restored = 1;
+}
+
+int FixDensifyStore::size_restart(int i)
+{
+  return RESTART_HEAD + npartner[i] * (1 + HIST_N);
+}
+
+int FixDensifyStore::maxsize_restart()
+{
+  return RESTART_HEAD + maxcontacts * (1 + HIST_N);
 }

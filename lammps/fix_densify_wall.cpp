@@ -13,6 +13,8 @@
  * 3. h = 2 (r_i - g), pair radius r_i, pair density rho_i; the same Rust
  *    update as a pair (densify_law_update);
  * 4. the force F pushes the atom into the box.
+ * In the first setup after a restart (FixDensifyStore::holding()) steps 2
+ * and 3 are skipped: the stored state's force is applied as it is.
  * The global vector of the fix (11 values): [1]-[6] the total force on each
  * of the six walls (N), 0 for periodic faces; over the closed wall contacts
  * [7] their number, [8] the sum and [9] the largest of their h (= 2 delta),
@@ -70,6 +72,19 @@ void FixDensifyWall::post_force(int)
   force_flag = 0;
   for (int w = 0; w < NWALLSUM; w++) wall_force[w] = 0.0;
   h_max = 0.0;
+  const bool hold = store->holding();
+  // The force of a closed contact of atom i with wall w, and its sums.
+  auto tally = [&](int i, int w, double h, double force, const densify_update &u) {
+    f[i][w / 2] += (w & 1) == 0 ? force : -force;
+    wall_force[w] += force;
+    if (h > 0.0) {
+      wall_force[6] += 1.0;
+      wall_force[7] += h;
+      h_max = std::max(h_max, h);
+      if (u.stiffness > 0.0) wall_force[8] += 0.25 * force * force / u.stiffness;
+      wall_force[9] += u.capped ? 1.0 : 0.0;
+    }
+  };
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     double r = radius[i];
@@ -79,6 +94,15 @@ void FixDensifyWall::post_force(int)
       double gap = (w & 1) == 0 ? x[i][axis] - domain->boxlo[axis] : domain->boxhi[axis] - x[i][axis];
       tagint p = -(tagint) w - 1;
       int k = store->find(i, p);
+      if (hold) {
+        // The first setup after a restart: the restart's state as it is.
+        if (k < 0) continue;
+        const double *hist = &store->hist[i][k * HIST_N];
+        if (hist[HIST_CLOSED] == 0.0) continue;
+        densify_update u = {hist[HIST_S], hist[HIST_CAPPED] != 0.0 ? 1 : 0, 0};
+        tally(i, w, hist[HIST_H], hist[HIST_F], u);
+        continue;
+      }
       if (gap >= r + neighbor->skin) {
         if (k >= 0) store->compact(i, [&](int q) { return q != k; });
         continue;
@@ -93,15 +117,7 @@ void FixDensifyWall::post_force(int)
                    atom->tag[i], w, h, r, store->rho[i]);
       densify_store_state(hist, s, u);
       if (!s.closed) continue;
-      f[i][axis] += (w & 1) == 0 ? s.force : -s.force;
-      wall_force[w] += s.force;
-      if (h > 0.0) {
-        wall_force[6] += 1.0;
-        wall_force[7] += h;
-        h_max = std::max(h_max, h);
-        if (u.stiffness > 0.0) wall_force[8] += 0.25 * s.force * s.force / u.stiffness;
-        wall_force[9] += u.capped ? 1.0 : 0.0;
-      }
+      tally(i, w, h, s.force, u);
     }
   }
 }

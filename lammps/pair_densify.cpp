@@ -23,11 +23,21 @@
  * 3. the force F n, n = (x_i - x_j)/|x_i - x_j|, goes to the owned atoms
  *    only (no reverse communication);
  * 4. entries of partners no longer in the list are dropped.
+ * In the first setup after a restart (FixDensifyStore::holding()) steps 2
+ * and 4 are skipped: each closed contact's stored force is applied as it
+ * is, the force the uninterrupted run holds at this step.
  * single() reports the stored state of the pair for compute pair/local:
  * p1 tag_i, p2 tag_j, p3 h, p4 S, p5 F, p6 rho_ij, p7 rho0, p8 closed,
  * p9 the elastic energy F^2/(2 S) a closed contact would give back on
  * unloading at its stiffness S (0 when open), p10 capped (the S2 cap applied
- * in its last update). */
+ * in its last update).
+ *
+ * Restart files: the histories are per-atom data of fix densify/store; the
+ * pair style writes (restartinfo) only which law and which store fix ID made
+ * them, not the law itself. After read_restart the user re-issues
+ * pair_style, pair_coeff and the store fix (same ID); init_style() then
+ * refuses a store that was not restored from the file, or a law whose
+ * fingerprint (its responses to a fixed sequence of updates) differs. */
 #include "densify_lammps.h"
 
 #include "atom.h"
@@ -40,19 +50,21 @@
 #include "neighbor.h"
 #include "utils.h"
 
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <vector>
 
 using namespace LAMMPS_NS;
 
-PairDensify::PairDensify(LAMMPS *lmp) : Pair(lmp), law(nullptr), store(nullptr), maxrad(0.0)
+PairDensify::PairDensify(LAMMPS *lmp) :
+    Pair(lmp), law(nullptr), store(nullptr), maxrad(0.0), from_restart(false)
 {
   single_enable = 1;
   single_extra = 10;
   svector = new double[single_extra];
   finitecutflag = 1;
-  restartinfo = 0;
+  restartinfo = 1;
   no_virial_fdotr_compute = 1;
 }
 
@@ -151,12 +163,33 @@ void PairDensify::coeff(int narg, char **arg)
 void PairDensify::init_style()
 {
   if (!atom->radius_flag) error->all(FLERR, "pair densify needs atom_style sphere (radii)");
-  if (!law) error->all(FLERR, "pair densify: no law (pair_style densify ...)");
+  if (!law)
+    error->all(FLERR, "pair densify: no law: {}",
+               from_restart ? "a restart file does not carry it; re-issue pair_style densify ... "
+                              "and pair_coeff * * after read_restart"
+                            : "pair_style densify ...");
   auto fixes = modify->get_fix_by_style("^densify/store$");
   if (fixes.size() != 1)
     error->all(FLERR, "pair densify needs exactly one fix densify/store (found {})",
                fixes.size());
   store = dynamic_cast<FixDensifyStore *>(fixes[0]);
+  if (from_restart) {
+    from_restart = false;
+    int any = 0;
+    MPI_Allreduce(&store->restored, &any, 1, MPI_INT, MPI_MAX, world);
+    if (!any)
+      error->all(FLERR,
+                 "pair densify: the restart file holds the contact histories of fix {} "
+                 "densify/store, but fix {} did not receive them (another ID, or defined after "
+                 "a run): define `fix {} GROUP densify/store ...` after read_restart",
+                 restart_store_id, store->id, restart_store_id);
+    if (!restart_fingerprint.empty() && fingerprint() != restart_fingerprint)
+      error->all(FLERR,
+                 "pair densify: the restart file's contact histories were made by the law "
+                 "`{}`, but pair_style densify now gives `{}`, another law; re-issue the "
+                 "pair_style of the run that wrote the restart",
+                 restart_law_text, law_text);
+  }
   neighbor->add_request(this, NeighConst::REQ_SIZE | NeighConst::REQ_NEWTON_OFF);
   double mine = 0.0;
   for (int i = 0; i < atom->nlocal; i++) mine = std::max(mine, atom->radius[i]);
@@ -177,6 +210,7 @@ void PairDensify::compute(int eflag, int vflag)
   const tagint *tag = atom->tag;
   const double *rho = store->rho;
   const int nlocal = atom->nlocal, maxc = store->maxcontacts;
+  const bool hold = store->holding();
   touched.assign((size_t) nlocal * maxc, 0);
   // Find (or open) atom a's entry for partner p and mark it touched once.
   auto entry = [&](int a, tagint p) {
@@ -205,6 +239,15 @@ void PairDensify::compute(int eflag, int vflag)
       if (dist >= ri + rj + neighbor->skin) continue;
       if (tag[i] == tag[j])
         error->one(FLERR, "pair densify: atom {} touches its own periodic image", tag[i]);
+      double force;
+      if (hold) {
+        // The first setup after a restart: the restart's state as it is.
+        int k = store->find(i, tag[j]);
+        if (k < 0) continue;
+        const double *hist = &store->hist[i][k * HIST_N];
+        if (hist[HIST_CLOSED] == 0.0) continue;
+        force = hist[HIST_F];
+      } else {
       int k = entry(i, tag[j]);
       double h = ri + rj - dist;
       double pair_radius = 2.0 * ri * rj / (ri + rj);
@@ -222,9 +265,12 @@ void PairDensify::compute(int eflag, int vflag)
         double *hj = &store->hist[j][kj * HIST_N];
         for (int v = 0; v < HIST_N; v++) hj[v] = hist[v];
       }
-      if (!s.closed || s.force == 0.0) continue;
+      if (!s.closed) continue;
+      force = s.force;
+      }
+      if (force == 0.0) continue;
       double inv = 1.0 / dist;
-      double fx = delx * inv * s.force, fy = dely * inv * s.force, fz = delz * inv * s.force;
+      double fx = delx * inv * force, fy = dely * inv * force, fz = delz * inv * force;
       f[i][0] += fx;
       f[i][1] += fy;
       f[i][2] += fz;
@@ -234,9 +280,10 @@ void PairDensify::compute(int eflag, int vflag)
         f[j][2] -= fz;
       }
       // newton off: a pair with a ghost tallies half here, half on its owner.
-      if (evflag) ev_tally(i, j, nlocal, 0, 0.0, 0.0, s.force * inv, delx, dely, delz);
+      if (evflag) ev_tally(i, j, nlocal, 0, 0.0, 0.0, force * inv, delx, dely, delz);
     }
   }
+  if (hold) return;
   for (int i = 0; i < nlocal; i++) {
     const tagint *p = store->partner[i];
     const char *t = &touched[(size_t) i * maxc];
@@ -264,4 +311,72 @@ double PairDensify::single(int i, int j, int, int, double rsq, double, double, d
   svector[9] = closed ? h[HIST_CAPPED] : 0.0;
   fforce = h[HIST_F] / std::sqrt(rsq);
   return 0.0;
+}
+
+std::vector<double> PairDensify::fingerprint() const
+{
+  std::vector<double> out;
+  if (!law) return out;
+  out.push_back(densify_law_k2(law));
+  out.push_back(densify_law_needs_density(law));
+  // An open candidate, its detection, loading into S2 and the cap, unloading.
+  const double probes[][2] = {{-0.01, 0.5}, {0.01, 0.55}, {0.05, 0.65}, {0.15, 0.8},
+                              {0.3, 0.95},  {0.45, 0.99}, {0.1, 0.9}};
+  densify_contact_state s = densify_contact_new();
+  for (const auto &p : probes) {
+    densify_update u = {0.0, 0, 0};
+    if (densify_law_update(law, 1.0, p[0], p[1], &s, &u) != DENSIFY_OK) out.push_back(-1.0);
+    out.push_back(s.force);
+    out.push_back(u.stiffness);
+    out.push_back(u.capped);
+  }
+  return out;
+}
+
+/* The restart record (proc 0 writes, every rank reads): four ints (format
+ * 35, version 1, HIST_N, the fingerprint's length), the fingerprint, the law
+ * text and the store fix ID (each an int length and its characters). */
+void PairDensify::write_restart(FILE *fp)
+{
+  std::vector<double> fpr = fingerprint();
+  std::string sid;
+  if (store) sid = store->id;
+  else {
+    auto fixes = modify->get_fix_by_style("^densify/store$");
+    if (fixes.size() == 1) sid = fixes[0]->id;
+  }
+  int head[4] = {35, 1, HIST_N, (int) fpr.size()};
+  fwrite(head, sizeof(int), 4, fp);
+  fwrite(fpr.data(), sizeof(double), fpr.size(), fp);
+  for (const std::string *t : {&law_text, &sid}) {
+    int n = (int) t->size();
+    fwrite(&n, sizeof(int), 1, fp);
+    fwrite(t->data(), 1, n, fp);
+  }
+}
+
+void PairDensify::read_restart(FILE *fp)
+{
+  int head[4] = {0, 0, 0, 0};
+  if (comm->me == 0) utils::sfread(FLERR, head, sizeof(int), 4, fp, nullptr, error);
+  MPI_Bcast(head, 4, MPI_INT, 0, world);
+  if (head[0] != 35 || head[1] != 1 || head[2] != HIST_N || head[3] < 0 || head[3] > 1000)
+    error->all(FLERR,
+               "pair densify: the restart file's pair record (format {} version {}, {} values "
+               "per contact) is not this plugin's (35, 1, {})",
+               head[0], head[1], head[2], (int) HIST_N);
+  restart_fingerprint.assign(head[3], 0.0);
+  if (comm->me == 0 && head[3] > 0)
+    utils::sfread(FLERR, restart_fingerprint.data(), sizeof(double), head[3], fp, nullptr, error);
+  if (head[3] > 0) MPI_Bcast(restart_fingerprint.data(), head[3], MPI_DOUBLE, 0, world);
+  for (std::string *t : {&restart_law_text, &restart_store_id}) {
+    int n = 0;
+    if (comm->me == 0) utils::sfread(FLERR, &n, sizeof(int), 1, fp, nullptr, error);
+    MPI_Bcast(&n, 1, MPI_INT, 0, world);
+    std::vector<char> c(n > 0 ? n : 1);
+    if (comm->me == 0 && n > 0) utils::sfread(FLERR, c.data(), 1, n, fp, nullptr, error);
+    if (n > 0) MPI_Bcast(c.data(), n, MPI_CHAR, 0, world);
+    t->assign(c.data(), n > 0 ? n : 0);
+  }
+  from_restart = !restart_store_id.empty();
 }

@@ -935,3 +935,224 @@ fn die_compaction_of_10000_spheres_on_two_ranks() {
     let f: Vec<f64> = rows.iter().map(|r| r.record.wall_force).collect();
     assert!(f[f.len() - 1] > f[f.len() / 2] && f[f.len() / 2] > f[f.len() / 4]);
 }
+
+/// `lmp -in <input>` in `dir` on `ranks` ranks (the plugin as `-var
+/// plugin`): its screen output, or the output as the error when it fails.
+fn lmp_in(dir: &Path, ranks: usize, input: &str) -> Result<String, String> {
+    let mut cmd = if ranks > 1 {
+        let mut c = Command::new("mpiexec");
+        c.arg("-n").arg(ranks.to_string()).arg("lmp");
+        c
+    } else {
+        Command::new("lmp")
+    };
+    let out = cmd
+        .current_dir(dir)
+        .args(["-in", input, "-log", "none", "-var", "plugin"])
+        .arg(build_plugin())
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    if out.status.success() && !text.contains("ERROR") {
+        Ok(text)
+    } else {
+        Err(text)
+    }
+}
+
+/// The state at the end of a run: per atom (by tag) x, y, z, fx, fy, fz,
+/// and the six wall forces.
+struct EndState {
+    atoms: Vec<[f64; 6]>,
+    walls: Vec<f64>,
+}
+
+/// The commands appended to a script: the dump and the wall forces of
+/// `EndState`, under `name`.
+fn end_commands(name: &str) -> String {
+    let walls: Vec<String> = (1..=6).map(|w| format!("$(f_walls[{w}]:%.17g)")).collect();
+    format!(
+        "write_dump all custom {name}.txt id x y z fx fy fz modify format float %.17g sort id\n\
+         print \"WALLS {}\"\n",
+        walls.join(" ")
+    )
+}
+
+fn end_state(dir: &Path, name: &str, screen: &str) -> EndState {
+    let dump = std::fs::read_to_string(dir.join(format!("{name}.txt"))).unwrap();
+    let atoms = dump
+        .lines()
+        .skip_while(|l| !l.starts_with("ITEM: ATOMS"))
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .skip(1)
+                .map(|t| t.parse().unwrap())
+                .collect();
+            [v[0], v[1], v[2], v[3], v[4], v[5]]
+        })
+        .collect();
+    let walls = screen
+        .lines()
+        .rfind(|l| l.starts_with("WALLS "))
+        .unwrap_or_else(|| panic!("no WALLS line in\n{screen}"))
+        .split_whitespace()
+        .skip(1)
+        .map(|t| t.parse().unwrap())
+        .collect();
+    EndState { atoms, walls }
+}
+
+/// Largest differences of two end states: positions over the largest
+/// coordinate, net forces over the largest wall force (the contact forces'
+/// scale; the net forces of a near-static packing are a small remainder of
+/// them), wall forces over the largest wall force; and the net forces over
+/// the largest net force component.
+fn end_difference(a: &EndState, b: &EndState) -> (f64, f64, f64, f64) {
+    assert_eq!(a.atoms.len(), b.atoms.len());
+    let scale = |k: std::ops::Range<usize>| {
+        a.atoms
+            .iter()
+            .flat_map(|v| v[k.clone()].to_vec())
+            .fold(0.0f64, |m, x| m.max(x.abs()))
+    };
+    let (sx, sf) = (scale(0..3), scale(3..6));
+    let sw = a.walls.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (mut dx, mut df) = (0.0f64, 0.0f64);
+    for (p, q) in a.atoms.iter().zip(&b.atoms) {
+        for k in 0..3 {
+            dx = dx.max((p[k] - q[k]).abs() / sx);
+            df = df.max((p[k + 3] - q[k + 3]).abs());
+        }
+    }
+    let (df, dnet) = (df / sw, df / sf);
+    let dw = a
+        .walls
+        .iter()
+        .zip(&b.walls)
+        .fold(0.0f64, |m, (p, q)| m.max((p - q).abs() / sw));
+    (dx, df, dw, dnet)
+}
+
+/// Restart files carry the contact histories: the exported 15-sphere case
+/// (seed 1) compacted in `STEPS` steps, straight, and stopped at `AT` with
+/// `write_restart`, then continued by a fresh `lmp` that reads the restart
+/// and re-issues the styles (lammps/README.md, "Restart"); at the last step
+/// every atom's position and force and the six wall forces are the straight
+/// run's to 1e-12 on one rank (and on two, the restart written and read on
+/// two). A restart re-read with the store fix under another ID, or under
+/// another law, stops LAMMPS naming the ID or both laws.
+#[test]
+fn a_restarted_run_continues_as_the_uninterrupted_one() {
+    use densify_dem::lammps::Script;
+    const STEPS: u64 = 600;
+    const AT: u64 = 500;
+    let test = "lammps::a_restarted_run_continues_as_the_uninterrupted_one";
+    if !tools(test) {
+        return;
+    }
+    let start = Simulation::new(jammed_15(1), lead_law(), SolverOptions::default()).unwrap();
+    let script = Script::of(&start, LoadMode::Hydrostatic, 0.7, 1e-4, 100).unwrap();
+    let dir = write_case(&start, &script);
+    let d = dir.path();
+    let text = std::fs::read_to_string(d.join("in.lmp")).unwrap();
+    let text = text.replace(
+        "variable steps index",
+        &format!("variable steps equal {STEPS}\n#"),
+    );
+    assert!(text.contains("run ${steps}\n") && text.contains(" state state.txt"));
+    // The straight run, and its first part ending in a restart file.
+    std::fs::write(
+        d.join("in.straight"),
+        text.clone() + &end_commands("straight"),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("in.first"),
+        text.replace(
+            "run ${steps}\n",
+            &format!("run {AT} start 0 stop ${{steps}}\nwrite_restart part.restart\n"),
+        ),
+    )
+    .unwrap();
+    // The continuation: read_restart for read_data (the box, units, atom
+    // style and boundary come from it), the styles re-issued, the store
+    // without `state`, fix deform to the same final box up to the same step.
+    let second: String = text
+        .lines()
+        .filter(|l| {
+            !["units ", "atom_style ", "boundary "]
+                .iter()
+                .any(|p| l.starts_with(p))
+        })
+        .map(|l| match l {
+            "read_data data.lmp" => "read_restart part.restart".to_string(),
+            "run ${steps}" => "run ${steps} upto".to_string(),
+            _ => l.replace(" state state.txt", ""),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n";
+    std::fs::write(
+        d.join("in.second"),
+        second.clone() + &end_commands("restarted"),
+    )
+    .unwrap();
+    let mut worst = 0.0f64;
+    for ranks in [1, 2] {
+        let straight = lmp_in(d, ranks, "in.straight").unwrap_or_else(|e| panic!("{e}"));
+        lmp_in(d, ranks, "in.first").unwrap_or_else(|e| panic!("{e}"));
+        let restarted = lmp_in(d, ranks, "in.second").unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            restarted.contains("Resetting peratom fix info from restart file"),
+            "{restarted}"
+        );
+        let (a, b) = (
+            end_state(d, "straight", &straight),
+            end_state(d, "restarted", &restarted),
+        );
+        let (dx, df, dw, dnet) = end_difference(&a, &b);
+        println!(
+            "15 spheres, {ranks} rank(s), {AT} + {} steps against {STEPS}: largest |dx| {dx:.1e} \
+             (of the largest coordinate), |df| {df:.1e} (of the largest wall force; {dnet:.1e} of \
+             the largest net force), |dF_wall| {dw:.1e}",
+            STEPS - AT
+        );
+        let sw = a.walls.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(sw > 0.0, "loaded walls: {:?}", a.walls);
+        if ranks == 1 {
+            worst = dx.max(df).max(dw);
+        }
+    }
+    assert!(
+        worst <= 1e-12,
+        "one rank: the restarted run differs by {worst:e}"
+    );
+    // The same restart, the store fix under another ID: refused.
+    std::fs::write(
+        d.join("in.other_id"),
+        second.replace("fix store all densify/store", "fix hist all densify/store"),
+    )
+    .unwrap();
+    let e = lmp_in(d, 1, "in.other_id").expect_err("another store ID must stop LAMMPS");
+    assert!(
+        e.contains("contact histories of fix store densify/store, but fix hist did not"),
+        "{e}"
+    );
+    // Another law (K2 changed): refused, naming both.
+    let k2 = format!("k2 {}", script.k2);
+    assert!(second.contains(&k2));
+    std::fs::write(
+        d.join("in.other_law"),
+        second.replace(&k2, &format!("k2 {}", 2.0 * script.k2)),
+    )
+    .unwrap();
+    let e = lmp_in(d, 1, "in.other_law").expect_err("another law must stop LAMMPS");
+    assert!(
+        e.contains("contact histories were made by the law `harthong law.toml k2 20.26")
+            && e.contains("now gives `harthong law.toml k2 40.52"),
+        "{e}"
+    );
+}
