@@ -237,21 +237,26 @@ pub fn law_file(
     material: Option<String>,
     date: Option<String>,
 ) -> LawFile {
-    let cases: Vec<&str> = cal.cases.iter().map(|c| c.case.name()).collect();
     LawFile {
         form,
         form_version: form.version(),
         material,
         n2: Some(cal.n2),
-        source: Some(format!(
-            "densify fit of FE unit-cell curves ({}); max relative error {:.2} %",
-            cases.join(", "),
-            100.0 * cal.cases.iter().fold(0.0_f64, |m, c| m.max(c.max_rel))
-        )),
+        source: Some(fit_source(&cal.cases)),
         date,
         coefficients: cal.coefficients.into(),
         std_errors: None,
     }
+}
+
+/// The `source` of a fitted `law.toml`: the cases and the largest error.
+fn fit_source(cases: &[crate::CaseStats]) -> String {
+    let names: Vec<&str> = cases.iter().map(|c| c.case.name()).collect();
+    format!(
+        "densify fit of FE unit-cell curves ({}); max relative error {:.2} %",
+        names.join(", "),
+        100.0 * cases.iter().fold(0.0_f64, |m, c| m.max(c.max_rel))
+    )
 }
 
 /// The `law.toml` of a `power-decay` fit, with the standard errors of its
@@ -261,7 +266,6 @@ pub fn power_decay_law_file(
     material: Option<String>,
     date: Option<String>,
 ) -> LawFile {
-    let cases: Vec<&str> = cal.cases.iter().map(|c| c.case.name()).collect();
     let names = densify_law::PowerDecayCoefficients::NAMES;
     let std_errors = names
         .iter()
@@ -273,11 +277,7 @@ pub fn power_decay_law_file(
         form_version: LawForm::PowerDecay.version(),
         material,
         n2: Some(cal.n2),
-        source: Some(format!(
-            "densify fit of FE unit-cell curves ({}); max relative error {:.2} %",
-            cases.join(", "),
-            100.0 * cal.cases.iter().fold(0.0_f64, |m, c| m.max(c.max_rel))
-        )),
+        source: Some(fit_source(&cal.cases)),
         date,
         coefficients: cal.coefficients.into(),
         std_errors: Some(std_errors),

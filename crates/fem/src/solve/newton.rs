@@ -418,14 +418,8 @@ impl<'a> Newton<'a> {
             }
             self.iterations += 1;
             if corrector.refactor(self.solver.has_factor()) {
-                if damping.mu > 0.0 && eval.matrix.is_none() {
-                    eval = self.evaluate(m, &u, &extra, old, true)?;
-                }
-                if let Some(k) = eval.matrix.as_mut() {
-                    damping.apply(m.problem(), k);
-                    m.damping(damping.applied, &damping.diagonal);
-                }
-                lu_fallbacks += usize::from(self.refactor(m, &u, &extra, old, &mut eval)?);
+                let factorized = self.refactor(m, &u, &extra, old, &mut eval, &mut damping);
+                lu_fallbacks += usize::from(factorized?);
                 factorizations += 1;
             }
             let du = corrector.direction(&eval.residual, |b| self.solve_held(m, b))?;
@@ -461,7 +455,7 @@ impl<'a> Newton<'a> {
     }
 
     /// Factorise the tangent at `(u, extra)` (evaluating it when `eval`
-    /// lacks it), timed.
+    /// lacks it) with the `damping` of step 2 in it, timed.
     fn refactor<M: Equations + ?Sized>(
         &mut self,
         m: &mut M,
@@ -469,9 +463,14 @@ impl<'a> Newton<'a> {
         extra: &[f64],
         old: &[[PlasticState; 4]],
         eval: &mut Evaluation,
+        damping: &mut Damping,
     ) -> Result<bool, String> {
         if eval.matrix.is_none() {
             *eval = self.evaluate(m, u, extra, old, true)?;
+        }
+        if let Some(k) = eval.matrix.as_mut() {
+            damping.apply(m.problem(), k);
+            m.damping(damping.applied, &damping.diagonal);
         }
         let t0 = Instant::now();
         let used_lu = m.factorize(&mut self.solver, u, extra, eval);
