@@ -125,27 +125,23 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
     ]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("no_such.toml"), "{}", stderr(&o));
-    let o = densify(&[
-        "mdem",
-        "compaction",
-        "--packing",
-        "sc",
-        "--material",
-        LEAD,
-        "--penalty=-1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("--penalty -1"), "{}", stderr(&o));
-    for (flag, value) in [
-        ("--drag", "-1"),
-        ("--trust-length", "-1"),
-        ("--line-search-growth", "-2"),
-        ("--smoothing", "0"),
-        ("--max-iterations", "0"),
-        ("--contact-subdivision", "9"),
+    // A solver file's bad field is named with the file, its table and the
+    // value, before any mesh is loaded.
+    for (text, expected) in [
+        ("[packing]\npenalty = -1.0\n", "field packing.penalty = -1"),
+        ("[packing]\ndrg = 1e-4\n", "unknown field `drg`"),
+        (
+            "[newton]\nmax_iterations = 0\n",
+            "field newton.max_iterations = 0",
+        ),
+        ("[newton]\ndamping = -0.5\n", "field newton.damping = -0.5"),
+        (
+            "[linear]\nfactor_reuse = \"sometimes\"\n",
+            "field linear.factor_reuse",
+        ),
     ] {
+        let file = dir.path().join("solver.toml");
+        std::fs::write(&file, text).unwrap();
         let o = densify(&[
             "mdem",
             "compaction",
@@ -153,15 +149,16 @@ fn mdem_compaction_refuses_bad_input_naming_flag_and_value() {
             "sc",
             "--material",
             LEAD,
-            &format!("{flag}={value}"),
+            "--solver",
+            file.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
         ]);
         assert!(!o.status.success());
+        let e = stderr(&o);
         assert!(
-            stderr(&o).contains(&format!("{flag} {value}")),
-            "{}",
-            stderr(&o)
+            e.contains(&format!("{}: ", file.display())) && e.contains(expected),
+            "{text:?}: {e}"
         );
     }
     let o = densify(&["mdem", "bench", "--cases", "sc2x2"]);

@@ -610,27 +610,8 @@ impl Validator<'_> {
     }
 
     fn solver(&self, s: &SolverSettings) -> Result<(), ModelError> {
-        self.positive("solver.initial_step", s.initial_step)?;
-        self.positive("solver.max_step", s.max_step)?;
-        self.positive("solver.min_step", s.min_step)?;
-        self.positive("solver.residual_tol", s.residual_tol)?;
-        self.positive("solver.energy_tol", s.energy_tol)?;
-        self.non_negative("solver.substep_strain", s.substep_strain)?;
-        self.non_negative("solver.line_search_growth", s.line_search_growth)?;
-        if s.max_iterations == 0 {
-            return Err(self.err("solver.max_iterations", 0, "must be at least 1"));
-        }
-        if s.min_step > s.initial_step || s.initial_step > s.max_step {
-            return Err(self.err(
-                "solver.initial_step",
-                s.initial_step,
-                format!(
-                    "needs min_step ({}) <= initial_step <= max_step ({})",
-                    s.min_step, s.max_step
-                ),
-            ));
-        }
-        Ok(())
+        s.check()
+            .map_err(|e| self.err(&format!("solver.{}", e.field), e.value, e.rule))
     }
 }
 

@@ -25,11 +25,12 @@ use super::start::StartArgs;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use densify_dem::{BoundaryKind, LoadMode, Packing};
-use densify_fem::packing::coupled::{FactorReuse, Preconditioner};
+use densify_fem::packing::coupled::Preconditioner;
 use densify_fem::packing::run::compact;
-use densify_fem::packing::{PackingModel, PackingSettings, Passes};
+use densify_fem::packing::PackingModel;
 use densify_fem::runs::mdem::{execute, mode_name, MdemRun, RunEvent};
 use densify_fem::runs::resume::MIXED;
+use densify_fem::runs::solver_file;
 use densify_fem::solve::{SolverSettings, Stop};
 use densify_law::Material;
 use densify_mesh::models::{self, Level, MeshParams, Model, COMMITTED_RADIUS};
@@ -92,78 +93,15 @@ pub struct BenchArgs {
     /// Load increment (box strain).
     #[arg(long, default_value_t = 0.001)]
     step: f64,
-    /// Drag on each sphere, × E R̄ (as for `compaction`). Default: the
-    /// compaction's for the start (PackingSettings::for_start: 1e-4 for a
-    /// jammed random packing, 0 for a lattice), as are the smoothing, the
-    /// trust length and the face memory.
-    #[arg(long)]
-    drag: Option<f64>,
-    /// Slave points per face, as for `compaction`.
-    #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
-    contact_subdivision: usize,
-    /// Quadratic onset of the contact penalty, × R̄ (as for `compaction`;
-    /// default: the compaction's for the start).
-    #[arg(long)]
-    smoothing: Option<f64>,
-    /// The preconditioners to time, each a row per case (as `compaction`'s
-    /// `--preconditioner`).
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "coupled")]
-    preconditioners: Vec<PreconditionerArg>,
-    /// The `--factor-reuse` values to time (auto, off or a threshold),
-    /// each a row per case and preconditioner.
-    #[arg(long, value_delimiter = ',', default_value = "auto")]
-    factor_reuses: Vec<FactorReuse>,
-    /// The `--continuation` values to time (0: the translation shift under
-    /// GMRES), each a row per case.
-    #[arg(long, value_delimiter = ',', default_value = "0")]
-    continuations: Vec<f64>,
-    /// The `--damping` values to time (0: plain Newton, today's default),
-    /// each a row per case.
-    #[arg(long, value_delimiter = ',', default_value = "0")]
-    dampings: Vec<f64>,
+    /// Solver variants, a row per case each: `default` (the compaction's
+    /// defaults) or a solver file (as `compaction`'s `--solver`;
+    /// fem_models/solvers/ holds the alternatives), named in the table
+    /// by its file stem.
+    #[arg(long, value_delimiter = ',', default_value = "default")]
+    solvers: Vec<String>,
     /// Also write the table to this CSV file.
     #[arg(long)]
     out: Option<PathBuf>,
-}
-
-/// `--preconditioner`: what the preconditioner of the coupled GMRES
-/// factorises (densify_fem::packing::coupled::Preconditioner).
-#[derive(Clone, Copy, PartialEq, ValueEnum)]
-pub enum PreconditionerArg {
-    /// Each sphere's block (the constant pattern).
-    Blocks,
-    /// The whole tangent with the contact couplings (a new ordering when
-    /// the contact set changes the pattern).
-    Coupled,
-}
-
-impl PreconditionerArg {
-    fn name(self) -> &'static str {
-        match self {
-            Self::Blocks => "blocks",
-            Self::Coupled => "coupled",
-        }
-    }
-}
-
-impl From<PreconditionerArg> for Preconditioner {
-    fn from(p: PreconditionerArg) -> Self {
-        match p {
-            PreconditionerArg::Blocks => Preconditioner::Blocks,
-            PreconditionerArg::Coupled => Preconditioner::Coupled,
-        }
-    }
-}
-
-/// `--passes`: the slave surfaces of each sphere pair.
-#[derive(Clone, Copy, PartialEq, ValueEnum)]
-pub enum PassesArg {
-    /// Both surfaces, ε/2 each (symmetric).
-    Both,
-    /// The lower-numbered sphere's surface only.
-    LowerSlave,
-    /// The higher-numbered sphere's surface only.
-    HigherSlave,
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -189,101 +127,12 @@ pub struct CompactionArgs {
     /// Stop density, above the start's and below 1.
     #[arg(long, default_value_t = 0.95)]
     rho_max: f64,
-    /// Contact penalty ε = penalty × E / R̄.
-    #[arg(long, default_value_t = 100.0)]
-    penalty: f64,
-    /// Quadratic onset of the contact penalty, × R̄ (densify_fem::packing,
-    /// "Sphere–sphere contact"). Default: 1e-3 for a jammed start (random,
-    /// or a file with overlaps), 1e-4 for a touching one
-    /// (PackingSettings::for_start).
+    /// Solver file: the packing, Newton and linear-solver settings to
+    /// change from the defaults, in TOML tables [packing], [newton] and
+    /// [linear] (densify_fem::runs::solver_file; docs/design.md §10).
+    /// Example: fem_models/solvers/damped_newton.toml.
     #[arg(long)]
-    smoothing: Option<f64>,
-    /// Tangent-only diagonal shift, × E R̄ (densify_fem::packing, "Rigid-body modes").
-    #[arg(long, default_value_t = 1e-8)]
-    stabilisation: f64,
-    /// Trust length of the sphere translations per Newton correction, × R̄
-    /// (0: none; densify_fem::packing::coupled, "Translation shift").
-    /// Default: 1e-2 for a jammed start or a die compaction, 0 for a touching
-    /// start under hydrostatic compaction.
-    #[arg(long)]
-    trust_length: Option<f64>,
-    /// Drag on each sphere relative to the box's affine motion, × E R̄ (0:
-    /// none; densify_fem::packing, "Rigid-body modes"): lets a random packing
-    /// jam; its reaction shows in curve.csv's max_net_force_ratio. Default:
-    /// 1e-4 for a jammed start or a die compaction, 0 for a touching start
-    /// under hydrostatic compaction.
-    #[arg(long)]
-    drag: Option<f64>,
-    /// Pseudo-transient continuation length, × R̄ (densify_fem::packing,
-    /// "Rigid-body modes"): instead of the translation shift, the tangent
-    /// carries ‖R‖/ℓ on each sphere's lumped nodes, in the preconditioner's
-    /// factor (0: off).
-    #[arg(long)]
-    continuation: Option<f64>,
-    /// Re-anchorings of the drag per increment, so that it relaxes away (0:
-    /// none).
-    #[arg(long, default_value_t = 0)]
-    drag_relaxations: usize,
-    /// Levenberg–Marquardt damping of the Newton corrections: the first
-    /// correction of an increment solves (K + μ D_⊥) Δu = −R with μ this
-    /// value, later ones adapt μ to how well the last step was predicted
-    /// (densify_fem::solve::newton, step 2; D_⊥: the tangent's diagonal
-    /// without the sphere translations). Tangent only: the converged states
-    /// are Newton's. 0 (the default): off. On the SC 2 × 2 × 2 lattice, 1e-2
-    /// took 0.63 × the Newton iterations to ρ 0.9 (docs/notes/packing_solver.md).
-    #[arg(long, default_value_t = 0.0)]
-    damping: f64,
-    /// First load increment (box strain).
-    #[arg(long, default_value_t = 0.001)]
-    initial_step: f64,
-    /// Largest load increment (box strain).
-    #[arg(long, default_value_t = 0.004)]
-    max_step: f64,
-    /// An increment that converged in at most this many Newton iterations
-    /// grows the next one by 1.5 (densify_fem::solve::stepping). With 8 the
-    /// 15-sphere packing stayed at Δt = 1.5e-3 (10–15 iterations per
-    /// increment) and stalled at ρ 0.475; with 15 it grew to 3e-3
-    /// (docs/notes/packing_history.md).
-    #[arg(long, default_value_t = 15)]
-    easy_iterations: usize,
-    /// The line search also rejects a step that grows the residual norm by
-    /// more than this factor (0: the energy test alone;
-    /// densify_fem::solve::newton, step 3).
-    #[arg(long, default_value_t = 0.0)]
-    line_search_growth: f64,
-    /// Slave surfaces of each sphere pair (densify_fem::packing::Passes).
-    #[arg(long, value_enum, default_value = "both")]
-    passes: PassesArg,
-    /// Let every contact point search its master face afresh at each
-    /// evaluation, instead of keeping the face of the last converged state
-    /// while it projects within 0.02 of that face's edge
-    /// (densify_fem::contact::surface::STICK_VIOLATION; the default).
-    #[arg(long)]
-    no_face_memory: bool,
-    /// Within an increment, also keep each contact point's master face of
-    /// the previous Newton evaluation
-    /// (densify_fem::packing::PackingSettings::latest_face_memory). Default:
-    /// true.
-    #[arg(long)]
-    latest_face_memory: Option<bool>,
-    /// Slave points per face: the 7-point rule on k × k sub-triangles
-    /// (densify_fem::contact::surface::ContactSurface::subdivided), 1 to 8.
-    #[arg(long, default_value_t = PackingSettings::default().contact_subdivision)]
-    contact_subdivision: usize,
-    /// Newton iterations per increment before a cut-back (a packing's
-    /// increments take 10–30).
-    #[arg(long, default_value_t = 30)]
-    max_iterations: usize,
-    /// What the preconditioner of the coupled linear solves factorises.
-    #[arg(long, value_enum, default_value_t = PreconditionerArg::Coupled)]
-    preconditioner: PreconditionerArg,
-    /// Keep the preconditioner's factor for the next Newton correction
-    /// while the last linear solve took at most a threshold of GMRES
-    /// iterations: auto (the factor's entries per equation over 40), off,
-    /// or the threshold (densify_fem::packing::coupled, "Reuse of the
-    /// factor").
-    #[arg(long, default_value = "auto")]
-    factor_reuse: FactorReuse,
+    solver: Option<PathBuf>,
     /// Do not write the VTU series.
     #[arg(long)]
     no_vtu: bool,
@@ -322,51 +171,6 @@ fn input(flag: &str, value: impl std::fmt::Display, why: &str) -> CliError {
 
 fn compaction(args: CompactionArgs) -> Result<(), CliError> {
     args.start.check()?;
-    for (flag, v) in [
-        ("--penalty", Some(args.penalty)),
-        ("--smoothing", args.smoothing),
-        ("--initial-step", Some(args.initial_step)),
-        ("--max-step", Some(args.max_step)),
-    ] {
-        let Some(v) = v else { continue };
-        if !(v > 0.0 && v.is_finite()) {
-            return Err(input(flag, v, "must be > 0"));
-        }
-    }
-    if args.max_iterations == 0 {
-        return Err(input(
-            "--max-iterations",
-            args.max_iterations,
-            "must be >= 1",
-        ));
-    }
-    for (flag, v) in [
-        ("--drag", args.drag),
-        ("--trust-length", args.trust_length),
-        ("--continuation", args.continuation),
-        ("--line-search-growth", Some(args.line_search_growth)),
-        ("--damping", Some(args.damping)),
-    ] {
-        let Some(v) = v else { continue };
-        if !(v >= 0.0 && v.is_finite()) {
-            return Err(input(flag, v, "must be >= 0"));
-        }
-    }
-    check_subdivision(args.contact_subdivision)?;
-    if let (Some(l), Some(_)) = (args.continuation.filter(|l| *l > 0.0), args.trust_length) {
-        return Err(input(
-            "--continuation",
-            l,
-            "takes the translation shift's place: leave out --trust-length",
-        ));
-    }
-    if args.initial_step > args.max_step {
-        return Err(input(
-            "--initial-step",
-            args.initial_step,
-            "must not exceed --max-step",
-        ));
-    }
     let (packing, note) = args
         .start
         .packing(BoundaryKind::Walls, false, args.start.seed)?;
@@ -384,7 +188,7 @@ fn compaction(args: CompactionArgs) -> Result<(), CliError> {
         ));
     }
     eprintln!("{note}");
-    let run = args.to_run(packing);
+    let run = args.to_run(packing)?;
     let summary = execute(&run, &mut |event, seconds| {
         match event {
         RunEvent::State(row) => eprintln!(
@@ -456,62 +260,30 @@ pub fn run_notice(run: &MdemRun, event: &RunEvent) -> Option<String> {
 }
 
 impl CompactionArgs {
-    /// The run these options ask for, from `packing` (the options checked).
-    fn to_run(&self, packing: Packing) -> MdemRun {
+    /// The run these options ask for, from `packing`: the library's
+    /// defaults for the start and the mode, with the solver file's fields
+    /// over them.
+    fn to_run(&self, packing: Packing) -> Result<MdemRun, CliError> {
         let mode = match self.mode {
             ModeArg::Hydrostatic => LoadMode::Hydrostatic,
             ModeArg::Die => LoadMode::Die,
         };
-        let start = PackingSettings::for_start(&packing, mode);
-        let settings = PackingSettings {
-            penalty: self.penalty,
-            smoothing: self.smoothing.unwrap_or(start.smoothing),
-            stabilisation: self.stabilisation,
-            trust_length: self.trust_length.unwrap_or(start.trust_length),
-            drag: self.drag.unwrap_or(start.drag),
-            drag_relaxations: self.drag_relaxations,
-            face_memory: !self.no_face_memory,
-            latest_face_memory: self.latest_face_memory.unwrap_or(start.latest_face_memory),
-            contact_subdivision: self.contact_subdivision,
-            passes: match self.passes {
-                PassesArg::Both => Passes::Both,
-                PassesArg::LowerSlave => Passes::LowerSlave,
-                PassesArg::HigherSlave => Passes::HigherSlave,
-            },
-            ..PackingSettings::default()
-        };
-        let settings = match self.continuation {
-            Some(l) => settings.continued(l),
-            None => settings,
-        };
-        // Contact patches change their active points at the edges, so Newton
-        // takes 6–10 iterations per increment on the coarse mesh: up to 15
-        // still lets the increment grow.
-        let solver = SolverSettings {
-            initial_step: self.initial_step,
-            max_step: self.max_step,
-            easy_iterations: self.easy_iterations,
-            line_search_growth: self.line_search_growth,
-            max_iterations: self.max_iterations,
-            damping: self.damping,
-            ..SolverSettings::default()
-        };
-        MdemRun {
+        let mut run = MdemRun::with_defaults(
             packing,
-            material: self.material.clone(),
-            mesh: self.mesh,
+            self.material.clone(),
+            self.mesh,
             mode,
-            rho_max: self.rho_max,
-            settings,
-            solver,
-            preconditioner: self.preconditioner.into(),
-            factor_reuse: self.factor_reuse,
-            out: self.out.clone(),
-            vtu: !self.no_vtu,
-            resume: self.resume,
-            checkpoint: !self.no_checkpoint,
-            trace: self.newton_trace.clone(),
+            self.rho_max,
+            self.out.clone(),
+        );
+        if let Some(path) = &self.solver {
+            solver_file::apply(&mut run, path).map_err(CliError::input)?;
         }
+        run.vtu = !self.no_vtu;
+        run.resume = self.resume;
+        run.checkpoint = !self.no_checkpoint;
+        run.trace = self.newton_trace.clone();
+        Ok(run)
     }
 }
 
@@ -555,6 +327,19 @@ fn peak_memory_mib() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
+/// A bench variant's name (`default`, or a solver file's stem) and its
+/// file.
+fn bench_solver(name: &str) -> (String, Option<PathBuf>) {
+    if name == "default" {
+        return (name.to_string(), None);
+    }
+    let path = PathBuf::from(name);
+    let stem = path
+        .file_stem()
+        .map_or(name.to_string(), |s| s.to_string_lossy().into_owned());
+    (stem, Some(path))
+}
+
 fn bench(args: BenchArgs) -> Result<(), CliError> {
     if !(args.step > 0.0 && args.step < 0.1) {
         return Err(input("--step", args.step, "must lie in (0, 0.1)"));
@@ -562,13 +347,9 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     if args.increments == 0 {
         return Err(input("--increments", args.increments, "must be >= 1"));
     }
-    if let Some(drag) = args.drag.filter(|d| !(*d >= 0.0 && d.is_finite())) {
-        return Err(input("--drag", drag, "must be >= 0"));
-    }
-    check_subdivision(args.contact_subdivision)?;
     let material = Material::read(&args.material).map_err(CliError::input)?;
     let header =
-        "case,continuation,damping,preconditioner,factor_reuse,reuses,spheres,mesh,equations,increments,newton_iters,evaluations,factorizations,cutbacks,seconds,\
+        "case,solver,damping,preconditioner,factor_reuse,reuses,spheres,mesh,equations,increments,newton_iters,evaluations,factorizations,cutbacks,seconds,\
                   s_per_iter,assembly_s_per_iter,factor_s_per_iter,solve_s_per_iter,\
                   gmres_per_solve,s_per_iter_per_sphere,peak_MiB,stop";
     println!("{header}");
@@ -576,47 +357,40 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     for level in &args.meshes {
         let mesh = models::load(Model::Sphere, &MeshParams::new(COMMITTED_RADIUS, *level))
             .map_err(|e| CliError::Failed(format!("sphere mesh ({}): {e}", level.name())))?;
-        let (preconditioners, reuses) = (&args.preconditioners, &args.factor_reuses);
-        let (continuations, dampings) = (&args.continuations, &args.dampings);
-        let runs = args.cases.iter().flat_map(|c| {
-            continuations.iter().flat_map(move |l| {
-                dampings.iter().flat_map(move |d| {
-                    preconditioners
-                        .iter()
-                        .flat_map(move |p| reuses.iter().map(move |r| (c, *l, *d, *p, *r)))
-                })
-            })
-        });
-        for (case, continuation, damping, pc, reuse) in runs {
+        let runs = args
+            .cases
+            .iter()
+            .flat_map(|c| args.solvers.iter().map(move |v| (c, bench_solver(v))));
+        for (case, (variant, file)) in runs {
             let packing = bench_packing(case, args.radius, args.seed)?;
+            let mut run = MdemRun::with_defaults(
+                packing,
+                args.material.clone(),
+                *level,
+                LoadMode::Hydrostatic,
+                0.99,
+                PathBuf::new(),
+            );
+            if let Some(path) = &file {
+                solver_file::apply(&mut run, path).map_err(CliError::input)?;
+            }
             let mut model = PackingModel::new(
-                &packing,
+                &run.packing,
                 &mesh,
                 COMMITTED_RADIUS,
                 &material,
                 LoadMode::Hydrostatic,
-                {
-                    let start = PackingSettings::for_start(&packing, LoadMode::Hydrostatic);
-                    PackingSettings {
-                        drag: args.drag.unwrap_or(start.drag),
-                        smoothing: args.smoothing.unwrap_or(start.smoothing),
-                        contact_subdivision: args.contact_subdivision,
-                        ..start
-                    }
-                    .continued(continuation)
-                },
+                run.settings,
             )
             .map_err(CliError::input)?;
-            model.linear.preconditioner = pc.into();
-            model.linear.reuse = reuse;
-            // The compaction's iteration limits (`compaction`'s defaults).
+            model.linear.preconditioner = run.preconditioner;
+            model.linear.reuse = run.factor_reuse;
+            // The run's settings with a fixed increment of `--step`.
             let solver = SolverSettings {
                 initial_step: args.step,
                 max_step: args.step,
-                easy_iterations: 15,
-                max_iterations: 30,
-                damping,
-                ..SolverSettings::default()
+                min_step: run.solver.min_step.min(args.step),
+                ..run.solver.clone()
             };
             let t_end = model.closing_load() + args.increments as f64 * args.step;
             let rho_max = model.rho(t_end);
@@ -631,9 +405,14 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 Stop::Completed => "completed".to_string(),
                 other => other.to_string().replace(',', ";"),
             };
+            let pc = match run.preconditioner {
+                Preconditioner::Blocks => "blocks",
+                Preconditioner::Coupled => "coupled",
+            };
             let row = format!(
-                "{case},{continuation},{damping},{},{reuse},{},{},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
-                pc.name(),
+                "{case},{variant},{},{pc},{},{},{},{},{},{},{},{},{},{cutbacks},{seconds:.2},{:.3},{:.3},{:.3},{:.3},{:.1},{:.4},{:.0},{stop}",
+                solver.damping,
+                run.factor_reuse,
                 model.linear.reuses,
                 model.spheres.len(),
                 level.name(),
@@ -665,16 +444,6 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `--contact-subdivision`: 1 to 8 (the library's range,
-/// `PackingSettings::check`), refused naming the flag.
-fn check_subdivision(k: usize) -> Result<(), CliError> {
-    if (1..=8).contains(&k) {
-        Ok(())
-    } else {
-        Err(input("--contact-subdivision", k, "must be 1 to 8"))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -686,15 +455,28 @@ mod tests {
         cmd: MdemCmd,
     }
 
-    /// `MdemRun::with_defaults` (the validation stage of `densify
-    /// calibrate`) is the run of `densify mdem compaction` with no options:
-    /// a reference run made by the command is the stage's run.
+    /// The committed solver files read, and reach the run: the damped
+    /// Newton file sets what it says and leaves the rest at the library's
+    /// defaults (`MdemRun::with_defaults`,
+    /// the validation stage's run).
     #[test]
-    fn the_command_defaults_are_the_library_defaults() {
+    fn a_solver_file_reaches_the_run_and_the_rest_stays_default() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let file = root.join("fem_models/solvers/damped_newton.toml");
         let Cli {
             cmd: MdemCmd::Compaction(args),
-        } = Cli::try_parse_from(["mdem", "compaction", "--material", "m.toml", "--out", "o"])
-            .unwrap()
+        } = Cli::try_parse_from([
+            "mdem",
+            "compaction",
+            "--material",
+            "m.toml",
+            "--solver",
+            file.to_str().unwrap(),
+            "--no-vtu",
+            "--out",
+            "o",
+        ])
+        .unwrap()
         else {
             panic!("parsed another command")
         };
@@ -705,8 +487,7 @@ mod tests {
             BoundaryKind::Walls,
         )
         .unwrap();
-        let mut a = args.to_run(packing.clone());
-        a.vtu = false;
+        let a = args.to_run(packing.clone()).unwrap();
         let b = MdemRun::with_defaults(
             packing,
             "m.toml".into(),
@@ -715,21 +496,19 @@ mod tests {
             0.95,
             "o".into(),
         );
+        assert_eq!(a.solver.damping, 0.01);
         assert_eq!(
-            serde_json::to_value(a.settings).unwrap(),
-            serde_json::to_value(b.settings).unwrap()
+            SolverSettings {
+                damping: b.solver.damping,
+                ..a.solver.clone()
+            },
+            b.solver
         );
-        assert_eq!(
-            serde_json::to_value(&a.solver).unwrap(),
-            serde_json::to_value(&b.solver).unwrap()
-        );
+        assert_eq!(a.settings, b.settings);
         assert_eq!(
             (a.mesh, a.mode, a.rho_max, a.preconditioner, a.factor_reuse),
             (b.mesh, b.mode, b.rho_max, b.preconditioner, b.factor_reuse)
         );
-        assert_eq!(
-            (a.resume, a.checkpoint, a.trace.is_none()),
-            (b.resume, b.checkpoint, true)
-        );
+        assert_eq!((a.vtu, a.resume, a.checkpoint), (false, false, true));
     }
 }

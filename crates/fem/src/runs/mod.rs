@@ -8,6 +8,8 @@
 //!   `inputs.hash` is made.
 //! * [`mdem`]: one MDEM packing compaction into a folder ([`mdem::execute`])
 //!   and its `run.json`.
+//! * [`solver_file`]: the solver file of an MDEM run (`--solver FILE`), its
+//!   fields written over the run's defaults.
 //! * [`resume`]: what a resumed MDEM run must share with its checkpoint's
 //!   run, and the `mixed` mark of a folder resumed from other inputs.
 //! * [`reuse`]: an MDEM run reused, copied from a committed reference or
@@ -22,5 +24,6 @@ pub mod hash;
 pub mod mdem;
 pub mod resume;
 pub mod reuse;
+pub mod solver_file;
 
 pub use error::RunsError;

@@ -82,6 +82,63 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+/// A [`SolverSettings`] field out of its range: the field's name, its value
+/// and the rule it breaks (a reader adds the file and the table).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("field {field} = {value}: {rule}")]
+pub struct SettingError {
+    pub field: &'static str,
+    pub value: String,
+    pub rule: String,
+}
+
+impl SolverSettings {
+    /// Every field in its range: steps, tolerances positive and finite,
+    /// `min_step ≤ initial_step ≤ max_step`, at least one iteration, the
+    /// sub-step strain, the line-search growth and the damping ≥ 0.
+    pub fn check(&self) -> Result<(), SettingError> {
+        let bad = |field: &'static str, value: &dyn std::fmt::Display, rule: &str| SettingError {
+            field,
+            value: value.to_string(),
+            rule: rule.to_string(),
+        };
+        for (field, v) in [
+            ("initial_step", self.initial_step),
+            ("max_step", self.max_step),
+            ("min_step", self.min_step),
+            ("residual_tol", self.residual_tol),
+            ("energy_tol", self.energy_tol),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(bad(field, &v, "must be a finite number > 0"));
+            }
+        }
+        for (field, v) in [
+            ("substep_strain", self.substep_strain),
+            ("line_search_growth", self.line_search_growth),
+            ("damping", self.damping),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(bad(field, &v, "must be a finite number >= 0"));
+            }
+        }
+        if self.max_iterations == 0 {
+            return Err(bad("max_iterations", &0, "must be at least 1"));
+        }
+        if self.min_step > self.initial_step || self.initial_step > self.max_step {
+            return Err(bad(
+                "initial_step",
+                &self.initial_step,
+                &format!(
+                    "needs min_step ({}) <= initial_step <= max_step ({})",
+                    self.min_step, self.max_step
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
@@ -108,5 +165,48 @@ impl Default for SolverSettings {
             factor_precision: FactorPrecision::Double,
             damping: 0.0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The defaults pass; each kind of bad field is named with its value.
+    #[test]
+    fn check_names_the_field_and_the_value() {
+        assert_eq!(SolverSettings::default().check(), Ok(()));
+        let e = SolverSettings {
+            max_step: -1.0,
+            ..SolverSettings::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!((e.field, e.value.as_str()), ("max_step", "-1"));
+        let e = SolverSettings {
+            damping: f64::NAN,
+            ..SolverSettings::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(e.field, "damping");
+        let e = SolverSettings {
+            initial_step: 0.5,
+            ..SolverSettings::default()
+        }
+        .check()
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("field initial_step = 0.5: needs min_step"),
+            "{e}"
+        );
+        let e = SolverSettings {
+            max_iterations: 0,
+            ..SolverSettings::default()
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(e.field, "max_iterations");
     }
 }
