@@ -573,22 +573,6 @@ impl Equations for PackingModel {
         &self.problem
     }
 
-    /// The sphere of each equation (the block line search's blocks).
-    fn blocks(&self) -> Option<Vec<usize>> {
-        let dofs = &self.problem.dofs;
-        let mut blocks = vec![0; dofs.free()];
-        for (k, sphere) in self.spheres.iter().enumerate() {
-            for n in sphere.nodes.clone() {
-                for i in 0..3 {
-                    if let Some(e) = dofs.equation(3 * n + i) {
-                        blocks[e] = k;
-                    }
-                }
-            }
-        }
-        Some(blocks)
-    }
-
     /// The problem's residual and tangent (elements, walls), plus every
     /// sphere–sphere contact element: its residual, its faces' self-blocks
     /// into the sphere-diagonal tangent, its cross block kept for the

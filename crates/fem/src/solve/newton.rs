@@ -153,14 +153,6 @@ pub trait Equations {
         solver.solve(b)
     }
 
-    /// The block of each of the `free + extra` unknowns for the block line
-    /// search of step 3 (`block_line_search`): unknowns that a step can
-    /// overshoot apart from the others (a packing's spheres). `None` (the
-    /// default): one block, the plain line search.
-    fn blocks(&self) -> Option<Vec<usize>> {
-        None
-    }
-
     /// An absolute floor under the energy test (module docs): a correction
     /// whose work is below it passes whatever the first correction's was.
     /// 0 (no floor) by default.
@@ -433,23 +425,14 @@ impl<'a> Newton<'a> {
             let du = corrector.direction(&eval.residual, |b| self.solve_held(m, b))?;
             let s0 = dot(&du, &eval.residual);
             let tangent = corrector.tangents() && full_steps;
-            let (alpha, next, r_full, step) =
-                self.line_search(m, (&u, &extra), &du, (s0, r, &eval.residual), old, tangent)?;
+            let (alpha, next, r_full) =
+                self.line_search(m, (&u, &extra), &du, (s0, r), old, tangent)?;
             full_steps = alpha == 1.0;
             damping.learn(r, r_full, &du);
-            match &step {
-                None => {
-                    advance(m.problem(), (&mut u, &mut extra), &du, alpha);
-                    energy = (alpha * s0).abs();
-                    corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
-                }
-                Some(step) => {
-                    advance(m.problem(), (&mut u, &mut extra), step, 1.0);
-                    energy = dot(step, &eval.residual).abs();
-                    corrector.learn(s, step, 1.0, &eval.residual, &next.residual);
-                }
-            }
+            advance(m.problem(), (&mut u, &mut extra), &du, alpha);
+            energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
+            corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
             eval = next;
         }
         Err(format!(
@@ -497,26 +480,17 @@ impl<'a> Newton<'a> {
     }
 
     /// The backtracking line search of step 3 from `at = (u, extra)` along
-    /// `du`, with `s0 = Δu·R(u)`, `r0 = ‖R(u)‖` and `R(u)`; the full step's
-    /// trial with the tangent when `tangent` holds, every other without.
-    /// Returns the step length (the smallest block's), the evaluation at the
-    /// accepted trial, the full step's residual norm and, for the block
-    /// line search, the step taken (else it is `α Δu`).
-    #[allow(clippy::type_complexity)]
+    /// `du`, with `s0 = Δu·R(u)` and `r0 = ‖R(u)‖`; the full step's trial
+    /// with the tangent when `tangent` holds, every other without.
     fn line_search<M: Equations + ?Sized>(
         &mut self,
         m: &mut M,
         at: (&[f64], &[f64]),
         du: &[f64],
-        (s0, r0, residual0): (f64, f64, &[f64]),
+        (s0, r0): (f64, f64),
         old: &[[PlasticState; 4]],
         tangent: bool,
-    ) -> Result<(f64, Evaluation, f64, Option<Vec<f64>>), String> {
-        if self.settings.block_line_search {
-            if let Some(blocks) = m.blocks().filter(|b| b.len() == du.len()) {
-                return self.block_line_search(m, at, du, &blocks, residual0, old, tangent);
-            }
-        }
+    ) -> Result<(f64, Evaluation, f64), String> {
         let growth = self.settings.line_search_growth;
         let mut alpha = 1.0;
         let mut last_err = String::new();
@@ -532,77 +506,12 @@ impl<'a> Newton<'a> {
                     }
                     let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
                     if (s.abs() <= 0.8 * s0.abs() && bounded) || ls == self.settings.line_search {
-                        return Ok((alpha, e, r_full, None));
+                        return Ok((alpha, e, r_full));
                     }
                 }
                 Err(e) => last_err = e,
             }
             alpha *= 0.5;
-        }
-        Err(format!("line search failed: {last_err}"))
-    }
-
-    /// The block line search of step 3 (`block_line_search`): each block
-    /// `b` of [`Equations::blocks`] has its own step `α_b`, and a trial
-    /// `u + Σ_b α_b Δu_b` halves `α_b` of the blocks whose slope
-    /// `Δu_b·R_b` fails the test `|Δu_b·R_b(trial)| ≤ 0.8 |Δu_b·R_b(u)|`,
-    /// the others keeping theirs. A block whose correction does no work
-    /// (`|Δu_b·R_b(u)|` below 1e-12 of the whole's) passes. The returned
-    /// `α` is the smallest block step; the full step's residual norm as in
-    /// [`Self::line_search`].
-    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-    fn block_line_search<M: Equations + ?Sized>(
-        &mut self,
-        m: &mut M,
-        at: (&[f64], &[f64]),
-        du: &[f64],
-        blocks: &[usize],
-        residual0: &[f64],
-        old: &[[PlasticState; 4]],
-        tangent: bool,
-    ) -> Result<(f64, Evaluation, f64, Option<Vec<f64>>), String> {
-        let n = blocks.iter().max().map_or(0, |b| b + 1);
-        let slopes = |r: &[f64]| {
-            let mut s = vec![0.0; n];
-            for ((b, d), r) in blocks.iter().zip(du).zip(r) {
-                s[*b] += d * r;
-            }
-            s
-        };
-        let mut alpha = vec![1.0; n];
-        let mut s0: Option<Vec<f64>> = None;
-        let mut last_err = String::new();
-        let mut r_full = f64::INFINITY;
-        for ls in 0..=self.settings.line_search {
-            let scaled: Vec<f64> = blocks.iter().zip(du).map(|(b, d)| alpha[*b] * d).collect();
-            let (mut trial, mut trial_extra) = (at.0.to_vec(), at.1.to_vec());
-            advance(m.problem(), (&mut trial, &mut trial_extra), &scaled, 1.0);
-            let smallest = alpha.iter().copied().fold(1.0, f64::min);
-            match self.evaluate(m, &trial, &trial_extra, old, tangent && ls == 0) {
-                Ok(e) => {
-                    if ls == 0 {
-                        r_full = norm(&e.residual);
-                    }
-                    let s0 = s0.get_or_insert_with(|| slopes(residual0));
-                    let s = slopes(&e.residual);
-                    let whole: f64 = s0.iter().map(|x| x.abs()).sum();
-                    let mut failed = false;
-                    for b in 0..n {
-                        let quiet = s0[b].abs() <= 1e-12 * whole;
-                        if !quiet && s[b].abs() > 0.8 * s0[b].abs() {
-                            alpha[b] *= 0.5;
-                            failed = true;
-                        }
-                    }
-                    if !failed || ls == self.settings.line_search {
-                        return Ok((smallest, e, r_full, Some(scaled)));
-                    }
-                }
-                Err(e) => {
-                    last_err = e;
-                    alpha.iter_mut().for_each(|a| *a *= 0.5);
-                }
-            }
         }
         Err(format!("line search failed: {last_err}"))
     }
@@ -776,10 +685,6 @@ mod tests {
         problem: Problem,
         always: bool,
         flags: Vec<bool>,
-        /// The blocks of the block line search: 1 for the equations of the
-        /// nodes beyond the box's mid-plane `x`, whose springs are the only
-        /// ones when set, 0 for the others.
-        split: Option<Vec<usize>>,
     }
 
     impl Recorded {
@@ -792,36 +697,13 @@ mod tests {
                 problem,
                 always,
                 flags: Vec::new(),
-                split: None,
             }
-        }
-
-        /// The springs on the nodes beyond the mid-plane only, in block 1.
-        fn split(always: bool) -> Self {
-            let mut m = Self::new(always);
-            let xs = m.problem.nodes.iter().map(|x| x[0]);
-            let mid = 0.5
-                * (xs.clone().fold(f64::INFINITY, f64::min) + xs.fold(f64::NEG_INFINITY, f64::max));
-            let mut blocks = vec![0; m.problem.dofs.free()];
-            for (n, x) in m.problem.nodes.iter().enumerate() {
-                for i in 0..3 {
-                    if let Some(e) = m.problem.dofs.equation(3 * n + i) {
-                        blocks[e] = usize::from(x[0] > mid);
-                    }
-                }
-            }
-            m.split = Some(blocks);
-            m
         }
     }
 
     impl Equations for Recorded {
         fn problem(&self) -> &Problem {
             &self.problem
-        }
-
-        fn blocks(&self) -> Option<Vec<usize>> {
-            self.split.clone()
         }
 
         fn evaluate(
@@ -839,9 +721,6 @@ mod tests {
             const C: f64 = 1e9;
             for (dof, ud) in u.iter().enumerate() {
                 if let Some(eq) = self.problem.dofs.equation(dof) {
-                    if self.split.as_ref().is_some_and(|b| b[eq] == 0) {
-                        continue;
-                    }
                     e.residual[eq] += C * ud.powi(3);
                     if let Some(values) = e.matrix.as_deref_mut() {
                         values[self.problem.diagonal_slot(eq)] += 3.0 * C * ud.powi(2);
@@ -853,13 +732,8 @@ mod tests {
     }
 
     fn solve(m: &mut Recorded) -> Converged {
-        solve_with(m, false)
-    }
-
-    fn solve_with(m: &mut Recorded, block_line_search: bool) -> Converged {
         let settings = SolverSettings {
             max_iterations: 40,
-            block_line_search,
             ..SolverSettings::default()
         };
         let solver = LinearSolver::new(&m.problem).unwrap();
@@ -896,40 +770,5 @@ mod tests {
             lean.flags.len(),
             a.residuals.len() - 1
         );
-    }
-
-    /// Step 3 with a step per block: where only one half of the box
-    /// overshoots (its springs' tangent vanishes at `u = 0`), the block line
-    /// search takes another path than the plain one (the other half keeps
-    /// its full steps) and ends at the same equilibrium, to Newton's
-    /// tolerance; without blocks from the model it is the plain search, bit
-    /// for bit.
-    #[test]
-    fn the_block_line_search_cuts_only_the_overshooting_block_and_keeps_the_root() {
-        let plain = solve_with(&mut Recorded::split(false), false);
-        let blocked = solve_with(&mut Recorded::split(false), true);
-        assert_ne!(
-            plain.residuals, blocked.residuals,
-            "the blocks changed nothing"
-        );
-        let scale = plain.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let diff = plain
-            .u
-            .iter()
-            .zip(&blocked.u)
-            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
-        assert!(
-            diff <= 1e-6 * scale,
-            "roots differ by {diff:e} (scale {scale:e})"
-        );
-        println!(
-            "plain {} iterations, blocks {} iterations",
-            plain.residuals.len() - 1,
-            blocked.residuals.len() - 1
-        );
-        let one = solve_with(&mut Recorded::new(false), true);
-        let reference = solve(&mut Recorded::new(false));
-        assert_eq!(one.residuals, reference.residuals);
-        assert_eq!(one.u, reference.u);
     }
 }

@@ -76,16 +76,6 @@ pub struct SolverSettings {
     /// inputs' hash.
     #[serde(skip_serializing_if = "is_zero")]
     pub damping: f64,
-    /// Step 3 with a step length per block of unknowns of the model
-    /// ([`super::newton::Equations::blocks`]: a packing's spheres), so that
-    /// one block's overshoot does not cut the others' steps; false: one
-    /// step for all. Absent from the serialised settings when false.
-    #[serde(skip_serializing_if = "is_false")]
-    pub block_line_search: bool,
-}
-
-fn is_false(x: &bool) -> bool {
-    !*x
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -174,7 +164,6 @@ impl Default for SolverSettings {
             flow_continuation: true,
             factor_precision: FactorPrecision::Double,
             damping: 0.0,
-            block_line_search: false,
         }
     }
 }
