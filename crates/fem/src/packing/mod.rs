@@ -66,7 +66,7 @@
 //!   tangent only. The residual is untouched, so a converged state is the
 //!   unstabilised equilibrium; the shift only changes the corrections (a
 //!   free translation with zero residual takes zero correction).
-//! * **Translation shift** (`trust_length > 0`; on for a jammed start,
+//! * **Translation shift** (`trust_length > 0`; on by default,
 //!   [`PackingSettings::for_start`]). A correction may
 //!   not translate a sphere by more than `ℓ = trust_length · R̄`: the
 //!   tangent carries `μ = ‖R‖/ℓ` on each sphere's mean translation
@@ -243,43 +243,35 @@ impl Default for PackingSettings {
 }
 
 impl PackingSettings {
-    /// The settings for a jammed start (one with overlaps, [`opening_strain`]
-    /// `> 0`: a DEM-jammed random packing) under either `mode`, else the
-    /// defaults (a touching lattice under hydrostatic compaction; die below). A jammed packing is floppy on the FE surfaces until the box
-    /// has closed its network, and its contacts begin on one to four slave
-    /// points (docs/notes/packing_history.md), so it runs with
-    /// * `drag = 1e-4`: without it the spheres crawl (Δρ ≈ 1e-4 per
-    ///   increment);
-    /// * `trust_length = 1e-2`: without it single corrections threw spheres
-    ///   by up to 2 R̄ and the third increment failed;
+    /// The settings of an MDEM run by default from `packing` under `mode`:
+    /// [`Default`] (the bare model, no regularisation, which the physics
+    /// tests build on) with, for every start and mode,
+    /// * `trust_length = 1e-2`: without it single corrections threw the
+    ///   spheres of a jammed start by up to 2 R̄ and its third increment
+    ///   failed; it is in the tangent only;
     /// * `smoothing = 1e-3`: with 1e-4 points entering a contact at the full
-    ///   step made Newton cycle at ρ ≈ 0.466.
+    ///   step made Newton cycle at ρ ≈ 0.466 (seed 7), and the SC 2 × 2 × 2
+    ///   lattice took longer (die to ρ 0.9: 108 states in 698 s against
+    ///   ρ 0.81 after 724 s with 1e-4, docs/notes/packing_solver.md,
+    ///   2026-12-25);
     ///
-    /// A touching start under die compaction runs with the drag and the
-    /// translation shift too (`drag = 1e-4`, `trust_length = 1e-2`): its
-    /// lateral contacts sit at zero gap while the axial ones load, so the
-    /// spheres' lateral translations are held by the penalty's quadratic
-    /// onset alone, and without them the SC 2 × 2 × 2 lattice crawled (21
-    /// increments to t = 0.0086 in 231 s on the coarse mesh); with them it
-    /// completed to ρ = 0.9 in 115 increments, the drag's reaction at most
-    /// 7e-5 of the largest contact force from ρ = 0.55 (docs/notes/packing_history.md).
+    /// and the drag `drag = 1e-4`, except on a touching start under
+    /// hydrostatic compaction, whose sphere centres follow the box's affine
+    /// motion: there the drag only holds each sphere off the centred
+    /// equilibrium at first contact (one sphere in a box met five walls at
+    /// its first state with it, six without), and it stays 0. A jammed
+    /// packing is floppy on the FE surfaces until the box has closed its
+    /// network, and without the drag its spheres crawl (Δρ ≈ 1e-4 per
+    /// increment); a touching lattice under die compaction has its lateral
+    /// contacts at zero gap while the axial ones load, and without the drag
+    /// crawled (21 increments to t = 0.0086; docs/notes/packing_history.md).
     pub fn for_start(packing: &densify_dem::Packing, mode: densify_dem::LoadMode) -> Self {
-        if opening_strain(packing) == 0.0 && mode == densify_dem::LoadMode::Die {
-            return Self {
-                drag: 1e-4,
-                trust_length: 1e-2,
-                ..Self::default()
-            };
-        }
-        if opening_strain(packing) > 0.0 {
-            Self {
-                drag: 1e-4,
-                trust_length: 1e-2,
-                smoothing: 1e-3,
-                ..Self::default()
-            }
-        } else {
-            Self::default()
+        let affine = opening_strain(packing) == 0.0 && mode == densify_dem::LoadMode::Hydrostatic;
+        Self {
+            drag: if affine { 0.0 } else { 1e-4 },
+            trust_length: 1e-2,
+            smoothing: 1e-3,
+            ..Self::default()
         }
     }
 
@@ -371,10 +363,11 @@ mod tests {
     use super::*;
     use densify_dem::{Domain, Packing, Vec3};
 
-    /// A start with an overlap gets the jammed settings, a touching lattice
-    /// the defaults; both pass the check.
+    /// Every start gets the shift and the smoothing, and the drag unless it
+    /// is a touching lattice under hydrostatic compaction; all pass the
+    /// check.
     #[test]
-    fn a_jammed_start_gets_drag_shift_and_smoothing_and_a_lattice_the_defaults() {
+    fn every_start_gets_shift_and_smoothing_and_the_drag_unless_affine() {
         let jammed = Packing {
             positions: vec![Vec3([0.0, 0.0, 0.0]), Vec3([1.999, 0.0, 0.0])],
             radii: vec![1.0, 1.0],
@@ -403,20 +396,13 @@ mod tests {
             densify_dem::BoundaryKind::Walls,
         )
         .unwrap();
+        let hydro = PackingSettings::for_start(&sc, densify_dem::LoadMode::Hydrostatic);
+        assert_eq!(hydro, PackingSettings { drag: 0.0, ..s });
         assert_eq!(
-            PackingSettings::for_start(&sc, densify_dem::LoadMode::Hydrostatic),
-            PackingSettings::default()
+            PackingSettings::for_start(&sc, densify_dem::LoadMode::Die),
+            s
         );
-        let die = PackingSettings::for_start(&sc, densify_dem::LoadMode::Die);
-        assert_eq!((die.drag, die.trust_length), (1e-4, 1e-2));
-        assert_eq!(
-            PackingSettings {
-                drag: 0.0,
-                trust_length: 0.0,
-                ..die
-            },
-            PackingSettings::default()
-        );
+        hydro.check().unwrap();
     }
 
     /// The continuation takes the translation shift's place, and the check
