@@ -15,13 +15,15 @@
 //! # Algorithm
 //! 1. Group the FE curves: runs with the reference K2 and radius by n2 (one
 //!    calibration per n2), the others kept for the scale check.
-//! 2. Calibrate each n2 group ([`calibrate`]).
+//! 2. Calibrate each n2 group ([`calibrate`], Eq. 10).
 //! 3. Fit the five forms to the per-n2 values (needs as many n2 values as the
 //!    form has constants); fit them again to the per-n2 fits with δ1 held at
 //!    8, as the paper chose (`FitSettings::delta1_held_fit`), when every
 //!    member has one: those forms compare with Eq. 11 like for like (the
 //!    free δ1 is poorly determined and pulls the other coefficients along).
-//! 4. Scale check: every other run is compared with the reference run of the
+//! 4. The `power-decay` form at every member and its functional forms in
+//!    n2 ([`crate::power_decay_family`], with its own steps).
+//! 5. Scale check: every other run is compared with the reference run of the
 //!    same n2 and case: its F/(K2R²) interpolated linearly at the reference
 //!    h/R values inside both ranges, relative difference as in the fit
 //!    (floor 2 % of the largest reference force).
@@ -29,6 +31,7 @@
 use crate::calibrate::{calibrate, Calibration, FitError, FitSettings};
 use crate::curves::{Case, FeCurve};
 use crate::levenberg_marquardt::LevenbergMarquardt;
+use crate::power_decay_family::{fit_power_decay_family, PowerDecayFamily};
 use argmin::core::{Error, Executor, Jacobian, Operator, State};
 use densify_law::HarthongCoefficients;
 use nalgebra::{DMatrix, DVector};
@@ -197,6 +200,16 @@ pub enum FamilyError {
         form: &'static str,
         message: String,
     },
+    #[error("n2 = {n2}: power-decay: {source}")]
+    PowerDecayFit { n2: f64, source: FitError },
+    #[error("{form} needs at least {needed} n2 values, the family has {got}")]
+    TooFewMembersFor {
+        form: String,
+        needed: usize,
+        got: usize,
+    },
+    #[error("fitting {form}: {message}")]
+    PowerDecayForm { form: String, message: String },
     #[error("no FE run with K2 = {k2} and radius = {radius}")]
     NoReferenceRuns { k2: f64, radius: f64 },
 }
@@ -275,7 +288,7 @@ pub struct ScaleComparison {
     pub max_rel: f64,
 }
 
-/// Step 4 for one pair; `None` when the curves do not overlap.
+/// Step 5 for one pair; `None` when the curves do not overlap.
 pub fn compare_scale(reference: &FeCurve, other: &FeCurve) -> Option<ScaleComparison> {
     let o = &other.points;
     let (lo, hi) = (o.first()?.x, o.last()?.x);
@@ -335,6 +348,9 @@ pub struct Family {
     /// The forms fitted to the members' δ1-held fits (step 3), `None` when
     /// a member has none.
     pub forms_delta1_held: Option<FormFit>,
+    /// The `power-decay` form at every member and its forms in n2
+    /// ([`crate::power_decay_family`]).
+    pub power_decay: PowerDecayFamily,
     pub scale: Vec<ScaleComparison>,
 }
 
@@ -370,7 +386,7 @@ fn same_n2(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9
 }
 
-/// Steps 1–4 (module docs).
+/// Steps 1–5 (module docs).
 pub fn fit_family(
     curves: Vec<FeCurve>,
     reference: Reference,
@@ -412,6 +428,11 @@ pub fn fit_family(
         .map(|m| Some((m.n2, m.calibration.delta1_held.as_ref()?.coefficients)))
         .collect();
     let forms_delta1_held = held_pairs.map(|p| fit_forms(&p)).transpose()?;
+    let groups: Vec<(f64, &[FeCurve])> = members
+        .iter()
+        .map(|m| (m.n2, m.curves.as_slice()))
+        .collect();
+    let power_decay = fit_power_decay_family(&groups, settings)?;
     let scale = others
         .iter()
         .filter_map(|o| {
@@ -423,6 +444,7 @@ pub fn fit_family(
         members,
         forms,
         forms_delta1_held,
+        power_decay,
         scale,
     })
 }

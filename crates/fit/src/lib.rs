@@ -20,6 +20,7 @@ pub mod family;
 pub mod levenberg_marquardt;
 pub mod model;
 pub mod power_decay;
+pub mod power_decay_family;
 pub mod report;
 
 pub use calibrate::{
@@ -33,5 +34,9 @@ pub use family::{
 };
 pub use levenberg_marquardt::{LevenbergMarquardt, LmState};
 pub use model::{CaseData, FitProblem, Parametrisation};
-pub use power_decay::{calibrate_power_decay, PowerDecayCalibration};
+pub use power_decay::{calibrate_power_decay, power_decay_case_stats, PowerDecayCalibration};
+pub use power_decay_family::{
+    fit_power_decay_family, fit_power_decay_forms, FittedForm, PowerDecayFamily, PowerDecayForms,
+    Shape, POWER_DECAY_SHAPES,
+};
 pub use report::{write_family_outputs, write_outputs, CurveRow, FamilyJson, FitJson, ReportError};

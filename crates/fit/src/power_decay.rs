@@ -198,6 +198,43 @@ impl PowerDecayProblem {
     }
 }
 
+impl PowerDecayProblem {
+    /// Per case at θ: this form's errors beside the paper's Eq. 10 (Eq. 11
+    /// at `n2`) on the same points; `left_out` per case as from
+    /// `prepare_cases`.
+    fn case_stats(&self, n2: f64, left_out: &[usize], theta: &[f64; 6]) -> Vec<CaseStats> {
+        let paper = HarthongCoefficients::paper(n2).to_array();
+        self.cases
+            .iter()
+            .zip(left_out)
+            .enumerate()
+            .map(|(k, ((data, _), &n))| {
+                case_stats_of_errors(
+                    data,
+                    n,
+                    &self.relative_errors(k, theta),
+                    &data.relative_errors(&paper),
+                )
+            })
+            .collect()
+    }
+}
+
+/// The errors of given `power-decay` coefficients on `curves`: the points,
+/// floors and measure of [`calibrate_power_decay`] (step 1), per case beside
+/// the paper's Eq. 10 — e.g. a family's functional forms at a member's n2.
+pub fn power_decay_case_stats(
+    curves: &[FeCurve],
+    settings: &FitSettings,
+    coefficients: &PowerDecayCoefficients,
+) -> Result<Vec<CaseStats>, FitError> {
+    check_settings(settings)?;
+    let n2 = check_curves(curves)?;
+    let (cases, left_out) = prepare_cases(curves, settings, &mut Vec::new())?;
+    let problem = PowerDecayProblem::new(cases);
+    Ok(problem.case_stats(n2, &left_out, &coefficients.to_array()))
+}
+
 fn theta_of(q: &DVector<f64>) -> [f64; 6] {
     std::array::from_fn(|i| q[i])
 }
@@ -347,21 +384,7 @@ pub fn calibrate_power_decay(
             }
         }
     }
-    let paper = HarthongCoefficients::paper(n2).to_array();
-    let cases = problem
-        .cases
-        .iter()
-        .zip(left_out)
-        .enumerate()
-        .map(|(k, ((data, _), n))| {
-            case_stats_of_errors(
-                data,
-                n,
-                &problem.relative_errors(k, &theta),
-                &data.relative_errors(&paper),
-            )
-        })
-        .collect();
+    let cases = problem.case_stats(n2, &left_out, &theta);
     Ok(PowerDecayCalibration {
         coefficients: PowerDecayCoefficients::from_array(theta),
         std_errors: std::array::from_fn(|i| stats.std_errors[i]),

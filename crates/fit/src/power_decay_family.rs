@@ -1,0 +1,454 @@
+//! The n2 family of the `power-decay` form (crate `law`, [`crate::power_decay`]):
+//! its coefficients fitted at every n2 of the family, and functional forms in
+//! n2 fitted to them, as the paper's Eq. 11 does for Eq. 10
+//! ([`crate::family`]).
+//!
+//! # Functional forms
+//! Each coefficient θ_k of (a, m, b, c, α2, c2) is a function of n2 of one of
+//! four shapes, with constants named after the coefficient (`a0`, `a1`, …):
+//!
+//! ```text
+//! constant    θ = p0
+//! linear      θ = p0 + p1 n2
+//! quadratic   θ = p0 + p1 n2 + p2 n2²
+//! rational    θ = p0 + p1 n2/(1 + p2 n2)        (Eq. 11's γ1 shape: p2 = f)
+//! ```
+//!
+//! The rational shape is Eq. 11's `e/(1 + f n2) − g` written so that p2 = 0
+//! is the linear shape and p0 is the value at n2 = 0. The shapes chosen, by
+//! measurement on the FE family of lead's elasticity (docs/notes/law_forms.md,
+//! 2026-12-25), are [`POWER_DECAY_SHAPES`]:
+//!
+//! ```text
+//! a  = a0 + a1 n2/(1 + a2 n2)     m  = m0 + m1 n2          b  = b0 + b1 n2/(1 + b2 n2)
+//! c  = c0 + c1 n2/(1 + c2 n2)     α2 = alpha20 + alpha21 n2   c2 = c20 + c21 n2/(1 + c22 n2)
+//! ```
+//!
+//! # Algorithm
+//! 1. Every member of the family (one n2, its simple, die and hydrostatic
+//!    curves) is fitted by [`calibrate_power_decay`], the calibration's own
+//!    fit of the form, with its standard errors.
+//! 2. Each coefficient's shape is fitted to the members' values by least
+//!    squares, residual `shape(n2_i) − θ_k(n2_i)` (unweighted, as Eq. 11's
+//!    forms), by the crate's Levenberg–Marquardt. Starts: the shape is linear
+//!    in p0, p1 (and p2 for the quadratic), so the start is their linear
+//!    least-squares solve; for the rational shape, that solve for each p2 of
+//!    [`RATIONAL_P2_GRID`], the lowest cost first.
+//! 3. Standard errors of the constants: s² = Σ r²/(N − p) over the N members
+//!    and p constants, Cov = s² (JᵀJ)⁻¹ at the optimum; none when N = p (the
+//!    shape interpolates, nothing is left to measure the scatter) or JᵀJ is
+//!    singular. A constant is determined when its standard error is at most
+//!    half its value; the ones that are not are listed with the reason.
+//! 4. Every shape is also fitted to every coefficient the same way (the
+//!    candidates), so the choice of step 2's shapes can be checked on each
+//!    run: RMS misfit and which constants are determined.
+//! 5. The law of the forms at each member's n2 against that member's FE
+//!    curves: RMS and max relative error per case on the fitted points, as in
+//!    step 1, beside the member's own fit.
+
+use crate::calibrate::{levenberg_marquardt, parameter_statistics, CaseStats, FitSettings};
+use crate::curves::FeCurve;
+use crate::family::FamilyError;
+use crate::power_decay::{calibrate_power_decay, power_decay_case_stats, PowerDecayCalibration};
+use argmin::core::{Error, Jacobian, Operator};
+use densify_law::PowerDecayCoefficients;
+use nalgebra::{DMatrix, DVector};
+
+/// A functional form's shape in n2 (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    Constant,
+    Linear,
+    Quadratic,
+    Rational,
+}
+
+/// The shapes of (a, m, b, c, α2, c2), chosen by measurement (module docs).
+pub const POWER_DECAY_SHAPES: [Shape; 6] = [
+    Shape::Rational,
+    Shape::Linear,
+    Shape::Rational,
+    Shape::Rational,
+    Shape::Linear,
+    Shape::Rational,
+];
+
+/// p2 values the rational shape starts from (step 2); all keep
+/// `1 + p2 n2 > 0` on 0 ≤ n2 ≤ 1.
+pub const RATIONAL_P2_GRID: [f64; 9] = [-0.9, -0.5, 0.0, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0];
+
+/// Levenberg–Marquardt iteration limit of a form's fit.
+const FORM_MAX_ITERS: u64 = 500;
+
+impl Shape {
+    pub const ALL: [Shape; 4] = [
+        Shape::Constant,
+        Shape::Linear,
+        Shape::Quadratic,
+        Shape::Rational,
+    ];
+
+    /// Number of constants.
+    pub fn len(self) -> usize {
+        match self {
+            Shape::Constant => 1,
+            Shape::Linear => 2,
+            Shape::Quadratic | Shape::Rational => 3,
+        }
+    }
+
+    /// The form as text for coefficient `name`, e.g. `a = a0 + a1 n2`.
+    pub fn text(self, name: &str) -> String {
+        let p = |i: usize| format!("{name}{i}");
+        match self {
+            Shape::Constant => format!("{name} = {}", p(0)),
+            Shape::Linear => format!("{name} = {} + {} n2", p(0), p(1)),
+            Shape::Quadratic => format!("{name} = {} + {} n2 + {} n2^2", p(0), p(1), p(2)),
+            Shape::Rational => format!("{name} = {} + {} n2/(1 + {} n2)", p(0), p(1), p(2)),
+        }
+    }
+
+    /// Value and gradient w.r.t. the constants `p` at `n`.
+    pub fn eval(self, p: &[f64], n: f64) -> (f64, Vec<f64>) {
+        match self {
+            Shape::Constant => (p[0], vec![1.0]),
+            Shape::Linear => (p[0] + p[1] * n, vec![1.0, n]),
+            Shape::Quadratic => (p[0] + p[1] * n + p[2] * n * n, vec![1.0, n, n * n]),
+            Shape::Rational => {
+                let q = 1.0 + p[2] * n;
+                (
+                    p[0] + p[1] * n / q,
+                    vec![1.0, n / q, -p[1] * n * n / (q * q)],
+                )
+            }
+        }
+    }
+}
+
+/// One shape fitted to per-n2 values: residuals `shape(n2_i) − value_i`.
+#[derive(Debug, Clone)]
+struct ShapeProblem {
+    shape: Shape,
+    n2: Vec<f64>,
+    values: Vec<f64>,
+}
+
+impl ShapeProblem {
+    fn residuals(&self, p: &[f64]) -> DVector<f64> {
+        let r = self
+            .n2
+            .iter()
+            .zip(&self.values)
+            .map(|(&n, v)| self.shape.eval(p, n).0 - v);
+        DVector::from_iterator(self.n2.len(), r)
+    }
+
+    fn jacobian_at(&self, p: &[f64]) -> DMatrix<f64> {
+        let rows: Vec<Vec<f64>> = self.n2.iter().map(|&n| self.shape.eval(p, n).1).collect();
+        DMatrix::from_fn(rows.len(), p.len(), |i, j| rows[i][j])
+    }
+
+    /// Step 2's starts, lowest cost first.
+    fn starts(&self) -> Vec<Vec<f64>> {
+        let linear = |p2: f64, cols: usize| -> Option<Vec<f64>> {
+            let mut p = vec![0.0; self.shape.len()];
+            if self.shape == Shape::Rational {
+                p[2] = p2;
+            }
+            let jac = self.jacobian_at(&p).columns(0, cols).into_owned();
+            let zero = self.residuals(&p);
+            let lin = jac.svd(true, true).solve(&(-zero), 1e-12).ok()?;
+            p[..cols].copy_from_slice(lin.as_slice());
+            Some(p)
+        };
+        match self.shape {
+            Shape::Rational => {
+                let mut scored: Vec<(f64, Vec<f64>)> = RATIONAL_P2_GRID
+                    .iter()
+                    .filter_map(|&p2| linear(p2, 2))
+                    .map(|p| (self.residuals(&p).norm_squared(), p))
+                    .filter(|(c, _)| c.is_finite())
+                    .collect();
+                scored.sort_by(|x, y| x.0.total_cmp(&y.0));
+                scored.into_iter().map(|s| s.1).collect()
+            }
+            s => linear(0.0, s.len()).into_iter().collect(),
+        }
+    }
+}
+
+impl Operator for ShapeProblem {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+    fn apply(&self, p: &DVector<f64>) -> Result<DVector<f64>, Error> {
+        Ok(self.residuals(p.as_slice()))
+    }
+}
+
+impl Jacobian for ShapeProblem {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+    fn jacobian(&self, p: &DVector<f64>) -> Result<DMatrix<f64>, Error> {
+        Ok(self.jacobian_at(p.as_slice()))
+    }
+}
+
+/// How many rational starts Levenberg–Marquardt runs from (step 2).
+const RATIONAL_STARTS: usize = 3;
+
+/// One coefficient's functional form, fitted (steps 2–3).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FittedForm {
+    /// The coefficient's name (`PowerDecayCoefficients::NAMES`).
+    pub coefficient: &'static str,
+    pub shape: Shape,
+    /// The form as text, e.g. `m = m0 + m1 n2`.
+    pub form: String,
+    /// The constants' names, e.g. `["m0", "m1"]`.
+    pub names: Vec<String>,
+    pub constants: Vec<f64>,
+    /// Standard errors of the constants (step 3; `None`: not measurable).
+    pub std_errors: Vec<Option<f64>>,
+    /// Whether each constant's standard error is at most half its value.
+    pub determined: Vec<bool>,
+    /// RMS of form − per-n2 value over the members.
+    pub rms: f64,
+    /// RMS relative to the mean |value| of the members.
+    pub rms_rel: f64,
+    pub iterations: u64,
+    pub termination: String,
+    /// Why constants are not determined (empty when all are).
+    pub notes: Vec<String>,
+}
+
+impl FittedForm {
+    /// The form's value at `n2`.
+    pub fn at(&self, n2: f64) -> f64 {
+        self.shape.eval(&self.constants, n2).0
+    }
+
+    /// Whether every constant is determined.
+    pub fn all_determined(&self) -> bool {
+        self.determined.iter().all(|d| *d)
+    }
+}
+
+/// Steps 2–3 for coefficient `coefficient` of `shape` on `(n2, value)` pairs.
+pub fn fit_shape(
+    coefficient: &'static str,
+    shape: Shape,
+    members: &[(f64, f64)],
+) -> Result<FittedForm, FamilyError> {
+    let form = shape.text(coefficient);
+    if members.len() < shape.len() {
+        return Err(FamilyError::TooFewMembersFor {
+            form,
+            needed: shape.len(),
+            got: members.len(),
+        });
+    }
+    let fail = |message: String| FamilyError::PowerDecayForm {
+        form: shape.text(coefficient),
+        message,
+    };
+    if let Some((n, v)) = members
+        .iter()
+        .find(|(n, v)| !(n.is_finite() && v.is_finite()))
+    {
+        return Err(fail(format!("non-finite member value {v} at n2 = {n}")));
+    }
+    let problem = ShapeProblem {
+        shape,
+        n2: members.iter().map(|m| m.0).collect(),
+        values: members.iter().map(|m| m.1).collect(),
+    };
+    let starts = problem.starts();
+    let take = if shape == Shape::Rational {
+        RATIONAL_STARTS
+    } else {
+        1
+    };
+    let mut best: Option<crate::calibrate::Optimum> = None;
+    for start in starts.into_iter().take(take) {
+        let opt = levenberg_marquardt(&problem, DVector::from_vec(start), FORM_MAX_ITERS)
+            .map_err(|e| fail(e.to_string()))?;
+        if best.as_ref().is_none_or(|b| opt.cost < b.cost) {
+            best = Some(opt);
+        }
+    }
+    let best = best.ok_or_else(|| fail("no start: the linear solve failed".into()))?;
+    let p: Vec<f64> = best.q.iter().copied().collect();
+    let r = problem.residuals(&p);
+    let n = members.len();
+    let mut notes = Vec::new();
+    let std_errors = if n > p.len() {
+        let stats = parameter_statistics(
+            &problem.jacobian_at(&p),
+            &r,
+            &vec![1.0; p.len()],
+            &mut notes,
+        );
+        stats.std_errors
+    } else {
+        notes.push(format!(
+            "{n} n2 values for {} constants: the form interpolates the members, no \
+             degrees of freedom are left for standard errors",
+            p.len()
+        ));
+        vec![None; p.len()]
+    };
+    let names: Vec<String> = (0..p.len()).map(|i| format!("{coefficient}{i}")).collect();
+    let determined: Vec<bool> = p
+        .iter()
+        .zip(&std_errors)
+        .map(|(v, se)| se.is_some_and(|se| se <= 0.5 * v.abs()))
+        .collect();
+    for ((name, (v, se)), d) in names.iter().zip(p.iter().zip(&std_errors)).zip(&determined) {
+        if let (false, Some(se)) = (d, se) {
+            notes.push(format!(
+                "{name} = {v:.4e} ± {se:.2e}: standard error above half the value \
+                 (the members do not separate it from 0 at this scatter)"
+            ));
+        }
+    }
+    if best.termination != "Solver converged" {
+        notes.push(format!(
+            "Levenberg-Marquardt did not converge: {}",
+            best.termination
+        ));
+    }
+    let rms = (r.norm_squared() / n as f64).sqrt();
+    let mean_abs = problem.values.iter().map(|v| v.abs()).sum::<f64>() / n as f64;
+    Ok(FittedForm {
+        coefficient,
+        shape,
+        form,
+        names,
+        constants: p,
+        std_errors,
+        determined,
+        rms,
+        rms_rel: if mean_abs > 0.0 { rms / mean_abs } else { rms },
+        iterations: best.iterations,
+        termination: best.termination,
+        notes,
+    })
+}
+
+/// The six forms of the family (step 2), in the order of
+/// `PowerDecayCoefficients::NAMES`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PowerDecayForms {
+    pub forms: Vec<FittedForm>,
+}
+
+impl PowerDecayForms {
+    /// The coefficients of the forms at `n2`.
+    pub fn at(&self, n2: f64) -> PowerDecayCoefficients {
+        PowerDecayCoefficients::from_array(std::array::from_fn(|i| self.forms[i].at(n2)))
+    }
+
+    /// The constants that are not determined, each with its reason.
+    pub fn undetermined(&self) -> Vec<String> {
+        self.forms
+            .iter()
+            .flat_map(|f| f.notes.iter().map(move |n| format!("{}: {n}", f.form)))
+            .collect()
+    }
+}
+
+/// Steps 2–3 with `shapes` on the members' `(n2, coefficients)`.
+pub fn fit_power_decay_forms(
+    members: &[(f64, PowerDecayCoefficients)],
+    shapes: &[Shape; 6],
+) -> Result<PowerDecayForms, FamilyError> {
+    let forms = PowerDecayCoefficients::NAMES
+        .iter()
+        .zip(shapes)
+        .enumerate()
+        .map(|(k, (name, &shape))| {
+            let pairs: Vec<(f64, f64)> =
+                members.iter().map(|(n, c)| (*n, c.to_array()[k])).collect();
+            fit_shape(name, shape, &pairs)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(PowerDecayForms { forms })
+}
+
+/// Step 4: every shape on every coefficient; a shape that cannot be fitted
+/// (too few members, solver failure) is left out with its reason.
+pub fn candidate_forms(
+    members: &[(f64, PowerDecayCoefficients)],
+) -> (Vec<FittedForm>, Vec<String>) {
+    let (mut fitted, mut skipped) = (Vec::new(), Vec::new());
+    for (k, name) in PowerDecayCoefficients::NAMES.iter().enumerate() {
+        let pairs: Vec<(f64, f64)> = members.iter().map(|(n, c)| (*n, c.to_array()[k])).collect();
+        for shape in Shape::ALL {
+            match fit_shape(name, shape, &pairs) {
+                Ok(f) => fitted.push(f),
+                Err(e) => skipped.push(e.to_string()),
+            }
+        }
+    }
+    (fitted, skipped)
+}
+
+/// One member's power-decay fit and the forms' law on its curves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PowerDecayMember {
+    pub n2: f64,
+    pub calibration: PowerDecayCalibration,
+    /// Step 5: the forms' coefficients at this n2 on the member's curves.
+    pub forms_cases: Vec<CaseStats>,
+}
+
+/// The power-decay side of the family (steps 1–5).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PowerDecayFamily {
+    /// Sorted by n2, as the Eq. 10 members.
+    pub members: Vec<PowerDecayMember>,
+    pub forms: PowerDecayForms,
+    pub candidates: Vec<FittedForm>,
+    /// Candidates that could not be fitted, with the reason.
+    pub candidates_skipped: Vec<String>,
+}
+
+/// Steps 1–5 on the members' `(n2, curves)`, sorted by n2.
+pub fn fit_power_decay_family(
+    groups: &[(f64, &[FeCurve])],
+    settings: &FitSettings,
+) -> Result<PowerDecayFamily, FamilyError> {
+    let members = groups
+        .iter()
+        .map(|&(n2, curves)| {
+            calibrate_power_decay(curves, settings)
+                .map(|c| (n2, curves, c))
+                .map_err(|source| FamilyError::PowerDecayFit { n2, source })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let pairs: Vec<(f64, PowerDecayCoefficients)> = members
+        .iter()
+        .map(|(n, _, c)| (*n, c.coefficients))
+        .collect();
+    let forms = fit_power_decay_forms(&pairs, &POWER_DECAY_SHAPES)?;
+    let (candidates, candidates_skipped) = candidate_forms(&pairs);
+    let members = members
+        .into_iter()
+        .map(|(n2, curves, calibration)| {
+            let forms_cases = power_decay_case_stats(curves, settings, &forms.at(n2))
+                .map_err(|source| FamilyError::PowerDecayFit { n2, source })?;
+            Ok(PowerDecayMember {
+                n2,
+                calibration,
+                forms_cases,
+            })
+        })
+        .collect::<Result<Vec<_>, FamilyError>>()?;
+    Ok(PowerDecayFamily {
+        members,
+        forms,
+        candidates,
+        candidates_skipped,
+    })
+}
