@@ -36,7 +36,7 @@ pub use levenberg_marquardt::{LevenbergMarquardt, LmState};
 pub use model::{CaseData, FitProblem, Parametrisation};
 pub use power_decay::{calibrate_power_decay, power_decay_case_stats, PowerDecayCalibration};
 pub use power_decay_family::{
-    fit_power_decay_family, fit_power_decay_forms, FittedForm, PowerDecayFamily, PowerDecayForms,
-    Shape, POWER_DECAY_SHAPES,
+    fit_power_decay_family, fit_power_decay_forms, FittedForm, JointForms, PowerDecayFamily,
+    PowerDecayForms, Shape, POWER_DECAY_SHAPES,
 };
 pub use report::{write_family_outputs, write_outputs, CurveRow, FamilyJson, FitJson, ReportError};

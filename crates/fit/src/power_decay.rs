@@ -138,7 +138,7 @@ impl PowerDecayProblem {
         Self { cases }
     }
 
-    fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.cases.iter().map(|(c, _)| c.x.len()).sum()
     }
 
@@ -172,7 +172,7 @@ impl PowerDecayProblem {
             .collect()
     }
 
-    fn residuals(&self, theta: &[f64; 6]) -> DVector<f64> {
+    pub(crate) fn residuals(&self, theta: &[f64; 6]) -> DVector<f64> {
         let r = (0..self.cases.len()).flat_map(|k| {
             let w = self.cases[k].0.weight;
             self.relative_errors(k, theta)
@@ -182,7 +182,7 @@ impl PowerDecayProblem {
         DVector::from_iterator(self.len(), r)
     }
 
-    fn jacobian_at(&self, theta: &[f64; 6]) -> DMatrix<f64> {
+    pub(crate) fn jacobian_at(&self, theta: &[f64; 6]) -> DMatrix<f64> {
         let mut jac = DMatrix::zeros(self.len(), 6);
         let mut row = 0;
         for k in 0..self.cases.len() {
@@ -202,7 +202,12 @@ impl PowerDecayProblem {
     /// Per case at θ: this form's errors beside the paper's Eq. 10 (Eq. 11
     /// at `n2`) on the same points; `left_out` per case as from
     /// `prepare_cases`.
-    fn case_stats(&self, n2: f64, left_out: &[usize], theta: &[f64; 6]) -> Vec<CaseStats> {
+    pub(crate) fn case_stats(
+        &self,
+        n2: f64,
+        left_out: &[usize],
+        theta: &[f64; 6],
+    ) -> Vec<CaseStats> {
         let paper = HarthongCoefficients::paper(n2).to_array();
         self.cases
             .iter()
@@ -278,6 +283,8 @@ pub struct PowerDecayCalibration {
     pub cost: f64,
     pub residual_variance: f64,
     pub points: usize,
+    /// The start the winning Levenberg–Marquardt run began from.
+    pub start: PowerDecayCoefficients,
     pub iterations: u64,
     pub termination: String,
     pub warnings: Vec<String>,
@@ -343,6 +350,7 @@ pub fn calibrate_power_decay(
         });
     }
     let mut best = None;
+    let mut won = [0.0; 6];
     for start in grid_starts(&problem).into_iter().take(STARTS) {
         let q0 = DVector::from_row_slice(&start);
         let opt = levenberg_marquardt(&problem, q0, settings.max_iters).map_err(|e| {
@@ -356,6 +364,7 @@ pub fn calibrate_power_decay(
             .is_none_or(|b: &crate::calibrate::Optimum| opt.cost < b.cost)
         {
             best = Some(opt);
+            won = start;
         }
     }
     let best = best.ok_or(FitError::NoCurves)?;
@@ -395,6 +404,7 @@ pub fn calibrate_power_decay(
         cost: best.cost,
         residual_variance: stats.residual_variance,
         points: problem.len(),
+        start: PowerDecayCoefficients::from_array(won),
         iterations: best.iterations,
         termination: best.termination,
         warnings,

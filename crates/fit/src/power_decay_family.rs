@@ -1,7 +1,6 @@
 //! The n2 family of the `power-decay` form (crate `law`, [`crate::power_decay`]):
 //! its coefficients fitted at every n2 of the family, and functional forms in
-//! n2 fitted to them, as the paper's Eq. 11 does for Eq. 10
-//! ([`crate::family`]).
+//! n2, as the paper's Eq. 11 does for Eq. 10 ([`crate::family`]).
 //!
 //! # Functional forms
 //! Each coefficient θ_k of (a, m, b, c, α2, c2) is a function of n2 of one of
@@ -17,12 +16,25 @@
 //! The rational shape is Eq. 11's `e/(1 + f n2) − g` written so that p2 = 0
 //! is the linear shape and p0 is the value at n2 = 0. The shapes chosen, by
 //! measurement on the FE family of lead's elasticity (docs/notes/law_forms.md,
-//! 2026-12-25), are [`POWER_DECAY_SHAPES`]:
+//! 2026-12-25: the simplest shapes whose constants are all determined in the
+//! joint fit of step 6, each simplification tried leaving a constant
+//! undetermined or raising the cost), are [`POWER_DECAY_SHAPES`]:
 //!
 //! ```text
-//! a  = a0 + a1 n2/(1 + a2 n2)     m  = m0 + m1 n2          b  = b0 + b1 n2/(1 + b2 n2)
-//! c  = c0 + c1 n2/(1 + c2 n2)     α2 = alpha20 + alpha21 n2   c2 = c20 + c21 n2/(1 + c22 n2)
+//! a  = a0 + a1 n2/(1 + a2 n2)      m  = m0 + m1 n2      b  = b0
+//! c  = c0 + c1 n2                  α2 = alpha20 + alpha21 n2 + alpha22 n2²
+//! c2 = c20 + c21 n2
 //! ```
+//!
+//! Two fits of these forms are made. Like Eq. 11, each form fitted to the
+//! per-n2 coefficients (step 2); but the per-n2 optima of this form do not
+//! move smoothly with n2 (on the FE family they change branch between n2
+//! 0.24 and 0.5: b < 0 < c below, c < 0 < b above, each branch 15–150 %
+//! costlier on the other side), and the six coefficients of a member are
+//! strongly coupled (a–m above 0.99), so forms fitted one coefficient at a
+//! time make a law far from the curves. The family's forms are therefore
+//! those of step 6: all the constants fitted at once to every member's FE
+//! curves, from step 2's forms.
 //!
 //! # Algorithm
 //! 1. Every member of the family (one n2, its simple, die and hydrostatic
@@ -33,23 +45,35 @@
 //!    forms), by the crate's Levenberg–Marquardt. Starts: the shape is linear
 //!    in p0, p1 (and p2 for the quadratic), so the start is their linear
 //!    least-squares solve; for the rational shape, that solve for each p2 of
-//!    [`RATIONAL_P2_GRID`], the lowest cost first.
+//!    [`RATIONAL_P2_GRID`], the [`RATIONAL_STARTS`] lowest costs run, the
+//!    lowest final cost wins.
 //! 3. Standard errors of the constants: s² = Σ r²/(N − p) over the N members
 //!    and p constants, Cov = s² (JᵀJ)⁻¹ at the optimum; none when N = p (the
 //!    shape interpolates, nothing is left to measure the scatter) or JᵀJ is
 //!    singular. A constant is determined when its standard error is at most
-//!    half its value; the ones that are not are listed with the reason.
+//!    half its value; the ones that are not are listed with the reason (and
+//!    a rational form whose pole is at the edge of the n2 range is noted).
 //! 4. Every shape is also fitted to every coefficient the same way (the
-//!    candidates), so the choice of step 2's shapes can be checked on each
-//!    run: RMS misfit and which constants are determined.
-//! 5. The law of the forms at each member's n2 against that member's FE
+//!    candidates), so step 2's choice can be checked on each run: RMS misfit
+//!    and which constants are determined.
+//! 5. The law of step 2's forms at each member's n2 against that member's FE
 //!    curves: RMS and max relative error per case on the fitted points, as in
 //!    step 1, beside the member's own fit.
+//! 6. Joint fit: the constants of all six forms at once, residuals the
+//!    members' weighted relative errors of step 1 with θ = forms(n2), by the
+//!    same Levenberg–Marquardt from step 2's constants; Jacobian
+//!    ∂r/∂p = ∂r/∂θ_k · ∂θ_k/∂p (the member's closed-form one times the
+//!    shape's gradient). Standard errors as step 3 with s² over all the
+//!    members' points; errors per member and case as step 5.
 
-use crate::calibrate::{levenberg_marquardt, parameter_statistics, CaseStats, FitSettings};
+use crate::calibrate::{
+    levenberg_marquardt, parameter_statistics, prepare_cases, CaseStats, FitSettings,
+};
 use crate::curves::FeCurve;
 use crate::family::FamilyError;
-use crate::power_decay::{calibrate_power_decay, power_decay_case_stats, PowerDecayCalibration};
+use crate::power_decay::{
+    calibrate_power_decay, power_decay_case_stats, PowerDecayCalibration, PowerDecayProblem,
+};
 use argmin::core::{Error, Jacobian, Operator};
 use densify_law::PowerDecayCoefficients;
 use nalgebra::{DMatrix, DVector};
@@ -68,15 +92,19 @@ pub enum Shape {
 pub const POWER_DECAY_SHAPES: [Shape; 6] = [
     Shape::Rational,
     Shape::Linear,
-    Shape::Rational,
-    Shape::Rational,
+    Shape::Constant,
     Shape::Linear,
-    Shape::Rational,
+    Shape::Quadratic,
+    Shape::Linear,
 ];
 
 /// p2 values the rational shape starts from (step 2); all keep
 /// `1 + p2 n2 > 0` on 0 ≤ n2 ≤ 1.
 pub const RATIONAL_P2_GRID: [f64; 9] = [-0.9, -0.5, 0.0, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0];
+
+/// A rational form whose `1 + p2 n2` falls below this on the family's n2
+/// range has its pole at the range's edge (a note, step 3).
+pub const RATIONAL_POLE_MARGIN: f64 = 0.1;
 
 /// Levenberg–Marquardt iteration limit of a form's fit.
 const FORM_MAX_ITERS: u64 = 500;
@@ -195,7 +223,7 @@ impl Jacobian for ShapeProblem {
 }
 
 /// How many rational starts Levenberg–Marquardt runs from (step 2).
-const RATIONAL_STARTS: usize = 3;
+pub const RATIONAL_STARTS: usize = 3;
 
 /// One coefficient's functional form, fitted (steps 2–3).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -312,6 +340,16 @@ pub fn fit_shape(
             ));
         }
     }
+    if shape == Shape::Rational {
+        let n_max = problem.n2.iter().fold(0.0_f64, |m, n| m.max(*n));
+        if 1.0 + p[2] * n_max < RATIONAL_POLE_MARGIN {
+            notes.push(format!(
+                "the pole n2 = -1/{coefficient}2 = {:.4} is at the edge of the family \
+                 (largest n2 {n_max}): the form follows one member's curvature",
+                -1.0 / p[2]
+            ));
+        }
+    }
     if best.termination != "Solver converged" {
         notes.push(format!(
             "Levenberg-Marquardt did not converge: {}",
@@ -394,6 +432,228 @@ pub fn candidate_forms(
     (fitted, skipped)
 }
 
+/// Step 6's least-squares problem: every member's weighted relative errors
+/// (as in its own fit) with θ(n2) given by the forms, in all their constants.
+#[derive(Debug, Clone)]
+struct JointProblem {
+    members: Vec<(f64, PowerDecayProblem)>,
+    shapes: [Shape; 6],
+}
+
+impl JointProblem {
+    /// Where each coefficient's constants start in the parameter vector.
+    fn offsets(&self) -> [usize; 7] {
+        let mut o = [0; 7];
+        for k in 0..6 {
+            o[k + 1] = o[k] + self.shapes[k].len();
+        }
+        o
+    }
+
+    /// θ at `n2` and each coefficient's gradient in its own constants.
+    fn theta(&self, p: &[f64], n2: f64) -> ([f64; 6], Vec<Vec<f64>>) {
+        let o = self.offsets();
+        let (mut theta, mut grads) = ([0.0; 6], Vec::with_capacity(6));
+        for k in 0..6 {
+            let (v, g) = self.shapes[k].eval(&p[o[k]..o[k + 1]], n2);
+            theta[k] = v;
+            grads.push(g);
+        }
+        (theta, grads)
+    }
+
+    fn rows(&self) -> usize {
+        self.members.iter().map(|(_, m)| m.len()).sum()
+    }
+
+    fn residuals(&self, p: &[f64]) -> DVector<f64> {
+        let mut r = Vec::with_capacity(self.rows());
+        for (n2, m) in &self.members {
+            r.extend(m.residuals(&self.theta(p, *n2).0).iter().copied());
+        }
+        DVector::from_vec(r)
+    }
+
+    fn jacobian_at(&self, p: &[f64]) -> DMatrix<f64> {
+        let o = self.offsets();
+        let mut jac = DMatrix::zeros(self.rows(), o[6]);
+        let mut row = 0;
+        for (n2, m) in &self.members {
+            let (theta, grads) = self.theta(p, *n2);
+            let j = m.jacobian_at(&theta);
+            for i in 0..j.nrows() {
+                for k in 0..6 {
+                    for (c, g) in grads[k].iter().enumerate() {
+                        jac[(row + i, o[k] + c)] = j[(i, k)] * g;
+                    }
+                }
+            }
+            row += j.nrows();
+        }
+        jac
+    }
+}
+
+impl Operator for JointProblem {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+    fn apply(&self, p: &DVector<f64>) -> Result<DVector<f64>, Error> {
+        Ok(self.residuals(p.as_slice()))
+    }
+}
+
+impl Jacobian for JointProblem {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+    fn jacobian(&self, p: &DVector<f64>) -> Result<DMatrix<f64>, Error> {
+        Ok(self.jacobian_at(p.as_slice()))
+    }
+}
+
+/// Levenberg–Marquardt iteration limit of step 6.
+const JOINT_MAX_ITERS: u64 = 2000;
+
+/// Step 6's result: the forms with the constants and standard errors of the
+/// joint fit (`rms` of each form still against the per-n2 fits).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct JointForms {
+    pub forms: PowerDecayForms,
+    /// `½ Σ r²` over every member's points, at the start (step 2's forms)
+    /// and at the optimum.
+    pub start_cost: f64,
+    pub cost: f64,
+    pub points: usize,
+    pub condition_number: Option<f64>,
+    pub iterations: u64,
+    pub termination: String,
+    pub warnings: Vec<String>,
+}
+
+/// Step 6 from step 2's `start` forms on the members' `(n2, curves)`;
+/// returns the forms and, per member, their errors per case.
+fn fit_joint(
+    groups: &[(f64, &[FeCurve])],
+    settings: &FitSettings,
+    start: &PowerDecayForms,
+    pairs: &[(f64, PowerDecayCoefficients)],
+) -> Result<(JointForms, Vec<Vec<CaseStats>>), FamilyError> {
+    let mut left_outs = Vec::new();
+    let mut members = Vec::new();
+    for &(n2, curves) in groups {
+        let (cases, left_out) = prepare_cases(curves, settings, &mut Vec::new())
+            .map_err(|source| FamilyError::PowerDecayFit { n2, source })?;
+        left_outs.push(left_out);
+        members.push((n2, PowerDecayProblem::new(cases)));
+    }
+    let shapes: [Shape; 6] = std::array::from_fn(|k| start.forms[k].shape);
+    let problem = JointProblem { members, shapes };
+    let fail = |message: String| FamilyError::PowerDecayForm {
+        form: "the joint fit of the six forms".into(),
+        message,
+    };
+    let p0: Vec<f64> = start
+        .forms
+        .iter()
+        .flat_map(|f| f.constants.iter().copied())
+        .collect();
+    if problem.rows() <= p0.len() {
+        return Err(fail(format!(
+            "{} points for {} constants",
+            problem.rows(),
+            p0.len()
+        )));
+    }
+    let start_cost = 0.5 * problem.residuals(&p0).norm_squared();
+    let opt = levenberg_marquardt(&problem, DVector::from_vec(p0), JOINT_MAX_ITERS)
+        .map_err(|e| fail(e.to_string()))?;
+    let p: Vec<f64> = opt.q.iter().copied().collect();
+    let mut warnings = Vec::new();
+    if opt.termination != "Solver converged" {
+        warnings.push(format!(
+            "Levenberg-Marquardt did not converge: {}",
+            opt.termination
+        ));
+    }
+    let stats = parameter_statistics(
+        &problem.jacobian_at(&p),
+        &problem.residuals(&p),
+        &vec![1.0; p.len()],
+        &mut warnings,
+    );
+    let o = problem.offsets();
+    let forms = start
+        .forms
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let constants = p[o[k]..o[k + 1]].to_vec();
+            let std_errors = stats.std_errors[o[k]..o[k + 1]].to_vec();
+            let determined: Vec<bool> = constants
+                .iter()
+                .zip(&std_errors)
+                .map(|(v, se)| se.is_some_and(|se| se <= 0.5 * v.abs()))
+                .collect();
+            let mut notes = Vec::new();
+            for ((name, (v, se)), d) in f
+                .names
+                .iter()
+                .zip(constants.iter().zip(&std_errors))
+                .zip(&determined)
+            {
+                if !d {
+                    let se = se.map_or("none".into(), |s| format!("{s:.2e}"));
+                    notes.push(format!(
+                        "{name} = {v:.4e} ± {se}: standard error above half the value \
+                         (joint fit: the curves do not separate it from 0 given the \
+                         other constants)"
+                    ));
+                }
+            }
+            let misfit: Vec<f64> = pairs
+                .iter()
+                .map(|(n, c)| f.shape.eval(&constants, *n).0 - c.to_array()[k])
+                .collect();
+            let rms = (misfit.iter().map(|d| d * d).sum::<f64>() / misfit.len() as f64).sqrt();
+            let mean_abs = pairs
+                .iter()
+                .map(|(_, c)| c.to_array()[k].abs())
+                .sum::<f64>()
+                / pairs.len() as f64;
+            FittedForm {
+                rms,
+                rms_rel: if mean_abs > 0.0 { rms / mean_abs } else { rms },
+                constants,
+                std_errors,
+                determined,
+                iterations: opt.iterations,
+                termination: opt.termination.clone(),
+                notes,
+                ..f.clone()
+            }
+        })
+        .collect();
+    let forms = PowerDecayForms { forms };
+    let cases = problem
+        .members
+        .iter()
+        .zip(&left_outs)
+        .map(|((n2, m), left_out)| m.case_stats(*n2, left_out, &forms.at(*n2).to_array()))
+        .collect();
+    Ok((
+        JointForms {
+            forms,
+            start_cost,
+            cost: opt.cost,
+            points: problem.rows(),
+            condition_number: stats.condition_number,
+            iterations: opt.iterations,
+            termination: opt.termination,
+            warnings,
+        },
+        cases,
+    ))
+}
+
 /// One member's power-decay fit and the forms' law on its curves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PowerDecayMember {
@@ -401,6 +661,8 @@ pub struct PowerDecayMember {
     pub calibration: PowerDecayCalibration,
     /// Step 5: the forms' coefficients at this n2 on the member's curves.
     pub forms_cases: Vec<CaseStats>,
+    /// The same for step 6's joint forms.
+    pub joint_cases: Vec<CaseStats>,
 }
 
 /// The power-decay side of the family (steps 1–5).
@@ -409,6 +671,8 @@ pub struct PowerDecayFamily {
     /// Sorted by n2, as the Eq. 10 members.
     pub members: Vec<PowerDecayMember>,
     pub forms: PowerDecayForms,
+    /// Step 6: the same shapes refined together on the FE curves.
+    pub joint: JointForms,
     pub candidates: Vec<FittedForm>,
     /// Candidates that could not be fitted, with the reason.
     pub candidates_skipped: Vec<String>,
@@ -433,21 +697,25 @@ pub fn fit_power_decay_family(
         .collect();
     let forms = fit_power_decay_forms(&pairs, &POWER_DECAY_SHAPES)?;
     let (candidates, candidates_skipped) = candidate_forms(&pairs);
+    let (joint, joint_cases) = fit_joint(groups, settings, &forms, &pairs)?;
     let members = members
         .into_iter()
-        .map(|(n2, curves, calibration)| {
+        .zip(joint_cases)
+        .map(|((n2, curves, calibration), joint_cases)| {
             let forms_cases = power_decay_case_stats(curves, settings, &forms.at(n2))
                 .map_err(|source| FamilyError::PowerDecayFit { n2, source })?;
             Ok(PowerDecayMember {
                 n2,
                 calibration,
                 forms_cases,
+                joint_cases,
             })
         })
         .collect::<Result<Vec<_>, FamilyError>>()?;
     Ok(PowerDecayFamily {
         members,
         forms,
+        joint,
         candidates,
         candidates_skipped,
     })

@@ -22,7 +22,8 @@ use crate::calibrate::{Calibration, CaseStats, FitSettings, StartReport};
 use crate::curves::FeCurve;
 use crate::family::{Family, FormFit, Reference, ScaleComparison};
 use crate::model::{s2_integral, scaled_force};
-use densify_law::{HarthongCoefficients, LawFile, LawForm, Storakers};
+use crate::power_decay_family::{FittedForm, JointForms};
+use densify_law::{HarthongCoefficients, LawFile, LawForm, PowerDecayCoefficients, Storakers};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -384,6 +385,8 @@ pub struct FamilyJson<'a> {
     pub forms: &'a FormFit,
     /// The forms of the δ1 = 8 held fits (`Family::forms_delta1_held`).
     pub forms_delta1_held: Option<&'a FormFit>,
+    /// The `power-decay` form's table and forms ([`PowerDecayFamilyJson`]).
+    pub power_decay: PowerDecayFamilyJson<'a>,
     pub scale: &'a [ScaleComparison],
     pub reference: Reference,
     pub wall_time_s: f64,
@@ -425,6 +428,7 @@ impl<'a> FamilyJson<'a> {
             table,
             forms: &family.forms,
             forms_delta1_held: family.forms_delta1_held.as_ref(),
+            power_decay: PowerDecayFamilyJson::new(family),
             scale: &family.scale,
             reference,
             wall_time_s,
@@ -433,28 +437,149 @@ impl<'a> FamilyJson<'a> {
     }
 }
 
-/// `family.csv`: `n2,coefficient,fitted,std_error,form,paper`, the plot data of
-/// fitted coefficients against the fitted forms and Eq. 11.
+/// One row of the `power-decay` table in the family's `fit.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PowerDecayRow<'a> {
+    pub n2: f64,
+    pub fitted: PowerDecayCoefficients,
+    /// By coefficient name; `null` when J^T J is singular.
+    pub std_errors: BTreeMap<&'static str, Option<f64>>,
+    /// Names of the coefficients whose standard error exceeds half the value.
+    pub not_determined: Vec<&'static str>,
+    /// The family's functional forms at this n2.
+    pub forms: PowerDecayCoefficients,
+    /// This member's own fit, per case.
+    pub rms_rel: BTreeMap<&'static str, f64>,
+    pub max_rel: BTreeMap<&'static str, f64>,
+    /// The forms' coefficients at this n2 on the same points.
+    pub forms_rms_rel: BTreeMap<&'static str, f64>,
+    pub forms_max_rel: BTreeMap<&'static str, f64>,
+    /// The family's joint forms at this n2 (`power_decay_family` step 6),
+    /// and their errors on the same points.
+    pub joint_forms: PowerDecayCoefficients,
+    pub joint_rms_rel: BTreeMap<&'static str, f64>,
+    pub joint_max_rel: BTreeMap<&'static str, f64>,
+    /// The member's Eq. 10 fit on its points, for comparison.
+    pub eq10_rms_rel: BTreeMap<&'static str, f64>,
+    pub condition_number: Option<f64>,
+    pub iterations: u64,
+    pub termination: &'a str,
+    pub warnings: &'a [String],
+}
+
+/// The `power_decay` part of the family's `fit.json`: per-n2 table; the
+/// family's forms (`joint`: constants, standard errors, which are
+/// determined, cost); the same shapes fitted to the per-n2 coefficients
+/// (`forms`); every candidate shape on every coefficient; the constants not
+/// determined.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PowerDecayFamilyJson<'a> {
+    pub table: Vec<PowerDecayRow<'a>>,
+    pub joint: &'a JointForms,
+    pub joint_not_determined: Vec<String>,
+    pub forms: &'a [FittedForm],
+    pub not_determined: Vec<String>,
+    pub candidates: &'a [FittedForm],
+    pub candidates_skipped: &'a [String],
+}
+
+fn per_case(cases: &[CaseStats], f: fn(&CaseStats) -> f64) -> BTreeMap<&'static str, f64> {
+    cases.iter().map(|c| (c.case.name(), f(c))).collect()
+}
+
+impl<'a> PowerDecayFamilyJson<'a> {
+    fn new(family: &'a Family) -> Self {
+        let pd = &family.power_decay;
+        let names = PowerDecayCoefficients::NAMES;
+        let table = pd
+            .members
+            .iter()
+            .zip(&family.members)
+            .map(|(m, eq10)| {
+                let cal = &m.calibration;
+                PowerDecayRow {
+                    n2: m.n2,
+                    fitted: cal.coefficients,
+                    std_errors: names.iter().copied().zip(cal.std_errors).collect(),
+                    not_determined: (0..6)
+                        .filter(|&i| !cal.determined(i))
+                        .map(|i| names[i])
+                        .collect(),
+                    forms: pd.forms.at(m.n2),
+                    rms_rel: per_case(&cal.cases, |c| c.rms_rel),
+                    max_rel: per_case(&cal.cases, |c| c.max_rel),
+                    forms_rms_rel: per_case(&m.forms_cases, |c| c.rms_rel),
+                    forms_max_rel: per_case(&m.forms_cases, |c| c.max_rel),
+                    joint_forms: pd.joint.forms.at(m.n2),
+                    joint_rms_rel: per_case(&m.joint_cases, |c| c.rms_rel),
+                    joint_max_rel: per_case(&m.joint_cases, |c| c.max_rel),
+                    eq10_rms_rel: per_case(&eq10.calibration.cases, |c| c.rms_rel),
+                    condition_number: cal.condition_number,
+                    iterations: cal.iterations,
+                    termination: &cal.termination,
+                    warnings: &cal.warnings,
+                }
+            })
+            .collect();
+        Self {
+            table,
+            joint: &pd.joint,
+            joint_not_determined: pd.joint.forms.undetermined(),
+            forms: &pd.forms.forms,
+            not_determined: pd.forms.undetermined(),
+            candidates: &pd.candidates,
+            candidates_skipped: &pd.candidates_skipped,
+        }
+    }
+}
+
+/// `family.csv`: `n2,coefficient,fitted,std_error,form,paper,law`, the plot
+/// data of fitted coefficients against the fitted forms and Eq. 11 (`law`
+/// `eq10`), then those of the `power-decay` form against its joint forms
+/// (`law` `power-decay`, `paper` empty: the paper has no such form).
 pub fn family_csv(family: &Family) -> String {
-    let mut out = String::from("n2,coefficient,fitted,std_error,form,paper\n");
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    let mut out = String::from("n2,coefficient,fitted,std_error,form,paper,law\n");
     for m in &family.members {
         let fitted = m.calibration.coefficients.to_array();
         let form = family.forms.constants.at(m.n2).to_array();
         let paper = HarthongCoefficients::paper(m.n2).to_array();
         for (i, name) in HarthongCoefficients::NAMES.iter().enumerate() {
-            let se = m.calibration.std_errors[i].map_or(String::new(), |v| v.to_string());
+            let se = opt(m.calibration.std_errors[i]);
             out.push_str(&format!(
-                "{},{name},{},{se},{},{}\n",
+                "{},{name},{},{se},{},{},eq10\n",
                 m.n2, fitted[i], form[i], paper[i]
+            ));
+        }
+    }
+    let pd = &family.power_decay;
+    for m in &pd.members {
+        let fitted = m.calibration.coefficients.to_array();
+        let form = pd.joint.forms.at(m.n2).to_array();
+        for (i, name) in PowerDecayCoefficients::NAMES.iter().enumerate() {
+            let se = opt(m.calibration.std_errors[i]);
+            out.push_str(&format!(
+                "{},{name},{},{se},{},,power-decay\n",
+                m.n2, fitted[i], form[i]
             ));
         }
     }
     out
 }
 
+/// File name of a member's `power-decay` law in its `n2_<value>/` folder (the
+/// name `densify calibrate` gives its own, `fit/law_power-decay.toml`).
+pub const POWER_DECAY_LAW: &str = "law_power-decay.toml";
+
+/// File name of the family's `power-decay` joint forms at a member's n2, in
+/// its `n2_<value>/` folder.
+pub const POWER_DECAY_FORMS_LAW: &str = "law_power-decay_forms.toml";
+
 /// Write the family: `DIR/fit.json`, `DIR/family.csv`, `DIR/curves.csv` (the
 /// members' rows with a leading `n2` column) and each member's outputs in
-/// `DIR/n2_<value>/`. Returns each member's n2 and curve rows.
+/// `DIR/n2_<value>/` (Eq. 10's `fit.json`, `law.toml`, `curves.csv`,
+/// [`POWER_DECAY_LAW`] and [`POWER_DECAY_FORMS_LAW`]). Returns each member's
+/// n2 and curve rows.
 pub fn write_family_outputs(
     dir: &Path,
     family: &Family,
@@ -469,7 +594,35 @@ pub fn write_family_outputs(
         // -3e-31): its directory is named after it to 1e-3, without -0.
         let nominal = (m.n2 * 1000.0).round() / 1000.0 + 0.0;
         let sub = dir.join(format!("n2_{nominal}"));
-        let (rows, _) = write_outputs(&sub, &m.calibration, &m.curves, material, LawForm::Eq10)?;
+        let (rows, _) = write_outputs(
+            &sub,
+            &m.calibration,
+            &m.curves,
+            material.clone(),
+            LawForm::Eq10,
+        )?;
+        if let Some(pd) = family.power_decay.members.iter().find(|p| p.n2 == m.n2) {
+            let date = data_date(&m.curves);
+            let law = power_decay_law_file(&pd.calibration, material.clone(), date.clone());
+            write_text(&sub, POWER_DECAY_LAW, &law.to_toml())?;
+            let forms = family.power_decay.joint.forms.at(m.n2);
+            let law = LawFile {
+                form: LawForm::PowerDecay,
+                form_version: LawForm::PowerDecay.version(),
+                material,
+                n2: Some(m.n2),
+                source: Some(format!(
+                    "densify fit family: the power-decay joint forms in n2 at n2 = {}; \
+                     max relative error {:.2} % on this member's curves",
+                    m.n2,
+                    100.0 * pd.joint_cases.iter().fold(0.0_f64, |a, c| a.max(c.max_rel))
+                )),
+                date,
+                coefficients: forms.into(),
+                std_errors: None,
+            };
+            write_text(&sub, POWER_DECAY_FORMS_LAW, &law.to_toml())?;
+        }
         for line in curves_csv(&rows).lines().skip(1) {
             csv.push_str(&format!("{},{line}\n", m.n2));
         }

@@ -521,6 +521,7 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
         print_forms("forms (delta1 = 8 held)", &held.constants);
     }
     print_forms("Eq. 11", &family.forms.paper);
+    print_power_decay(&family.power_decay);
     for s in &family.scale {
         println!(
             "  scale {} n2 = {:.3}: K2 {:.2} vs {:.2} MPa, R {} vs {} mm: rms {:.3} %, max {:.3} %",
@@ -533,6 +534,80 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
             100.0 * s.rms_rel,
             100.0 * s.max_rel
         );
+    }
+}
+
+/// The `power-decay` side of the family: per n2 the coefficients ± SE and
+/// the RMS per case of the member's fit, of Eq. 10's and of the forms; then
+/// the forms with their constants ± SE.
+fn print_power_decay(pd: &densify_fit::PowerDecayFamily) {
+    let names = densify_law::PowerDecayCoefficients::NAMES;
+    println!("power-decay at every n2 (coefficient ± standard error; * = not determined):");
+    for m in &pd.members {
+        let cal = &m.calibration;
+        let cells: Vec<String> = names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let v = cal.coefficients.to_array()[i];
+                let se = cal.std_errors[i].map_or("–".into(), |s| format!("{s:.3}"));
+                let flag = if cal.determined(i) { "" } else { "*" };
+                format!("{name} {v:.4} ± {se}{flag}")
+            })
+            .collect();
+        println!("  n2 {:>5}: {}", round_label(m.n2), cells.join(", "));
+        let rms = |cases: &[densify_fit::CaseStats]| -> String {
+            cases
+                .iter()
+                .map(|c| format!("{} {:.2} %", c.case.name(), 100.0 * c.rms_rel))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        println!("           RMS power-decay {}", rms(&cal.cases));
+        println!("           RMS of the forms {}", rms(&m.forms_cases));
+        println!("           RMS of the joint forms {}", rms(&m.joint_cases));
+        for w in &cal.warnings {
+            eprintln!("warning: n2 = {}: {w}", round_label(m.n2));
+        }
+    }
+    let forms = [
+        ("forms fitted to the per-n2 coefficients", &pd.forms),
+        (
+            "joint forms (the same refined on every member's curves)",
+            &pd.joint.forms,
+        ),
+    ];
+    for (what, forms) in forms {
+        println!("  power-decay {what} (constant ± standard error; * = not determined):");
+        for f in &forms.forms {
+            let constants: Vec<String> = f
+                .names
+                .iter()
+                .zip(f.constants.iter().zip(&f.std_errors))
+                .zip(&f.determined)
+                .map(|((n, (v, se)), d)| {
+                    let se = se.map_or("–".into(), |s| format!("{s:.4}"));
+                    format!("{n} = {v:.5} ± {se}{}", if *d { "" } else { "*" })
+                })
+                .collect();
+            println!(
+                "    {:<34} {}   (RMS against the per-n2 fits {:.4}, {:.2} %)",
+                f.form,
+                constants.join(", "),
+                f.rms,
+                100.0 * f.rms_rel
+            );
+        }
+        for n in forms.undetermined() {
+            eprintln!("note: power-decay form {n}");
+        }
+    }
+    println!(
+        "  joint fit: cost {:.4e} from {:.4e}, {} LM iterations, {}",
+        pd.joint.cost, pd.joint.start_cost, pd.joint.iterations, pd.joint.termination
+    );
+    for w in &pd.joint.warnings {
+        eprintln!("warning: power-decay joint forms: {w}");
     }
 }
 
