@@ -1,7 +1,9 @@
 //! End-to-end tests of `densify fit` through the binary, on FE-like run
 //! directories made from the law itself (curve.csv + run.json).
 
-use densify_law::{integrate_path, CellPath, Harthong, HarthongCoefficients, StiffnessCap};
+use densify_law::{
+    integrate_path, CellPath, Harthong, HarthongCoefficients, PowerDecayCoefficients, StiffnessCap,
+};
 use std::path::{Path, PathBuf};
 mod common;
 
@@ -126,6 +128,66 @@ fn family_fits_each_n2_and_the_forms_and_compares_scales() {
     assert!((e - 15.0).abs() < 1e-4, "e = {e}");
     assert_eq!(fit["scale"].as_array().unwrap().len(), 1);
     assert!(out.join("family.csv").exists() && out.join("n2_0.5/law.toml").exists());
+    // The power-decay form at every n2, its forms in n2 and its laws.
+    let pd = &fit["power_decay"];
+    assert_eq!(pd["table"].as_array().unwrap().len(), 3);
+    for row in pd["table"].as_array().unwrap() {
+        for name in PowerDecayCoefficients::NAMES {
+            assert!(row["fitted"][name].as_f64().unwrap().is_finite(), "{name}");
+            assert!(
+                row["joint_forms"][name].as_f64().unwrap().is_finite(),
+                "{name}"
+            );
+        }
+        for case in ["simple", "die", "hydro"] {
+            assert!(
+                row["rms_rel"][case].as_f64().unwrap() < 0.1,
+                "{case}: {row}"
+            );
+            assert!(row["joint_rms_rel"][case].is_f64() && row["eq10_rms_rel"][case].is_f64());
+        }
+    }
+    let forms = pd["joint"]["forms"]["forms"].as_array().unwrap();
+    assert_eq!(forms.len(), 6);
+    assert!(forms
+        .iter()
+        .all(|f| f["constants"].as_array().unwrap()[0].is_f64()));
+    let csv = std::fs::read_to_string(out.join("family.csv")).unwrap();
+    assert_eq!(
+        csv.lines().filter(|l| l.ends_with(",power-decay")).count(),
+        3 * 6
+    );
+    for law in ["law_power-decay.toml", "law_power-decay_forms.toml"] {
+        let file = out.join("n2_0.5").join(law);
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.contains("form = \"power-decay\""), "{text}");
+        let o = densify(&[
+            "law",
+            "curve",
+            "--path",
+            "sc-die",
+            "--n2",
+            "0.5",
+            "--coeffs",
+            file.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success(),
+            "{law}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let curve = String::from_utf8_lossy(&o.stdout);
+        let last: f64 = curve
+            .lines()
+            .last()
+            .unwrap()
+            .split(',')
+            .nth(2)
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(last.is_finite() && last > 0.0, "{law}: {curve}");
+    }
 
     let o = densify(&[
         "fit",

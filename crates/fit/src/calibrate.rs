@@ -874,10 +874,10 @@ pub(crate) mod tests {
     }
 
     /// FE-like curves of `case` from the law itself (direct integration of
-    /// Eq. 10 by the law crate), 40 points up to ρ = 0.98 (h/R = 0.6 for
+    /// Eq. 10, or of another form, by the law crate), 40 points up to ρ = 0.98 (h/R = 0.6 for
     /// simple), times (1 + u) with u uniform in ±`noise`.
     pub(crate) fn synthetic(
-        theta: HarthongCoefficients,
+        theta: impl Into<densify_law::LawCoefficients>,
         case: Case,
         n2: f64,
         noise: f64,

@@ -118,7 +118,7 @@ impl Shape {
     ];
 
     /// Number of constants.
-    pub fn len(self) -> usize {
+    pub fn constants(self) -> usize {
         match self {
             Shape::Constant => 1,
             Shape::Linear => 2,
@@ -180,7 +180,7 @@ impl ShapeProblem {
     /// Step 2's starts, lowest cost first.
     fn starts(&self) -> Vec<Vec<f64>> {
         let linear = |p2: f64, cols: usize| -> Option<Vec<f64>> {
-            let mut p = vec![0.0; self.shape.len()];
+            let mut p = vec![0.0; self.shape.constants()];
             if self.shape == Shape::Rational {
                 p[2] = p2;
             }
@@ -201,7 +201,7 @@ impl ShapeProblem {
                 scored.sort_by(|x, y| x.0.total_cmp(&y.0));
                 scored.into_iter().map(|s| s.1).collect()
             }
-            s => linear(0.0, s.len()).into_iter().collect(),
+            s => linear(0.0, s.constants()).into_iter().collect(),
         }
     }
 }
@@ -269,10 +269,10 @@ pub fn fit_shape(
     members: &[(f64, f64)],
 ) -> Result<FittedForm, FamilyError> {
     let form = shape.text(coefficient);
-    if members.len() < shape.len() {
+    if members.len() < shape.constants() {
         return Err(FamilyError::TooFewMembersFor {
             form,
-            needed: shape.len(),
+            needed: shape.constants(),
             got: members.len(),
         });
     }
@@ -445,7 +445,7 @@ impl JointProblem {
     fn offsets(&self) -> [usize; 7] {
         let mut o = [0; 7];
         for k in 0..6 {
-            o[k + 1] = o[k] + self.shapes[k].len();
+            o[k + 1] = o[k] + self.shapes[k].constants();
         }
         o
     }
@@ -719,4 +719,206 @@ pub fn fit_power_decay_family(
         candidates,
         candidates_skipped,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibrate::tests::synthetic;
+    use crate::curves::Case;
+    use crate::family::{fit_family, Reference};
+
+    /// Known forms of the committed shapes (constants in the order of
+    /// `PowerDecayCoefficients::NAMES`), near the coefficients the power-decay
+    /// fit recovers from exact curves (`power_decay` tests).
+    fn truth() -> [Vec<f64>; 6] {
+        [
+            vec![4.0, -2.0, 1.0],
+            vec![0.1, 0.2],
+            vec![-1.2],
+            vec![3.0, -1.0],
+            vec![11.0, 4.0, -6.0],
+            vec![0.6, 0.4],
+        ]
+    }
+
+    fn truth_at(n2: f64) -> PowerDecayCoefficients {
+        let t = truth();
+        PowerDecayCoefficients::from_array(std::array::from_fn(|k| {
+            POWER_DECAY_SHAPES[k].eval(&t[k], n2).0
+        }))
+    }
+
+    const N2S: [f64; 6] = [0.0, 0.1, 0.24, 0.5, 0.8, 1.0];
+
+    #[test]
+    fn shape_gradients_match_finite_differences() {
+        let p = [0.7, -1.3, 0.9];
+        for shape in Shape::ALL {
+            let p = &p[..shape.constants()];
+            for n in [0.0, 0.3, 1.0] {
+                let (_, g) = shape.eval(p, n);
+                for (j, gj) in g.iter().enumerate() {
+                    let h = 1e-6;
+                    let (mut a, mut b) = (p.to_vec(), p.to_vec());
+                    a[j] += h;
+                    b[j] -= h;
+                    let fd = (shape.eval(&a, n).0 - shape.eval(&b, n).0) / (2.0 * h);
+                    assert!((fd - gj).abs() < 1e-8, "{shape:?} n {n} p{j}: {fd} {gj}");
+                }
+            }
+        }
+        // p2 = 0: the rational shape is the linear one.
+        let (r, _) = Shape::Rational.eval(&[1.5, -0.5, 0.0], 0.7);
+        assert_eq!(r, Shape::Linear.eval(&[1.5, -0.5], 0.7).0);
+    }
+
+    /// Each shape's exact values with a little scatter: the constants come back
+    /// to within their standard errors, which are small and all determined.
+    #[test]
+    fn each_shape_recovers_its_constants() {
+        let truth = [
+            (Shape::Constant, vec![2.0]),
+            (Shape::Linear, vec![2.0, -1.5]),
+            (Shape::Quadratic, vec![2.0, -1.5, 0.8]),
+            (Shape::Rational, vec![18.0, -30.0, 1.2]),
+        ];
+        for (shape, p) in truth {
+            let wiggle = [1e-4, -2e-4, 1.5e-4, -1e-4, 0.5e-4, -1.5e-4];
+            let pairs: Vec<(f64, f64)> = N2S
+                .iter()
+                .zip(wiggle)
+                .map(|(&n, w)| (n, shape.eval(&p, n).0 + w))
+                .collect();
+            let f = fit_shape("x", shape, &pairs).unwrap();
+            assert_eq!(f.names[0], "x0");
+            assert!(f.all_determined() && f.notes.is_empty(), "{f:?}");
+            for ((got, want), se) in f.constants.iter().zip(&p).zip(&f.std_errors) {
+                let se = se.unwrap();
+                assert!(
+                    (got - want).abs() < 4.0 * se + 1e-9,
+                    "{shape:?}: {got} {want} ± {se}"
+                );
+                assert!(se < 1e-2 * want.abs(), "{shape:?}: {se}");
+            }
+            assert!(f.rms < 2e-4 && f.rms > 0.0, "{shape:?}: {}", f.rms);
+        }
+    }
+
+    #[test]
+    fn a_form_needs_enough_members_and_says_when_it_only_interpolates() {
+        let pairs = [(0.0, 1.0), (0.5, 2.0)];
+        let e = fit_shape("c2", Shape::Quadratic, &pairs)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("c2 = c20 + c21 n2 + c22 n2^2") && e.contains("at least 3"),
+            "{e}"
+        );
+        let f = fit_shape("c2", Shape::Linear, &pairs).unwrap();
+        assert!((f.constants[0] - 1.0).abs() < 1e-12 && (f.constants[1] - 2.0).abs() < 1e-12);
+        assert!(f.std_errors.iter().all(Option::is_none) && !f.all_determined());
+        assert!(
+            f.notes[0].contains("no degrees of freedom"),
+            "{:?}",
+            f.notes
+        );
+        let e = fit_shape(
+            "a",
+            Shape::Linear,
+            &[(0.0, 1.0), (0.5, f64::NAN), (1.0, 2.0)],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("a = a0 + a1 n2") && e.contains("NaN") && e.contains("0.5"),
+            "{e}"
+        );
+    }
+
+    /// Values that jump at the largest n2: the rational form's pole moves to
+    /// the edge of the range, and the fit says so.
+    #[test]
+    fn a_pole_at_the_edge_of_the_range_is_noted() {
+        let pairs: Vec<(f64, f64)> = N2S
+            .iter()
+            .map(|&n| (n, 1.0 + n / (1.0 - 0.97 * n)))
+            .collect();
+        let f = fit_shape("alpha2", Shape::Rational, &pairs).unwrap();
+        assert!((f.constants[2] + 0.97).abs() < 1e-6, "{:?}", f.constants);
+        assert!(f.notes.iter().any(|n| n.contains("pole")), "{:?}", f.notes);
+    }
+
+    /// The whole chain on exact curves of known forms: every member's fit,
+    /// both fits of the forms and the forms' law on the curves come back to
+    /// the truth.
+    #[test]
+    fn a_family_of_known_forms_is_recovered() {
+        let curves: Vec<FeCurve> = N2S
+            .iter()
+            .enumerate()
+            .flat_map(|(i, &n2)| {
+                Case::ALL.into_iter().enumerate().map(move |(j, case)| {
+                    synthetic(truth_at(n2), case, n2, 0.0, (10 * i + j) as u64)
+                })
+            })
+            .collect();
+        let family = fit_family(curves, Reference::default(), &FitSettings::default()).unwrap();
+        let pd = &family.power_decay;
+        assert_eq!(pd.members.len(), 6);
+        for m in &pd.members {
+            let (got, want) = (
+                m.calibration.coefficients.to_array(),
+                truth_at(m.n2).to_array(),
+            );
+            for k in 0..6 {
+                assert!(
+                    (got[k] - want[k]).abs() < 1e-5 * want[k].abs(),
+                    "n2 {} {}: {} {}",
+                    m.n2,
+                    PowerDecayCoefficients::NAMES[k],
+                    got[k],
+                    want[k]
+                );
+            }
+            assert!(m.calibration.cases.iter().all(|c| c.rms_rel < 1e-6));
+            assert!(
+                m.forms_cases.iter().all(|c| c.rms_rel < 1e-5),
+                "{:?}",
+                m.forms_cases
+            );
+            assert!(
+                m.joint_cases.iter().all(|c| c.rms_rel < 1e-6),
+                "{:?}",
+                m.joint_cases
+            );
+        }
+        for (forms, tol) in [(&pd.forms, 1e-4), (&pd.joint.forms, 1e-5)] {
+            for (k, (f, want)) in forms.forms.iter().zip(truth()).enumerate() {
+                assert_eq!(f.shape, POWER_DECAY_SHAPES[k]);
+                for (got, want) in f.constants.iter().zip(&want) {
+                    assert!(
+                        (got - want).abs() < tol * want.abs().max(0.1),
+                        "{}: {:?} {want:?}",
+                        f.form,
+                        f.constants
+                    );
+                }
+                assert!(f.rms < 1e-4, "{}: {}", f.form, f.rms);
+            }
+        }
+        assert!(pd.joint.cost <= pd.joint.start_cost && pd.joint.cost < 1e-10);
+        // Every candidate shape was tried on every coefficient; the committed
+        // one fits its coefficient's values to round-off.
+        assert_eq!(pd.candidates.len(), 6 * Shape::ALL.len());
+        assert!(pd.candidates_skipped.is_empty());
+        for (k, name) in PowerDecayCoefficients::NAMES.iter().enumerate() {
+            let chosen = pd
+                .candidates
+                .iter()
+                .find(|c| c.coefficient == *name && c.shape == POWER_DECAY_SHAPES[k])
+                .unwrap();
+            assert!(chosen.rms < 1e-4, "{name}: {}", chosen.rms);
+        }
+    }
 }

@@ -723,8 +723,42 @@ mod tests {
         assert!(json["forms"]["constants"]["e"].is_f64());
         assert!(json["coefficients"]["alpha1"].is_f64() && json["rms_rel"]["hydro"].is_f64());
         let csv = std::fs::read_to_string(tmp.path().join("family.csv")).unwrap();
-        assert_eq!(csv.lines().count(), 1 + 3 * 5);
+        assert_eq!(csv.lines().count(), 1 + 3 * 5 + 3 * 6);
+        assert!(csv.starts_with("n2,coefficient,fitted,std_error,form,paper,law\n"));
+        assert_eq!(
+            csv.lines().filter(|l| l.ends_with(",,power-decay")).count(),
+            18
+        );
         assert!(tmp.path().join("n2_0.5/law.toml").exists());
+        // The power-decay table, forms and per-n2 laws.
+        let pd = &json["power_decay"];
+        assert_eq!(pd["table"].as_array().unwrap().len(), 3);
+        let row = &pd["table"][1];
+        assert_eq!(row["n2"], 0.5);
+        for name in PowerDecayCoefficients::NAMES {
+            assert!(row["fitted"][name].is_f64() && row["joint_forms"][name].is_f64());
+            assert!(row["std_errors"][name].is_f64(), "{name}");
+        }
+        for key in ["rms_rel", "forms_rms_rel", "joint_rms_rel", "eq10_rms_rel"] {
+            assert!(row[key]["hydro"].is_f64(), "{key}");
+        }
+        assert_eq!(pd["joint"]["forms"]["forms"].as_array().unwrap().len(), 6);
+        assert_eq!(pd["forms"].as_array().unwrap().len(), 6);
+        assert_eq!(
+            pd["forms"][4]["form"],
+            "alpha2 = alpha20 + alpha21 n2 + alpha22 n2^2"
+        );
+        assert_eq!(pd["candidates"].as_array().unwrap().len(), 24);
+        let member = &family.power_decay.members[1];
+        let law = LawFile::read(&tmp.path().join("n2_0.5").join(POWER_DECAY_LAW)).unwrap();
+        assert_eq!(law.form, LawForm::PowerDecay);
+        assert_eq!(law.coefficients, member.calibration.coefficients.into());
+        assert_eq!(law.std_errors.unwrap().len(), 6);
+        let law = LawFile::read(&tmp.path().join("n2_0.5").join(POWER_DECAY_FORMS_LAW)).unwrap();
+        assert_eq!(
+            law.coefficients,
+            family.power_decay.joint.forms.at(0.5).into()
+        );
     }
 
     #[test]
