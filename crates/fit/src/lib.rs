@@ -5,14 +5,17 @@
 //! of one material by Levenberg–Marquardt (an argmin `Solver`) after a
 //! Nelder–Mead multi-start, with standard errors and correlations, a second
 //! fit with δ1 held at the paper's 8, and the errors of both fits and of the
-//! paper's law (Eq. 11) per case and per h/R bin on the same points; the n2
-//! family of the paper's Fig. 6 and its functional forms (Eq. 11); the
+//! paper's law (Eq. 11) per case and per h/R bin on the same points; the fit
+//! of the `power-decay` form; the n2 family of the paper's Fig. 6 with its
+//! functional forms (Eq. 11 for Eq. 10, and forms of `power-decay`); the
 //! scale-independence check of Eq. 9.
 //!
 //! One file per concern: [`curves`] reads FE curves, [`model`] is the law
 //! along the paths with its Jacobian, [`levenberg_marquardt`] the solver,
-//! [`calibrate`] the fit and its statistics, [`family`] the n2 family and
-//! the scale check, [`report`] the output files.
+//! [`calibrate`] the fit and its statistics, [`power_decay`] the fit of the
+//! `power-decay` form, [`family`] the n2 family and the scale check,
+//! [`power_decay_family`] the `power-decay` forms in n2, [`report`] the output
+//! files.
 
 pub mod calibrate;
 pub mod curves;

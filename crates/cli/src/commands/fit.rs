@@ -30,8 +30,11 @@ pub struct FitCmd {
 #[derive(Subcommand)]
 enum FitSub {
     /// Fit every n2 of the family (FE runs of the power law sigma = K2 eps^n2
-    /// found under --runs), then the paper's functional forms in n2 (Eq. 11);
-    /// runs with another K2 or radius are compared for scale independence (Eq. 9).
+    /// found under --runs) with Eq. 10 and with power-decay, then functional
+    /// forms in n2: the paper's Eq. 11 for Eq. 10, and power-decay's forms
+    /// (fitted to the per-n2 coefficients and jointly on every member's
+    /// curves); runs with another K2 or radius are compared for scale
+    /// independence (Eq. 9).
     ///
     /// Example: densify fit family --runs runs/family --out fit/family
     Family(FamilyArgs),
@@ -80,10 +83,13 @@ struct FamilyArgs {
     /// Sphere radius (mm) of the family's runs; others go to the scale check.
     #[arg(long, default_value_t = Reference::default().radius)]
     radius: f64,
-    /// Output directory (fit.json, family.csv, curves.csv, n2_*/, PNG plots).
+    /// Output directory (fit.json, family.csv, curves.csv, n2_*/ with the
+    /// per-n2 law.toml, law_power-decay.toml and law_power-decay_forms.toml,
+    /// PNG plots).
     #[arg(long, default_value = "fit/family")]
     out: PathBuf,
-    /// Hold coefficients at every n2 instead of fitting them, e.g. `--hold delta1=8`.
+    /// Hold Eq. 10 coefficients at every n2 instead of fitting them, e.g.
+    /// `--hold delta1=8` (the power-decay fits are not affected).
     #[arg(long, value_delimiter = ',', value_parser = parse_hold)]
     hold: Vec<(usize, f64)>,
 }
