@@ -262,6 +262,19 @@ impl FittedForm {
     }
 }
 
+/// Step 3's note on a rational form whose pole `n2 = −1/p2` is at the edge
+/// of (or inside) the family's n2 range.
+fn pole_note(coefficient: &str, shape: Shape, p: &[f64], n2: &[f64]) -> Option<String> {
+    let n_max = n2.iter().fold(0.0_f64, |m, n| m.max(*n));
+    (shape == Shape::Rational && 1.0 + p[2] * n_max < RATIONAL_POLE_MARGIN).then(|| {
+        format!(
+            "the pole n2 = -1/{coefficient}2 = {:.4} is at the edge of the family \
+             (largest n2 {n_max}): the form follows one member's curvature",
+            -1.0 / p[2]
+        )
+    })
+}
+
 /// Steps 2–3 for coefficient `coefficient` of `shape` on `(n2, value)` pairs.
 pub fn fit_shape(
     coefficient: &'static str,
@@ -340,16 +353,7 @@ pub fn fit_shape(
             ));
         }
     }
-    if shape == Shape::Rational {
-        let n_max = problem.n2.iter().fold(0.0_f64, |m, n| m.max(*n));
-        if 1.0 + p[2] * n_max < RATIONAL_POLE_MARGIN {
-            notes.push(format!(
-                "the pole n2 = -1/{coefficient}2 = {:.4} is at the edge of the family \
-                 (largest n2 {n_max}): the form follows one member's curvature",
-                -1.0 / p[2]
-            ));
-        }
-    }
+    notes.extend(pole_note(coefficient, shape, &p, &problem.n2));
     if best.termination != "Solver converged" {
         notes.push(format!(
             "Levenberg-Marquardt did not converge: {}",
@@ -387,7 +391,9 @@ impl PowerDecayForms {
         PowerDecayCoefficients::from_array(std::array::from_fn(|i| self.forms[i].at(n2)))
     }
 
-    /// The constants that are not determined, each with its reason.
+    /// Every form's notes: the constants not determined with the reason, a
+    /// rational pole at the edge of the n2 range, a solver that did not
+    /// converge.
     pub fn undetermined(&self) -> Vec<String> {
         self.forms
             .iter()
@@ -609,6 +615,8 @@ fn fit_joint(
                     ));
                 }
             }
+            let n2s: Vec<f64> = pairs.iter().map(|(n, _)| *n).collect();
+            notes.extend(pole_note(f.coefficient, f.shape, &constants, &n2s));
             let misfit: Vec<f64> = pairs
                 .iter()
                 .map(|(n, c)| f.shape.eval(&constants, *n).0 - c.to_array()[k])
@@ -847,6 +855,93 @@ mod tests {
         let f = fit_shape("alpha2", Shape::Rational, &pairs).unwrap();
         assert!((f.constants[2] + 0.97).abs() < 1e-6, "{:?}", f.constants);
         assert!(f.notes.iter().any(|n| n.contains("pole")), "{:?}", f.notes);
+    }
+
+    /// Exact curves of the known forms at every n2 of [`N2S`].
+    fn family_curves() -> Vec<(f64, Vec<FeCurve>)> {
+        N2S.iter()
+            .enumerate()
+            .map(|(i, &n2)| {
+                let curves = Case::ALL
+                    .into_iter()
+                    .enumerate()
+                    .map(|(j, case)| synthetic(truth_at(n2), case, n2, 0.0, (10 * i + j) as u64))
+                    .collect();
+                (n2, curves)
+            })
+            .collect()
+    }
+
+    /// The truth's forms with every constant moved by `factor`.
+    fn moved_forms(factor: f64) -> PowerDecayForms {
+        let pairs: Vec<_> = N2S.iter().map(|&n| (n, truth_at(n))).collect();
+        let mut forms = fit_power_decay_forms(&pairs, &POWER_DECAY_SHAPES).unwrap();
+        for f in &mut forms.forms {
+            f.constants.iter_mut().for_each(|c| *c *= factor);
+        }
+        forms
+    }
+
+    #[test]
+    fn the_joint_jacobian_matches_finite_differences() {
+        let family = family_curves();
+        let members = family
+            .iter()
+            .map(|(n2, curves)| {
+                let (cases, _) =
+                    prepare_cases(curves, &FitSettings::default(), &mut Vec::new()).unwrap();
+                (*n2, PowerDecayProblem::new(cases))
+            })
+            .collect();
+        let problem = JointProblem {
+            members,
+            shapes: POWER_DECAY_SHAPES,
+        };
+        let p: Vec<f64> = moved_forms(1.05)
+            .forms
+            .iter()
+            .flat_map(|f| f.constants.clone())
+            .collect();
+        let jac = problem.jacobian_at(&p);
+        for k in 0..p.len() {
+            let h = 1e-6 * p[k].abs().max(1.0);
+            let (mut a, mut b) = (p.clone(), p.clone());
+            a[k] += h;
+            b[k] -= h;
+            let fd = (problem.residuals(&a) - problem.residuals(&b)) / (2.0 * h);
+            let worst = (0..fd.len())
+                .map(|i| (fd[i] - jac[(i, k)]).abs())
+                .fold(0.0, f64::max)
+                / jac.column(k).amax();
+            assert!(worst < 1e-5, "constant {k}: {worst:e}");
+        }
+    }
+
+    /// From forms 10 % off, the joint fit comes back to the truth on exact
+    /// curves, with small, determined standard errors.
+    #[test]
+    fn the_joint_fit_recovers_the_forms_from_a_moved_start() {
+        let family = family_curves();
+        let groups: Vec<(f64, &[FeCurve])> =
+            family.iter().map(|(n, c)| (*n, c.as_slice())).collect();
+        let pairs: Vec<_> = N2S.iter().map(|&n| (n, truth_at(n))).collect();
+        let start = moved_forms(1.1);
+        let (joint, cases) = fit_joint(&groups, &FitSettings::default(), &start, &pairs).unwrap();
+        assert!(joint.start_cost > 1e-3 && joint.cost < 1e-12, "{joint:?}");
+        for (f, want) in joint.forms.forms.iter().zip(truth()) {
+            for (got, want) in f.constants.iter().zip(&want) {
+                assert!(
+                    (got - want).abs() < 1e-6 * want.abs(),
+                    "{}: {:?}",
+                    f.form,
+                    f.constants
+                );
+            }
+            assert!(f.all_determined() && f.notes.is_empty(), "{f:?}");
+            assert!(f.rms < 1e-6, "{}: {}", f.form, f.rms);
+        }
+        assert_eq!(cases.len(), 6);
+        assert!(cases.iter().flatten().all(|c| c.rms_rel < 1e-6));
     }
 
     /// The whole chain on exact curves of known forms: every member's fit,
