@@ -157,6 +157,7 @@ fn family_fits_each_n2_and_the_forms_and_compares_scales() {
         csv.lines().filter(|l| l.ends_with(",power-decay")).count(),
         3 * 6
     );
+    assert!(out.join("coef_power-decay_c2.png").exists());
     for law in ["law_power-decay.toml", "law_power-decay_forms.toml"] {
         let file = out.join("n2_0.5").join(law);
         let text = std::fs::read_to_string(&file).unwrap();

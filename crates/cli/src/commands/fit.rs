@@ -375,6 +375,16 @@ fn family(args: FamilyArgs) -> Result<(), CliError> {
             .map_err(CliError::Failed)?;
         written.push(png);
     }
+    for (i, name) in densify_law::PowerDecayCoefficients::NAMES
+        .iter()
+        .enumerate()
+    {
+        let png = args.out.join(format!("coef_power-decay_{name}.png"));
+        power_decay_coefficient_chart(&family.power_decay, i)
+            .write_png(&png, 700, 500)
+            .map_err(CliError::Failed)?;
+        written.push(png);
+    }
     print_family(&family, wall);
     print_written(&written);
     Ok(())
@@ -493,6 +503,39 @@ fn coefficient_chart(family: &densify_fit::Family, i: usize) -> LineChart {
             Series::new("per-n2 fit", fitted, Style::Markers).colour(0),
             Series::new("fitted form", form(&family.forms.constants), Style::Line).colour(0),
             Series::new("Eq. 11", form(&family.forms.paper), Style::Dashed).colour(0),
+        ],
+    }
+}
+
+/// One power-decay coefficient against n2: per-n2 fits, the joint forms and
+/// the forms fitted to the per-n2 values.
+fn power_decay_coefficient_chart(pd: &densify_fit::PowerDecayFamily, i: usize) -> LineChart {
+    let grid: Vec<f64> = (0..=50).map(|k| k as f64 / 50.0).collect();
+    let form = |f: &densify_fit::PowerDecayForms| -> Vec<(f64, f64)> {
+        grid.iter().map(|&n| (n, f.at(n).to_array()[i])).collect()
+    };
+    let fitted = pd
+        .members
+        .iter()
+        .map(|m| (m.n2, m.calibration.coefficients.to_array()[i]))
+        .collect();
+    let name = densify_law::PowerDecayCoefficients::NAMES[i];
+    LineChart {
+        title: format!(
+            "power-decay {name} against n2: {}",
+            pd.joint.forms.forms[i].form
+        ),
+        x_label: "n2".into(),
+        y_label: name.into(),
+        series: vec![
+            Series::new("per-n2 fit", fitted, Style::Markers).colour(0),
+            Series::new("joint forms", form(&pd.joint.forms), Style::Line).colour(0),
+            Series::new(
+                "forms fitted to the per-n2 values",
+                form(&pd.forms),
+                Style::Dashed,
+            )
+            .colour(0),
         ],
     }
 }
