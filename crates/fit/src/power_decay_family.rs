@@ -246,7 +246,8 @@ pub struct FittedForm {
     pub rms_rel: f64,
     pub iterations: u64,
     pub termination: String,
-    /// Why constants are not determined (empty when all are).
+    /// The constants not determined and why, a rational pole at the edge of
+    /// the n2 range, a solver that did not converge (empty when none).
     pub notes: Vec<String>,
 }
 
