@@ -138,7 +138,7 @@ impl PowerDecayProblem {
         Self { cases }
     }
 
-    fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.cases.iter().map(|(c, _)| c.x.len()).sum()
     }
 
@@ -172,7 +172,7 @@ impl PowerDecayProblem {
             .collect()
     }
 
-    fn residuals(&self, theta: &[f64; 6]) -> DVector<f64> {
+    pub(crate) fn residuals(&self, theta: &[f64; 6]) -> DVector<f64> {
         let r = (0..self.cases.len()).flat_map(|k| {
             let w = self.cases[k].0.weight;
             self.relative_errors(k, theta)
@@ -182,7 +182,7 @@ impl PowerDecayProblem {
         DVector::from_iterator(self.len(), r)
     }
 
-    fn jacobian_at(&self, theta: &[f64; 6]) -> DMatrix<f64> {
+    pub(crate) fn jacobian_at(&self, theta: &[f64; 6]) -> DMatrix<f64> {
         let mut jac = DMatrix::zeros(self.len(), 6);
         let mut row = 0;
         for k in 0..self.cases.len() {
@@ -196,6 +196,48 @@ impl PowerDecayProblem {
         }
         jac
     }
+}
+
+impl PowerDecayProblem {
+    /// Per case at θ: this form's errors beside the paper's Eq. 10 (Eq. 11
+    /// at `n2`) on the same points; `left_out` per case as from
+    /// `prepare_cases`.
+    pub(crate) fn case_stats(
+        &self,
+        n2: f64,
+        left_out: &[usize],
+        theta: &[f64; 6],
+    ) -> Vec<CaseStats> {
+        let paper = HarthongCoefficients::paper(n2).to_array();
+        self.cases
+            .iter()
+            .zip(left_out)
+            .enumerate()
+            .map(|(k, ((data, _), &n))| {
+                case_stats_of_errors(
+                    data,
+                    n,
+                    &self.relative_errors(k, theta),
+                    &data.relative_errors(&paper),
+                )
+            })
+            .collect()
+    }
+}
+
+/// The errors of given `power-decay` coefficients on `curves`: the points,
+/// floors and measure of [`calibrate_power_decay`] (step 1), per case beside
+/// the paper's Eq. 10 — e.g. a family's functional forms at a member's n2.
+pub fn power_decay_case_stats(
+    curves: &[FeCurve],
+    settings: &FitSettings,
+    coefficients: &PowerDecayCoefficients,
+) -> Result<Vec<CaseStats>, FitError> {
+    check_settings(settings)?;
+    let n2 = check_curves(curves)?;
+    let (cases, left_out) = prepare_cases(curves, settings, &mut Vec::new())?;
+    let problem = PowerDecayProblem::new(cases);
+    Ok(problem.case_stats(n2, &left_out, &coefficients.to_array()))
 }
 
 fn theta_of(q: &DVector<f64>) -> [f64; 6] {
@@ -241,6 +283,8 @@ pub struct PowerDecayCalibration {
     pub cost: f64,
     pub residual_variance: f64,
     pub points: usize,
+    /// The start the winning Levenberg–Marquardt run began from.
+    pub start: PowerDecayCoefficients,
     pub iterations: u64,
     pub termination: String,
     pub warnings: Vec<String>,
@@ -306,6 +350,7 @@ pub fn calibrate_power_decay(
         });
     }
     let mut best = None;
+    let mut won = [0.0; 6];
     for start in grid_starts(&problem).into_iter().take(STARTS) {
         let q0 = DVector::from_row_slice(&start);
         let opt = levenberg_marquardt(&problem, q0, settings.max_iters).map_err(|e| {
@@ -319,6 +364,7 @@ pub fn calibrate_power_decay(
             .is_none_or(|b: &crate::calibrate::Optimum| opt.cost < b.cost)
         {
             best = Some(opt);
+            won = start;
         }
     }
     let best = best.ok_or(FitError::NoCurves)?;
@@ -347,21 +393,7 @@ pub fn calibrate_power_decay(
             }
         }
     }
-    let paper = HarthongCoefficients::paper(n2).to_array();
-    let cases = problem
-        .cases
-        .iter()
-        .zip(left_out)
-        .enumerate()
-        .map(|(k, ((data, _), n))| {
-            case_stats_of_errors(
-                data,
-                n,
-                &problem.relative_errors(k, &theta),
-                &data.relative_errors(&paper),
-            )
-        })
-        .collect();
+    let cases = problem.case_stats(n2, &left_out, &theta);
     Ok(PowerDecayCalibration {
         coefficients: PowerDecayCoefficients::from_array(theta),
         std_errors: std::array::from_fn(|i| stats.std_errors[i]),
@@ -372,6 +404,7 @@ pub fn calibrate_power_decay(
         cost: best.cost,
         residual_variance: stats.residual_variance,
         points: problem.len(),
+        start: PowerDecayCoefficients::from_array(won),
         iterations: best.iterations,
         termination: best.termination,
         warnings,

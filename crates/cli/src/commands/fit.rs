@@ -30,8 +30,11 @@ pub struct FitCmd {
 #[derive(Subcommand)]
 enum FitSub {
     /// Fit every n2 of the family (FE runs of the power law sigma = K2 eps^n2
-    /// found under --runs), then the paper's functional forms in n2 (Eq. 11);
-    /// runs with another K2 or radius are compared for scale independence (Eq. 9).
+    /// found under --runs) with Eq. 10 and with power-decay, then functional
+    /// forms in n2: the paper's Eq. 11 for Eq. 10, and power-decay's forms
+    /// (fitted to the per-n2 coefficients and jointly on every member's
+    /// curves); runs with another K2 or radius are compared for scale
+    /// independence (Eq. 9).
     ///
     /// Example: densify fit family --runs runs/family --out fit/family
     Family(FamilyArgs),
@@ -80,10 +83,13 @@ struct FamilyArgs {
     /// Sphere radius (mm) of the family's runs; others go to the scale check.
     #[arg(long, default_value_t = Reference::default().radius)]
     radius: f64,
-    /// Output directory (fit.json, family.csv, curves.csv, n2_*/, PNG plots).
+    /// Output directory (fit.json, family.csv, curves.csv, n2_*/ with the
+    /// per-n2 law.toml, law_power-decay.toml and law_power-decay_forms.toml,
+    /// PNG plots).
     #[arg(long, default_value = "fit/family")]
     out: PathBuf,
-    /// Hold coefficients at every n2 instead of fitting them, e.g. `--hold delta1=8`.
+    /// Hold Eq. 10 coefficients at every n2 instead of fitting them, e.g.
+    /// `--hold delta1=8` (the power-decay fits are not affected).
     #[arg(long, value_delimiter = ',', value_parser = parse_hold)]
     hold: Vec<(usize, f64)>,
 }
@@ -369,6 +375,16 @@ fn family(args: FamilyArgs) -> Result<(), CliError> {
             .map_err(CliError::Failed)?;
         written.push(png);
     }
+    for (i, name) in densify_law::PowerDecayCoefficients::NAMES
+        .iter()
+        .enumerate()
+    {
+        let png = args.out.join(format!("coef_power-decay_{name}.png"));
+        power_decay_coefficient_chart(&family.power_decay, i)
+            .write_png(&png, 700, 500)
+            .map_err(CliError::Failed)?;
+        written.push(png);
+    }
     print_family(&family, wall);
     print_written(&written);
     Ok(())
@@ -491,6 +507,39 @@ fn coefficient_chart(family: &densify_fit::Family, i: usize) -> LineChart {
     }
 }
 
+/// One power-decay coefficient against n2: per-n2 fits, the joint forms and
+/// the forms fitted to the per-n2 values.
+fn power_decay_coefficient_chart(pd: &densify_fit::PowerDecayFamily, i: usize) -> LineChart {
+    let grid: Vec<f64> = (0..=50).map(|k| k as f64 / 50.0).collect();
+    let form = |f: &densify_fit::PowerDecayForms| -> Vec<(f64, f64)> {
+        grid.iter().map(|&n| (n, f.at(n).to_array()[i])).collect()
+    };
+    let fitted = pd
+        .members
+        .iter()
+        .map(|m| (m.n2, m.calibration.coefficients.to_array()[i]))
+        .collect();
+    let name = densify_law::PowerDecayCoefficients::NAMES[i];
+    LineChart {
+        title: format!(
+            "power-decay {name} against n2: {}",
+            pd.joint.forms.forms[i].form
+        ),
+        x_label: "n2".into(),
+        y_label: name.into(),
+        series: vec![
+            Series::new("per-n2 fit", fitted, Style::Markers).colour(0),
+            Series::new("joint forms", form(&pd.joint.forms), Style::Line).colour(0),
+            Series::new(
+                "forms fitted to the per-n2 values",
+                form(&pd.forms),
+                Style::Dashed,
+            )
+            .colour(0),
+        ],
+    }
+}
+
 fn print_family(family: &densify_fit::Family, wall: f64) {
     println!("n2 family: {} members, {wall:.1} s", family.members.len());
     println!(
@@ -521,6 +570,7 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
         print_forms("forms (delta1 = 8 held)", &held.constants);
     }
     print_forms("Eq. 11", &family.forms.paper);
+    print_power_decay(&family.power_decay);
     for s in &family.scale {
         println!(
             "  scale {} n2 = {:.3}: K2 {:.2} vs {:.2} MPa, R {} vs {} mm: rms {:.3} %, max {:.3} %",
@@ -533,6 +583,80 @@ fn print_family(family: &densify_fit::Family, wall: f64) {
             100.0 * s.rms_rel,
             100.0 * s.max_rel
         );
+    }
+}
+
+/// The `power-decay` side of the family: per n2 the coefficients ± SE and
+/// the RMS per case of the member's fit, of Eq. 10's and of the forms; then
+/// the forms with their constants ± SE.
+fn print_power_decay(pd: &densify_fit::PowerDecayFamily) {
+    let names = densify_law::PowerDecayCoefficients::NAMES;
+    println!("power-decay at every n2 (coefficient ± standard error; * = not determined):");
+    for m in &pd.members {
+        let cal = &m.calibration;
+        let cells: Vec<String> = names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let v = cal.coefficients.to_array()[i];
+                let se = cal.std_errors[i].map_or("–".into(), |s| format!("{s:.3}"));
+                let flag = if cal.determined(i) { "" } else { "*" };
+                format!("{name} {v:.4} ± {se}{flag}")
+            })
+            .collect();
+        println!("  n2 {:>5}: {}", round_label(m.n2), cells.join(", "));
+        let rms = |cases: &[densify_fit::CaseStats]| -> String {
+            cases
+                .iter()
+                .map(|c| format!("{} {:.2} %", c.case.name(), 100.0 * c.rms_rel))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        println!("           RMS power-decay {}", rms(&cal.cases));
+        println!("           RMS of the forms {}", rms(&m.forms_cases));
+        println!("           RMS of the joint forms {}", rms(&m.joint_cases));
+        for w in &cal.warnings {
+            eprintln!("warning: n2 = {}: {w}", round_label(m.n2));
+        }
+    }
+    let forms = [
+        ("forms fitted to the per-n2 coefficients", &pd.forms),
+        (
+            "joint forms (the same refined on every member's curves)",
+            &pd.joint.forms,
+        ),
+    ];
+    for (what, forms) in forms {
+        println!("  power-decay {what} (constant ± standard error; * = not determined):");
+        for f in &forms.forms {
+            let constants: Vec<String> = f
+                .names
+                .iter()
+                .zip(f.constants.iter().zip(&f.std_errors))
+                .zip(&f.determined)
+                .map(|((n, (v, se)), d)| {
+                    let se = se.map_or("–".into(), |s| format!("{s:.4}"));
+                    format!("{n} = {v:.5} ± {se}{}", if *d { "" } else { "*" })
+                })
+                .collect();
+            println!(
+                "    {:<34} {}   (RMS against the per-n2 fits {:.4}, {:.2} %)",
+                f.form,
+                constants.join(", "),
+                f.rms,
+                100.0 * f.rms_rel
+            );
+        }
+        for n in forms.undetermined() {
+            eprintln!("note: power-decay form {n}");
+        }
+    }
+    println!(
+        "  joint fit: cost {:.4e} from {:.4e}, {} LM iterations, {}",
+        pd.joint.cost, pd.joint.start_cost, pd.joint.iterations, pd.joint.termination
+    );
+    for w in &pd.joint.warnings {
+        eprintln!("warning: power-decay joint forms: {w}");
     }
 }
 
