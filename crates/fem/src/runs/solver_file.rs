@@ -226,4 +226,30 @@ mod tests {
             "{e}"
         );
     }
+
+    /// Every committed solver file (`fem_models/solvers/`) applies, and
+    /// changes at least one setting of the defaults.
+    #[test]
+    fn the_committed_solver_files_apply_and_change_something() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fem_models/solvers");
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        files.sort();
+        assert!(files.len() >= 2, "{files:?}");
+        for path in files {
+            let mut r = run();
+            apply(&mut r, &path).unwrap_or_else(|e| panic!("{e}"));
+            let d = run();
+            assert!(
+                r.settings != d.settings
+                    || r.solver != d.solver
+                    || (r.preconditioner, r.factor_reuse) != (d.preconditioner, d.factor_reuse),
+                "{} changes nothing",
+                path.display()
+            );
+        }
+    }
 }
