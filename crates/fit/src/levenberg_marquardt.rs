@@ -272,6 +272,30 @@ where
     }
 }
 
+/// For the tests of a Jacobian: per column `k`, the largest difference
+/// between `jac` and the central difference of `residuals` at `x` (step
+/// `1e-6 max(|x_k|, 1)`), over the column's largest `|jac|`.
+#[cfg(test)]
+pub(crate) fn jacobian_errors(
+    x: &[f64],
+    residuals: impl Fn(&[f64]) -> DVector<f64>,
+    jac: &DMatrix<f64>,
+) -> Vec<f64> {
+    (0..x.len())
+        .map(|k| {
+            let h = 1e-6 * x[k].abs().max(1.0);
+            let (mut a, mut b) = (x.to_vec(), x.to_vec());
+            a[k] += h;
+            b[k] -= h;
+            let fd = (residuals(&a) - residuals(&b)) / (2.0 * h);
+            (0..fd.len())
+                .map(|i| (fd[i] - jac[(i, k)]).abs())
+                .fold(0.0, f64::max)
+                / jac.column(k).amax()
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -487,17 +487,10 @@ mod tests {
         let problem = PowerDecayProblem::new(data);
         let q = DVector::from_row_slice(&truth().to_array());
         let jac = problem.jacobian(&q).unwrap();
-        for k in 0..6 {
-            let h = 1e-6 * q[k].abs().max(1.0);
-            let (mut qp, mut qm) = (q.clone(), q.clone());
-            qp[k] += h;
-            qm[k] -= h;
-            let fd = (problem.apply(&qp).unwrap() - problem.apply(&qm).unwrap()) / (2.0 * h);
-            let worst = (0..fd.len())
-                .map(|i| (fd[i] - jac[(i, k)]).abs())
-                .fold(0.0, f64::max)
-                / jac.column(k).amax();
-            assert!(worst < 1e-6, "column {k}: {worst:e}");
+        let residuals = |x: &[f64]| problem.apply(&DVector::from_row_slice(x)).unwrap();
+        let errors = crate::levenberg_marquardt::jacobian_errors(q.as_slice(), residuals, &jac);
+        for (k, worst) in errors.iter().enumerate() {
+            assert!(*worst < 1e-6, "column {k}: {worst:e}");
         }
     }
 

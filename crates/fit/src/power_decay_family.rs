@@ -904,17 +904,10 @@ mod tests {
             .flat_map(|f| f.constants.clone())
             .collect();
         let jac = problem.jacobian_at(&p);
-        for k in 0..p.len() {
-            let h = 1e-6 * p[k].abs().max(1.0);
-            let (mut a, mut b) = (p.clone(), p.clone());
-            a[k] += h;
-            b[k] -= h;
-            let fd = (problem.residuals(&a) - problem.residuals(&b)) / (2.0 * h);
-            let worst = (0..fd.len())
-                .map(|i| (fd[i] - jac[(i, k)]).abs())
-                .fold(0.0, f64::max)
-                / jac.column(k).amax();
-            assert!(worst < 1e-5, "constant {k}: {worst:e}");
+        let errors =
+            crate::levenberg_marquardt::jacobian_errors(&p, |x| problem.residuals(x), &jac);
+        for (k, worst) in errors.iter().enumerate() {
+            assert!(*worst < 1e-5, "constant {k}: {worst:e}");
         }
     }
 
