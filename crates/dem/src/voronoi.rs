@@ -20,7 +20,7 @@
 //!    or in a periodic cell the cuboid `c_i ± L/2`, which the sphere's own
 //!    images `c_i ± L_a e_a` cut exactly.
 //! 2. Collect the neighbours (and images) within the range `r_v` and sort them
-//!    by distance (ties by index and shift, so the result is deterministic);
+//!    by distance (ties by index and branch vector, so the result is deterministic);
 //!    in practice shell by shell ([`Tessellation::cell_into`]), which clips
 //!    in the same order but never sorts the far candidates.
 //! 3. Clip the polyhedron by each radical half-space in turn (below). Stop as
@@ -35,11 +35,14 @@
 //!
 //! # Clipping
 //! The convex polyhedron, its half-space clipping and exact volume live in
-//! [`densify_law::polyhedron`] (shared with the FE unit cells).
+//! [`densify_law::polyhedron`] (shared with the FE unit cells); steps 3–4 for
+//! one sphere are [`densify_law::radical_cell`], which the LAMMPS plugin
+//! calls through the C ABI.
 
 use crate::cell_list::CellList;
 use crate::{Domain, Vec3};
 pub use densify_law::polyhedron::ConvexPolyhedron as Polyhedron;
+use densify_law::radical_cell::{clip_sorted, t_min, Candidate, Clipping};
 use rayon::prelude::*;
 
 /// Errors of the radical tessellation.
@@ -92,15 +95,6 @@ pub struct CellWorkspace {
     near: Vec<Candidate>,
 }
 
-/// A neighbour candidate: squared distance, index, periodic shift, branch vector.
-#[derive(Debug, Clone, Copy)]
-struct Candidate {
-    d2: f64,
-    j: u32,
-    shift: [i32; 3],
-    d: Vec3,
-}
-
 impl<'a> Tessellation<'a> {
     /// Prepare the cells of `spheres` with neighbour range `range`.
     pub fn new(spheres: Spheres<'a>, range: f64) -> Self {
@@ -120,7 +114,7 @@ impl<'a> Tessellation<'a> {
 
     /// `t_min(D)` of step 3 for sphere radius `ri`.
     fn t_min(&self, dist: f64, ri: f64) -> f64 {
-        (dist * dist + ri * ri - self.r_max * self.r_max) / (2.0 * dist)
+        t_min(dist, ri, self.r_max)
     }
 
     /// The radical cell of sphere `i`, relative to its centre (steps 1–4).
@@ -135,7 +129,7 @@ impl<'a> Tessellation<'a> {
     /// The candidates are gathered in shells `[r_k, r_{k+1})` (`r_1` =
     /// 1.2 mean spacings plus the largest radius, then the distance beyond which
     /// no sphere can cut the current cell, at most the range), each sorted
-    /// by distance (ties by index and shift). Since every shell lies beyond
+    /// by distance (ties by index and branch vector). Since every shell lies beyond
     /// the previous one, the planes are clipped in exactly the order of one
     /// sort over the whole range, so the cell is the same; only the
     /// candidates past the stopping distance are never sorted.
@@ -163,29 +157,20 @@ impl<'a> Tessellation<'a> {
                 let d2 = d.norm2();
                 if d2 >= lo2 && !(j == i && shift == [0, 0, 0]) {
                     ws.near.push(Candidate {
-                        d2,
-                        j: j as u32,
-                        shift,
                         d,
+                        d2,
+                        radius: radii[j],
+                        key: j as u64,
                     });
                 }
             });
-            ws.near.sort_unstable_by(|a, b| {
-                a.d2.total_cmp(&b.d2)
-                    .then(a.j.cmp(&b.j))
-                    .then(a.shift.cmp(&b.shift))
-            });
-            for c in &ws.near {
-                let dist = c.d2.sqrt();
-                if self.t_min(dist, ri) >= reach {
-                    return Ok(());
-                }
-                let rj = radii[c.j as usize];
-                let t = (c.d2 + ri * ri - rj * rj) / (2.0 * dist);
-                if ws.poly.clip(c.d * (1.0 / dist), t, scale) {
-                    reach = ws.poly.max_vertex_distance();
-                    ws.cutters.push(c.j);
-                }
+            ws.near.sort_unstable_by(Candidate::order);
+            let cutters = &mut ws.cutters;
+            match clip_sorted(&mut ws.poly, ri, self.r_max, scale, reach, &ws.near, |c| {
+                cutters.push(c.key as u32)
+            }) {
+                Clipping::Closed => return Ok(()),
+                Clipping::Open { reach: r } => reach = r,
             }
             if hi >= self.range {
                 break;

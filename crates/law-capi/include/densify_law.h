@@ -21,6 +21,7 @@ extern "C" {
 #define DENSIFY_ERR_INPUT 1
 #define DENSIFY_ERR_NULL 2
 #define DENSIFY_ERR_PANIC 3
+#define DENSIFY_ERR_UNRESOLVED 4
 
 /* A law: Harthong (Eq. 10, incremental Eq. 6) or Storakers (Eq. 14). */
 typedef struct DensifyLaw densify_law;
@@ -66,6 +67,19 @@ int32_t densify_law_needs_density(const densify_law *law);
 /* E / (3 (1 - 2 nu)) / K2; NaN out of range. */
 double densify_cap_bulk_modulus(double young, double poisson, double k2);
 const char *densify_law_abi_version(void);
+
+/* The volume (mm^3) of the radical Voronoi cell of a sphere of radius
+ * radius: the box [lo, hi] relative to its centre (walls, or +-L/2 along a
+ * periodic axis) clipped by the n candidates within range of the centre
+ * (branch vectors branch[3k..3k+2] from the centre, radii[k] <= r_max,
+ * tie keys keys[k], e.g. atom tags), given in any order. The result does
+ * not depend on that order. DENSIFY_ERR_UNRESOLVED when a sphere beyond
+ * range could still cut the cell (its largest vertex distance in *reach);
+ * messages name the argument. */
+int densify_radical_cell_volume(double radius, double r_max, double range, const double lo[3],
+                                const double hi[3], size_t n, const double *branch,
+                                const double *radii, const uint64_t *keys, double *volume,
+                                double *reach, char *err, size_t err_len);
 
 #ifdef __cplusplus
 }

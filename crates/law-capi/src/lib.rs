@@ -23,6 +23,12 @@
 //!    `catch_unwind` and a panic becomes `DENSIFY_ERR_PANIC`.
 //! 5. Units are densify's (mm, N, MPa); `h = r_i + r_j − d`, walls `h = 2δ`
 //!    with pair radius `r_i` (docs/design.md §2).
+//! 6. The radical Voronoi cell of one sphere, `densify_radical_cell_volume`
+//!    ([`cells`]), is the DEM's per-sphere cell, for engines that want
+//!    cells independent of their domain decomposition.
+
+pub mod cells;
+pub use cells::DENSIFY_ERR_UNRESOLVED;
 
 use densify_law::{
     ContactState, Harthong, HarthongCoefficients, LawFile, NormalLaw, StiffnessCap, Storakers,

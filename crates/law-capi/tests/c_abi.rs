@@ -36,6 +36,41 @@ fn compile_driver(dir: &Path, test: &str) -> Option<PathBuf> {
     Some(exe)
 }
 
+/// The neighbourhood of abi_check.c's cell, through `densify_law` directly.
+fn fixed_cell() -> f64 {
+    use densify_law::polyhedron::{ConvexPolyhedron, Vec3};
+    use densify_law::radical_cell::{radical_cell, Candidate};
+    let mut c: Vec<Candidate> = (0..14)
+        .map(|k: usize| {
+            let mut d = [0.0; 3];
+            if k < 8 {
+                for (a, x) in d.iter_mut().enumerate() {
+                    *x = if (k >> a) & 1 == 1 {
+                        1.3
+                    } else {
+                        -1.3 + 0.05 * a as f64
+                    };
+                }
+            } else {
+                d[(k - 8) / 2] = if (k - 8) % 2 == 1 { -2.1 } else { 1.9 };
+            }
+            let r = 0.8 + 0.4 * ((k * 5) % 14) as f64 / 13.0;
+            Candidate::new(Vec3(d), r, (100 - k) as u64)
+        })
+        .collect();
+    let (lo, hi) = (Vec3::new(-3.0, -3.0, -3.0), Vec3::new(3.0, 3.0, 3.0));
+    radical_cell(
+        &mut ConvexPolyhedron::default(),
+        1.0,
+        1.25,
+        5.0,
+        lo,
+        hi,
+        &mut c,
+    )
+    .unwrap()
+}
+
 fn write_law(dir: &Path) -> PathBuf {
     let path = dir.join("law.toml");
     let file = LawFile {
@@ -129,6 +164,19 @@ fn the_header_layout_and_every_update_match_the_rust_law_bit_for_bit() {
     ];
     assert_eq!(layout, want, "C layout against Rust layout");
     assert_eq!(lines.next(), Some("version densify-law-capi 1"));
+    let cell: Vec<&str> = lines.next().unwrap().split(' ').collect();
+    assert_eq!(
+        cell[..2],
+        ["cell", "0"],
+        "the radical cell from C: {cell:?}"
+    );
+    let volume = fixed_cell();
+    assert_eq!(
+        cell[2].parse::<f64>().unwrap().to_bits(),
+        volume.to_bits(),
+        "{cell:?} against {volume}"
+    );
+    assert!(volume > 1.0 && volume < 27.0, "{volume}");
 
     let file = LawFile::read(&law_path).unwrap();
     let harthong = Harthong::new(file.coefficients, StiffnessCap::Scaled(cap));

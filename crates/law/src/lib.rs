@@ -26,6 +26,7 @@ pub mod paths;
 pub mod polyhedron;
 pub mod power_decay;
 pub mod power_fit;
+pub mod radical_cell;
 pub mod roots;
 pub mod storakers;
 

@@ -2,7 +2,8 @@
  * it): prints the struct layout, then one line per update read from stdin.
  *   abi_check LAW_TOML K2 CAP   (CAP "inf" for none)
  *   stdin: lines "radius h rho"
- *   stdout: "layout ..." then "state h force rho rho0 closed S capped detected"
+ *   stdout: "layout ...", "version ...", "cell STATUS VOLUME" (the radical
+ *           cell of a fixed polydisperse neighbourhood), then "state h force rho rho0 closed S capped detected"
  *           and "stiffness s1 s2 capped" (at x = h/radius, rho, rho0 = 0.6). */
 #include "densify_law.h"
 
@@ -23,6 +24,26 @@ int main(int argc, char **argv) {
          offsetof(densify_update, stiffness), offsetof(densify_update, capped),
          offsetof(densify_update, detected));
   printf("version %s\n", densify_law_abi_version());
+  /* A sphere of radius 1 with eight neighbours of radii 0.8-1.2 near the
+   * cube's corners and six on the axes (the Rust side has the same). */
+  double branch[14 * 3], radii[14];
+  uint64_t keys[14];
+  for (int k = 0; k < 14; k++) {
+    double d[3] = {0.0, 0.0, 0.0};
+    if (k < 8) {
+      for (int a = 0; a < 3; a++) d[a] = ((k >> a) & 1) ? 1.3 : -1.3 + 0.05 * a;
+    } else {
+      d[(k - 8) / 2] = ((k - 8) % 2) ? -2.1 : 1.9;
+    }
+    for (int a = 0; a < 3; a++) branch[3 * k + a] = d[a];
+    radii[k] = 0.8 + 0.4 * (double) ((k * 5) % 14) / 13.0;
+    keys[k] = (uint64_t) (100 - k);
+  }
+  double lo[3] = {-3.0, -3.0, -3.0}, hi[3] = {3.0, 3.0, 3.0}, volume = 0.0, reach = 0.0;
+  char cell_err[256];
+  int cell = densify_radical_cell_volume(1.0, 1.25, 5.0, lo, hi, 14, branch, radii, keys, &volume,
+                                         &reach, cell_err, sizeof cell_err);
+  printf("cell %d %.17g\n", cell, volume);
   char err[512];
   densify_law *law = NULL;
   double k2 = strtod(argv[2], NULL), cap = strtod(argv[3], NULL);
