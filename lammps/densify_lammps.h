@@ -87,8 +87,11 @@ class FixDensifyStore : public Fix {
   std::string state_file;
   std::string voronoi_id;  // compute voronoi/atom giving cell volumes, or ""
   int voronoi_every;
+  int cells_every;      // densify's cells every N steps (`cells`), or 0
   int restart_checked;  // init() after a restart has run
   void read_state(const std::string &path);
+  void densities();  // step 3 by the chosen source (none: rho kept)
+  void densities_from_cells();
   void densities_from_voronoi();
 };
 
@@ -135,6 +138,10 @@ class PairDensify : public Pair {
  private:
   double maxrad;
   std::vector<char> touched;  // per owned atom and entry, in compute()
+  /* Per owned atom and entry, in compute(): the entry's force (3 values)
+   * and whether it has one (step 3 of pair_densify.cpp). */
+  std::vector<double> entry_force;
+  std::vector<char> has_force;
   void allocate();
   /* Read from a restart file: the law and the store fix ID its contact
    * histories were written with, checked once in init_style(). */

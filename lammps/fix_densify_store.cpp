@@ -2,16 +2,24 @@
  * densify pair style and walls (densify_lammps.h; docs/design.md §12).
  *
  *   fix ID group densify/store [maxcontacts N] [rho R] [state FILE]
- *                              [voronoi COMPUTE_ID every N]
+ *                              [cells every N | voronoi COMPUTE_ID every N]
  *
  * 1. Every atom carries rho (default R = 0) and a list of at most N contacts
  *    (default 32); the lists migrate with their atoms (pack/unpack_exchange).
  * 2. With `state FILE`, the densities and contact histories of a densify
  *    state (`densify-lammps-state 1`, written by densify_dem::lammps) are
  *    loaded onto the owning ranks; each contact goes to both of its atoms.
- * 3. With `voronoi`, before the force computation of every N-th step (and at
- *    setup) rho_i = (4/3) pi r_i^3 / V_i from the first column of the given
- *    compute (compute voronoi/atom with the radius option: radical cells).
+ * 3. Before the force computation of every N-th step (and at setup)
+ *    rho_i = (4/3) pi r_i^3 / V_i, with V_i atom i's radical cell:
+ *    - `cells`: densify's own cell (densify_radical_cell_volume, the DEM's
+ *      per-sphere cell, crates/law/src/radical_cell.rs): the box (walls on
+ *      the non-periodic axes, -+L/2 on the periodic ones) clipped by every
+ *      atom and image within the ghost cutoff (comm_modify cutoff), found
+ *      by binning the owned and ghost atoms; the cells then do not depend
+ *      on the decomposition (the same bits on 1 and 2 ranks);
+ *    - `voronoi`: the first column of the given compute (compute
+ *      voronoi/atom with the radius option), voro++'s cells, which differ
+ *      between decompositions in their last bits.
  * 4. Before every force computation rho is forwarded to the ghost atoms.
  * 5. write_restart stores each atom's rho and contact list with the atom
  *    (pack_restart: the LAMMPS per-atom restart of a fix); after
@@ -25,6 +33,7 @@
 #include "atom.h"
 #include "comm.h"
 #include "compute.h"
+#include "domain.h"
 #include "error.h"
 #include "memory.h"
 #include "modify.h"
@@ -32,11 +41,13 @@
 #include "utils.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <unordered_map>
+#include <vector>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
@@ -68,7 +79,7 @@ void LAMMPS_NS::densify_store_state(double *h, const densify_contact_state &s,
 FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), maxcontacts(32), rho(nullptr), npartner(nullptr), partner(nullptr),
     hist(nullptr), restored(0), hold_setup(0), f_restart(nullptr), rho_default(0.0), voronoi_every(1),
-    restart_checked(0)
+    cells_every(0), restart_checked(0)
 {
   if (!atom->radius_flag) error->all(FLERR, "fix densify/store needs atom_style sphere (radii)");
   std::string state;
@@ -86,6 +97,13 @@ FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
       rho_default = utils::numeric(FLERR, value("a density"), false, lmp);
     } else if (key == "state") {
       state = value("a file");
+    } else if (key == "cells") {
+      if (a + 2 >= narg || std::string(arg[a + 1]) != "every")
+        error->all(FLERR, "fix densify/store: cells must be followed by every N");
+      a++;
+      cells_every = utils::inumeric(FLERR, arg[++a], false, lmp);
+      if (cells_every < 1)
+        error->all(FLERR, "fix densify/store: cells every = {}: must be at least 1", cells_every);
     } else if (key == "voronoi") {
       voronoi_id = value("a compute ID");
       if (a + 2 >= narg || std::string(arg[a + 1]) != "every")
@@ -99,6 +117,9 @@ FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
       error->all(FLERR, "fix densify/store: unknown keyword {}", key);
     }
   }
+  if (cells_every && !voronoi_id.empty())
+    error->all(FLERR, "fix densify/store: cells and voronoi {}: give one source of cells",
+               voronoi_id);
   comm_forward = 1;
   peratom_flag = 1;
   size_peratom_cols = 0;
@@ -153,6 +174,11 @@ void FixDensifyStore::init()
       }
     }
   }
+  if (cells_every) {
+    if (domain->triclinic)
+      error->all(FLERR, "fix densify/store: cells: the box must be orthogonal (not triclinic)");
+    return;
+  }
   if (voronoi_id.empty()) return;
   Compute *c = modify->get_compute_by_id(voronoi_id);
   if (!c) error->all(FLERR, "fix densify/store: no compute with ID {}", voronoi_id);
@@ -178,7 +204,7 @@ void FixDensifyStore::setup_pre_force(int)
 {
   // Right after a restart, rho is the restart's (the densities the
   // uninterrupted run holds at this step); later setups recompute it.
-  if (!voronoi_id.empty() && !holding()) densities_from_voronoi();
+  if (!holding()) densities();
   comm->forward_comm(this);
 }
 
@@ -205,8 +231,103 @@ void FixDensifyStore::initial_integrate(int)
 void FixDensifyStore::pre_force(int)
 {
   hold_setup = 0;
-  if (!voronoi_id.empty() && update->ntimestep % voronoi_every == 0) densities_from_voronoi();
+  if (cells_every ? update->ntimestep % cells_every == 0
+                  : !voronoi_id.empty() && update->ntimestep % voronoi_every == 0)
+    densities();
   comm->forward_comm(this);
+}
+
+void FixDensifyStore::densities()
+{
+  if (cells_every)
+    densities_from_cells();
+  else if (!voronoi_id.empty())
+    densities_from_voronoi();
+}
+
+/* Step 3, `cells`: bins of half the ghost cutoff over the owned and ghost
+ * atoms; for each owned atom the atoms (and images) closer than the cutoff,
+ * in bin order (the cell sorts them), and its box relative to it. */
+void FixDensifyStore::densities_from_cells()
+{
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
+  const double range = comm->get_comm_cutoff();
+  double mine = 0.0, r_max = 0.0;
+  for (int i = 0; i < nlocal; i++) mine = std::max(mine, radius[i]);
+  MPI_Allreduce(&mine, &r_max, 1, MPI_DOUBLE, MPI_MAX, world);
+  if (nlocal == 0) return;
+  double lo[3], hi[3];
+  for (int a = 0; a < 3; a++) {
+    lo[a] = hi[a] = x[0][a];
+    for (int i = 1; i < nall; i++) {
+      lo[a] = std::min(lo[a], x[i][a]);
+      hi[a] = std::max(hi[a], x[i][a]);
+    }
+  }
+  const double bin = 0.5 * range;
+  int nb[3];
+  for (int a = 0; a < 3; a++) nb[a] = std::max(1, (int) std::floor((hi[a] - lo[a]) / bin) + 1);
+  auto bin_of = [&](const double *p, int a) {
+    return std::min(nb[a] - 1, std::max(0, (int) std::floor((p[a] - lo[a]) / bin)));
+  };
+  // Atoms by bin: counting sort (head offsets, then members).
+  std::vector<int> start((size_t) nb[0] * nb[1] * nb[2] + 1, 0), member(nall);
+  auto flat = [&](int bx, int by, int bz) { return ((size_t) bz * nb[1] + by) * nb[0] + bx; };
+  for (int i = 0; i < nall; i++) start[flat(bin_of(x[i], 0), bin_of(x[i], 1), bin_of(x[i], 2)) + 1]++;
+  for (size_t b = 1; b < start.size(); b++) start[b] += start[b - 1];
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int i = 0; i < nall; i++)
+      member[fill[flat(bin_of(x[i], 0), bin_of(x[i], 1), bin_of(x[i], 2))]++] = i;
+  }
+  std::vector<double> branch, radii;
+  std::vector<uint64_t> keys;
+  const double range2 = range * range;
+  char err[512];
+  for (int i = 0; i < nlocal; i++) {
+    branch.clear();
+    radii.clear();
+    keys.clear();
+    int b[3] = {bin_of(x[i], 0), bin_of(x[i], 1), bin_of(x[i], 2)};
+    for (int bz = std::max(0, b[2] - 2); bz <= std::min(nb[2] - 1, b[2] + 2); bz++)
+      for (int by = std::max(0, b[1] - 2); by <= std::min(nb[1] - 1, b[1] + 2); by++)
+        for (int bx = std::max(0, b[0] - 2); bx <= std::min(nb[0] - 1, b[0] + 2); bx++) {
+          size_t c = flat(bx, by, bz);
+          for (int m = start[c]; m < start[c + 1]; m++) {
+            int j = member[m];
+            if (j == i) continue;
+            double d[3] = {x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2]};
+            if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= range2) continue;
+            branch.insert(branch.end(), d, d + 3);
+            radii.push_back(radius[j]);
+            keys.push_back((uint64_t) tag[j]);
+          }
+        }
+    double box_lo[3], box_hi[3];
+    for (int a = 0; a < 3; a++) {
+      if (domain->periodicity[a]) {
+        box_lo[a] = -0.5 * domain->prd[a];
+        box_hi[a] = 0.5 * domain->prd[a];
+      } else {
+        box_lo[a] = domain->boxlo[a] - x[i][a];
+        box_hi[a] = domain->boxhi[a] - x[i][a];
+      }
+    }
+    double v = 0.0, reach = 0.0;
+    int rc = densify_radical_cell_volume(radius[i], r_max, range, box_lo, box_hi, radii.size(),
+                                         branch.data(), radii.data(), keys.data(), &v, &reach,
+                                         err, sizeof err);
+    if (rc != DENSIFY_OK)
+      error->one(FLERR,
+                 "fix densify/store: cells: atom {} at ({}, {}, {}), {} candidates: {} "
+                 "(the range is the ghost cutoff: comm_modify cutoff)",
+                 tag[i], x[i][0], x[i][1], x[i][2], radii.size(), err);
+    double r = radius[i];
+    rho[i] = 4.0 / 3.0 * M_PI * (r * r * r) / v;
+  }
 }
 
 void FixDensifyStore::densities_from_voronoi()

@@ -17,14 +17,20 @@
  *    r_i + r_j + skin;
  * 2. i's entry for tag_j (a new open one when absent) is advanced by the
  *    Rust update (densify_law_update), the same call densify's DEM makes;
- *    when j is owned too its entry for tag_i receives the same state (each
- *    atom keeps a copy of each of its contacts, so histories migrate with
- *    atoms and a pair across ranks advances identically on both);
- * 3. the force F n, n = (x_i - x_j)/|x_i - x_j|, goes to the owned atoms
- *    only (no reverse communication);
- * 4. entries of partners no longer in the list are dropped.
+ *    when j is owned too, its entry for tag_i is advanced by the same call
+ *    (each atom keeps and advances its own copy of each of its contacts,
+ *    so histories migrate with atoms and a pair advances the same way on
+ *    one rank as across two);
+ * 3. the force F n, n = (x_i - x_j)/|x_i - x_j|, is kept with the owned
+ *    atoms' entries (no reverse communication);
+ * 4. each owned atom adds its entries' forces in the order of the partners'
+ *    tags, so that its force has the same bits whatever the neighbour
+ *    list's order, i.e. on any number of ranks (with the cells of fix
+ *    densify/store's `cells`, a run then has the same bits on 1 and 2
+ *    ranks);
+ * 5. entries of partners no longer in the list are dropped.
  * In the first setup after a restart (FixDensifyStore::holding()) steps 2
- * and 4 are skipped: each closed contact's stored force is applied as it
+ * and 5 are skipped: each closed contact's stored force is applied as it
  * is, the force the uninterrupted run holds at this step.
  * single() reports the stored state of the pair for compute pair/local:
  * p1 tag_i, p2 tag_j, p3 h, p4 S, p5 F, p6 rho_ij, p7 rho0, p8 closed,
@@ -50,6 +56,7 @@
 #include "neighbor.h"
 #include "utils.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cmath>
 #include <cstring>
@@ -212,6 +219,16 @@ void PairDensify::compute(int eflag, int vflag)
   const int nlocal = atom->nlocal, maxc = store->maxcontacts;
   const bool hold = store->holding();
   touched.assign((size_t) nlocal * maxc, 0);
+  // Step 3: the force of each owned atom's entry k (and whether it has one).
+  entry_force.assign((size_t) nlocal * maxc * 3, 0.0);
+  has_force.assign((size_t) nlocal * maxc, 0);
+  auto keep_force = [&](int a, int k, double fx, double fy, double fz) {
+    double *e = &entry_force[((size_t) a * maxc + k) * 3];
+    e[0] = fx;
+    e[1] = fy;
+    e[2] = fz;
+    has_force[(size_t) a * maxc + k] = 1;
+  };
   // Find (or open) atom a's entry for partner p and mark it touched once.
   auto entry = [&](int a, tagint p) {
     int k = store->find(a, p);
@@ -239,48 +256,64 @@ void PairDensify::compute(int eflag, int vflag)
       if (dist >= ri + rj + neighbor->skin) continue;
       if (tag[i] == tag[j])
         error->one(FLERR, "pair densify: atom {} touches its own periodic image", tag[i]);
-      double force;
-      if (hold) {
-        // The first setup after a restart: the restart's state as it is.
-        int k = store->find(i, tag[j]);
-        if (k < 0) continue;
-        const double *hist = &store->hist[i][k * HIST_N];
-        if (hist[HIST_CLOSED] == 0.0) continue;
-        force = hist[HIST_F];
-      } else {
-      int k = entry(i, tag[j]);
       double h = ri + rj - dist;
       double pair_radius = 2.0 * ri * rj / (ri + rj);
       double rho_ij = 0.5 * (rho[i] + rho[j]);
-      double *hist = &store->hist[i][k * HIST_N];
-      densify_contact_state s = densify_state_of(hist);
-      densify_update u;
-      if (densify_law_update(law, pair_radius, h, rho_ij, &s, &u) != DENSIFY_OK)
-        error->one(FLERR, "pair densify: atoms {} {}: bad contact h = {} R = {} rho = {}", tag[i],
-                   tag[j], h, pair_radius, rho_ij);
-      densify_store_state(hist, s, u);
-      // A pair of two owned atoms is in the list once: j's copy is the same.
-      if (j < nlocal) {
-        int kj = entry(j, tag[i]);
-        double *hj = &store->hist[j][kj * HIST_N];
-        for (int v = 0; v < HIST_N; v++) hj[v] = hist[v];
-      }
-      if (!s.closed) continue;
-      force = s.force;
-      }
-      if (force == 0.0) continue;
       double inv = 1.0 / dist;
-      double fx = delx * inv * force, fy = dely * inv * force, fz = delz * inv * force;
-      f[i][0] += fx;
-      f[i][1] += fy;
-      f[i][2] += fz;
-      if (j < nlocal) {
-        f[j][0] -= fx;
-        f[j][1] -= fy;
-        f[j][2] -= fz;
-      }
+      // Steps 2-3 for owned atom a's entry of partner b, its branch vector
+      // sign * (x_i - x_j); the contact's force on a (0 when open).
+      auto side = [&](int a, int b, double sign) {
+        double force;
+        int k;
+        if (hold) {
+          // The first setup after a restart: the restart's state as it is.
+          k = store->find(a, tag[b]);
+          if (k < 0) return 0.0;
+          const double *hist = &store->hist[a][k * HIST_N];
+          if (hist[HIST_CLOSED] == 0.0) return 0.0;
+          force = hist[HIST_F];
+        } else {
+          k = entry(a, tag[b]);
+          double *hist = &store->hist[a][k * HIST_N];
+          densify_contact_state s = densify_state_of(hist);
+          densify_update u;
+          if (densify_law_update(law, pair_radius, h, rho_ij, &s, &u) != DENSIFY_OK)
+            error->one(FLERR, "pair densify: atoms {} {}: bad contact h = {} R = {} rho = {}",
+                       tag[a], tag[b], h, pair_radius, rho_ij);
+          densify_store_state(hist, s, u);
+          if (!s.closed) return 0.0;
+          force = s.force;
+        }
+        if (force != 0.0) {
+          double c = sign * inv * force;
+          keep_force(a, k, delx * c, dely * c, delz * c);
+        }
+        return force;
+      };
+      double force = side(i, j, 1.0);
+      // A pair of two owned atoms is in the list once: j advances its own
+      // entry too (the same bits as i's while their histories agree; a pair
+      // across a periodic boundary, met through images on both sides, has
+      // two entries that may differ in their last bits).
+      if (j < nlocal) side(j, i, -1.0);
       // newton off: a pair with a ghost tallies half here, half on its owner.
-      if (evflag) ev_tally(i, j, nlocal, 0, 0.0, 0.0, force * inv, delx, dely, delz);
+      if (evflag && force != 0.0)
+        ev_tally(i, j, nlocal, 0, 0.0, 0.0, force * inv, delx, dely, delz);
+    }
+  }
+  // Step 4: each owned atom's forces in the order of its partners' tags.
+  std::vector<int> order;
+  for (int i = 0; i < nlocal; i++) {
+    const tagint *p = store->partner[i];
+    order.clear();
+    for (int k = 0; k < store->npartner[i]; k++)
+      if (has_force[(size_t) i * maxc + k]) order.push_back(k);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return p[a] < p[b]; });
+    for (int k : order) {
+      const double *e = &entry_force[((size_t) i * maxc + k) * 3];
+      f[i][0] += e[0];
+      f[i][1] += e[1];
+      f[i][2] += e[2];
     }
   }
   if (hold) return;

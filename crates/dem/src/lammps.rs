@@ -69,12 +69,27 @@ pub struct Script {
     pub every: u64,
     /// Radical cells (and ρ) recomputed every this many steps (1: every
     /// step, as densify's DEM).
-    pub voronoi_every: u64,
+    pub cells_every: u64,
+    /// Which code computes the radical cells in LAMMPS.
+    pub cells: Cells,
+}
+
+/// The radical cells of the plugin's `fix densify/store` (lammps/README.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Cells {
+    /// densify's own cell of each atom through the C ABI (`cells every N`):
+    /// the DEM's per-sphere cell, the same bits on any number of ranks.
+    #[default]
+    Densify,
+    /// LAMMPS's `compute voronoi/atom` with the radius option (voro++;
+    /// `voronoi ID every N`): the same cells to about 1e-15, with last-bit
+    /// differences between decompositions.
+    Voro,
 }
 
 /// The quasi-static default of [`Script::strain_per_step`]: the rate from
 /// which the 15-sphere hydrostatic curve no longer changes
-/// (docs/notes/lammps_quasi_static.md).
+/// (docs/notes/lammps_compaction.md).
 pub const STRAIN_PER_STEP: f64 = 2e-6;
 
 /// Cundall's local damping coefficient of the script (densify's α).
@@ -105,7 +120,8 @@ impl Script {
             time_step: time_step(&sim.packing, &sim.law, rho_max),
             strain_per_step,
             every: 1,
-            voronoi_every: 1,
+            cells_every: 1,
+            cells: Cells::Densify,
         };
         script.every = (script.steps(&sim.packing) / rows.max(1)).max(1);
         Some(script)
@@ -229,9 +245,7 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
          comm_modify cutoff {ghost}    # radical cells need their neighbours as ghosts: 6 r_max
          
          # densities from the radical cells (every {cells_every} steps); histories from densify's start
-         variable r atom radius
-         compute cells all voronoi/atom radius v_r
-         fix store all densify/store state state.txt voronoi cells every {cells_every} maxcontacts 48
+         {store}
          pair_style densify harthong law.toml k2 {k2} cap {cap}
          pair_coeff * *
          {walls}         fix contact all store/force            # the contact forces, before the damping
@@ -271,7 +285,19 @@ pub fn input_script(packing: &Packing, script: &Script) -> String {
         k2 = script.k2,
         r_mean = packing.mean_radius(),
         damping = DAMPING,
-        cells_every = script.voronoi_every,
+        cells_every = script.cells_every,
+        store = match script.cells {
+            Cells::Densify => format!(
+                "fix store all densify/store state state.txt cells every {} maxcontacts 48",
+                script.cells_every
+            ),
+            Cells::Voro => format!(
+                "variable r atom radius
+                 compute cells all voronoi/atom radius v_r
+                 fix store all densify/store state state.txt voronoi cells every {} maxcontacts 48",
+                script.cells_every
+            ),
+        },
         dt = script.time_step,
         used = used.join("+"),
         k = used.len(),
@@ -379,7 +405,8 @@ mod tests {
             time_step: 1e-3,
             strain_per_step: 1e-4,
             every: 10,
-            voronoi_every: 1,
+            cells_every: 1,
+            cells: Cells::Densify,
         };
         let s = input_script(&p, &spec);
         // Die: z alone, from [0, 2] to half its length about the centre 1.

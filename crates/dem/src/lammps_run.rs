@@ -304,8 +304,8 @@ pub fn curve_csv(records: &[LammpsRecord], k2: f64, r_mean: f64) -> String {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BenchCase {
     /// The densify plugin's case ([`crate::lammps::input_script`]) with the
-    /// radical cells every this many steps.
-    Densify { voronoi_every: u64 },
+    /// radical cells of this code every this many steps.
+    Densify(crate::lammps::Cells, u64),
     /// LAMMPS's own `granular hertz/material` (E = 10 GPa, ν = 0.435, no
     /// tangential force) on the same packing, box motion and integrator:
     /// the engine's ceiling.

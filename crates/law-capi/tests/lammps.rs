@@ -16,8 +16,9 @@
 //!    evaluation: the same increment) on 1 and on 2 MPI ranks, and dumps
 //!    each closed pair's h, S, F, ρ_ij, ρ0, each atom's force, the density
 //!    the plugin used and the one of `compute voronoi/atom` (radius option),
-//!    and the six wall forces; once with ρ from the state file, once with ρ
-//!    from LAMMPS's own radical cells (`fix densify/store ... voronoi`);
+//!    and the six wall forces; with ρ from the state file, from densify's
+//!    cells in the plugin (`fix densify/store ... cells`) and from LAMMPS's
+//!    own radical cells (`fix densify/store ... voronoi`);
 //! 4. they must agree: h to 1e-9 R, S and F to 1e-9 relative, each net force
 //!    to 1e-9 of the largest, the wall forces and each ρ to 1e-9 relative,
 //!    the same set of closed pairs; 1 and 2 ranks the same pair states (with
@@ -195,11 +196,32 @@ fn build_plugin() -> PathBuf {
 /// with the atoms remapped (densify's affine load step); periodic boxes
 /// are also translated by `shift` (mm) along x, which moves atoms across
 /// ranks and through the periodic boundary without changing the physics.
+/// Where the plugin's ρ comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rho {
+    /// The state file (densify's cells).
+    State,
+    /// `fix densify/store ... cells`: densify's cells through the C ABI.
+    Cells,
+    /// `fix densify/store ... voronoi`: LAMMPS's compute voronoi/atom.
+    Voronoi,
+}
+
+impl Rho {
+    fn label(self) -> &'static str {
+        match self {
+            Rho::State => "rho of densify",
+            Rho::Cells => "rho of the plugin's densify cells",
+            Rho::Voronoi => "rho of voronoi/atom",
+        }
+    }
+}
+
 fn input(
     plugin: &Path,
     r: &Reference,
     periodic: bool,
-    voronoi: bool,
+    rho: Rho,
     steps: usize,
     shift: f64,
 ) -> String {
@@ -218,7 +240,11 @@ fn input(
         }
         path.push_str(&step);
     }
-    let cells = if voronoi { " voronoi vor every 1" } else { "" };
+    let cells = match rho {
+        Rho::State => "",
+        Rho::Cells => " cells every 1",
+        Rho::Voronoi => " voronoi vor every 1",
+    };
     let walls = if periodic {
         ""
     } else {
@@ -317,7 +343,7 @@ fn lammps(dir: &Path, ranks: usize) -> Lammps {
 
 /// Step 4; returns the largest differences (h/R, S rel, F rel, net/max,
 /// walls rel, voronoi ρ rel, ρ used rel).
-fn compare(r: &Reference, got: &Lammps, voronoi: bool, what: &str) -> [f64; 7] {
+fn compare(r: &Reference, got: &Lammps, rho_source: Rho, what: &str) -> [f64; 7] {
     let (pairs, net, walls) = got;
     let missing: Vec<_> = r.pairs.keys().filter(|k| !pairs.contains_key(k)).collect();
     let extra: Vec<_> = pairs.keys().filter(|k| !r.pairs.contains_key(k)).collect();
@@ -341,7 +367,7 @@ fn compare(r: &Reference, got: &Lammps, voronoi: bool, what: &str) -> [f64; 7] {
         for a in 0..3 {
             worst[3] = worst[3].max((g[a] - w[a]).abs() / largest);
         }
-        if voronoi {
+        if rho_source != Rho::State {
             worst[6] = worst[6].max(rel(g[3], *rho));
         } else {
             assert_eq!(
@@ -409,38 +435,60 @@ fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
     std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
     std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
     std::fs::write(dir.path().join("state.txt"), &r.state).unwrap();
-    // ρ from densify's cells (the state file), then from LAMMPS's own
-    // radical cells (fix densify/store voronoi).
-    for voronoi in [false, true] {
-        let script = input(&plugin, &r, periodic, voronoi, 1, 0.0);
+    // ρ from densify's cells (the state file), then from the plugin's
+    // radical cells (densify's through the C ABI, then voro++'s).
+    for rho in [Rho::State, Rho::Cells, Rho::Voronoi] {
+        let script = input(&plugin, &r, periodic, rho, 1, 0.0);
         std::fs::write(dir.path().join("in.lmp"), script).unwrap();
-        let rho = if voronoi {
-            "rho of voronoi/atom"
-        } else {
-            "rho of densify"
-        };
         let one = lammps(dir.path(), 1);
         assert_eq!(one.2.is_some(), !periodic, "wall forces in the log");
-        compare(&r, &one, voronoi, &format!("{boundary}, {rho}, 1 rank"));
+        compare(
+            &r,
+            &one,
+            rho,
+            &format!("{boundary}, {}, 1 rank", rho.label()),
+        );
         let two = lammps(dir.path(), 2);
-        compare(&r, &two, voronoi, &format!("{boundary}, {rho}, 2 ranks"));
+        compare(
+            &r,
+            &two,
+            rho,
+            &format!("{boundary}, {}, 2 ranks", rho.label()),
+        );
         // The pair states do not depend on the decomposition; ρ per atom
-        // from the cells of 1 and 2 ranks to 1e-9.
+        // from voro++'s cells of 1 and 2 ranks to 1e-9, from densify's the
+        // same bits, and then the net forces too.
         let d_rho = one
             .1
             .iter()
             .zip(&two.1)
             .fold(0.0f64, |m, (a, b)| m.max(((a[3] - b[3]) / b[3]).abs()));
-        println!("{boundary}, {rho}: 1 against 2 ranks, largest Δρ/ρ {d_rho:.2e}");
+        println!(
+            "{boundary}, {}: 1 against 2 ranks, largest Δρ/ρ {d_rho:.2e}",
+            rho.label()
+        );
         assert!(d_rho <= 1e-9);
-        if voronoi {
+        if rho == Rho::Voronoi {
             let d = one.0.iter().zip(&two.0).fold(0.0f64, |m, (a, b)| {
                 m.max(((a.1[2] - b.1[2]) / b.1[2]).abs())
             });
-            println!("{boundary}, {rho}: 1 against 2 ranks, largest ΔF/F {d:.2e}");
+            println!(
+                "{boundary}, {}: 1 against 2 ranks, largest ΔF/F {d:.2e}",
+                rho.label()
+            );
             assert!(d <= 1e-9);
         } else {
             assert_eq!(one.0, two.0, "1 and 2 ranks: the same pair states");
+            let used = |l: &Lammps| {
+                l.1.iter()
+                    .map(|a| [a[0], a[1], a[2], a[3]])
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(
+                used(&one),
+                used(&two),
+                "1 and 2 ranks: the same net forces and ρ used"
+            );
         }
     }
 }
@@ -529,11 +577,11 @@ fn a_bad_law_stops_lammps_naming_the_file_and_the_field() {
     }
 }
 
-/// Ten prescribed increments from the same state, ρ from LAMMPS's cells at
-/// each: the histories advance through ten updates, neighbour rebuilds and
+/// Ten prescribed increments from the same state, ρ from the plugin's cells
+/// (densify's, `fix densify/store ... cells`) at each: the histories advance through ten updates, neighbour rebuilds and
 /// (periodic, translated by 0.3 mm per increment) atoms migrating between
 /// the two ranks; the last increment's pairs and forces against densify's
-/// to 1e-9, and 1 against 2 ranks.
+/// to 1e-9, and 1 against 2 ranks bit for bit.
 fn path_of_increments(boundary: BoundaryKind, test: &str) {
     if !tools(test) {
         return;
@@ -556,28 +604,40 @@ fn path_of_increments(boundary: BoundaryKind, test: &str) {
     std::fs::write(dir.path().join("law.toml"), law.to_toml()).unwrap();
     std::fs::write(dir.path().join("data.lmp"), &r.data).unwrap();
     std::fs::write(dir.path().join("state.txt"), &r.state).unwrap();
-    let script = input(&plugin, &r, periodic, true, steps, 0.3);
+    let script = input(&plugin, &r, periodic, Rho::Cells, steps, 0.3);
     std::fs::write(dir.path().join("in.lmp"), script).unwrap();
     let one = lammps(dir.path(), 1);
     assert_eq!(one.2.is_some(), !periodic, "wall forces in the log");
     compare(
         &r,
         &one,
-        true,
+        Rho::Cells,
         &format!("{boundary}, {steps} increments, 1 rank"),
     );
     let two = lammps(dir.path(), 2);
     compare(
         &r,
         &two,
-        true,
+        Rho::Cells,
         &format!("{boundary}, {steps} increments, 2 ranks"),
     );
-    let d = one.0.iter().zip(&two.0).fold(0.0f64, |m, (a, b)| {
-        m.max(((a.1[2] - b.1[2]) / b.1[2]).abs())
-    });
-    println!("{boundary}, {steps} increments: 1 against 2 ranks, largest ΔF/F {d:.2e}");
-    assert!(d <= 1e-9);
+    // Each atom advances its own copy of a contact, so the dumped copy of
+    // each pair and every atom's force and ρ are the same bits on 1 and 2
+    // ranks.
+    assert_eq!(
+        one.0, two.0,
+        "{boundary}, {steps} increments: 1 and 2 ranks, the same pairs"
+    );
+    let used = |l: &Lammps| {
+        l.1.iter()
+            .map(|a| [a[0], a[1], a[2], a[3]])
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        used(&one),
+        used(&two),
+        "{boundary}, {steps} increments: 1 and 2 ranks, the same net forces and ρ used"
+    );
 }
 
 #[test]
@@ -792,11 +852,14 @@ fn the_same_path_gives_densify_s_wall_force_within_one_percent() {
 
 /// One and two ranks (issue 35): the 15-sphere case of seed 1 compacted to
 /// ρ 0.95 at ten times the default rate on 1 and on 2 MPI ranks: every
-/// atom's ρ the same to 1e-9 at step 3000 (ρ ≈ 0.5), and F_wall/(K2 R̄²) the
-/// same to 1e-3 at every thermo row to ρ 0.95. (The decompositions differ
-/// in the last bits of the radical cells and of the force sums; the
-/// dynamics amplify that tenfold every few hundred steps, so per-atom
-/// equality to 1e-9 does not last the whole path: docs/notes/lammps_compaction.md.)
+/// atom's ρ and position the same bits at step 3000 (ρ ≈ 0.5) and at the
+/// end (ρ 0.95), and F_wall/(K2 R̄²) the same to 1e-12 at every thermo row
+/// (the sum over the atoms of the two ranks is reduced in another order).
+/// The cells are densify's (`fix densify/store ... cells`) and each atom's
+/// pair forces are summed in the order of the partners' tags, so nothing
+/// an atom integrates depends on the decomposition. With voro++'s cells
+/// and the neighbour-list order the two differed by 2e-14 at step 1000 and
+/// 5e-5 at the end (docs/notes/lammps_compaction.md).
 #[test]
 fn one_and_two_ranks_give_the_same_densities_at_the_same_step() {
     use densify_dem::lammps::{Script, STRAIN_PER_STEP};
@@ -816,50 +879,76 @@ fn one_and_two_ranks_give_the_same_densities_at_the_same_step() {
     .unwrap();
     let dir = write_case(&start, &script);
     // The same run in two parts (fix deform's path over the whole, by
-    // start/stop), ρ of every atom written between them.
+    // start/stop), ρ and x of every atom written between them and at the end.
     let path = dir.path().join("in.lmp");
+    let dump = |name: &str| {
+        format!("write_dump all custom {name} id f_store x y z modify format float %.17g sort id")
+    };
     let text = std::fs::read_to_string(&path).unwrap().replace(
         "run ${steps}",
-        "run 3000 start 0 stop ${steps}\n\
-         write_dump all custom rho.txt id f_store modify format float %.17g sort id\n\
-         run ${steps} upto start 0 stop ${steps}",
+        &format!(
+            "run 3000 start 0 stop ${{steps}}\n{}\nrun ${{steps}} upto start 0 stop ${{steps}}\n{}",
+            dump("mid.txt"),
+            dump("end.txt")
+        ),
     );
     std::fs::write(&path, text).unwrap();
-    let densities = |ranks: usize| {
-        let rows = run_case(dir.path(), ranks, &[], &script, &packing);
-        let dump = std::fs::read_to_string(dir.path().join("rho.txt")).unwrap();
+    let read = |name: &str| {
+        let dump = std::fs::read_to_string(dir.path().join(name)).unwrap();
         let step: u64 = dump.lines().nth(1).unwrap().trim().parse().unwrap();
-        let rho: Vec<f64> = dump
+        let atoms: Vec<[f64; 4]> = dump
             .lines()
             .skip_while(|l| !l.starts_with("ITEM: ATOMS"))
             .skip(1)
-            .map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap())
+            .map(|l| {
+                let v: Vec<f64> = l
+                    .split_whitespace()
+                    .skip(1)
+                    .map(|x| x.parse().unwrap())
+                    .collect();
+                [v[0], v[1], v[2], v[3]]
+            })
             .collect();
-        (step, rho, rows)
+        (step, atoms)
     };
-    let (s1, one, rows1) = densities(1);
-    let (s2, two, rows2) = densities(2);
-    assert_eq!((s1, s2, one.len(), two.len()), (3000, 3000, 15, 15));
-    let d = one
-        .iter()
-        .zip(&two)
-        .fold(0.0f64, |m, (a, b)| m.max(((a - b) / b).abs()));
-    let mean = one.iter().sum::<f64>() / 15.0;
+    let run = |ranks: usize| {
+        let rows = run_case(dir.path(), ranks, &[], &script, &packing);
+        (read("mid.txt"), read("end.txt"), rows)
+    };
+    let (mid1, end1, rows1) = run(1);
+    let (mid2, end2, rows2) = run(2);
     assert_eq!(rows1.len(), rows2.len());
     let last = &rows1.last().unwrap().record;
     assert!((last.rho - 0.95).abs() < 1e-9, "{last:?}");
+    assert_eq!((mid1.0, mid2.0), (3000, 3000));
+    assert_eq!((end1.0, end2.0), (last.step as u64, last.step as u64));
+    for ((step, one), (_, two)) in [(&mid1, &mid2), (&end1, &end2)] {
+        assert_eq!((one.len(), two.len()), (15, 15));
+        let d = one.iter().zip(two).fold(0.0f64, |m, (a, b)| {
+            (0..4).fold(m, |m, k| {
+                m.max((a[k] - b[k]).abs() / b[k].abs().max(1e-300))
+            })
+        });
+        let mean = one.iter().map(|a| a[0]).sum::<f64>() / 15.0;
+        println!(
+            "15 spheres, 1 against 2 ranks at step {step} (mean rho_i {mean:.4}): \
+             largest relative difference of rho_i and x_i {d:.2e}"
+        );
+        assert!(
+            one == two,
+            "1 against 2 ranks at step {step}: rho or x differ by {d:e}"
+        );
+    }
     let df = rows1.iter().zip(&rows2).fold(0.0f64, |m, (a, b)| {
         assert_eq!(a.record.step, b.record.step);
         let (a, b) = (a.record.wall_force, b.record.wall_force);
         m.max(if a == b { 0.0 } else { ((a - b) / a).abs() })
     });
     println!(
-        "15 spheres, 1 against 2 ranks: at step {s1} (mean rho_i {mean:.4}) largest |d rho|/rho {d:.2e}; \
-         to rho 0.95 ({} steps) largest |d F_wall|/F_wall {df:.2e}",
+        "to rho 0.95 ({} steps): largest |d F_wall|/F_wall {df:.2e}",
         last.step
     );
-    assert!(d <= 1e-9, "1 against 2 ranks at step {s1}: {d:e}");
-    assert!(df <= 1e-3, "1 against 2 ranks: F_wall differs by {df:e}");
+    assert!(df <= 1e-12, "1 against 2 ranks: F_wall differs by {df:e}");
 }
 
 /// Scale (issue 35, opt-in: `cargo test --release -p densify-law-capi
@@ -889,7 +978,7 @@ fn die_compaction_of_10000_spheres_on_two_ranks() {
     let packing = random_sequential(n, 0.19, 0.3, 0.35, BoundaryKind::Walls, 1).unwrap();
     let start = Simulation::new(packing.clone(), lead_law(), SolverOptions::default()).unwrap();
     let script = Script {
-        voronoi_every: env("DENSIFY_LAMMPS_CELLS_EVERY", 1.0) as u64,
+        cells_every: env("DENSIFY_LAMMPS_CELLS_EVERY", 1.0) as u64,
         ..Script::of(
             &start,
             LoadMode::Die,

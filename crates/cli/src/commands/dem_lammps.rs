@@ -20,11 +20,27 @@
 use super::dem::{LawArgs, ModeArg};
 use crate::CliError;
 use clap::Args;
-use densify_dem::lammps::{case_files, Script, STRAIN_PER_STEP};
+use densify_dem::lammps::{case_files, Cells, Script, STRAIN_PER_STEP};
 use densify_dem::lammps_run::{self, LammpsError, Runner};
 use densify_dem::{output, BoundaryKind, ContactLaw, LoadMode, Packing, Simulation, SolverOptions};
 use densify_law::{LawFile, LawForm};
 use std::path::{Path, PathBuf};
+
+/// `--cells`: [`densify_dem::lammps::Cells`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CellsArg {
+    Densify,
+    Voronoi,
+}
+
+impl From<CellsArg> for Cells {
+    fn from(c: CellsArg) -> Cells {
+        match c {
+            CellsArg::Densify => Cells::Densify,
+            CellsArg::Voronoi => Cells::Voro,
+        }
+    }
+}
 
 /// The options of a LAMMPS case and its run.
 #[derive(Args, Clone)]
@@ -39,6 +55,11 @@ pub struct LammpsArgs {
     /// LAMMPS: radical cells (and rho) recomputed every this many steps.
     #[arg(long, default_value_t = 1)]
     pub cells_every: u64,
+    /// LAMMPS: which code computes the radical cells: densify's own cell
+    /// per atom (the same bits on any number of ranks) or LAMMPS's compute
+    /// voronoi/atom (voro++).
+    #[arg(long, value_enum, default_value_t = CellsArg::Densify)]
+    pub cells: CellsArg,
     /// LAMMPS: MPI ranks (mpiexec -n N for N > 1).
     #[arg(long, default_value_t = 1)]
     pub ranks: usize,
@@ -129,7 +150,8 @@ pub fn case(
         ModeArg::Die => LoadMode::Die,
     };
     let script = Script {
-        voronoi_every: lammps.cells_every,
+        cells_every: lammps.cells_every,
+        cells: lammps.cells.into(),
         ..Script::of(&sim, mode, rho_max, lammps.strain_per_step, lammps.rows)
             .expect("a Harthong law")
     };
@@ -260,7 +282,8 @@ pub fn compaction(
 }
 
 /// `densify dem bench --engine lammps`: particle-steps per second of the
-/// plugin (radical cells every 1, 10 and 100 steps) and of LAMMPS's own
+/// plugin (densify's radical cells every 1, 10 and 100 steps, voro++'s
+/// every 1 and 10) and of LAMMPS's own
 /// `granular hertz/material` on densify's benchmark packings
 /// ([`densify_dem::bench::packing_of_size`]), on each rank count, with the
 /// shares of LAMMPS's Pair and Modify sections (the cells run in Modify).
@@ -303,9 +326,11 @@ pub fn bench(
         );
         lammps_run::write_case(&dir, &files)?;
         let cases = [
-            BenchCase::Densify { voronoi_every: 1 },
-            BenchCase::Densify { voronoi_every: 10 },
-            BenchCase::Densify { voronoi_every: 100 },
+            BenchCase::Densify(Cells::Densify, 1),
+            BenchCase::Densify(Cells::Densify, 10),
+            BenchCase::Densify(Cells::Densify, 100),
+            BenchCase::Densify(Cells::Voro, 1),
+            BenchCase::Densify(Cells::Voro, 10),
             BenchCase::Hertz,
         ];
         for &r in ranks {
@@ -315,12 +340,16 @@ pub fn bench(
             };
             for case in cases {
                 let (name, text) = match case {
-                    BenchCase::Densify { voronoi_every } => (
-                        format!("densify_cells_every_{voronoi_every}"),
+                    BenchCase::Densify(cells, cells_every) => (
+                        match cells {
+                            Cells::Densify => format!("densify_cells_every_{cells_every}"),
+                            Cells::Voro => format!("densify_voronoi_every_{cells_every}"),
+                        },
                         densify_dem::lammps::input_script(
                             &sim.packing,
                             &Script {
-                                voronoi_every,
+                                cells_every,
+                                cells,
                                 ..script.clone()
                             },
                         ),
