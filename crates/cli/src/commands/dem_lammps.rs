@@ -26,7 +26,7 @@ use densify_dem::{output, BoundaryKind, ContactLaw, LoadMode, Packing, Simulatio
 use densify_law::{LawFile, LawForm};
 use std::path::{Path, PathBuf};
 
-/// `--cells`: [`densify_dem::lammps::Cells`].
+/// `--cell-code`: [`densify_dem::lammps::Cells`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum CellsArg {
     Densify,
@@ -59,7 +59,7 @@ pub struct LammpsArgs {
     /// per atom (the same bits on any number of ranks) or LAMMPS's compute
     /// voronoi/atom (voro++).
     #[arg(long, value_enum, default_value_t = CellsArg::Densify)]
-    pub cells: CellsArg,
+    pub cell_code: CellsArg,
     /// LAMMPS: MPI ranks (mpiexec -n N for N > 1).
     #[arg(long, default_value_t = 1)]
     pub ranks: usize,
@@ -151,7 +151,7 @@ pub fn case(
     };
     let script = Script {
         cells_every: lammps.cells_every,
-        cells: lammps.cells.into(),
+        cells: lammps.cell_code.into(),
         ..Script::of(&sim, mode, rho_max, lammps.strain_per_step, lammps.rows)
             .expect("a Harthong law")
     };
