@@ -88,6 +88,7 @@ class FixDensifyStore : public Fix {
   std::string voronoi_id;  // compute voronoi/atom giving cell volumes, or ""
   int voronoi_every;
   int cells_every;      // densify's cells every N steps (`cells`), or 0
+  double cells_rmax;    // the largest radius at the run's setup (`cells`)
   int restart_checked;  // init() after a restart has run
   void read_state(const std::string &path);
   void densities();  // step 3 by the chosen source (none: rho kept)

@@ -79,7 +79,7 @@ void LAMMPS_NS::densify_store_state(double *h, const densify_contact_state &s,
 FixDensifyStore::FixDensifyStore(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), maxcontacts(32), rho(nullptr), npartner(nullptr), partner(nullptr),
     hist(nullptr), restored(0), hold_setup(0), f_restart(nullptr), rho_default(0.0), voronoi_every(1),
-    cells_every(0), restart_checked(0)
+    cells_every(0), cells_rmax(0.0), restart_checked(0)
 {
   if (!atom->radius_flag) error->all(FLERR, "fix densify/store needs atom_style sphere (radii)");
   std::string state;
@@ -202,6 +202,10 @@ void FixDensifyStore::init()
 
 void FixDensifyStore::setup_pre_force(int)
 {
+  // The cells' bound on the radii, once per run (no collective per step).
+  double mine = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) mine = std::max(mine, atom->radius[i]);
+  MPI_Allreduce(&mine, &cells_rmax, 1, MPI_DOUBLE, MPI_MAX, world);
   // Right after a restart, rho is the restart's (the densities the
   // uninterrupted run holds at this step); later setups recompute it.
   if (!holding()) densities();
@@ -255,10 +259,14 @@ void FixDensifyStore::densities_from_cells()
   const tagint *tag = atom->tag;
   const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
   const double range = comm->get_comm_cutoff();
-  double mine = 0.0, r_max = 0.0;
-  for (int i = 0; i < nlocal; i++) mine = std::max(mine, radius[i]);
-  MPI_Allreduce(&mine, &r_max, 1, MPI_DOUBLE, MPI_MAX, world);
+  const double r_max = cells_rmax;
   if (nlocal == 0) return;
+  for (int i = 0; i < nall; i++)
+    if (radius[i] > r_max)
+      error->one(FLERR,
+                 "fix densify/store: cells: atom {} has radius {} > {}, the largest at the "
+                 "run's setup (radii may not grow during a run)",
+                 tag[i], radius[i], r_max);
   double lo[3], hi[3];
   for (int a = 0; a < 3; a++) {
     lo[a] = hi[a] = x[0][a];
