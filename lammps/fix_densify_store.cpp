@@ -15,8 +15,9 @@
  *      per-sphere cell, crates/law/src/radical_cell.rs): the box (walls on
  *      the non-periodic axes, -+L/2 on the periodic ones) clipped by every
  *      atom and image within the ghost cutoff (comm_modify cutoff), found
- *      by binning the owned and ghost atoms; the cells then do not depend
- *      on the decomposition (the same bits on 1 and 2 ranks);
+ *      by binning the owned and ghost atoms, those within 3.5 r_max first;
+ *      the cells then do not depend on the decomposition (the same bits on
+ *      1 and 2 ranks);
  *    - `voronoi`: the first column of the given compute (compute
  *      voronoi/atom with the radius option), voro++'s cells, which differ
  *      between decompositions in their last bits.
@@ -291,14 +292,23 @@ void FixDensifyStore::densities_from_cells()
     for (int i = 0; i < nall; i++)
       member[fill[flat(bin_of(x[i], 0), bin_of(x[i], 1), bin_of(x[i], 2))]++] = i;
   }
-  std::vector<double> branch, radii;
-  std::vector<uint64_t> keys;
-  const double range2 = range * range;
+  // Two shells: the near one (within 3.5 r_max, about 60 candidates in a
+  // dense packing) closes almost every cell; only if it cannot is the cell
+  // clipped again with every candidate within the range. The cell is the
+  // same either way: both lists hold every sphere up to their radius, sorted
+  // alike, and the first stops before it runs out.
+  const double near = std::min(range, 3.5 * r_max);
+  std::vector<double> branch, radii, far_branch, far_radii;
+  std::vector<uint64_t> keys, far_keys;
+  const double range2 = range * range, near2 = near * near;
   char err[512];
   for (int i = 0; i < nlocal; i++) {
     branch.clear();
     radii.clear();
     keys.clear();
+    far_branch.clear();
+    far_radii.clear();
+    far_keys.clear();
     int b[3] = {bin_of(x[i], 0), bin_of(x[i], 1), bin_of(x[i], 2)};
     for (int bz = std::max(0, b[2] - 2); bz <= std::min(nb[2] - 1, b[2] + 2); bz++)
       for (int by = std::max(0, b[1] - 2); by <= std::min(nb[1] - 1, b[1] + 2); by++)
@@ -308,10 +318,12 @@ void FixDensifyStore::densities_from_cells()
             int j = member[m];
             if (j == i) continue;
             double d[3] = {x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2]};
-            if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= range2) continue;
-            branch.insert(branch.end(), d, d + 3);
-            radii.push_back(radius[j]);
-            keys.push_back((uint64_t) tag[j]);
+            double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if (d2 >= range2) continue;
+            bool is_near = d2 < near2;
+            (is_near ? branch : far_branch).insert((is_near ? branch : far_branch).end(), d, d + 3);
+            (is_near ? radii : far_radii).push_back(radius[j]);
+            (is_near ? keys : far_keys).push_back((uint64_t) tag[j]);
           }
         }
     double box_lo[3], box_hi[3];
@@ -325,9 +337,17 @@ void FixDensifyStore::densities_from_cells()
       }
     }
     double v = 0.0, reach = 0.0;
-    int rc = densify_radical_cell_volume(radius[i], r_max, range, box_lo, box_hi, radii.size(),
+    int rc = densify_radical_cell_volume(radius[i], r_max, near, box_lo, box_hi, radii.size(),
                                          branch.data(), radii.data(), keys.data(), &v, &reach,
                                          err, sizeof err);
+    if (rc == DENSIFY_ERR_UNRESOLVED && near < range) {
+      branch.insert(branch.end(), far_branch.begin(), far_branch.end());
+      radii.insert(radii.end(), far_radii.begin(), far_radii.end());
+      keys.insert(keys.end(), far_keys.begin(), far_keys.end());
+      rc = densify_radical_cell_volume(radius[i], r_max, range, box_lo, box_hi, radii.size(),
+                                       branch.data(), radii.data(), keys.data(), &v, &reach, err,
+                                       sizeof err);
+    }
     if (rc != DENSIFY_OK)
       error->one(FLERR,
                  "fix densify/store: cells: atom {} at ({}, {}, {}), {} candidates: {} "
