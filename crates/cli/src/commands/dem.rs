@@ -173,8 +173,8 @@ pub fn run(cmd: DemCmd) -> Result<(), CliError> {
 /// `densify dem bench`: the benchmark table of [`densify_dem::bench`].
 fn bench(args: BenchArgs) -> Result<(), CliError> {
     use densify_dem::bench::{measure, packing_of_size, Plan, Row};
-    if let Some(&n) = args.sizes.iter().find(|&&n| n == 0 || n > 200_000) {
-        return Err(input("--sizes", n, "each size must lie in [1, 200000]"));
+    if let Some(&n) = args.sizes.iter().find(|&&n| n == 0 || n > 2_000_000) {
+        return Err(input("--sizes", n, "each size must lie in [1, 2000000]"));
     }
     if let Some(&t) = args.threads.iter().find(|&&t| t == 0 || t > 256) {
         return Err(input(
