@@ -341,6 +341,23 @@ fn lammps(dir: &Path, ranks: usize) -> Lammps {
     (pairs, net, walls)
 }
 
+/// 1 and 2 ranks with the plugin's densify cells: the same pair states and
+/// the same bits of every atom's net force and ρ used (the ρ of compute
+/// voronoi/atom, the fifth column, may differ in its last bits).
+fn assert_same_bits(one: &Lammps, two: &Lammps, what: &str) {
+    assert_eq!(one.0, two.0, "{what}: 1 and 2 ranks, the same pair states");
+    let used = |l: &Lammps| {
+        l.1.iter()
+            .map(|a| [a[0], a[1], a[2], a[3]])
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        used(one),
+        used(two),
+        "{what}: 1 and 2 ranks, the same net forces and ρ used"
+    );
+}
+
 /// Step 4; returns the largest differences (h/R, S rel, F rel, net/max,
 /// walls rel, voronoi ρ rel, ρ used rel).
 fn compare(r: &Reference, got: &Lammps, rho_source: Rho, what: &str) -> [f64; 7] {
@@ -478,17 +495,7 @@ fn same_state_same_numbers(boundary: BoundaryKind, test: &str) {
             );
             assert!(d <= 1e-9);
         } else {
-            assert_eq!(one.0, two.0, "1 and 2 ranks: the same pair states");
-            let used = |l: &Lammps| {
-                l.1.iter()
-                    .map(|a| [a[0], a[1], a[2], a[3]])
-                    .collect::<Vec<_>>()
-            };
-            assert_eq!(
-                used(&one),
-                used(&two),
-                "1 and 2 ranks: the same net forces and ρ used"
-            );
+            assert_same_bits(&one, &two, &format!("{boundary}, {}", rho.label()));
         }
     }
 }
@@ -624,20 +631,7 @@ fn path_of_increments(boundary: BoundaryKind, test: &str) {
     // Each atom advances its own copy of a contact, so the dumped copy of
     // each pair and every atom's force and ρ are the same bits on 1 and 2
     // ranks.
-    assert_eq!(
-        one.0, two.0,
-        "{boundary}, {steps} increments: 1 and 2 ranks, the same pairs"
-    );
-    let used = |l: &Lammps| {
-        l.1.iter()
-            .map(|a| [a[0], a[1], a[2], a[3]])
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(
-        used(&one),
-        used(&two),
-        "{boundary}, {steps} increments: 1 and 2 ranks, the same net forces and ρ used"
-    );
+    assert_same_bits(&one, &two, &format!("{boundary}, {steps} increments"));
 }
 
 #[test]
