@@ -276,9 +276,19 @@ void FixDensifyStore::densities_from_cells()
       hi[a] = std::max(hi[a], x[i][a]);
     }
   }
-  const double bin = 0.5 * range;
+  // Bins of at least half the range (the +-2 bins scanned cover it), grown
+  // while there would be more than 8 bins an atom (a sparse rank).
+  double bin = 0.5 * range;
   int nb[3];
-  for (int a = 0; a < 3; a++) nb[a] = std::max(1, (int) std::floor((hi[a] - lo[a]) / bin) + 1);
+  for (;;) {
+    double cells = 1.0;
+    for (int a = 0; a < 3; a++) {
+      nb[a] = std::max(1, (int) std::min(1e6, std::floor((hi[a] - lo[a]) / bin) + 1.0));
+      cells *= nb[a];
+    }
+    if (cells <= std::max(27.0, 8.0 * nall)) break;
+    bin *= 2.0;
+  }
   auto bin_of = [&](const double *p, int a) {
     return std::min(nb[a] - 1, std::max(0, (int) std::floor((p[a] - lo[a]) / bin)));
   };
