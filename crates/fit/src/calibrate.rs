@@ -299,12 +299,7 @@ fn fit_once(
     let (best, starts) = multi_start(&problem, &seeds, settings)?;
     let theta = problem.param.theta(&best.q);
     let stats = statistics(&problem, &theta, &mut warnings);
-    if best.termination != "Solver converged" {
-        warnings.push(format!(
-            "Levenberg-Marquardt did not converge: {}",
-            best.termination
-        ));
-    }
+    best.warn_unconverged("", &mut warnings);
     let paper = HarthongCoefficients::paper(n2).to_array();
     let case_stats: Vec<CaseStats> = problem
         .cases
@@ -546,6 +541,19 @@ pub(crate) struct Optimum {
     pub(crate) residual_evaluations: u64,
     pub(crate) jacobian_evaluations: u64,
     pub(crate) termination: String,
+}
+
+impl Optimum {
+    /// A warning, prefixed by `what` (empty: none), when the solver stopped
+    /// for another reason than convergence.
+    pub(crate) fn warn_unconverged(&self, what: &str, warnings: &mut Vec<String>) {
+        if self.termination != "Solver converged" {
+            warnings.push(format!(
+                "{what}Levenberg-Marquardt did not converge: {}",
+                self.termination
+            ));
+        }
+    }
 }
 
 /// Step 4.
@@ -856,6 +864,27 @@ fn warn_on_target(cases: &[CaseStats], warnings: &mut Vec<String>) {
 
 #[cfg(test)]
 pub(crate) mod tests {
+
+    #[test]
+    fn an_unconverged_optimum_is_a_named_warning_and_a_converged_one_none() {
+        let mut o = Optimum {
+            q: DVector::zeros(1),
+            cost: 0.0,
+            iterations: 3,
+            residual_evaluations: 3,
+            jacobian_evaluations: 3,
+            termination: "Solver converged".into(),
+        };
+        let mut w = vec![];
+        o.warn_unconverged("power-decay: ", &mut w);
+        assert!(w.is_empty());
+        o.termination = "Maximum number of iterations reached".into();
+        o.warn_unconverged("power-decay: ", &mut w);
+        assert_eq!(
+            w,
+            ["power-decay: Levenberg-Marquardt did not converge: Maximum number of iterations reached"]
+        );
+    }
     use super::*;
     use crate::curves::{FePoint, RunMeta};
     use densify_law::{integrate_path, Harthong, StiffnessCap};

@@ -369,12 +369,7 @@ pub fn calibrate_power_decay(
     }
     let best = best.ok_or(FitError::NoCurves)?;
     let theta = theta_of(&best.q);
-    if best.termination != "Solver converged" {
-        warnings.push(format!(
-            "power-decay: Levenberg-Marquardt did not converge: {}",
-            best.termination
-        ));
-    }
+    best.warn_unconverged("power-decay: ", &mut warnings);
     let stats = parameter_statistics(
         &problem.jacobian_at(&theta),
         &problem.residuals(&theta),

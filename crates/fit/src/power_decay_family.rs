@@ -355,12 +355,7 @@ pub fn fit_shape(
         }
     }
     notes.extend(pole_note(coefficient, shape, &p, &problem.n2));
-    if best.termination != "Solver converged" {
-        notes.push(format!(
-            "Levenberg-Marquardt did not converge: {}",
-            best.termination
-        ));
-    }
+    best.warn_unconverged("", &mut notes);
     let rms = (r.norm_squared() / n as f64).sqrt();
     let mean_abs = problem.values.iter().map(|v| v.abs()).sum::<f64>() / n as f64;
     Ok(FittedForm {
@@ -575,12 +570,7 @@ fn fit_joint(
         .map_err(|e| fail(e.to_string()))?;
     let p: Vec<f64> = opt.q.iter().copied().collect();
     let mut warnings = Vec::new();
-    if opt.termination != "Solver converged" {
-        warnings.push(format!(
-            "Levenberg-Marquardt did not converge: {}",
-            opt.termination
-        ));
-    }
+    opt.warn_unconverged("", &mut warnings);
     let stats = parameter_statistics(
         &problem.jacobian_at(&p),
         &problem.residuals(&p),
