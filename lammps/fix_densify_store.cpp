@@ -330,8 +330,9 @@ void FixDensifyStore::densities_from_cells()
             double d[3] = {x[j][0] - x[i][0], x[j][1] - x[i][1], x[j][2] - x[i][2]};
             double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             if (d2 >= range2) continue;
-            bool is_near = d2 < near2;
-            (is_near ? branch : far_branch).insert((is_near ? branch : far_branch).end(), d, d + 3);
+            const bool is_near = d2 < near2;
+            std::vector<double> &to_branch = is_near ? branch : far_branch;
+            to_branch.insert(to_branch.end(), d, d + 3);
             (is_near ? radii : far_radii).push_back(radius[j]);
             (is_near ? keys : far_keys).push_back((uint64_t) tag[j]);
           }
