@@ -124,6 +124,7 @@
 
 pub mod coupled;
 mod model;
+pub mod rotation;
 pub mod run;
 pub mod trace;
 
@@ -215,6 +216,20 @@ pub struct PackingSettings {
     /// the field existed.
     #[serde(skip_serializing_if = "is_zero")]
     pub continuation: f64,
+    /// No rotation ties (module docs, "Rigid-body modes"): each sphere's
+    /// rotation is held by its contacts alone, a converged state is an
+    /// equilibrium of free spheres, moments included, and each Newton
+    /// correction turns every sphere by the finite rotation of its rigid
+    /// part ([`PackingModel`]'s `advance`). Left out of the serialised
+    /// settings while false, so that the inputs' hash of a run without it
+    /// is the one it had before the field existed.
+    #[serde(skip_serializing_if = "is_false")]
+    pub free_rotations: bool,
+}
+
+/// Whether a flag is off (serde's `skip_serializing_if`).
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 /// Whether a setting is 0 (serde's `skip_serializing_if`).
@@ -238,6 +253,7 @@ impl Default for PackingSettings {
             substep_strain: 0.0,
             passes: Passes::Both,
             continuation: 0.0,
+            free_rotations: false,
         }
     }
 }

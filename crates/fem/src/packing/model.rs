@@ -230,11 +230,13 @@ impl PackingModel {
             connectivity.extend(mesh.tets.iter().map(|t| t.map(|n| n0 + n)));
             faces.extend(surface.iter().map(|f| f.map(|n| n0 + n)));
             // Rotation ties (module docs): B's y, z and C's z follow A's.
-            ties.extend([
-                (3 * pins.b + 1, 3 * pins.a + 1),
-                (3 * pins.b + 2, 3 * pins.a + 2),
-                (3 * pins.c + 2, 3 * pins.a + 2),
-            ]);
+            if !settings.free_rotations {
+                ties.extend([
+                    (3 * pins.b + 1, 3 * pins.a + 1),
+                    (3 * pins.b + 2, 3 * pins.a + 2),
+                    (3 * pins.c + 2, 3 * pins.a + 2),
+                ]);
+            }
             spheres.push(Sphere {
                 centre,
                 radius: r,
@@ -571,6 +573,39 @@ fn set_walls(problem: &mut Problem, domain: &Domain) {
 impl Equations for PackingModel {
     fn problem(&self) -> &Problem {
         &self.problem
+    }
+
+    /// The linear step, and with free rotations the finite rotation of each
+    /// sphere's rigid part on top ([`super::rotation`]). A sphere with a
+    /// held translation ([`Self::with_held`]) keeps the linear step, whose
+    /// held equation the term would move.
+    fn advance(&self, u: &mut [f64], extra: &mut [f64], dx: &[f64], alpha: f64) {
+        if !self.settings.free_rotations {
+            crate::solve::newton::advance(&self.problem, (u, extra), dx, alpha);
+            return;
+        }
+        let x = self.positions(u);
+        let mut d = vec![0.0; u.len()];
+        self.problem
+            .dofs
+            .add_scaled(&mut d, &dx[..self.problem.dofs.free()], alpha);
+        crate::solve::newton::advance(&self.problem, (u, extra), dx, alpha);
+        let dofs = &self.problem.dofs;
+        for s in &self.spheres {
+            let free = (3 * s.nodes.start..3 * s.nodes.end).all(|k| dofs.equation(k).is_some());
+            if !free {
+                continue;
+            }
+            let at = |v: &[f64], n: usize| Vector3::new(v[3 * n], v[3 * n + 1], v[3 * n + 2]);
+            let ds: Vec<_> = s.nodes.clone().map(|n| at(&d, n)).collect();
+            let terms =
+                super::rotation::finite_rotation_terms(&x[s.nodes.clone()], &s.weights, &ds);
+            for (n, t) in s.nodes.clone().zip(terms) {
+                for i in 0..3 {
+                    u[3 * n + i] += t[i];
+                }
+            }
+        }
     }
 
     /// The problem's residual and tangent (elements, walls), plus every
@@ -1094,6 +1129,165 @@ mod tests {
             &[(0, 0), (0, 1), (1, 0), (1, 1)],
         )
         .unwrap()
+    }
+
+    /// With free rotations a Newton step turns each sphere by the finite
+    /// rotation of its rigid part ([`super::super::rotation`]): the linear
+    /// field of a 0.3 rad rotation about the first sphere's centre of mass
+    /// (with a translation), stepped by the model, keeps every node
+    /// distance to 1e-12 R, where the linear step stretches the sphere by
+    /// about 0.3²/2. The second sphere, given no correction, does not move.
+    #[test]
+    fn a_free_sphere_turned_by_a_newton_step_is_turned_rigidly() {
+        let m = stacked_pair(PackingSettings {
+            free_rotations: true,
+            ..PackingSettings::default()
+        });
+        let n = m.problem.nodes.len();
+        let mut u = vec![0.0; 3 * n];
+        let s0 = &m.spheres[0];
+        let held = s0
+            .nodes
+            .clone()
+            .any(|k| (0..3).any(|i| m.problem.dofs.equation(3 * k + i).is_none()));
+        assert!(
+            held,
+            "the stacked pair holds sphere 0's sideways translation"
+        );
+        // The same pair without held translations.
+        let free = PackingModel::new(
+            &Packing {
+                positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
+                radii: vec![1.0, 1.0],
+                domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
+            },
+            &coarse_sphere(),
+            COMMITTED_RADIUS,
+            &crate::testing::lead(),
+            LoadMode::Die,
+            PackingSettings {
+                free_rotations: true,
+                ..PackingSettings::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(free.problem.dofs.free(), 3 * n, "no ties, nothing held");
+        let s = &free.spheres[0];
+        let c = s.centre_of_mass(&u);
+        let theta = Vector3::new(0.1, -0.2, 0.25).normalize() * 0.3;
+        let t = Vector3::new(0.01, 0.02, -0.03);
+        let mut d = vec![0.0; 3 * n];
+        for k in s.nodes.clone() {
+            let v = t + theta.cross(&(free.problem.position(&u, k) - c));
+            d[3 * k..3 * k + 3].copy_from_slice(v.as_slice());
+        }
+        let mut dx = vec![0.0; free.problem.dofs.free()];
+        for (dof, v) in d.iter().enumerate() {
+            dx[free.problem.dofs.equation(dof).unwrap()] = *v;
+        }
+        let x0 = free.positions(&u);
+        let mut linear = u.clone();
+        crate::solve::newton::advance(&free.problem, (&mut linear, &mut []), &dx, 1.0);
+        free.advance(&mut u, &mut [], &dx, 1.0);
+        let (x1, xl) = (free.positions(&u), free.positions(&linear));
+        let (a, b) = (s.nodes.start, s.nodes.end - 1);
+        let l0 = (x0[a] - x0[b]).norm();
+        let mut worst: f64 = 0.0;
+        for k in s.nodes.clone().step_by(97) {
+            for j in s.nodes.clone().step_by(89) {
+                let l = (x0[k] - x0[j]).norm();
+                worst = worst.max(((x1[k] - x1[j]).norm() - l).abs() / s.radius);
+            }
+        }
+        assert!(
+            worst < 1e-12,
+            "finite step changes a distance by {worst:e} R"
+        );
+        let stretch = (xl[a] - xl[b]).norm() / l0 - 1.0;
+        assert!(stretch > 1e-3, "the linear step stretches: {stretch:e}");
+        let other = &free.spheres[1];
+        for k in other.nodes.clone() {
+            assert_eq!(x1[k], x0[k]);
+        }
+    }
+
+    /// Two coarse spheres of an SC 2 × 1 × 1 lattice under hydrostatic
+    /// compaction to t = 0.008 with the lattice's defaults
+    /// ([`PackingSettings::for_start`]), tied and with free rotations. Free,
+    /// every converged state's net moment on each sphere is below 1e-6 of
+    /// the largest contact force times R̄ and its net force below 1e-6 of the
+    /// largest contact force (tied, the ties carry more than 1e-3 of it);
+    /// the wall force at t = 0.008 differs from the tied run's by what the
+    /// ties held (within 5 %).
+    #[test]
+    fn free_rotations_leave_no_moment() {
+        let packing = densify_dem::lattice(
+            densify_dem::Lattice::Sc,
+            1.0,
+            [2, 1, 1],
+            densify_dem::BoundaryKind::Walls,
+        )
+        .unwrap();
+        let base = PackingSettings::for_start(&packing, LoadMode::Hydrostatic);
+        let run = |settings: PackingSettings| {
+            let mut m = PackingModel::new(
+                &packing,
+                &coarse_sphere(),
+                COMMITTED_RADIUS,
+                &crate::testing::lead(),
+                LoadMode::Hydrostatic,
+                settings,
+            )
+            .unwrap();
+            let solver = SolverSettings {
+                initial_step: 0.002,
+                max_step: 0.002,
+                landmark_spacing: 0.002,
+                ..SolverSettings::default()
+            };
+            let mut steps = Vec::new();
+            let rho_max = m.rho(0.008);
+            let out = super::super::run::compact(&mut m, rho_max, &solver, &mut |_, s, _| {
+                steps.push(s.clone())
+            })
+            .unwrap();
+            assert_eq!(out.stop, crate::solve::stepping::Stop::Completed);
+            (steps, m.mean_radius)
+        };
+        let (tied, r_bar) = run(base);
+        let (free, _) = run(PackingSettings {
+            free_rotations: true,
+            ..base
+        });
+        let moment = |s: &PackingStep| {
+            s.moments.iter().map(|m| m.norm()).fold(0.0, f64::max) / (s.max_contact_force * r_bar)
+        };
+        let net = |s: &PackingStep| {
+            s.net_forces.iter().map(|f| f.norm()).fold(0.0, f64::max) / s.max_contact_force
+        };
+        for (name, run) in [("tied", &tied), ("free", &free)] {
+            for s in run {
+                println!(
+                    "{name}: rho {:.5}, wall force {:.6e}, moment ratio {:.2e}, net force ratio {:.2e}",
+                    s.rho,
+                    s.wall_force,
+                    moment(s),
+                    net(s)
+                );
+            }
+        }
+        for b in &free {
+            assert!(b.max_contact_force > 0.0);
+            assert!(moment(b) <= 1e-6, "moment ratio {:e}", moment(b));
+            assert!(net(b) <= 1e-6, "net force ratio {:e}", net(b));
+        }
+        let (a, b) = (tied.last().unwrap(), free.last().unwrap());
+        assert_eq!(a.rho, b.rho);
+        assert!((b.wall_force / a.wall_force - 1.0).abs() < 5e-2);
+        assert!(
+            tied.iter().map(moment).fold(0.0, f64::max) > 1e-3,
+            "the ties carry a moment"
+        );
     }
 
     /// A state deeper in contact than half the margin is refused, with the

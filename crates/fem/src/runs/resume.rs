@@ -35,7 +35,8 @@ pub fn run_identity(
 /// relaxations, the translation shift, the continuation, the tangent's
 /// stabilisation), whose effect on a result is what a resume with other
 /// values measures (docs/design.md §10, "Checkpoints and resume").
-pub const RESUMABLE_SETTINGS: [&str; 5] = [
+pub const RESUMABLE_SETTINGS: [&str; 6] = [
+    "free_rotations",
     "drag",
     "drag_relaxations",
     "trust_length",

@@ -14,7 +14,9 @@
 //!   reports (whose error it bounds);
 //! * energy: `|α Δu·R|` of the last correction `≤ tol_e ·` that of the first
 //!   correction of the increment, or below the model's absolute floor
-//!   ([`Equations::energy_floor`], 0 unless a model sets one).
+//!   ([`Equations::energy_floor`], 0 unless a model sets one), or the last
+//!   correction stalled: it left `‖R‖` above 0.9 of its value, so that
+//!   more corrections would not reduce it.
 //!
 //! # Algorithm (`Newton::solve`, from the predictor `u`)
 //! 1. Assemble `R` (and `K`) at `u`; stop if converged; fail after
@@ -50,8 +52,9 @@
 //!    apart is told `μ` and `D` ([`Equations::damping`]; the packing
 //!    spares its sphere translations, [`crate::packing::coupled`]).
 //! 3. Line search: accept `α` when `|Δu·R(u + αΔu)| ≤ 0.8 |Δu·R(u)|` (and,
-//!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), else
-//!    halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
+//!    with `line_search_growth = c > 0`, `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`), or,
+//!    with `residual_decrease = c > 0`, when `‖R(u + αΔu)‖ ≤ c ‖R(u)‖`
+//!    whatever the slope; else halve `α` (at most `line_search` times); `u ← u + α Δu`, back to 1.
 //!    Only the residual decides on a trial, so a trial is assembled without
 //!    its tangent ([`Equations::evaluate`] with `tangent = false`, about a
 //!    quarter of the cost), except the full step `α = 1` of a Newton
@@ -147,6 +150,17 @@ pub trait Equations {
         let _ = (mu, diagonal);
     }
 
+    /// `(u, extra) ← (u, extra) + α Δx` for the correction `Δx` on the
+    /// `free + extra` unknowns: the step of step 3 and of each line-search
+    /// trial. Linear by default; a model whose unknowns include rigid
+    /// rotations may take their finite rotation instead (the packing with
+    /// free rotations), which agrees with the linear step to first order in
+    /// `α Δx`, so that the line search's slope and Newton's convergence are
+    /// those of the linear step.
+    fn advance(&self, u: &mut [f64], extra: &mut [f64], dx: &[f64], alpha: f64) {
+        advance(self.problem(), (u, extra), dx, alpha);
+    }
+
     /// Solve the factorised system in place for `b` on the `free + extra`
     /// unknowns.
     fn solve(&mut self, solver: &mut LinearSolver, b: &mut [f64]) -> Result<(), String> {
@@ -169,6 +183,13 @@ pub trait Equations {
             .fold(e.internal_norm, f64::max)
     }
 }
+
+/// A correction that leaves `‖R‖` above this fraction of its value has
+/// stalled: with the force test met, the energy test is then waived (module
+/// docs, "Convergence"), since further corrections do not reduce the
+/// residual (the linear solve's floor on a mode that only the tangent's
+/// stabilisation holds, such as a free sphere's rotation).
+const STALLED: f64 = 0.9;
 
 /// Everything a Newton solve needs besides the equations, kept over the
 /// increments of a path: the factorisation, the force floor, the counters.
@@ -376,9 +397,11 @@ impl<'a> Newton<'a> {
         energy0: Option<f64>,
         energy: f64,
         energy_floor: f64,
+        stalled: bool,
     ) -> bool {
         let s = self.settings;
-        let energy_ok = energy0.is_none_or(|e0| energy <= (s.energy_tol * e0).max(energy_floor));
+        let energy_ok =
+            stalled || energy0.is_none_or(|e0| energy <= (s.energy_tol * e0).max(energy_floor));
         r <= s.residual_tol * scale.max(self.force_floor) && energy_ok
     }
 
@@ -402,8 +425,10 @@ impl<'a> Newton<'a> {
         let mut damping = Damping::new(s.damping);
         for it in 0..=s.max_iterations {
             let r = norm(&eval.residual);
+            let stalled = residuals.last().is_some_and(|&last| r >= STALLED * last);
             residuals.push(r);
-            if self.converged(m.force_scale(&eval), r, energy0, energy, m.energy_floor()) {
+            let scale = m.force_scale(&eval);
+            if self.converged(scale, r, energy0, energy, m.energy_floor(), stalled) {
                 return Ok(Converged {
                     u,
                     extra,
@@ -429,7 +454,7 @@ impl<'a> Newton<'a> {
                 self.line_search(m, (&u, &extra), &du, (s0, r), old, tangent)?;
             full_steps = alpha == 1.0;
             damping.learn(r, r_full, &du);
-            advance(m.problem(), (&mut u, &mut extra), &du, alpha);
+            m.advance(&mut u, &mut extra, &du, alpha);
             energy = (alpha * s0).abs();
             energy0.get_or_insert(energy);
             corrector.learn(s, &du, alpha, &eval.residual, &next.residual);
@@ -497,15 +522,20 @@ impl<'a> Newton<'a> {
         let mut r_full = f64::INFINITY;
         for ls in 0..=self.settings.line_search {
             let (mut trial, mut trial_extra) = (at.0.to_vec(), at.1.to_vec());
-            advance(m.problem(), (&mut trial, &mut trial_extra), du, alpha);
+            m.advance(&mut trial, &mut trial_extra, du, alpha);
             match self.evaluate(m, &trial, &trial_extra, old, tangent && ls == 0) {
                 Ok(e) => {
                     let s = dot(du, &e.residual);
                     if ls == 0 {
                         r_full = norm(&e.residual);
                     }
-                    let bounded = growth == 0.0 || norm(&e.residual) <= growth * r0;
-                    if (s.abs() <= 0.8 * s0.abs() && bounded) || ls == self.settings.line_search {
+                    let rt = norm(&e.residual);
+                    let bounded = growth == 0.0 || rt <= growth * r0;
+                    let decreased = rt <= self.settings.residual_decrease * r0;
+                    if (s.abs() <= 0.8 * s0.abs() && bounded)
+                        || decreased
+                        || ls == self.settings.line_search
+                    {
                         return Ok((alpha, e, r_full));
                     }
                 }
@@ -597,7 +627,7 @@ impl Damping {
 }
 
 /// `(u, extra) += α Δx` for `Δx` on the `free + extra` unknowns.
-fn advance(p: &Problem, (u, extra): (&mut [f64], &mut [f64]), dx: &[f64], alpha: f64) {
+pub(crate) fn advance(p: &Problem, (u, extra): (&mut [f64], &mut [f64]), dx: &[f64], alpha: f64) {
     let (du, dextra) = dx.split_at(p.dofs.free());
     p.dofs.add_scaled(u, du, alpha);
     for (x, d) in extra.iter_mut().zip(dextra) {
@@ -673,6 +703,27 @@ mod tests {
             assert_eq!(*b, want, "slot {slot}");
         }
         assert_eq!(d.diagonal.len(), p.dofs.free());
+    }
+
+    /// The convergence test: the energy test is waived after a stalled
+    /// correction (one that left `‖R‖` above 0.9 of its value), and only
+    /// once the force test holds; the force test is never waived.
+    #[test]
+    fn a_stalled_correction_waives_the_energy_test_but_not_the_force_test() {
+        let settings = SolverSettings::default();
+        let (p, _) = crate::testing::free_box();
+        let newton = Newton::new(&settings, LinearSolver::new(&p).unwrap(), &p);
+        let scale = 1.0e3 * newton.force_floor;
+        let tol = settings.residual_tol * scale;
+        // Force met, energy far above 1e-10 of the first correction's.
+        let (e0, e) = (Some(1.0), 1e-3);
+        assert!(!newton.converged(scale, 0.5 * tol, e0, e, 0.0, false));
+        assert!(newton.converged(scale, 0.5 * tol, e0, e, 0.0, true));
+        // Force not met: stalled or not, no convergence.
+        assert!(!newton.converged(scale, 2.0 * tol, e0, e, 0.0, true));
+        assert!(!newton.converged(scale, 2.0 * tol, e0, 0.0, 0.0, false));
+        // Both met without a stall.
+        assert!(newton.converged(scale, 0.5 * tol, e0, 1e-11, 0.0, false));
     }
 
     /// The box of [`crate::testing::free_box`] pressed 0.06 mm deep on every

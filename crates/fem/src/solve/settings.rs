@@ -76,6 +76,16 @@ pub struct SolverSettings {
     /// inputs' hash.
     #[serde(skip_serializing_if = "is_zero")]
     pub damping: f64,
+    /// With `c > 0` the line search also accepts a trial whose `‖R‖` is at
+    /// most `c` times the iterate's, whatever its energy slope
+    /// ([`super::newton`], step 3): the residual norm is a merit function
+    /// of its own, and a correction whose full step removes most of the
+    /// residual while its slope `Δu·R` has not fallen (a soft mode, such
+    /// as a free sphere's rotation, carried far) is then taken instead of
+    /// halved. 0: the energy test alone. Absent from the serialised
+    /// settings when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub residual_decrease: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -117,6 +127,7 @@ impl SolverSettings {
             ("substep_strain", self.substep_strain),
             ("line_search_growth", self.line_search_growth),
             ("damping", self.damping),
+            ("residual_decrease", self.residual_decrease),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(bad(field, &v, "must be a finite number >= 0"));
@@ -164,6 +175,7 @@ impl Default for SolverSettings {
             flow_continuation: true,
             factor_precision: FactorPrecision::Double,
             damping: 0.0,
+            residual_decrease: 0.0,
         }
     }
 }
