@@ -59,6 +59,16 @@
 //!   These remove the three infinitesimal rotations and no translation or
 //!   deformation; their reaction is the moment of the contact forces about
 //!   the centre of mass, reported per state ([`PackingStep::moments`]).
+//!   With [`PackingSettings::free_rotations`] there are no ties: the
+//!   rotations are held by the contacts alone (in the tangent also by the
+//!   stabilisation), a converged state's moments are those of an
+//!   equilibrium, and each Newton step turns every sphere by the finite
+//!   rotation of the rigid part of its correction ([`rotation`]), which a
+//!   linear step would stretch by `|θ|²/2`. Measured
+//!   (docs/notes/packing_solver.md): from a loaded tied state it converges
+//!   with moments of a few 1e-6 of max F·R̄; from a jammed start the
+//!   near-free rotations of spheres with one contact or none stall Newton
+//!   above the tolerance.
 //! * **Translation** is free: a sphere's translation is its nodes'
 //!   common displacement, held only by its contacts. Where contacts do not
 //!   hold it (a rattler, or a sphere touching along one line), the tangent
@@ -84,10 +94,7 @@
 //!   diagonal, so it goes into the preconditioner's factor and GMRES only
 //!   has that factor's f32 rounding and its reuse left. Tangent only,
 //!   vanishing with the residual: converged states are those without it
-//!   (test `continuation_leaves_the_converged_states_unchanged`). Without
-//!   the rotation ties (tried, not kept: docs/notes/packing_solver.md) the
-//!   rotations of spheres held at a few contact points took corrections of
-//!   0.1 R̄ at the surface and Newton did not converge.
+//!   (test `continuation_leaves_the_converged_states_unchanged`).
 //! * **Drag** (`drag > 0`; on for a jammed start,
 //!   [`PackingSettings::for_start`]). Until a random packing jams on its FE
 //!   surfaces (whose faces lie up to 1e-4 R inside the sphere, so the DEM's
