@@ -59,6 +59,16 @@
 //!   These remove the three infinitesimal rotations and no translation or
 //!   deformation; their reaction is the moment of the contact forces about
 //!   the centre of mass, reported per state ([`PackingStep::moments`]).
+//!   With [`PackingSettings::free_rotations`] there are no ties: the
+//!   rotations are held by the contacts alone (in the tangent also by the
+//!   stabilisation), a converged state's moments are those of an
+//!   equilibrium, and each Newton step turns every sphere by the finite
+//!   rotation of the rigid part of its correction ([`rotation`]), which a
+//!   linear step would stretch by `|θ|²/2`. Measured
+//!   (docs/notes/packing_solver.md): from a loaded tied state it converges
+//!   with moments of a few 1e-6 of max F·R̄; from a jammed start the
+//!   near-free rotations of spheres with one contact or none stall Newton
+//!   above the tolerance.
 //! * **Translation** is free: a sphere's translation is its nodes'
 //!   common displacement, held only by its contacts. Where contacts do not
 //!   hold it (a rattler, or a sphere touching along one line), the tangent
@@ -84,10 +94,7 @@
 //!   diagonal, so it goes into the preconditioner's factor and GMRES only
 //!   has that factor's f32 rounding and its reuse left. Tangent only,
 //!   vanishing with the residual: converged states are those without it
-//!   (test `continuation_leaves_the_converged_states_unchanged`). Without
-//!   the rotation ties (tried, not kept: docs/notes/packing_solver.md) the
-//!   rotations of spheres held at a few contact points took corrections of
-//!   0.1 R̄ at the surface and Newton did not converge.
+//!   (test `continuation_leaves_the_converged_states_unchanged`).
 //! * **Drag** (`drag > 0`; on for a jammed start,
 //!   [`PackingSettings::for_start`]). Until a random packing jams on its FE
 //!   surfaces (whose faces lie up to 1e-4 R inside the sphere, so the DEM's
@@ -124,6 +131,7 @@
 
 pub mod coupled;
 mod model;
+pub mod rotation;
 pub mod run;
 pub mod trace;
 
@@ -215,6 +223,20 @@ pub struct PackingSettings {
     /// the field existed.
     #[serde(skip_serializing_if = "is_zero")]
     pub continuation: f64,
+    /// No rotation ties (module docs, "Rigid-body modes"): each sphere's
+    /// rotation is held by its contacts alone, a converged state is an
+    /// equilibrium of free spheres, moments included, and each Newton
+    /// correction turns every sphere by the finite rotation of its rigid
+    /// part ([`PackingModel`]'s `advance`). Left out of the serialised
+    /// settings while false, so that the inputs' hash of a run without it
+    /// is the one it had before the field existed.
+    #[serde(skip_serializing_if = "is_false")]
+    pub free_rotations: bool,
+}
+
+/// Whether a flag is off (serde's `skip_serializing_if`).
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 /// Whether a setting is 0 (serde's `skip_serializing_if`).
@@ -238,6 +260,7 @@ impl Default for PackingSettings {
             substep_strain: 0.0,
             passes: Passes::Both,
             continuation: 0.0,
+            free_rotations: false,
         }
     }
 }
