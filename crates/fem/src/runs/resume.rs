@@ -30,11 +30,13 @@ pub fn run_identity(
     }))
 }
 
-/// The packing settings a resume may change: the regularisations that hold
-/// the spheres' rigid-body modes while Newton converges (the drag and its
-/// relaxations, the translation shift, the continuation, the tangent's
-/// stabilisation), whose effect on a result is what a resume with other
-/// values measures (docs/design.md §10, "Checkpoints and resume").
+/// The packing settings a resume may change: the rotation ties (released
+/// by `free_rotations`, never put back: [`check_identity`]) and the
+/// regularisations that hold the spheres' rigid-body modes while Newton
+/// converges (the drag and its relaxations, the translation shift, the
+/// continuation, the tangent's stabilisation), whose effect on a result is
+/// what a resume with other values measures (docs/design.md §10,
+/// "Checkpoints and resume").
 pub const RESUMABLE_SETTINGS: [&str; 6] = [
     "free_rotations",
     "drag",
@@ -47,7 +49,9 @@ pub const RESUMABLE_SETTINGS: [&str; 6] = [
 /// A checkpoint (at `path`) resumes only the run it was written by: the
 /// first field of [`run_identity`] that differs is refused
 /// ([`RunsError::Resume`], naming the file and, for the packing settings,
-/// the setting), except the [`RESUMABLE_SETTINGS`].
+/// the setting), except the [`RESUMABLE_SETTINGS`]. A run with free
+/// rotations is not resumed tied: its state breaks the ties, which would
+/// snap it to another one.
 pub fn check_identity(
     path: &Path,
     saved: &serde_json::Value,
@@ -61,6 +65,11 @@ pub fn check_identity(
         if saved.get(field) != now.get(field) {
             return Err(refuse(field));
         }
+    }
+    let free =
+        |v: &serde_json::Value| v["settings"]["free_rotations"] == serde_json::Value::Bool(true);
+    if free(saved) && !free(now) {
+        return Err(refuse("settings.free_rotations"));
     }
     let settings = |v: &serde_json::Value| -> Option<serde_json::Map<String, serde_json::Value>> {
         let mut m = v.get("settings")?.as_object()?.clone();
@@ -135,6 +144,16 @@ mod tests {
             ..base
         };
         assert!(check_identity(path, &saved, &identity(continued)).is_ok());
+        // Released, and never tied again.
+        let released = PackingSettings {
+            free_rotations: true,
+            ..base
+        };
+        assert!(check_identity(path, &saved, &identity(released)).is_ok());
+        let e = check_identity(path, &identity(released), &saved)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.settings.free_rotations"), "{e}");
         let stiffer = PackingSettings {
             penalty: 2.0 * base.penalty,
             ..base
