@@ -1110,17 +1110,21 @@ mod tests {
         .unwrap()
     }
 
+    /// Two unit spheres stacked along z in a die box that touches them.
+    fn stacked_packing() -> Packing {
+        Packing {
+            positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
+            radii: vec![1.0, 1.0],
+            domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
+        }
+    }
+
     /// Two coarse spheres stacked in z between the walls of a die, their
     /// sideways translations held (the stack is unstable sideways).
     fn stacked_pair(settings: PackingSettings) -> PackingModel {
         let mesh = coarse_sphere();
-        let packing = Packing {
-            positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
-            radii: vec![1.0, 1.0],
-            domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
-        };
         PackingModel::with_held(
-            &packing,
+            &stacked_packing(),
             &mesh,
             COMMITTED_RADIUS,
             &crate::testing::lead(),
@@ -1156,11 +1160,7 @@ mod tests {
         );
         // The same pair without held translations.
         let free = PackingModel::new(
-            &Packing {
-                positions: vec![Vec3([0.0, 0.0, -1.0]), Vec3([0.0, 0.0, 1.0])],
-                radii: vec![1.0, 1.0],
-                domain: Domain::walls(Vec3([-1.5, -1.5, -2.0]), Vec3([1.5, 1.5, 2.0])),
-            },
+            &stacked_packing(),
             &coarse_sphere(),
             COMMITTED_RADIUS,
             &crate::testing::lead(),
