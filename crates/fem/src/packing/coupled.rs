@@ -590,6 +590,13 @@ impl CoupledSolver {
         Ok(used_lu)
     }
 
+    /// Negative pivots of the held coupled factor
+    /// ([`LinearSolver::negative_pivots`]); `None` without one (none held,
+    /// LU, or [`Preconditioner::Blocks`]).
+    pub fn negative_pivots(&self) -> Option<usize> {
+        self.coupled.as_ref()?.solver.negative_pivots()
+    }
+
     /// `KZ` of the held [`Self::values`], [`Self::cross`] and shift, and
     /// `E⁺` (step 1).
     fn coarse_space(&mut self, problem: &Problem) {

@@ -717,6 +717,7 @@ impl Equations for PackingModel {
                 &e,
                 active,
                 self.linear.iterations,
+                self.linear.negative_pivots(),
                 tangent,
             );
         }

@@ -20,6 +20,11 @@
 //!   sphere's pin-`A` displacement / R̄ (its translation);
 //! * `gmres`: GMRES iterations of the coupled solves since the previous
 //!   evaluation (the correction that led here; [`super::coupled`]);
+//! * `neg_pivots`: negative pivots of the held coupled factor (the factor
+//!   that proposed the correction that led here), the tangent's negative
+//!   eigenvalues (with the stabilisation and the continuation, without
+//!   the translation shift; [`crate::solve::linear::LinearSolver::negative_pivots`]);
+//!   empty without one;
 //! * `switches`: the first four points that changed their master face, as
 //!   `i-j:pass/slave face/point:old>new`.
 //!
@@ -49,7 +54,7 @@ impl NewtonTrace {
     pub fn new(mut out: Box<dyn Write + Send + Sync>) -> std::io::Result<Self> {
         writeln!(
             out,
-            "eval,t,tangent,res,net,net_sphere,local,active,entered,left,switched,plastic,flips,du_max,du_sphere,dc_max,gmres,switches"
+            "eval,t,tangent,res,net,net_sphere,local,active,entered,left,switched,plastic,flips,du_max,du_sphere,dc_max,gmres,neg_pivots,switches"
         )?;
         Ok(Self {
             out,
@@ -75,6 +80,7 @@ impl NewtonTrace {
         e: &Evaluation,
         active: ActiveSet,
         gmres: usize,
+        negative_pivots: Option<usize>,
         tangent: bool,
     ) {
         self.evaluations += 1;
@@ -150,7 +156,7 @@ impl NewtonTrace {
         }
         let _ = writeln!(
             self.out,
-            "{},{t:.9},{},{res:.4e},{net:.4e},{net_sphere},{local:.4e},{},{entered},{left},{switched},{},{flips},{:.3e},{},{:.3e},{},{}",
+            "{},{t:.9},{},{res:.4e},{net:.4e},{net_sphere},{local:.4e},{},{entered},{left},{switched},{},{flips},{:.3e},{},{:.3e},{},{},{}",
             self.evaluations,
             u8::from(tangent),
             active.len(),
@@ -159,6 +165,7 @@ impl NewtonTrace {
             du.1,
             dc / r_bar,
             gmres - self.gmres,
+            negative_pivots.map_or(String::new(), |n| n.to_string()),
             switches
                 .iter()
                 .take(4)

@@ -29,7 +29,7 @@ use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
-    SymmetricOrdering,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::linalg::SupernodalThreshold;
@@ -142,6 +142,31 @@ impl LinearSolver {
             mem_cols: 0,
             factor: Factor::None,
         })
+    }
+
+    /// Negative pivots (entries of `D`) of the held `LDLᵀ` factor, `f64` or
+    /// `f32`: by Sylvester's law of inertia, the number of negative
+    /// eigenvalues of the factorised matrix (the factor is without
+    /// pivoting). `None` without an `LDLᵀ` factor (none held, or LU).
+    pub fn negative_pivots(&self) -> Option<usize> {
+        let SymbolicCholeskyRaw::Supernodal(sym) = self.symbolic.raw() else {
+            return None;
+        };
+        let count = |d: &dyn Fn(usize) -> bool| {
+            let mut n = 0;
+            for s in 0..sym.n_supernodes() {
+                let size = sym.supernode_end()[s] - sym.supernode_begin()[s];
+                let rows = size + sym.col_ptr_for_row_idx()[s + 1] - sym.col_ptr_for_row_idx()[s];
+                let v0 = sym.col_ptr_for_val()[s];
+                n += (0..size).filter(|&j| d(v0 + j * rows + j)).count();
+            }
+            n
+        };
+        match self.factor {
+            Factor::Ldlt => Some(count(&|k| self.l_values[k] < 0.0)),
+            Factor::LdltSingle => Some(count(&|k| self.single.l_values[k] < 0.0)),
+            _ => None,
+        }
     }
 
     /// Stored entries of the `LDLᵀ` factor.
@@ -345,6 +370,50 @@ mod tests {
     use super::*;
     use crate::return_map::PlasticState;
     use crate::testing::{free_box, sym_matvec};
+
+    /// The inertia of the held factor: the 1D Laplacian `tridiag(−1, 2, −1)`
+    /// of order 60 shifted by `σ` has `#{k : 2 − 2 cos(kπ/61) < σ}`
+    /// negative eigenvalues, counted from the factor's pivots in `f64` and
+    /// `f32`, whatever the AMD ordering; unshifted (positive definite) none.
+    #[test]
+    fn negative_pivots_count_the_negative_eigenvalues() {
+        let n = 60;
+        let mut cols = vec![0usize];
+        let mut rows = Vec::new();
+        for j in 0..n {
+            rows.push(j);
+            if j + 1 < n {
+                rows.push(j + 1);
+            }
+            cols.push(rows.len());
+        }
+        let pattern = SymbolicSparseColMat::new_checked(n, n, cols, None, rows.clone());
+        for sigma in [0.0, 0.3, 0.95, 2.45] {
+            let values: Vec<f64> = (0..n)
+                .flat_map(|j| {
+                    let mut v = vec![2.0 - sigma];
+                    if j + 1 < n {
+                        v.push(-1.0);
+                    }
+                    v
+                })
+                .collect();
+            let want = (1..=n)
+                .filter(|&k| 2.0 - 2.0 * (k as f64 * std::f64::consts::PI / 61.0).cos() < sigma)
+                .count();
+            for precision in [FactorPrecision::Double, FactorPrecision::Single] {
+                let mut solver = LinearSolver::reordered(pattern.as_ref()).unwrap();
+                assert_eq!(solver.negative_pivots(), None, "no factor yet");
+                solver.precision = precision;
+                solver.factorize_lower(pattern.as_ref(), &values).unwrap();
+                assert_eq!(
+                    solver.negative_pivots(),
+                    Some(want),
+                    "σ {sigma}, {precision:?}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn factor_solves_the_tangent_in_double_and_to_single_precision_in_single() {
