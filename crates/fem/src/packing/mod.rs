@@ -65,10 +65,9 @@
 //!   equilibrium, and each Newton step turns every sphere by the finite
 //!   rotation of the rigid part of its correction ([`rotation`]), which a
 //!   linear step would stretch by `|θ|²/2`. Measured
-//!   (docs/notes/packing_solver.md): from a loaded tied state it converges
-//!   with moments of a few 1e-6 of max F·R̄; from a jammed start the
-//!   near-free rotations of spheres with one contact or none stall Newton
-//!   above the tolerance.
+//!   (docs/notes/packing_solver.md): from a loaded tied state (lead seed 1
+//!   at ρ 0.5) it converges with moments of a few 1e-6 of max F·R̄; from a
+//!   jammed start, or released early (seed 7 at ρ 0.46), it does not.
 //! * **Translation** is free: a sphere's translation is its nodes'
 //!   common displacement, held only by its contacts. Where contacts do not
 //!   hold it (a rattler, or a sphere touching along one line), the tangent

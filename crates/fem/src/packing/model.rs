@@ -585,11 +585,13 @@ impl Equations for PackingModel {
             return;
         }
         let x = self.positions(u);
+        // The linear step `d` once, then u ← u + d (the same bits as adding
+        // it in place, since `d` starts from zeros).
         let mut d = vec![0.0; u.len()];
-        self.problem
-            .dofs
-            .add_scaled(&mut d, &dx[..self.problem.dofs.free()], alpha);
-        crate::solve::newton::advance(&self.problem, (u, extra), dx, alpha);
+        crate::solve::newton::advance(&self.problem, (&mut d, extra), dx, alpha);
+        for (ui, di) in u.iter_mut().zip(&d) {
+            *ui += di;
+        }
         let dofs = &self.problem.dofs;
         for s in &self.spheres {
             let free = (3 * s.nodes.start..3 * s.nodes.end).all(|k| dofs.equation(k).is_some());
